@@ -1,0 +1,138 @@
+"""The ``bctoolkit`` command line. Heavy imports happen inside commands, so ``--help`` is fast."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import typer
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="BayesContact toolkit: pose estimation from depth + F/T contact, baselines, ablations.",
+    pretty_exceptions_enable=False,
+)
+
+SetOpt = typer.Option(None, "--set", help="Override a config key: --set a.b=VALUE (VALUE parsed as YAML); repeatable.")
+
+
+def _fail(msg: str, code: int = 1):
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def _not_available(what: str, module: str):
+    if importlib.util.find_spec(module) is None:
+        typer.echo(f"{what} is not available yet (module {module} is not part of this build).", err=True)
+        raise typer.Exit(2)
+
+
+def _guard(fn, *args, **kwargs):
+    """Run fn, turning bctoolkit's own errors into a one-line message and exit code 1."""
+    from bctoolkit.core.errors import BctoolkitError
+
+    try:
+        return fn(*args, **kwargs)
+    except BctoolkitError as e:
+        _fail(str(e))
+
+
+@app.command("list")
+def list_plugins(kind: str = typer.Argument(None, help="Plugin kind (estimator, likelihood, renderer, contact_model, policy, geometry, adapter, executor); all when omitted.")):
+    """List registered plugins by kind, with a one-line description each."""
+    from bctoolkit.core import registry
+
+    def show():
+        kinds = registry.KINDS if kind is None else (kind,)
+        for k in kinds:
+            ents = registry.entries(k)
+            typer.echo(f"{k}:")
+            if not ents:
+                typer.echo("  (none registered)")
+            for e in ents:
+                src = "" if e.source == "builtin" else f"  [{e.source}]"
+                typer.echo(f"  {e.name:<18} {e.description}{src}")
+
+    _guard(show)
+
+
+@app.command("run")
+def run(config: Path = typer.Argument(..., help="Episode YAML (e.g. configs/episode.yaml)."),
+        set_: list[str] = SetOpt,
+        out: Path = typer.Option(None, "--out", help="Output directory (default: runs/<name>-<timestamp>)."),
+        ):
+    """Run one episode (vision phase, probing, insertion) and write its results and recording."""
+    _not_available("`bctoolkit run`", "bctoolkit.experiments.episode")
+    from bctoolkit.experiments import episode
+
+    _guard(episode.cli_run, config, set_ or [], out)
+
+
+@app.command("ablate")
+def ablate(config: Path = typer.Argument(..., help="Sweep YAML (e.g. configs/demo.yaml)."),
+           set_: list[str] = SetOpt,
+           out: Path = typer.Option(None, "--out", help="Sweep directory (results.jsonl, report)."),
+           executor: str = typer.Option(None, "--executor", help="local | ray (overrides the config)."),
+           address: str = typer.Option(None, "--address", help="Ray cluster address to join."),
+           workers: int = typer.Option(None, "--workers", help="Parallel episodes (local executor)."),
+           ):
+    """Run a resumable sweep of episodes and write the report."""
+    _not_available("`bctoolkit ablate`", "bctoolkit.experiments.ablation")
+    from bctoolkit.experiments import ablation
+
+    _guard(ablation.cli_ablate, config, set_ or [], out, executor, address, workers)
+
+
+@app.command("report")
+def report(directory: Path = typer.Argument(..., help="Sweep directory holding results.jsonl.")):
+    """Write report.md, table1.csv, headline.json and figures from a sweep's results."""
+    _not_available("`bctoolkit report`", "bctoolkit.experiments.report")
+    from bctoolkit.experiments import report as rep
+
+    _guard(rep.cli_report, directory)
+
+
+def _bench_dir() -> Path | None:
+    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
+        d = base / "bench"
+        if d.is_dir():
+            return d
+    return None
+
+
+@app.command("bench")
+def bench(name: str = typer.Argument(None, help="Benchmark name (bench/<name>.py); all when omitted.")):
+    """Run benchmarks under bench/ (each writes bench/results/<name>.json)."""
+    import subprocess
+
+    d = _bench_dir()
+    scripts = sorted(p for p in d.glob("*.py") if not p.name.startswith("_")) if d else []
+    if not scripts:
+        typer.echo("benchmarks are not available yet (no bench/*.py found).", err=True)
+        raise typer.Exit(2)
+    if name is not None:
+        scripts = [p for p in scripts if p.stem == name]
+        if not scripts:
+            import difflib
+
+            valid = sorted(p.stem for p in d.glob("*.py") if not p.name.startswith("_"))
+            close = difflib.get_close_matches(name, valid, n=1)
+            _fail(f"unknown benchmark {name!r}; valid: {', '.join(valid)}" + (f". Did you mean {close[0]!r}?" if close else ""))
+    failed = []
+    for p in scripts:
+        typer.echo(f"== bench {p.stem}")
+        rc = subprocess.call([sys.executable, str(p)], cwd=str(d.parent))
+        if rc != 0:
+            failed.append(p.stem)
+    if failed:
+        _fail(f"benchmarks failed: {', '.join(failed)}")
+
+
+def main():  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

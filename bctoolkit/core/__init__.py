@@ -1,0 +1,1 @@
+"""Core types: planar poses, beliefs, observations, actions, plugin registry, config."""

@@ -1,0 +1,331 @@
+"""Pydantic configuration: plugin sections selected by ``kind``, YAML loading with layered
+overrides (model defaults -> YAML file -> ``--set a.b=c``), readable errors.
+
+Every plugin section is a :class:`PluginConfig`; its ``kind`` is looked up in the plugin
+registry and the section is validated against that plugin's own ``Config`` model, so
+third-party plugins extend the schema without touching this file.
+
+``--set`` values are parsed as YAML, so lists and mappings work::
+
+    --set estimator.num_particles=500 --set 'scenario.hole_pose=[0.55, 0.01, 0.3]'
+    --set 'scenario.geometry={kind: polygon, outline: [[0,0],[0.02,0],[0,0.02]]}'
+
+Setting a section's ``kind`` to another plugin drops the previous plugin's fields of that
+section (they would not validate against the new plugin); ``kind`` overrides apply first.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    field_validator,
+)
+
+from bctoolkit.core import registry
+from bctoolkit.core.errors import ConfigError, UnknownPluginError
+
+__all__ = [
+    "PluginConfig", "Plugin", "build", "plugin_class", "load_yaml", "parse_overrides",
+    "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
+    "format_validation_error",
+    "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
+    "BudgetConfig", "EpisodeConfig",
+]
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class StrictModel(BaseModel):
+    """Base for config sections: unknown keys are errors (a typo must not be ignored)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True)
+
+
+class PluginConfig(StrictModel):
+    """Base of every plugin's config; ``kind`` names the registered plugin."""
+
+    kind: str
+
+
+def plugin_class(kind: str, name: str):
+    return registry.get(kind, name)
+
+
+def _config_model(kind: str, name: str) -> type[PluginConfig]:
+    cls = registry.get(kind, name)
+    return getattr(cls, "Config", PluginConfig)
+
+
+def _plugin_validator(kind: str):
+    def validate_plugin(value: Any):
+        if isinstance(value, str):
+            value = {"kind": value}
+        if isinstance(value, PluginConfig):
+            value = value.model_dump()
+        if not isinstance(value, dict):
+            raise ValueError(f"expected a mapping with a 'kind' key naming a {kind} plugin, got {value!r}")
+        if "kind" not in value:
+            raise ValueError(
+                f"missing 'kind'; valid {kind} names: {', '.join(registry.names(kind))}"
+            )
+        model = _config_model(kind, str(value["kind"]))
+        return model.model_validate(value)
+
+    return validate_plugin
+
+
+def Plugin(kind: str):  # noqa: N802 - reads like a type
+    """Annotated type of a plugin section of the given registry kind."""
+    return Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_plugin_validator(kind))]
+
+
+def build(kind: str, cfg: PluginConfig | dict | str, *args, **kwargs):
+    """Instantiate the plugin named by ``cfg.kind``: ``cls(validated_cfg, *args, **kwargs)``."""
+    cfg = _plugin_validator(kind)(cfg)
+    cls = registry.get(kind, cfg.kind)
+    return cls(cfg, *args, **kwargs)
+
+
+# ----------------------------------------------------------------------------- loading
+def load_yaml(path: str | Path) -> dict:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {str(p)!r} does not exist")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{p}: invalid YAML{where}: {getattr(e, 'problem', e)}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: the top level must be a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def parse_overrides(items: list[str] | tuple[str, ...] | None) -> list[tuple[list[str], Any]]:
+    """Parse ``a.b=c`` strings; the value is YAML (``[1, 2]``, ``{k: v}``, ``null``, ``1e-3``)."""
+    out = []
+    for item in items or ():
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set estimator.num_particles=500")
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        if not key or any(not part for part in key.split(".")):
+            raise ConfigError(f"--set {item!r}: empty key segment in {key!r}")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError as e:
+            raise ConfigError(f"--set {key}: value {raw!r} is not valid YAML ({getattr(e, 'problem', e)})") from None
+        out.append((key.split("."), value))
+    return out
+
+
+def _merge(base: Any, over: Any) -> Any:
+    if isinstance(base, dict) and isinstance(over, dict):
+        if "kind" in over and base.get("kind") not in (None, over["kind"]):
+            return copy.deepcopy(over)  # another plugin: the old plugin's fields do not apply
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
+        return out
+    return copy.deepcopy(over)
+
+
+def apply_overrides(data: dict, overrides: list[tuple[list[str], Any]]) -> dict:
+    """Apply parsed overrides to a nested dict (``kind`` keys first)."""
+    data = copy.deepcopy(data)
+    ordered = sorted(overrides, key=lambda kv: 0 if kv[0][-1] == "kind" else 1)
+    for path, value in ordered:
+        node = data
+        for i, part in enumerate(path[:-1]):
+            nxt = node.get(part)
+            if nxt is None:
+                nxt = node[part] = {}
+            elif not isinstance(nxt, dict):
+                raise ConfigError(
+                    f"--set {'.'.join(path)}: {'.'.join(path[: i + 1])} is {nxt!r}, not a section"
+                )
+            node = nxt
+        last = path[-1]
+        if last == "kind" and isinstance(node.get("kind"), str) and node["kind"] != value:
+            node.clear()
+        node[last] = _merge(node.get(last), value) if last in node else value
+    return data
+
+
+def format_validation_error(err: ValidationError, data: dict | None = None) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        msg = e["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key (check the spelling; see the plugin's config with `bctoolkit list`)"
+        inp = e.get("input")
+        got = "" if e["type"] in ("missing",) else f" (got {_short(inp)})"
+        lines.append(f"  {loc or '<top>'}: {msg}{got}")
+    return "invalid configuration:\n" + "\n".join(lines)
+
+
+def _short(v: Any, n: int = 80) -> str:
+    s = repr(v)
+    return s if len(s) <= n else s[: n - 3] + "..."
+
+
+def validate(model: type[M], data: dict) -> M:
+    """Validate ``data`` against ``model``; raise :class:`ConfigError` with a readable message."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(e, data)) from None
+    except UnknownPluginError:
+        raise
+
+
+def load_config(model: type[M], path: str | Path | None = None,
+                overrides: list[str] | None = None, base: dict | None = None) -> M:
+    """defaults (the model's) -> ``base`` dict -> YAML file -> ``--set`` overrides."""
+    data: dict = copy.deepcopy(base) if base else {}
+    if path is not None:
+        data = _merge(data, load_yaml(path))
+    data = apply_overrides(data, parse_overrides(overrides))
+    return validate(model, data)
+
+
+def _to_builtin(obj):
+    if isinstance(obj, dict):
+        return {k: _to_builtin(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_to_builtin(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _to_builtin(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def dump_yaml(cfg: BaseModel | dict) -> str:
+    data = cfg.model_dump(mode="json") if isinstance(cfg, BaseModel) else cfg
+    return yaml.safe_dump(_to_builtin(data), sort_keys=False)
+
+
+def write_resolved(cfg: BaseModel | dict, directory: str | Path, name: str = "resolved_config.yaml") -> Path:
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    p = d / name
+    p.write_text(dump_yaml(cfg))
+    return p
+
+
+# ----------------------------------------------------------------------------- episode schema
+def _finite3(v):
+    if v is None:
+        return v
+    a = [float(x) for x in v]
+    if len(a) != 3 or not all(math.isfinite(x) for x in a):
+        raise ValueError("expected 3 finite numbers [x (m), y (m), theta (rad)]")
+    return a
+
+
+class BoundsConfig(StrictModel):
+    """Support of the uniform prior: centre (x, y, θ) ± (half_xy, half_xy, half_theta)."""
+
+    center: list[float] = Field(default_factory=lambda: [0.55, 0.0, 0.0])
+    half_xy: float = Field(0.015, gt=0, description="m")
+    half_theta: float = Field(math.pi, gt=0, le=math.pi, description="rad; π = full circle")
+
+    _c = field_validator("center")(classmethod(lambda cls, v: _finite3(v)))
+
+    def to_bounds(self):
+        from bctoolkit.core.actions import PoseBounds
+
+        return PoseBounds.around(self.center, self.half_xy, self.half_theta)
+
+
+class CameraConfig(StrictModel):
+    """Wrist depth camera as the estimator knows it (nominal intrinsics and hand-eye mount).
+
+    The camera sits at ``p_TC`` in the tool frame T (origin at the peg tip, z up the peg) and
+    looks at the tool-frame point ``look_at_T`` (default: the point under the tip where the
+    block top is during the vision phase), camera x-axis along the tool x-axis.
+    """
+
+    width: int = Field(64, gt=0)
+    height: int = Field(64, gt=0)
+    fov_y: float = Field(0.6, gt=0, lt=math.pi, description="vertical field of view, rad")
+    p_TC: list[float] = Field(default_factory=lambda: [0.0, -0.06, 0.08])
+    look_at_T: list[float] = Field(default_factory=lambda: [0.0, 0.0, -0.12])
+    observe_height: float = Field(0.12, gt=0, description="tool-tip height above the block top during the vision phase, m")
+
+    _p = field_validator("p_TC", "look_at_T")(classmethod(lambda cls, v: _finite3(v)))
+
+    def intrinsics(self):
+        from bctoolkit.core.observations import CameraIntrinsics
+
+        return CameraIntrinsics.from_fov(self.width, self.height, self.fov_y)
+
+
+class ProbeConfig(StrictModel):
+    """Guarded probe as the estimator knows it (the world may differ)."""
+
+    reference: list[float] | None = Field(None, description="X_WR planar; default: bounds centre")
+    approach_height: float = Field(0.01, gt=0, description="m above the block top where the dip starts")
+    max_displacement: float = Field(0.02, gt=0, description="m of descent before stopping")
+    force_threshold: float = Field(5.0, gt=0, description="N, |f| stop threshold")
+    speed: float = Field(0.02, gt=0, description="m/s descent speed")
+
+    _r = field_validator("reference")(classmethod(lambda cls, v: _finite3(v)))
+
+
+class ScenarioConfig(StrictModel):
+    """The task: geometry, ground-truth hole pose (or null: sampled in the bounds from the
+    seed), prior bounds, camera and probe settings; ``world`` picks the robot adapter."""
+
+    geometry: Plugin("geometry") = Field(default_factory=lambda: {"kind": "rectangle_teeth"})
+    hole_pose: list[float] | None = None
+    bounds: BoundsConfig = Field(default_factory=BoundsConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    probe: ProbeConfig = Field(default_factory=ProbeConfig)
+    world: Plugin("adapter") = Field(default_factory=lambda: {"kind": "drake_iiwa"})
+
+    _h = field_validator("hole_pose")(classmethod(lambda cls, v: _finite3(v)))
+
+
+class VisionConfig(StrictModel):
+    frames: int = Field(3, ge=0, description="γ: depth frames in the vision phase")
+
+
+class BudgetConfig(StrictModel):
+    probes: int = Field(10, ge=0, description="maximum number of contact probes")
+
+
+class EpisodeConfig(StrictModel):
+    """One episode: scenario + estimator + policy + budgets."""
+
+    seed: int = 0
+    scenario: ScenarioConfig = Field(default_factory=ScenarioConfig)
+    estimator: Plugin("estimator") = Field(default_factory=lambda: {"kind": "smc"})
+    policy: Plugin("policy") = Field(default_factory=lambda: {"kind": "info_gain"})
+    vision: VisionConfig = Field(default_factory=VisionConfig)
+    budget: BudgetConfig = Field(default_factory=BudgetConfig)
+    insert: bool = True
+    name: str = "episode"
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True)

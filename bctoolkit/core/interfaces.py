@@ -1,0 +1,120 @@
+"""The small interfaces every plugin implements (see DESIGN.md "Interfaces").
+
+Plugins are constructed as ``cls(config, ...)`` by :func:`bctoolkit.core.config.build` and
+carry a pydantic ``Config`` (subclass of ``PluginConfig``) selected by ``kind``. All batched
+methods take pose hypotheses as (N, 3) arrays and vectorise over them.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from bctoolkit.core.actions import PoseBounds, ProbeAction
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.observations import ContactObservation, ContactPrediction, DepthObservation
+
+__all__ = ["Likelihood", "ContactModel", "Renderer", "Estimator", "Policy", "RobotAdapter",
+           "Executor"]
+
+
+class Likelihood(ABC):
+    """log p(o | x, a) for a batch of hypotheses: finite or -inf, never NaN."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def log_likelihood(self, poses: np.ndarray, obs, action: ProbeAction | None = None) -> np.ndarray:
+        """(N, 3) poses -> (N,) log-likelihoods."""
+
+
+class ContactModel(ABC):
+    """Contact forward model S(x, a): the guarded dip under each pose hypothesis."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def simulate(self, poses: np.ndarray, action: ProbeAction) -> ContactPrediction:
+        """(N, 3) hypotheses -> batched prediction; failures are marked invalid, not raised."""
+
+
+class Renderer(ABC):
+    """Depth renderer of the hole block (and table) under planar pose hypotheses."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def render(self, poses: np.ndarray) -> np.ndarray:
+        """(N, 3) -> (N, H, W) camera-frame depth [m]; 0 marks "no return"."""
+
+    def set_camera(self, intrinsics, X_WC: np.ndarray) -> None:  # optional
+        raise NotImplementedError(f"{type(self).__name__} has a fixed camera")
+
+
+class Estimator(ABC):
+    """A pose estimator over the hole's planar pose; never sees ground truth."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None: ...
+
+    @abstractmethod
+    def update(self, obs: DepthObservation | ContactObservation, action: ProbeAction | None = None) -> dict:
+        """Incorporate one observation; returns per-step diagnostics (a JSON-able dict)."""
+
+    @abstractmethod
+    def belief(self):
+        """A ParticleBelief or GaussianBelief."""
+
+    @abstractmethod
+    def estimate(self) -> np.ndarray:
+        """Point estimate (3,)."""
+
+    #: whether the estimator uses contact observations (vision-only variants skip probing)
+    uses_contact: bool = True
+
+
+class Policy(ABC):
+    """Chooses the next probe from a finite candidate set."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def select(self, belief, candidates: list[ProbeAction], rng: np.random.Generator) -> ProbeAction: ...
+
+    def bind(self, estimator: Estimator) -> None:  # optional: share the estimator's likelihood
+        return None
+
+
+class RobotAdapter(ABC):
+    """The world (simulated, replayed or real). Estimators see only these observations."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def observe_depth(self) -> DepthObservation: ...
+
+    @abstractmethod
+    def probe(self, action: ProbeAction) -> ContactObservation: ...
+
+    @abstractmethod
+    def insert(self, pose: np.ndarray):
+        """Insert at the estimated planar pose; returns an ``InsertionResult``."""
+
+    def ground_truth(self) -> np.ndarray:  # optional: only the experiment runner calls it
+        raise NotImplementedError(f"{type(self).__name__} has no ground truth")
+
+    def close(self) -> None:
+        return None
+
+
+class Executor(ABC):
+    """Runs independent jobs (episodes) and yields results as they finish."""
+
+    Config = PluginConfig
+
+    @abstractmethod
+    def map_unordered(self, fn, jobs):
+        """Yield (job, result_or_exception) in completion order."""
