@@ -59,15 +59,31 @@ def list_plugins(kind: str = typer.Argument(None, help="Plugin kind (estimator, 
 
 
 @app.command("run")
-def run(config: Path = typer.Argument(..., help="Episode YAML (e.g. configs/episode.yaml)."),
+def run(config: Path = typer.Argument(..., help="Episode YAML (e.g. configs/episode.yaml), or a scripted-probe YAML with a top-level `script:` key."),
         set_: list[str] = SetOpt,
         out: Path = typer.Option(None, "--out", help="Output directory (default: runs/<name>-<timestamp>)."),
         ):
-    """Run one episode (vision phase, probing, insertion) and write its results and recording."""
+    """Run one episode (vision phase, probing, insertion) and write its results and recording.
+
+    Override budgets with e.g. --set budget.probes=5 --set vision.frames=2
+    --set estimator.num_particles=500 --set seed=3 --set 'scenario.hole_pose=[0.55, 0.0, 0.3]'.
+    """
+    from bctoolkit.core.config import EpisodeConfig, load_config, load_yaml
+
+    overrides = set_ or []
+    data = _guard(load_yaml, config)
+    if "script" in data:  # scripted probes on the world, before/without an estimator
+        _not_available("scripted world runs", "bctoolkit.sim.scripted")
+        from bctoolkit.sim import scripted
+
+        path = _guard(scripted.run_scripted, config, overrides, out)
+        typer.echo(f"recording written to {path}")
+        return
+    _guard(load_config, EpisodeConfig, config, overrides)  # fail fast, with a readable message
     _not_available("`bctoolkit run`", "bctoolkit.experiments.episode")
     from bctoolkit.experiments import episode
 
-    _guard(episode.cli_run, config, set_ or [], out)
+    _guard(episode.cli_run, config, overrides, out)
 
 
 @app.command("ablate")

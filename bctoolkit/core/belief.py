@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.special import logsumexp
 
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.pose import as_poses, circular_mean, weighted_mean_pose, wrap_yaw
@@ -30,7 +29,8 @@ def normalise_log_weights(log_w) -> np.ndarray:
     m = np.max(log_w) if log_w.size else -np.inf
     if not np.isfinite(m):
         raise FloatingPointError("all log-weights are -inf (or +inf); weights are degenerate")
-    W = np.exp(log_w - logsumexp(log_w))
+    with np.errstate(over="ignore", invalid="ignore"):
+        W = np.exp(log_w - m)  # max-shifted: the largest term is exp(0) = 1
     return W / W.sum()
 
 

@@ -128,6 +128,11 @@ def parse_overrides(items: list[str] | tuple[str, ...] | None) -> list[tuple[lis
             raise ConfigError(f"--set {item!r}: empty key segment in {key!r}")
         try:
             value = yaml.safe_load(raw) if raw.strip() else ""
+            if isinstance(value, str):  # PyYAML (YAML 1.1) reads 1e-3 as a string
+                try:
+                    value = float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "+inf") else value
+                except ValueError:
+                    pass
         except yaml.YAMLError as e:
             raise ConfigError(f"--set {key}: value {raw!r} is not valid YAML ({getattr(e, 'problem', e)})") from None
         out.append((key.split("."), value))
@@ -200,7 +205,12 @@ def validate(model: type[M], data: dict) -> M:
 def load_config(model: type[M], path: str | Path | None = None,
                 overrides: list[str] | None = None, base: dict | None = None) -> M:
     """defaults (the model's) -> ``base`` dict -> YAML file -> ``--set`` overrides."""
-    data: dict = copy.deepcopy(base) if base else {}
+    try:  # the model's own defaults, so that ``--set section.key=v`` merges into them
+        data: dict = model().model_dump(mode="json")
+    except (ValidationError, ConfigError, registry.PluginLoadError):
+        data = {}
+    if base:
+        data = _merge(data, base)
     if path is not None:
         data = _merge(data, load_yaml(path))
     data = apply_overrides(data, parse_overrides(overrides))

@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from bctoolkit.core.actions import PoseBounds, ProbeAction
+from bctoolkit.core.errors import ObservationError
+from bctoolkit.core.observations import (
+    CameraIntrinsics,
+    ContactObservation,
+    ContactPrediction,
+    DepthObservation,
+    StopReason,
+)
+
+K = CameraIntrinsics.from_fov(8, 6, 0.8)
+
+
+def test_depth_rejects_nan_and_points_to_from_raw():
+    d = np.full((6, 8), 0.3)
+    d[1, 2] = np.nan
+    with pytest.raises(ObservationError, match=r"DepthObservation\.depth.*from_raw"):
+        DepthObservation(d, K, np.eye(4))
+    obs = DepthObservation.from_raw(d, K, np.eye(4))
+    assert not obs.valid[1, 2] and obs.depth[1, 2] == 0.0 and obs.valid.sum() == 47
+
+
+@given(hnp.arrays(np.float64, (6, 8), elements=st.floats(allow_nan=True, allow_infinity=True, width=64)))
+def test_from_raw_accepts_any_float_image(d):
+    obs = DepthObservation.from_raw(d, K, np.eye(4))
+    assert np.all(np.isfinite(obs.depth)) and np.all(obs.depth >= 0)
+    assert np.array_equal(obs.valid, np.isfinite(d) & (d > 0))
+
+
+def test_depth_shape_dtype_and_pose_errors():
+    with pytest.raises(ObservationError, match=r"expected shape \(6, 8\)"):
+        DepthObservation(np.zeros((8, 6)), K, np.eye(4))
+    with pytest.raises(ObservationError, match="numeric"):
+        DepthObservation(np.full((6, 8), "a"), K, np.eye(4))
+    with pytest.raises(ObservationError, match="X_WC"):
+        DepthObservation(np.zeros((6, 8)), K, np.eye(4) * 2)
+    with pytest.raises(ObservationError, match="negative"):
+        DepthObservation(-np.ones((6, 8)), K, np.eye(4))
+
+
+def _contact(n=5, **kw):
+    args = dict(t=np.linspace(0, 1, n), wrench_S=np.zeros((n, 6)), X_WT=np.tile(np.eye(4), (n, 1, 1)),
+                stop_reason="force_threshold", action=ProbeAction(0.0, 0.0, 0.0))
+    args.update(kw)
+    return ContactObservation(**args)
+
+
+def test_contact_observation_validates():
+    c = _contact()
+    assert c.stop_reason is StopReason.FORCE_THRESHOLD and c.in_contact
+    w = np.zeros((5, 6))
+    w[2, 1] = np.inf
+    with pytest.raises(ObservationError, match=r"wrench_S.*NaN/inf"):
+        _contact(wrench_S=w)
+    with pytest.raises(ObservationError, match=r"wrench_S: expected shape \(5, 6\)"):
+        _contact(wrench_S=np.zeros((5, 3)))
+    with pytest.raises(ObservationError, match="stop_reason"):
+        _contact(stop_reason="bored")
+    with pytest.raises(ObservationError, match="non-decreasing"):
+        _contact(t=np.array([0, 2, 1, 3, 4.0]))
+
+
+def test_probe_action_and_bounds():
+    with pytest.raises(ObservationError, match="dx"):
+        ProbeAction(np.nan, 0.0)
+    with pytest.raises(ObservationError, match="dtheta"):
+        ProbeAction(0.0, 0.0, "1")
+    a = ProbeAction(0.01, 0.0, 3 * np.pi)
+    assert a.dtheta == pytest.approx(np.pi)
+    np.testing.assert_allclose(a.tool_pose([0.5, 0.0, np.pi / 2]), [0.5, 0.01, -np.pi / 2], atol=1e-12)
+    b = PoseBounds.around([0.5, 0, 0], 0.01)
+    assert b.full_yaw
+    s = b.sample(1000, np.random.default_rng(0))
+    assert b.contains(s).all()
+    assert np.all(np.isfinite(b.log_density(s)))
+    assert b.log_density([[0.6, 0, 0]])[0] == -np.inf
+    with pytest.raises(ObservationError, match="hi > lo"):
+        PoseBounds([0, 0, 0], [1, -1, 1])
+
+
+def test_contact_prediction_invalid_rows_are_sanitised():
+    pts = np.zeros((2, 3, 3))
+    pts[1, 0] = np.nan
+    p = ContactPrediction([True, True], [0.1, 0.2], pts, np.ones((2, 3), bool), [True, True])
+    assert p.valid.tolist() == [True, False] and not p.mask[1].any() and np.isfinite(p.points_W).all()
+    assert len(p.take([0])) == 1
+
+
+def test_intrinsics_scaled_keeps_fov():
+    K2 = K.scaled(16, 12)
+    assert K2.fov_y == pytest.approx(K.fov_y)
+    with pytest.raises(ObservationError, match="width"):
+        CameraIntrinsics(0, 4, 1, 1, 0, 0)
