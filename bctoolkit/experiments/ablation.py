@@ -1,0 +1,374 @@
+"""Ablation sweeps: named variants × geometries × hole poses × inference seeds.
+
+A sweep YAML (see ``configs/demo.yaml``)::
+
+    name: demo
+    base: episode.yaml          # episode config the variants modify (path relative to this file)
+    episode: {budget: {probes: 4}}   # overrides of the base for every variant
+    variants:                   # method label -> episode sections it sets
+      BC-IG:   {estimator: {kind: smc}, policy: {kind: info_gain}}
+      BCv-SMC: {estimator: {kind: smc}, vision_only: true}    # vision phase only
+      Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}
+    geometries: [rectangle_teeth, {kind: ellipse_teeth}]
+    poses: {count: 3, seed: 2026}   # hole poses sampled in the prior bounds (or `list:`)
+    seeds: [0, 1]               # inference seeds (episode seed: world, estimator, policy)
+    executor: {kind: local, workers: 2}
+    protocol: {tuning: {pose_seed: 7, count: 5, seeds: [100, 101]}}
+
+Each episode's resolved config is hashed (:func:`store.config_key`); finished episodes are
+appended durably to ``results.jsonl`` and skipped when the same command runs again, so an
+interrupted sweep resumes where it stopped. A failing episode is recorded with its error and
+traceback and does not stop the sweep (it is retried on the next run unless
+``retry_failed: false``).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import importlib.util
+import math
+import os
+import re
+import socket
+import sys
+import time
+import traceback
+from pathlib import Path
+import numpy as np
+from pydantic import Field, field_validator
+
+from bctoolkit.core.config import (
+    EpisodeConfig,
+    Plugin,
+    StrictModel,
+    _merge,
+    apply_overrides,
+    build,
+    dump_yaml,
+    load_yaml,
+    parse_overrides,
+    validate,
+)
+from bctoolkit.core.errors import ConfigError
+from bctoolkit.experiments.store import ResultsStore, config_key, to_jsonable
+
+__all__ = ["SweepConfig", "Job", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
+           "run_job", "SWEEP_FILE"]
+
+SWEEP_FILE = "sweep.yaml"
+STEP_KEYS = ("index", "phase", "frame", "probe", "add_s_m", "add_m", "pos_err_m", "rot_err_rad",
+             "rot_err_sym_rad", "in_contact", "action", "update_s", "select_s")
+
+
+# ----------------------------------------------------------------------------- schema
+class PosesConfig(StrictModel):
+    """Ground-truth hole poses: ``count`` sampled uniformly in ``center ± (half_xy, half_theta)``
+    (centre = the base episode's prior-bounds centre) from ``seed``, or an explicit ``list``."""
+
+    count: int = Field(3, ge=1)
+    seed: int = 2026
+    half_xy: float | None = Field(None, gt=0, description="m; default 0.8 × the prior's half_xy")
+    half_theta: float = Field(math.pi, gt=0, le=math.pi)
+    list: list[list[float]] | None = None  # noqa: A003 - YAML key
+
+    @field_validator("list")
+    @classmethod
+    def _three(cls, v):
+        if v is not None:
+            for p in v:
+                if len(p) != 3 or not all(math.isfinite(float(x)) for x in p):
+                    raise ValueError("each pose is [x (m), y (m), theta (rad)]")
+        return v
+
+
+class TuningConfig(StrictModel):
+    """Poses and seeds reserved for tuning (disjoint from the table's)."""
+
+    pose_seed: int = 7
+    count: int = Field(5, ge=0)
+    seeds: list[int] = Field(default_factory=lambda: [100, 101, 102])
+    note: str = ""
+
+
+class ProtocolConfig(StrictModel):
+    tuning: TuningConfig = Field(default_factory=TuningConfig)
+
+
+class ReportConfig(StrictModel):
+    ours: str = "BC-IG"
+    vision_baseline: str = "BCv-SMC"
+    parametric: str = "Man-UKF"
+    others: list[str] = Field(default_factory=lambda: ["GTSAM", "ICP"])
+    map_variant: str = "BC-MAP"
+    example_geometry: str | None = None
+    insert_target: float = 0.9
+    reduction_target: float = 0.3
+
+
+class SweepConfig(StrictModel):
+    name: str = "sweep"
+    base: str | dict | None = None
+    episode: dict = Field(default_factory=dict)
+    variants: dict[str, dict] = Field(..., min_length=1)
+    geometries: list[str | dict] | None = None
+    poses: PosesConfig = Field(default_factory=PosesConfig)
+    seeds: list[int] = Field(default_factory=lambda: [0])
+    executor: Plugin("executor") = Field(default_factory=lambda: {"kind": "local"})
+    record: bool = Field(False, description="write each episode's HDF5 recording")
+    figures: bool = Field(False, description="per-episode figures (the report draws its own)")
+    particles_k: int = Field(64, ge=0, description="top-K particles kept per step")
+    keep_episode_dirs: bool = True
+    plugin_modules: list[str] = Field(default_factory=list,
+                                      description="modules or .py files to import in every worker (user plugins)")
+    retry_failed: bool = True
+    protocol: ProtocolConfig = Field(default_factory=ProtocolConfig)
+    report: ReportConfig = Field(default_factory=ReportConfig)
+
+
+def load_sweep(path, overrides: list[str] | None = None) -> tuple[SweepConfig, Path]:
+    p = Path(path)
+    data = apply_overrides(load_yaml(p), parse_overrides(overrides))
+    return validate(SweepConfig, data), p.resolve().parent
+
+
+# ----------------------------------------------------------------------------- expansion
+def import_plugin_modules(mods: list[str], base_dir: str | Path | None = None) -> None:
+    """Import user plugin modules (dotted names, or paths to .py files) so they register."""
+    for m in mods:
+        if m.endswith(".py"):
+            path = Path(m)
+            if not path.is_absolute() and base_dir is not None:
+                path = Path(base_dir) / path
+            name = path.stem
+            if name in sys.modules:
+                continue
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:
+                raise ConfigError(f"plugin_modules: cannot import {m!r} (no such file {path})")
+            mod = importlib.util.module_from_spec(spec)
+            sys.modules[name] = mod
+            spec.loader.exec_module(mod)
+        else:
+            importlib.import_module(m)
+
+
+def _base_episode(sweep: SweepConfig, base_dir: Path) -> dict:
+    base = sweep.base
+    if base is None:
+        data: dict = {}
+    elif isinstance(base, str):
+        p = Path(base)
+        data = load_yaml(p if p.is_absolute() else base_dir / p)
+    else:
+        data = copy.deepcopy(base)
+    return _merge(data, sweep.episode) if sweep.episode else data
+
+
+def sample_poses(center, half_xy: float, half_theta: float, count: int, seed: int) -> np.ndarray:
+    """(count, 3) hole poses uniform in center ± (half_xy, half_xy, half_theta), rounded to
+    1 µm / 1 µrad so that they print and hash the same everywhere."""
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+    c = np.asarray(center, dtype=np.float64)
+    lo = c - np.array([half_xy, half_xy, half_theta])
+    hi = c + np.array([half_xy, half_xy, half_theta])
+    P = rng.uniform(lo, hi, size=(int(count), 3))
+    P[:, 2] = np.pi - np.mod(np.pi - P[:, 2], 2 * np.pi)
+    return np.round(P, 6)
+
+
+def table_poses(sweep: SweepConfig, base_cfg: EpisodeConfig) -> np.ndarray:
+    pc = sweep.poses
+    if pc.list is not None:
+        return np.asarray(pc.list, dtype=np.float64)
+    b = base_cfg.scenario.bounds
+    half_xy = pc.half_xy if pc.half_xy is not None else 0.8 * b.half_xy
+    return sample_poses(b.center, half_xy, min(pc.half_theta, b.half_theta), pc.count, pc.seed)
+
+
+def tuning_poses(sweep: SweepConfig, base_cfg: EpisodeConfig) -> np.ndarray:
+    t = sweep.protocol.tuning
+    b = base_cfg.scenario.bounds
+    pc = sweep.poses
+    half_xy = pc.half_xy if pc.half_xy is not None else 0.8 * b.half_xy
+    if t.count == 0:
+        return np.zeros((0, 3))
+    return sample_poses(b.center, half_xy, min(pc.half_theta, b.half_theta), t.count, t.pose_seed)
+
+
+def _safe(s: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", s)
+
+
+def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path | None = None) -> list[dict]:
+    """The sweep's jobs: one plain-data dict per episode, with its resolved config and key."""
+    base_dir = Path(base_dir)
+    base = _base_episode(sweep, base_dir)
+    base_cfg = validate(EpisodeConfig, base)
+    poses = table_poses(sweep, base_cfg)
+    geoms = sweep.geometries if sweep.geometries else [base_cfg.scenario.geometry.model_dump()]
+    jobs = []
+    for method, variant in sweep.variants.items():
+        v = copy.deepcopy(variant)
+        vision_only = bool(v.pop("vision_only", False))
+        for g in geoms:
+            gspec = {"kind": g} if isinstance(g, str) else dict(g)
+            for pi, pose in enumerate(poses):
+                for seed in sweep.seeds:
+                    data = _merge(base, v)
+                    data = _merge(data, {"seed": int(seed), "name": method,
+                                         "scenario": {"geometry": gspec, "hole_pose": [float(x) for x in pose]}})
+                    if vision_only:
+                        data = _merge(data, {"budget": {"probes": 0}})
+                    try:
+                        cfg = validate(EpisodeConfig, data)
+                    except ConfigError as e:
+                        raise ConfigError(f"variant {method!r}, geometry {gspec.get('kind')!r}: {e}") from None
+                    resolved = cfg.model_dump(mode="json")
+                    key = config_key(resolved)
+                    gname = cfg.scenario.geometry.kind
+                    ep_dir = None
+                    if out_dir is not None and sweep.keep_episode_dirs:
+                        ep_dir = str(Path(out_dir) / "episodes" /
+                                     f"{_safe(method)}_{_safe(gname)}_p{pi:02d}_s{seed}_{key[:8]}")
+                    jobs.append({
+                        "key": key, "method": method, "geometry": gname, "pose_index": pi,
+                        "seed": int(seed), "vision_only": vision_only, "config": resolved,
+                        "episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
+                        "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
+                        "plugin_base": str(base_dir.resolve()),
+                    })
+    keys = [j["key"] for j in jobs]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        raise ConfigError(f"two jobs resolve to the same episode config ({dup[:3]}...); "
+                          f"give every variant a different estimator/policy/budget")
+    return jobs
+
+
+# ----------------------------------------------------------------------------- worker side
+def _meta(job: dict) -> dict:
+    return {k: job[k] for k in ("key", "method", "geometry", "pose_index", "seed", "vision_only")}
+
+
+def run_job(job: dict) -> dict:
+    """Run one episode job (in a worker); never raises: failures become error records."""
+    t0 = time.perf_counter()
+    rec = _meta(job)
+    rec.update(host=socket.gethostname(), pid=os.getpid(), episode_dir=job.get("episode_dir"))
+    try:
+        import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
+        from bctoolkit.experiments.episode import run_episode
+
+        cfg = validate(EpisodeConfig, job["config"])
+        res = run_episode(cfg, job.get("episode_dir"), record=job.get("record", False),
+                          figures=job.get("figures", False), particles_k=job.get("particles_k", 64))
+        rec.update(status="ok", summary=res.summary,
+                   steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s) for s in res.steps])
+    except BaseException as e:  # noqa: BLE001 - recorded, the sweep goes on
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        rec.update(status="error", error=f"{type(e).__name__}: {e}",
+                   traceback="".join(traceback.format_exception(e))[-8000:])
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["finished_at"] = time.time()
+    return to_jsonable(rec)
+
+
+def _belief_compact(step: dict) -> dict:
+    b = step.get("belief") or {}
+    return {"belief": {k: b[k] for k in ("type", "ess", "position_spread_m", "yaw_spread_rad", "entropy") if k in b}}
+
+
+# ----------------------------------------------------------------------------- driver
+def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".", executor=None,
+              progress: bool = True, on_record=None) -> dict:
+    """Run (or resume) a sweep into ``out_dir``; returns counts. ``on_record(rec)`` is called
+    after each record is durably stored (tests use it to interrupt)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    import_plugin_modules(sweep.plugin_modules, base_dir)
+    jobs = expand(sweep, base_dir, out)
+    (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
+    store = ResultsStore(out)
+    done = store.finished_keys(include_failed=not sweep.retry_failed)
+    todo = [j for j in jobs if j["key"] not in done]
+    n_total, n_skip = len(jobs), len(jobs) - len(todo)
+    ex = executor if executor is not None else build("executor", sweep.executor)
+    counts = {"total": n_total, "skipped": n_skip, "ok": 0, "failed": 0}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_total, initial=n_skip, desc=sweep.name, unit="ep", dynamic_ncols=True,
+                   file=sys.stderr, smoothing=0.1)
+        bar.set_postfix(failed=0, skipped=n_skip)
+    with store:
+        try:
+            for job, res in ex.map_unordered(run_job, todo):
+                if isinstance(res, BaseException):
+                    rec = _meta(job)
+                    rec.update(status="error", error=f"{type(res).__name__}: {res}",
+                               traceback="".join(traceback.format_exception(res))[-8000:],
+                               episode_dir=job.get("episode_dir"), finished_at=time.time())
+                    rec = to_jsonable(rec)
+                else:
+                    rec = res
+                store.append(rec)
+                if rec.get("status") == "ok":
+                    counts["ok"] += 1
+                else:
+                    counts["failed"] += 1
+                    if bar is not None:
+                        bar.write(f"[{job['method']} {job['geometry']} p{job['pose_index']} s{job['seed']}] "
+                                  f"failed: {rec.get('error', '?')[:200]}")
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(failed=counts["failed"], skipped=n_skip)
+                if on_record is not None:
+                    on_record(rec)
+        finally:
+            if bar is not None:
+                bar.close()
+    return counts
+
+
+def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
+    d = sweep.model_dump(mode="json")
+    base_cfg = validate(EpisodeConfig, _base_episode(sweep, Path(base_dir)))
+    d["resolved"] = {
+        "table_poses": table_poses(sweep, base_cfg).tolist(),
+        "tuning_poses": tuning_poses(sweep, base_cfg).tolist(),
+        "methods": list(sweep.variants),
+        "vision_only": [m for m, v in sweep.variants.items() if v.get("vision_only")],
+        "num_jobs": len(jobs),
+    }
+    return to_jsonable(d)
+
+
+def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None = None,
+               address: str | None = None, workers: int | None = None) -> Path:
+    """``bctoolkit ablate CONFIG [--set ...] [--out DIR] [--executor local|ray] [--address A]
+    [--workers N]``: run or resume the sweep, then write the report."""
+    import typer
+
+    sweep, base_dir = load_sweep(config_path, overrides)
+    ex_cfg = sweep.executor.model_dump()
+    if executor is not None and executor != ex_cfg.get("kind"):
+        ex_cfg = {"kind": executor}
+    if address is not None:
+        if ex_cfg.get("kind") != "ray":
+            ex_cfg = {"kind": "ray"}
+        ex_cfg["address"] = address
+    if workers is not None:
+        ex_cfg["workers" if ex_cfg.get("kind") == "local" else "num_cpus"] = int(workers)
+    sweep.executor = ex_cfg
+    out = Path(out_dir) if out_dir is not None else Path("runs") / sweep.name
+    counts = run_sweep(sweep, out, base_dir)
+    typer.echo(f"{sweep.name}: {counts['ok']} episodes run, {counts['skipped']} already done, "
+               f"{counts['failed']} failed, {counts['total']} in the sweep; results in {out / 'results.jsonl'}")
+    from bctoolkit.experiments import report
+
+    path = report.write_report(out)
+    typer.echo(f"report: {path}")
+    return path

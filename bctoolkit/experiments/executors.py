@@ -1,0 +1,195 @@
+"""Executor plugins: run independent jobs (episodes) and yield results as they finish.
+
+- ``local``: a process pool over the cores (``spawn`` start method by default, so workers
+  never inherit a parent's GL/Drake state). A worker that dies (segfault, OOM kill) breaks the
+  pool: the jobs in flight are resubmitted to a fresh pool, and a job involved in
+  ``max_crashes`` pool deaths is reported as failed. Workers exit when their parent dies, so
+  a killed sweep leaves no orphans burning the cores.
+- ``ray``: Ray tasks, on an existing cluster (``address``) or a local instance started with
+  ``num_cpus`` workers.
+
+``map_unordered(fn, jobs)`` yields ``(job, result_or_exception)`` in completion order; ``fn``
+must be a picklable module-level function and jobs plain data.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from typing import Literal
+
+from pydantic import Field
+
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.errors import NotAvailableError
+from bctoolkit.core.interfaces import Executor
+from bctoolkit.core.registry import register
+
+__all__ = ["LocalExecutor", "RayExecutor", "WorkerDied", "default_workers"]
+
+
+class WorkerDied(RuntimeError):
+    """The worker process running a job died (signal, segfault, out of memory)."""
+
+
+def default_workers() -> int:
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, n)
+
+
+def _watch_parent(ppid: int, period_s: float = 1.0) -> None:
+    def loop():
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != ppid:
+                os._exit(3)
+
+    threading.Thread(target=loop, name="bctoolkit-parent-watch", daemon=True).start()
+
+
+def _worker_init(ppid: int, env: dict[str, str]) -> None:
+    os.environ.update(env)
+    _watch_parent(ppid)
+
+
+@register("executor", "local")
+class LocalExecutor(Executor):
+    """Process pool over the local cores (default executor)."""
+
+    class Config(PluginConfig):
+        kind: Literal["local"] = "local"
+        workers: int = Field(0, ge=0, description="parallel processes; 0 = all cores")
+        start_method: Literal["spawn", "forkserver", "fork", "inline"] = Field(
+            "spawn", description="'inline' runs jobs one by one in this process (debugging)")
+        threads_per_worker: int = Field(1, ge=1, description="OMP/BLAS threads in each worker")
+        max_crashes: int = Field(2, ge=1, description="pool deaths a job may be involved in before it is failed")
+
+    def __init__(self, cfg: Config | None = None):
+        self.cfg = cfg if cfg is not None else self.Config()
+
+    @property
+    def workers(self) -> int:
+        return self.cfg.workers or default_workers()
+
+    def map_unordered(self, fn, jobs):
+        jobs = list(jobs)
+        if not jobs:
+            return
+        if self.cfg.start_method == "inline":
+            for job in jobs:
+                try:
+                    yield job, fn(job)
+                except Exception as e:  # noqa: BLE001 - reported to the caller
+                    yield job, e
+            return
+        yield from self._pool_map(fn, jobs)
+
+    def _pool_map(self, fn, jobs):
+        import multiprocessing as mp
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        t = str(self.cfg.threads_per_worker)
+        env = {k: t for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+        env["MPLBACKEND"] = "Agg"
+        ctx = mp.get_context(self.cfg.start_method)
+        pending = list(range(len(jobs)))  # indices not yet finished, in submission order
+        crashes = [0] * len(jobs)
+        while pending:
+            n = min(self.workers, len(pending))
+            pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
+                                       initargs=(os.getpid(), env))
+            futs = {}
+            queue = list(pending)
+            broken = False
+            try:
+                # keep at most 2 jobs per worker queued: a pool death then touches few jobs
+                def top_up():
+                    while queue and len(futs) < 2 * n:
+                        i = queue.pop(0)
+                        futs[pool.submit(fn, jobs[i])] = i
+
+                top_up()
+                while futs:
+                    done, _ = wait(list(futs), return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        i = futs.pop(fut)
+                        try:
+                            res = fut.result()
+                        except BrokenProcessPool:
+                            broken = True
+                            crashes[i] += 1
+                            if crashes[i] >= self.cfg.max_crashes:
+                                pending.remove(i)
+                                yield jobs[i], WorkerDied(
+                                    f"the worker process died while running this job "
+                                    f"({crashes[i]} pool deaths)")
+                            continue
+                        except Exception as e:  # noqa: BLE001
+                            res = e
+                        pending.remove(i)
+                        yield jobs[i], res
+                    if broken:
+                        break
+                    top_up()
+            finally:
+                pool.shutdown(wait=not broken, cancel_futures=True)
+
+
+@register("executor", "ray")
+class RayExecutor(Executor):
+    """Ray tasks on a cluster (``address``) or a local Ray instance."""
+
+    class Config(PluginConfig):
+        kind: Literal["ray"] = "ray"
+        address: str | None = Field(None, description="cluster to join (ray://host:10001 or 'auto'); None = start a local instance")
+        num_cpus: int = Field(0, ge=0, description="CPUs of a local instance; 0 = all cores")
+        cpus_per_job: float = Field(1.0, gt=0)
+        max_in_flight: int = Field(0, ge=0, description="tasks submitted at once; 0 = 2 x cluster CPUs")
+        shutdown: bool = Field(True, description="shut a local instance down when the sweep ends")
+
+    def __init__(self, cfg: Config | None = None):
+        self.cfg = cfg if cfg is not None else self.Config()
+
+    def map_unordered(self, fn, jobs):
+        try:
+            import ray
+        except ImportError as e:  # pragma: no cover - ray is in the 'dist' extra
+            raise NotAvailableError("the ray executor needs Ray: pip install 'bctoolkit[dist]'") from e
+        jobs = list(jobs)
+        if not jobs:
+            return
+        started = False
+        if not ray.is_initialized():
+            env = {"env_vars": {"OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}}
+            if self.cfg.address:
+                ray.init(address=self.cfg.address, runtime_env=env, log_to_driver=False)
+            else:
+                ray.init(num_cpus=self.cfg.num_cpus or default_workers(), include_dashboard=False,
+                         runtime_env=env, log_to_driver=False)
+                started = True
+        try:
+            remote = ray.remote(num_cpus=self.cfg.cpus_per_job, max_retries=1)(fn)
+            limit = self.cfg.max_in_flight or max(2, int(2 * ray.cluster_resources().get("CPU", 1)))
+            queue = list(range(len(jobs)))
+            refs: dict = {}
+            while queue or refs:
+                while queue and len(refs) < limit:
+                    i = queue.pop(0)
+                    refs[remote.remote(jobs[i])] = i
+                done, _ = ray.wait(list(refs), num_returns=1)
+                for ref in done:
+                    i = refs.pop(ref)
+                    try:
+                        res = ray.get(ref)
+                    except Exception as e:  # noqa: BLE001 - RayTaskError, WorkerCrashedError
+                        cause = getattr(e, "cause", None)
+                        res = cause if isinstance(cause, Exception) else e
+                    yield jobs[i], res
+        finally:
+            if started and self.cfg.shutdown:
+                ray.shutdown()
