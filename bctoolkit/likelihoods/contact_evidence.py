@@ -1,0 +1,239 @@
+"""F/T contact localisation: the observed contact evidence o^f of a guarded probe (Eq. 6-7).
+
+Pipeline of :func:`extract_evidence` (frames: S sensor, T tool = peg, W world):
+
+1. **Contact sample rule.** The F/T bias (sensor offset + the peg's weight) is the mean of the
+   first ``n_bias`` samples, taken in free space at the start of the dip. The bias-corrected
+   wrench on the tool is w(t) = w_S(t) - w_bias. The contact samples are those with
+   ||f(t)|| >= ``contact_fraction`` · max_t ||f(t)||; their wrenches are averaged (less noise)
+   and the tool pose at the peak-force sample is the contact-time pose X_WT*.
+2. **Contact wrench in T.** The force of the block *on the peg* balances the sensor's force on
+   the tool (quasi-static): f_c = -f, τ_c = -τ. In T, with the known sensor pose X_TS,
+   f_T = R_TS f_c and τ_T = R_TS τ_c + p_TS × f_T (moment about the peg tip centre).
+3. **Candidates** p_j, n_j (outward normals) from ``geometry.sample_peg_surface`` with a fixed
+   seed (cached per geometry), plus (``refine``) the exact intersections of the wrench's line
+   of action with the extruded peg (bottom face, top face, side walls).
+4. **Residual (Eq. 6)** ρ_j = ||τ_T - p_j × f_T|| (moment arm r_j = p_j - p_origin with
+   p_origin = T's origin). Note ρ_j = ||f|| · dist(p_j, line of action).
+5. **Physics checks.** A contact force on the peg must push into its surface (f·n_j <= 0,
+   else "tensile") and lie in the friction cone ||f_t|| <= μ |f·n_j|. Violating candidates get
+   their score multiplied by ``violation_factor`` (down-weighted, not removed).
+6. **Score (Eq. 7)** s_j = exp(-ρ_j / σ_ρ) with σ_ρ = ``sigma_rho_length`` · ||f|| [N·m]
+   (so the score is exp(-distance to the line of action / ℓ_ρ), independent of the force
+   magnitude), or the absolute ``sigma_rho`` [N·m] if given.
+7. **Evidence.** The ``top_k`` best candidates with s_j >= ``score_ratio`` · max s, mapped to W
+   with X_WT*.
+
+A probe that stopped at the max displacement (or whose bias-corrected force never reached
+``min_force``) yields ``in_contact=False`` evidence with no points: the trajectory term scores it.
+
+The observed trajectories are resampled on a *descent grid*: K poses at descents
+d_i = i · max_displacement / (K - 1) below the first sample, each the first pose that reached
+d_i, or the final (stop) pose if the probe stopped earlier (:func:`resample_descent`). The
+contact models produce their simulated trajectories on the same grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.config import StrictModel
+from bctoolkit.core.errors import ConfigError, ObservationError
+from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
+
+__all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "score_candidates",
+           "peg_candidates", "line_of_action_candidates", "resample_descent",
+           "evidence_from_prediction"]
+
+
+class EvidenceConfig(StrictModel):
+    """Parameters of the F/T contact localisation (Eq. 6-7)."""
+
+    n_candidates: int = Field(4096, ge=16, description="candidate points sampled on the peg surface")
+    seed: int = Field(0, description="seed of the candidate sampling (fixed, cached)")
+    refine: bool = Field(True, description="add exact line-of-action / peg-surface intersections")
+    sigma_rho_length: float = Field(1e-3, gt=0, description="ℓ_ρ [m]: σ_ρ = ℓ_ρ·||f||")
+    sigma_rho: float | None = Field(None, gt=0, description="absolute σ_ρ [N·m]; overrides ℓ_ρ")
+    mu: float = Field(0.6, ge=0, description="friction coefficient of the cone check")
+    violation_factor: float = Field(1e-3, ge=0, le=1, description="score factor for tensile / outside-cone candidates")
+    top_k: int = Field(5, ge=1, description="at most this many evidence points")
+    score_ratio: float = Field(0.5, gt=0, le=1, description="keep candidates with s >= ratio · max s")
+    n_bias: int = Field(5, ge=1, description="leading free-space samples that estimate the F/T bias")
+    contact_fraction: float = Field(0.5, gt=0, le=1, description="contact samples: ||f|| >= fraction · peak")
+    min_force: float = Field(0.5, ge=0, description="N; below this bias-corrected peak the probe counts as no contact")
+    traj_samples: int = Field(16, ge=2, description="K: poses on the descent grid")
+
+
+_CANDIDATES: dict = {}
+
+
+def _config(cfg) -> EvidenceConfig:
+    if cfg is None:
+        return EvidenceConfig()
+    if isinstance(cfg, EvidenceConfig):
+        return cfg
+    if isinstance(cfg, dict):
+        return EvidenceConfig(**cfg)
+    raise ConfigError(f"extract_evidence cfg: expected an EvidenceConfig, a dict or None, got {type(cfg).__name__}")
+
+
+def peg_candidates(geometry, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate points p_j and unit outward normals n_j (n, 3) in T, cached per geometry."""
+    key = (id(geometry), int(n), int(seed))
+    hit = _CANDIDATES.get(key)
+    if hit is not None and hit[0] is geometry:
+        return hit[1], hit[2]
+    p, nrm = geometry.sample_peg_surface(int(n), np.random.default_rng(seed))
+    p = np.asarray(p, dtype=np.float64).reshape(-1, 3)
+    nrm = np.asarray(nrm, dtype=np.float64).reshape(-1, 3)
+    nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    p.setflags(write=False)
+    nrm.setflags(write=False)
+    if len(_CANDIDATES) > 32:
+        _CANDIDATES.clear()
+    _CANDIDATES[key] = (geometry, p, nrm)
+    return p, nrm
+
+
+def _peg_rings(geometry):
+    """Counter-clockwise exterior vertices (V, 2) of the peg profile and its outward edge normals."""
+    key = ("rings", id(geometry))
+    hit = _CANDIDATES.get(key)
+    if hit is not None and hit[0] is geometry:
+        return hit[1], hit[2]
+    import shapely
+
+    poly = shapely.geometry.polygon.orient(geometry.peg_profile, sign=1.0)
+    V = np.asarray(poly.exterior.coords, dtype=np.float64)[:-1, :2]
+    E = np.roll(V, -1, axis=0) - V
+    N = np.stack([E[:, 1], -E[:, 0]], axis=1)
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-15)
+    _CANDIDATES[key] = (geometry, V, N)
+    return V, N
+
+
+def line_of_action_candidates(geometry, f_T, tau_T) -> tuple[np.ndarray, np.ndarray]:
+    """Exact intersections (m, 3) of the wrench's line of action {r : r × f = τ} with the
+    extruded peg (profile × [0, peg_length] in T), with the outward normals there."""
+    import shapely
+
+    f = np.asarray(f_T, float)
+    fn = np.linalg.norm(f)
+    if fn < 1e-12:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    u = f / fn
+    r0 = np.cross(f, tau_T) / fn**2  # point of the line closest to the origin
+    L = float(geometry.peg_length)
+    pts, nrm = [], []
+    if abs(u[2]) > 1e-9:  # bottom (z = 0, normal -z) and top (z = L, normal +z) faces
+        for z, nz in ((0.0, -1.0), (L, 1.0)):
+            p = r0 + (z - r0[2]) / u[2] * u
+            if shapely.contains_xy(geometry.peg_profile, p[0], p[1]):
+                pts.append(p)
+                nrm.append([0.0, 0.0, nz])
+    uxy = u[:2]
+    if np.linalg.norm(uxy) > 1e-9:  # side walls: solve r0 + t u = a + s e in xy
+        V, N = _peg_rings(geometry)
+        E = np.roll(V, -1, axis=0) - V
+        det = uxy[0] * (-E[:, 1]) - uxy[1] * (-E[:, 0])
+        ok = np.abs(det) > 1e-15
+        d = V - r0[:2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (d[:, 0] * (-E[:, 1]) - d[:, 1] * (-E[:, 0])) / det
+            s = (uxy[0] * d[:, 1] - uxy[1] * d[:, 0]) / det
+        z = r0[2] + t * u[2]
+        hit = ok & (s >= 0) & (s <= 1) & (z >= 0) & (z <= L)
+        for k in np.flatnonzero(hit):
+            pts.append(r0 + t[k] * u)
+            nrm.append([N[k, 0], N[k, 1], 0.0])
+    if not pts:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    return np.asarray(pts), np.asarray(nrm)
+
+
+def contact_wrench_T(obs: ContactObservation, cfg: EvidenceConfig):
+    """Bias-corrected contact wrench on the peg in T (f_T, τ_T), the peak index and ||f||."""
+    w = obs.wrench_S
+    nb = min(cfg.n_bias, max(1, w.shape[0] - 1))
+    bias = w[:nb].mean(axis=0)
+    dw = w - bias
+    fmag = np.linalg.norm(dw[:, :3], axis=1)
+    k_peak = int(np.argmax(fmag))
+    peak = float(fmag[k_peak])
+    sel = fmag >= cfg.contact_fraction * peak
+    if not np.any(sel):
+        sel[k_peak] = True
+    wc = -dw[sel].mean(axis=0)  # wrench of the block on the peg, in S about S's origin
+    R_TS, p_TS = obs.X_TS[:3, :3], obs.X_TS[:3, 3]
+    f_T = R_TS @ wc[:3]
+    tau_T = R_TS @ wc[3:] + np.cross(p_TS, f_T)
+    return f_T, tau_T, k_peak, peak
+
+
+def score_candidates(p, n, f_T, tau_T, cfg: EvidenceConfig) -> np.ndarray:
+    """Scores s_j (Eq. 7) of candidates p, n (m, 3) in T for the contact wrench (f_T, τ_T)."""
+    rho = np.linalg.norm(tau_T[None, :] - np.cross(p, f_T[None, :]), axis=1)  # Eq. 6
+    fn = float(np.linalg.norm(f_T))
+    sigma = cfg.sigma_rho if cfg.sigma_rho is not None else cfg.sigma_rho_length * max(fn, 1e-9)
+    s = np.exp(-rho / sigma)
+    fdn = n @ f_T
+    f_tan = np.linalg.norm(f_T[None, :] - fdn[:, None] * n, axis=1)
+    tensile = fdn > 0.0
+    outside_cone = f_tan > cfg.mu * np.abs(fdn) + 1e-12
+    return np.where(tensile | outside_cone, cfg.violation_factor * s, s)
+
+
+def resample_descent(X_WT: np.ndarray, max_displacement: float, K: int) -> np.ndarray:
+    """Poses (K, 4, 4) on the descent grid d_i = i·max_displacement/(K-1) below X_WT[0]:
+    the first pose that reached d_i, else the last pose."""
+    X = np.asarray(X_WT, float)
+    d = np.maximum.accumulate(X[0, 2, 3] - X[:, 2, 3])
+    grid = np.linspace(0.0, max_displacement, K)
+    idx = np.searchsorted(d, grid - 1e-9, side="left")
+    idx = np.minimum(idx, X.shape[0] - 1)
+    out = X[idx].copy()
+    # the grid heights themselves where they were reached (exact), else the stop height
+    reached = grid <= d[-1] + 1e-12
+    out[reached, 2, 3] = X[0, 2, 3] - grid[reached]
+    return out
+
+
+def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence:
+    """F/T-localised contact evidence o^f of one probe (Eq. 6-7); see the module docstring."""
+    if not isinstance(obs, ContactObservation):
+        raise ObservationError(f"extract_evidence obs: expected a ContactObservation, got {type(obs).__name__}")
+    cfg = _config(cfg)
+    K = cfg.traj_samples
+    X_WT_traj = resample_descent(obs.X_WT, task.max_displacement, K)
+    X_WC_traj = None if obs.X_WC is None else resample_descent(obs.X_WC, task.max_displacement, K)
+    stop_z = float(obs.X_WT[-1, 2, 3])
+    f_T, tau_T, k_peak, peak = contact_wrench_T(obs, cfg)
+    if not obs.in_contact or peak < cfg.min_force:
+        return ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, stop_z, X_WT_traj, X_WC_traj,
+                               np.zeros((0, 3)))
+    p, n = peg_candidates(task.geometry, cfg.n_candidates, cfg.seed)
+    if cfg.refine:
+        pr, nr = line_of_action_candidates(task.geometry, f_T, tau_T)
+        if len(pr):
+            p, n = np.concatenate([p, pr]), np.concatenate([n, nr])
+    s = score_candidates(p, n, f_T, tau_T, cfg)
+    order = np.argsort(-s, kind="stable")[: cfg.top_k]
+    order = order[s[order] >= cfg.score_ratio * s[order[0]]]
+    X_WTc = obs.X_WT[k_peak]
+    pts_W = p[order] @ X_WTc[:3, :3].T + X_WTc[:3, 3]
+    nrm_W = n[order] @ X_WTc[:3, :3].T
+    return ContactEvidence(pts_W, s[order], True, stop_z, X_WT_traj, X_WC_traj, nrm_W)
+
+
+def evidence_from_prediction(pred: ContactPrediction, i: int, X_TC: np.ndarray | None = None) -> ContactEvidence:
+    """The noise-free evidence hypothesis i of a prediction would produce (its own predicted
+    contact points, stop height and trajectory): the synthetic observation of Alg. 1."""
+    if pred.X_WT_traj is None:
+        raise ObservationError("evidence_from_prediction: the prediction has no X_WT_traj")
+    m = pred.mask[i]
+    in_c = bool(pred.in_contact[i] and m.any())
+    pts = pred.points_W[i][m] if in_c else np.zeros((0, 3))
+    X = pred.X_WT_traj[i]
+    X_WC = None if X_TC is None else X @ X_TC
+    return ContactEvidence(pts, np.ones(len(pts)), in_c, float(pred.stop_z[i]), X, X_WC)

@@ -1,0 +1,121 @@
+"""Joint contact-phase likelihood (Eq. 9):
+
+    L_joint = w_c · L_contact(o^f | x, a) + w_d · L_depth(o^d | x) + w_t · L_traj(τ^cam | x, a)
+
+Each term can be switched off (``use_*``) or reweighted (``w_*``) for ablations. The contact
+model is simulated **once** per (hypotheses, action) and feeds both the contact and the
+trajectory term. The depth term is the ``depth`` likelihood plugin (built lazily from
+``depth``), used when the contact observation carries a depth image (``obs.depth``).
+
+:meth:`JointLikelihood.pairwise_log_likelihood` gives the (K, K) matrix of Alg. 1: entry
+[i, j] is the log-likelihood of hypothesis j for the noise-free observation simulated from
+hypothesis i (its predicted contact points, stop height and trajectory; see
+:func:`~bctoolkit.likelihoods.contact_evidence.evidence_from_prediction`). It uses the contact
+and trajectory terms only: a synthetic depth image per hypothesis would cost K renders and K²
+image comparisons per candidate action, and the depth of an end-of-probe image mostly repeats
+the vision phase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import Plugin, PluginConfig, build
+from bctoolkit.core.interfaces import Likelihood
+from bctoolkit.core.observations import ContactEvidence, ContactPrediction
+from bctoolkit.core.pose import as_poses
+from bctoolkit.core.registry import register
+from bctoolkit.likelihoods.contact import ContactLikelihood, EvidenceCache, _action
+from bctoolkit.likelihoods.contact_evidence import EvidenceConfig
+from bctoolkit.likelihoods.trajectory import TrajectoryLikelihood
+
+__all__ = ["JointLikelihood"]
+
+
+@register("likelihood", "joint")
+class JointLikelihood(Likelihood):
+    """Eq. 9: weighted contact + depth + trajectory log-likelihood of a probe."""
+
+    class Config(PluginConfig):
+        kind: str = "joint"
+        contact_model: Plugin("contact_model") = Field(default_factory=lambda: {"kind": "quasistatic"})
+        evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
+        use_contact: bool = True
+        use_depth: bool = True
+        use_trajectory: bool = True
+        w_contact: float = Field(1.0, ge=0)
+        w_depth: float = Field(1.0, ge=0)
+        w_trajectory: float = Field(1.0, ge=0)
+        sigma_c: float = Field(2e-3, gt=0, description="σ_c [m] of Eq. 5")
+        d_max: float = Field(0.01, gt=0, description="m, truncation / empty-set cost of Eq. 5")
+        sigma_t: float = Field(1e-3, gt=0, description="σ_t [m] of Eq. 10")
+        sigma_R: float = Field(0.02, gt=0, description="σ_R [rad] of Eq. 10")
+        use_camera: bool = Field(True, description="trajectory on camera poses when observed")
+        depth: dict = Field(default_factory=lambda: {"kind": "depth"},
+                            description="config of the depth likelihood plugin (Eq. 3-4)")
+
+    def __init__(self, cfg: Config, task):
+        self.cfg = cfg
+        self.task = task
+        self.model = build("contact_model", cfg.contact_model, task)
+        self.contact = ContactLikelihood(
+            ContactLikelihood.Config(contact_model=cfg.contact_model, evidence=cfg.evidence,
+                                     sigma_c=cfg.sigma_c, d_max=cfg.d_max), task, model=self.model)
+        self.trajectory = TrajectoryLikelihood(
+            TrajectoryLikelihood.Config(contact_model=cfg.contact_model, evidence=cfg.evidence,
+                                        sigma_t=cfg.sigma_t, sigma_R=cfg.sigma_R,
+                                        use_camera=cfg.use_camera), task, model=self.model)
+        self.evidence = EvidenceCache(task, cfg.evidence)
+        self._depth = None
+        self.last_terms: dict[str, np.ndarray] = {}
+
+    @property
+    def depth(self):
+        """The depth likelihood plugin, built on first use."""
+        if self._depth is None:
+            self._depth = build("likelihood", self.cfg.depth, self.task)
+        return self._depth
+
+    def score(self, pred: ContactPrediction, ev: ContactEvidence) -> np.ndarray:
+        """Contact + trajectory terms of a prediction against one evidence (N,)."""
+        cfg = self.cfg
+        ll = np.where(pred.valid, 0.0, -np.inf)
+        terms = {}
+        if cfg.use_contact and cfg.w_contact > 0:
+            terms["contact"] = self.contact.score(pred, ev)
+            ll = ll + cfg.w_contact * terms["contact"]
+        if cfg.use_trajectory and cfg.w_trajectory > 0:
+            terms["trajectory"] = self.trajectory.score(pred, ev)
+            ll = ll + cfg.w_trajectory * terms["trajectory"]
+        self.last_terms = terms
+        return ll
+
+    def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
+        poses = as_poses(poses)
+        action = _action(obs, action)
+        ev = self.evidence.get(obs)
+        ll = self.score(self.model.simulate(poses, action), ev)
+        depth_obs = getattr(obs, "depth", None)
+        if self.cfg.use_depth and self.cfg.w_depth > 0 and depth_obs is not None:
+            ld = np.asarray(self.depth.log_likelihood(poses, depth_obs), dtype=np.float64)
+            self.last_terms["depth"] = ld
+            ll = ll + self.cfg.w_depth * ld
+        return np.where(np.isnan(ll), -np.inf, ll)
+
+    def pairwise_log_likelihood(self, poses, action: ProbeAction) -> np.ndarray:
+        """(K, K): [i, j] = joint log-likelihood (contact + trajectory terms, with their weights)
+        of hypothesis j given the observation simulated from hypothesis i; each hypothesis is
+        simulated once. Rows of hypotheses whose simulation failed are -inf."""
+        poses = as_poses(poses)
+        pred = self.model.simulate(poses, action)
+        cfg = self.cfg
+        K = len(pred)
+        ll = np.where(pred.valid[None, :], 0.0, -np.inf) * np.ones((K, 1))
+        if cfg.use_contact and cfg.w_contact > 0:
+            ll = ll + cfg.w_contact * self.contact.pairwise(pred)
+        if cfg.use_trajectory and cfg.w_trajectory > 0:
+            ll = ll + cfg.w_trajectory * self.trajectory.pairwise(pred)
+        ll[~pred.valid, :] = -np.inf
+        return ll

@@ -1,0 +1,168 @@
+"""Quasi-static geometric guarded dip S(x, a), batched over hole-pose hypotheses.
+
+The peg is the extrusion of ``geometry.peg_profile`` P (T's xy) along T's z, and descends
+vertically with a fixed yaw, so its first contact is with the *height field* of the block seen
+from above (frame O of the hypothesis):
+
+- 0 on the top face  B = footprint \\ pocket_top (pocket_top = pocket grown by the rim chamfer c),
+- c-chamfer band     pocket_top \\ pocket: height dist(p, pocket) - c (45° chamfer faces),
+- -pocket_depth      on the pocket floor (the whole peg inside the pocket),
+- -block_height      on the table (the peg misses the block).
+
+The tip stops at the highest level under the peg's footprint P_O (P in O under the relative
+tool pose X_OT = X_WO⁻¹ X_WT), or at the max displacement if that is lower. This is exact for a
+vertical dip of a rigid prism (side walls only meet rims laterally, which a vertical dip never
+does). Per hypothesis it is one polygon intersection P_O ∩ B (vectorised with shapely 2 over
+all hypotheses).
+
+Predicted contact evidence: a rigid flat-on-flat contact has an indeterminate pressure; the
+model predicts the **centre of pressure under uniform pressure**, the centroid of the contact
+patch P_O ∩ B (the rim strip when the peg straddles the pocket edge, the whole footprint on the
+floor or table), which is what F/T localisation (Eq. 6-7) recovers from a resultant wrench. On
+a chamfer the contact is the footprint vertex highest on the chamfer. ``patch_points`` adds the
+patch's vertices (masked, padded) for a fuller Chamfer set.
+
+Forward-model parameters (``penetration``, tolerances) are this model's own; probe settings
+(approach height, max displacement) are the task's nominal ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.interfaces import ContactModel
+from bctoolkit.core.observations import ContactPrediction
+from bctoolkit.core.pose import as_poses, relative, rotz
+from bctoolkit.core.registry import register
+
+__all__ = ["QuasiStaticContactModel", "descent_trajectory"]
+
+
+def descent_trajectory(p_WT: np.ndarray, z0: float, stop_z: np.ndarray, max_displacement: float,
+                       K: int) -> np.ndarray:
+    """Simulated tool poses (N, K, 4, 4) on the descent grid of
+    :func:`bctoolkit.likelihoods.contact_evidence.resample_descent`: planar tool pose p_WT (3,),
+    tip heights max(z0 - d_i, stop_z)."""
+    stop_z = np.asarray(stop_z, float).reshape(-1)
+    N = stop_z.shape[0]
+    grid = np.linspace(0.0, max_displacement, K)
+    z = np.maximum(z0 - grid[None, :], stop_z[:, None])
+    X = np.zeros((N, K, 4, 4))
+    X[:, :, :3, :3] = rotz(p_WT[2])
+    X[:, :, 0, 3] = p_WT[0]
+    X[:, :, 1, 3] = p_WT[1]
+    X[:, :, 2, 3] = z
+    X[:, :, 3, 3] = 1.0
+    return X
+
+
+@register("contact_model", "quasistatic")
+class QuasiStaticContactModel(ContactModel):
+    """Geometric guarded dip: vertical descent of the extruded peg onto the block's height field."""
+
+    class Config(PluginConfig):
+        kind: str = "quasistatic"
+        penetration: float = Field(0.0, ge=0, description="m the stop is below first contact (model compliance)")
+        area_tol: float = Field(1e-8, gt=0, description="m²; smaller overlaps do not count as contact")
+        patch_points: bool = Field(False, description="also return the contact patch's vertices")
+        max_patch_points: int = Field(32, ge=1, description="padding size M-1 for patch vertices")
+        traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
+
+    def __init__(self, cfg: Config, task):
+        import shapely
+
+        self.cfg = cfg
+        self.task = task
+        g = task.geometry
+        self._peg = shapely.geometry.polygon.orient(g.peg_profile, sign=1.0)
+        self._V = np.asarray(self._peg.exterior.coords, dtype=np.float64)  # closed ring (V+1, 2)
+        self._peg_area = float(self._peg.area)
+        self._peg_centroid = np.asarray(self._peg.centroid.coords[0])
+        c = float(getattr(g, "chamfer", 0.0) or 0.0)
+        self._c = c
+        self._pocket = g.pocket_profile
+        top = g.pocket_profile.buffer(c, join_style="mitre") if c > 0 else g.pocket_profile
+        self._B = g.block_footprint.difference(top)  # top face at z = 0 (O)
+        self._band = top.difference(g.pocket_profile) if c > 0 else None
+        self._F = g.block_footprint
+        for geom in (self._B, self._pocket, self._F) + ((self._band,) if c > 0 else ()):
+            shapely.prepare(geom)
+
+    # ------------------------------------------------------------------ geometry
+    def footprints_O(self, poses: np.ndarray, action: ProbeAction) -> np.ndarray:
+        """Peg footprint vertex rings (N, V+1, 2) in each hypothesis' O frame."""
+        p_WT = self.task.probe_tool_pose(action)
+        X_OT = relative(poses, p_WT[None, :])  # (N, 3)
+        c, s = np.cos(X_OT[:, 2]), np.sin(X_OT[:, 2])
+        V = self._V
+        x = c[:, None] * V[None, :, 0] - s[:, None] * V[None, :, 1] + X_OT[:, 0:1]
+        y = s[:, None] * V[None, :, 0] + c[:, None] * V[None, :, 1] + X_OT[:, 1:2]
+        return np.stack([x, y], axis=-1)
+
+    def simulate(self, poses, action: ProbeAction) -> ContactPrediction:
+        import shapely
+
+        poses = as_poses(poses)
+        N = poses.shape[0]
+        task, cfg = self.task, self.cfg
+        g = task.geometry
+        hole_z = task.hole_z
+        z0 = hole_z + task.approach_height
+        z_low = z0 - task.max_displacement
+        rings = self.footprints_O(poses, action)
+        pegs = shapely.polygons(rings)
+        inter = shapely.intersection(pegs, self._B)
+        a_top = shapely.area(inter)
+        on_top = a_top > cfg.area_tol
+
+        h = np.full(N, -float(g.block_height))  # table
+        cop_O = shapely.get_coordinates(shapely.centroid(pegs)).reshape(N, 2)  # floor / table patch
+        rest = ~on_top
+        if np.any(rest):
+            a_pocket = shapely.area(shapely.intersection(pegs[rest], self._pocket))
+            in_pocket = a_pocket >= self._peg_area - cfg.area_tol
+            idx = np.flatnonzero(rest)
+            h[idx[in_pocket]] = -float(g.pocket_depth)
+            if self._band is not None:  # chamfer band: highest footprint vertex on the chamfer
+                cand = idx[~in_pocket]
+                if len(cand):
+                    band = shapely.intersection(pegs[cand], self._band)
+                    hit = shapely.area(band) > cfg.area_tol
+                    for k in np.flatnonzero(hit):  # few hypotheses lie exactly on the chamfer
+                        xy = shapely.get_coordinates(band[k])
+                        d = shapely.distance(shapely.points(xy), self._pocket)
+                        j = int(np.argmax(d))
+                        h[cand[k]] = min(0.0, float(d[j]) - self._c)
+                        cop_O[cand[k]] = xy[j]
+        if np.any(on_top):
+            cop_O[on_top] = shapely.get_coordinates(shapely.centroid(inter[on_top])).reshape(-1, 2)
+            h[on_top] = 0.0
+
+        z_contact = hole_z + h
+        in_contact = z_contact >= z_low
+        stop_z = np.where(in_contact, z_contact - cfg.penetration, z_low)
+        stop_z = np.maximum(stop_z, z_low)
+
+        M = 1 + (cfg.max_patch_points if cfg.patch_points else 0)
+        pts_O = np.zeros((N, M, 3))
+        mask = np.zeros((N, M), dtype=bool)
+        pts_O[:, 0, :2] = cop_O
+        pts_O[:, 0, 2] = h
+        mask[:, 0] = in_contact
+        if cfg.patch_points and np.any(on_top & in_contact):
+            for i in np.flatnonzero(on_top & in_contact):
+                xy = shapely.get_coordinates(inter[i])[: cfg.max_patch_points]
+                pts_O[i, 1:1 + len(xy), :2] = xy
+                mask[i, 1:1 + len(xy)] = True
+        # O -> W
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        pts_W = np.empty_like(pts_O)
+        pts_W[..., 0] = c[:, None] * pts_O[..., 0] - s[:, None] * pts_O[..., 1] + poses[:, 0:1]
+        pts_W[..., 1] = s[:, None] * pts_O[..., 0] + c[:, None] * pts_O[..., 1] + poses[:, 1:2]
+        pts_W[..., 2] = pts_O[..., 2] + hole_z
+        X_traj = descent_trajectory(task.probe_tool_pose(action), z0, stop_z, task.max_displacement,
+                                    cfg.traj_samples)
+        return ContactPrediction(in_contact, stop_z, pts_W, mask, np.ones(N, bool), X_traj)
