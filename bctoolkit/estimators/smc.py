@@ -1,0 +1,358 @@
+"""BayesContact SMC (``smc``, the paper's BC / BCv-SMC) and its particle-filter variant
+(``pf``, BCv-PF: the same without MH moves).
+
+One update k, for a depth image (vision phase, k ≤ γ) or a probe (contact phase, k > γ):
+
+1. Propose N particles from the explore–exploit mixture π_k (Eq. 12,
+   :mod:`bctoolkit.estimators.proposal`): α U(X) + (1-α) Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j));
+   for b_0 the uniform U (α = 1).
+2. Weight (Eq. 13 / 16): log w = L(o_k | x, a_k) + log p_{k-1}(x) - log π_k(x). The step's
+   prior p_{k-1} is p_0 for the first update and afterwards the kernel-smoothed previous belief
+   b̂_{k-1}(x) = Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j)) restricted to the support X (the paper writes
+   log p_0, which is the first step's prior; with b̂_{k-1} the recursion is Eq. 2 and α = 0
+   makes the correction vanish). ``weight_correction = False`` is the paper's uncorrected
+   variant: log w = L (still 0 outside the support).
+3. Resample (``systematic`` by default) every step or when ESS/N < ``ess_threshold``.
+4. Vision phase: random-walk MH rejuvenation (Eq. 14-15), ``mh_sweeps`` sweeps with Gaussian
+   steps ``mh_step``, targeting the step's posterior L + log p_{k-1} (``mh_target =
+   "posterior"``) or Eq. 15 literally, L + log p_0 (``"likelihood"``). MH never changes the
+   weights. Contact phase: no MH by default (``mh_sweeps_contact``).
+
+Degenerate weights (every log w is -inf or NaN) never crash: the update re-explores from π
+with α = 1 (the uniform over X, prior p_0), warns and records ``degenerate`` in the
+diagnostics; if that is degenerate too the belief becomes the uniform draws with equal weights.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import warnings
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+from scipy.special import logsumexp
+
+from bctoolkit.core.actions import PoseBounds, ProbeAction
+from bctoolkit.core.belief import ParticleBelief
+from bctoolkit.core.config import PluginConfig, build
+from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
+from bctoolkit.core.interfaces import Estimator
+from bctoolkit.core.observations import ContactObservation, DepthObservation
+from bctoolkit.core.pose import wrap_yaw
+from bctoolkit.core.registry import register
+from bctoolkit.estimators import resampling
+from bctoolkit.estimators.proposal import ExploreExploitProposal, kernel_mixture_log_density
+
+__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "DegenerateWeightsWarning"]
+
+log = logging.getLogger(__name__)
+
+
+class DegenerateWeightsWarning(RuntimeWarning):
+    """All importance weights were zero or NaN; the SMC re-explored from the uniform."""
+
+
+def _sigma3(v, name):
+    a = [float(x) for x in v]
+    if len(a) != 3 or not all(np.isfinite(x) and x > 0 for x in a):
+        raise ValueError(f"{name}: expected 3 positive numbers [σ_x (m), σ_y (m), σ_θ (rad)]")
+    return a
+
+
+def _plugin_dict(v):
+    if isinstance(v, str):
+        v = {"kind": v}
+    if not isinstance(v, dict) or "kind" not in v:
+        raise ValueError("expected a likelihood plugin section with a 'kind' key, e.g. {kind: depth}")
+    return v
+
+
+class _BaseConfig(PluginConfig):
+    num_particles: int = Field(2000, gt=0, description="N in the vision phase")
+    num_particles_contact: int | None = Field(None, gt=0, description="N in the contact phase; null: num_particles")
+    alpha: float = Field(0.2, ge=0, le=1, description="exploration probability α of Eq. 12, vision phase (b_0 uses 1)")
+    alpha_contact: float = Field(0.02, ge=0, le=1, description="α in the contact phase (near 0)")
+    kernel_sigma: list[float] = Field(default_factory=lambda: [1e-3, 1e-3, 0.03],
+                                      description="σ of K (m, m, rad), vision phase")
+    kernel_sigma_contact: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
+                                              description="σ of K (m, m, rad), contact phase")
+    resampling: str = Field("systematic", description="systematic | multinomial | stratified | residual")
+    resample_when: Literal["always", "ess"] = "always"
+    ess_threshold: float = Field(0.5, ge=0, le=1, description="resample when ESS/N < this (resample_when=ess)")
+    weight_correction: bool = Field(True, description="log p - log π correction of Eq. 13/16; False: the paper's uncorrected variant")
+    point_estimate: Literal["mean", "map"] = "mean"
+    depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
+    joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
+
+    _s = field_validator("kernel_sigma", "kernel_sigma_contact")(
+        classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
+    _p = field_validator("depth_likelihood", "joint_likelihood", mode="before")(
+        classmethod(lambda cls, v: _plugin_dict(v)))
+
+    @field_validator("resampling")
+    @classmethod
+    def _scheme(cls, v):
+        if v not in resampling.SCHEMES:
+            raise ValueError(f"unknown resampling scheme {v!r}; valid: {', '.join(sorted(resampling.SCHEMES))}")
+        return v
+
+
+class SMCConfig(_BaseConfig):
+    """BayesContact SMC: SIR + MH rejuvenation in the vision phase, SIR in the contact phase."""
+
+    kind: Literal["smc"] = "smc"
+    mh_sweeps: int = Field(10, ge=0, description="MH sweeps after each vision update")
+    mh_sweeps_contact: int = Field(0, ge=0, description="MH sweeps after each contact update (0: paper)")
+    mh_step: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
+                                 description="std of the MH random walk (m, m, rad)")
+    mh_target: Literal["posterior", "likelihood"] = "posterior"
+
+    _m = field_validator("mh_step")(classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
+
+
+class PFConfig(_BaseConfig):
+    """Particle filter: the SMC without MH moves."""
+
+    kind: Literal["pf"] = "pf"
+
+
+# ----------------------------------------------------------------------------- MH kernel
+def mh_rejuvenate(poses, log_target, step, sweeps: int, rng: np.random.Generator,
+                  log_t=None):
+    """Random-walk Metropolis–Hastings on each particle independently (Eq. 14-15).
+
+    poses (N, 3); ``log_target(x (N, 3)) -> (N,)`` unnormalised log target (finite or -inf);
+    step (3,) std of the Gaussian perturbation (ε_x, ε_y, ε_θ), yaw wrapped (a symmetric
+    proposal on R² × S¹, so A = min(1, exp(Δ log target))). Returns (poses, log_t,
+    acceptance rate per sweep).
+    """
+    x = np.array(poses, dtype=np.float64, copy=True)
+    step = np.asarray(step, dtype=np.float64)
+    lt = np.asarray(log_target(x) if log_t is None else log_t, dtype=np.float64).copy()
+    rates = []
+    for _ in range(int(sweeps)):
+        xp = x + rng.standard_normal(x.shape) * step
+        xp[:, 2] = wrap_yaw(xp[:, 2])
+        ltp = np.asarray(log_target(xp), dtype=np.float64)
+        ltp = np.where(np.isnan(ltp), -np.inf, ltp)
+        with np.errstate(invalid="ignore"):
+            d = ltp - lt  # -inf - -inf = nan -> rejected
+        accept = np.log(rng.uniform(size=len(x))) < np.where(np.isnan(d), -np.inf, d)
+        x[accept] = xp[accept]
+        lt[accept] = ltp[accept]
+        rates.append(float(np.mean(accept)))
+    return x, lt, rates
+
+
+def _clean(log_L, n: int, name: str) -> tuple[np.ndarray, int]:
+    """Likelihood output as (n,) float with NaN/+inf replaced by -inf; returns the bad count."""
+    a = np.asarray(log_L, dtype=np.float64).reshape(-1)
+    if a.shape != (n,):
+        raise ObservationError(f"{name}.log_likelihood: expected shape ({n},), got {a.shape}")
+    bad = np.isnan(a) | (a == np.inf)
+    return np.where(bad, -np.inf, a), int(bad.sum())
+
+
+@register("estimator", "smc")
+class SMCEstimator(Estimator):
+    """BayesContact SMC (vision SIR + MH, contact SIR; Eq. 12-16)."""
+
+    Config = SMCConfig
+    uses_contact = True
+    _use_mh = True
+
+    def __init__(self, cfg: _BaseConfig, task, depth_likelihood=None, joint_likelihood=None):
+        self.cfg = cfg
+        self.task = task
+        self._depth = depth_likelihood
+        self._joint = joint_likelihood
+        self.bounds: PoseBounds | None = None
+        self._rng: np.random.Generator | None = None
+        self._poses: np.ndarray | None = None
+        self._log_w: np.ndarray | None = None
+        self.k = 0
+        self.history: list[dict] = []
+
+    # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
+    @property
+    def depth_likelihood(self):
+        if self._depth is None:
+            self._depth = build("likelihood", self.cfg.depth_likelihood, self.task)
+        return self._depth
+
+    @property
+    def joint_likelihood(self):
+        """The contact-phase joint likelihood (Eq. 9); policies bind to it."""
+        if self._joint is None:
+            self._joint = build("likelihood", self.cfg.joint_likelihood, self.task)
+        return self._joint
+
+    # -- Estimator API
+    def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
+        if not isinstance(bounds, PoseBounds):
+            raise ConfigError("SMC.reset bounds: expected a PoseBounds (e.g. task.bounds)")
+        if not isinstance(rng, np.random.Generator):
+            raise ConfigError("SMC.reset rng: expected a np.random.Generator (np.random.default_rng(seed))")
+        self.bounds, self._rng = bounds, rng
+        self._poses = self._log_w = None
+        self.k = 0
+        self.history = []
+
+    def set_belief(self, belief: ParticleBelief) -> None:
+        """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
+        self._require_reset()
+        self._poses = np.array(belief.poses, dtype=np.float64)
+        self._log_w = np.array(belief.log_w, dtype=np.float64)
+
+    def belief(self) -> ParticleBelief:
+        self._require_reset()
+        if self._poses is None:  # b_0 is the uniform prior: represent it by uniform draws
+            n = self.cfg.num_particles
+            return ParticleBelief(self.bounds.sample(n, np.random.default_rng(0)), np.zeros(n))
+        return ParticleBelief(self._poses, self._log_w)
+
+    def estimate(self) -> np.ndarray:
+        b = self.belief()
+        return b.map() if self.cfg.point_estimate == "map" else b.mean()
+
+    def update(self, obs, action: ProbeAction | None = None) -> dict:
+        self._require_reset()
+        cfg = self.cfg
+        if isinstance(obs, DepthObservation):
+            phase, lik, name = "vision", self.depth_likelihood, "depth_likelihood"
+            n, alpha, sigma = cfg.num_particles, cfg.alpha, cfg.kernel_sigma
+            sweeps = getattr(cfg, "mh_sweeps", 0) if self._use_mh else 0
+        elif isinstance(obs, ContactObservation):
+            phase, lik, name = "contact", self.joint_likelihood, "joint_likelihood"
+            n = cfg.num_particles_contact or cfg.num_particles
+            alpha, sigma = cfg.alpha_contact, cfg.kernel_sigma_contact
+            sweeps = getattr(cfg, "mh_sweeps_contact", 0) if self._use_mh else 0
+            action = obs.action if action is None else action
+        else:
+            raise ObservationError(
+                f"SMC.update obs: expected a DepthObservation or ContactObservation, got {type(obs).__name__}"
+            )
+        return self._sir_step(phase, obs, action, lik, name, n, alpha, sigma, sweeps)
+
+    # -- one SIR (+ MH) step
+    def _sir_step(self, phase, obs, action, lik, name, n, alpha, sigma, sweeps) -> dict:
+        cfg, rng, bounds = self.cfg, self._rng, self.bounds
+        t: dict[str, float] = {}
+        prev = None
+        if self._poses is not None:
+            W_prev = np.exp(self._log_w - logsumexp(self._log_w))
+            prev = (self._poses, W_prev / W_prev.sum())
+        prop = ExploreExploitProposal(bounds, sigma, alpha)
+        t0 = time.perf_counter()
+        draw = prop.sample(n, rng, *(prev if prev else (None, None)))
+        t["propose"] = time.perf_counter() - t0
+
+        def log_L_of(x):
+            a, _ = _clean(lik.log_likelihood(x, obs, action), len(x), name)
+            return a
+
+        t0 = time.perf_counter()
+        log_L, n_bad = _clean(lik.log_likelihood(draw.poses, obs, action), n, name)
+        t["likelihood"] = time.perf_counter() - t0
+        log_p0 = bounds.log_density(draw.poses)
+        log_prior = log_p0 if prev is None else draw.log_mix + np.where(np.isfinite(log_p0), 0.0, -np.inf)
+        if cfg.weight_correction:
+            log_w = log_L + log_prior - draw.log_pi
+        else:
+            log_w = log_L + np.where(np.isfinite(log_p0), 0.0, -np.inf)
+        log_w = np.where(np.isnan(log_w), -np.inf, log_w)
+        poses = draw.poses
+        degenerate = None
+        if not np.any(np.isfinite(log_w)):
+            msg = (f"SMC {phase} update k={self.k + 1}: all {n} importance weights are zero or NaN "
+                   f"({n_bad} NaN/+inf from {name}); re-exploring from the uniform over the bounds (α = 1)")
+            warnings.warn(msg, DegenerateWeightsWarning, stacklevel=3)
+            log.warning(msg)
+            degenerate = "reexplored"
+            prev = None
+            poses = bounds.sample(n, rng)
+            t0 = time.perf_counter()
+            log_L, n_bad2 = _clean(lik.log_likelihood(poses, obs, action), n, name)
+            t["likelihood"] += time.perf_counter() - t0
+            n_bad += n_bad2
+            log_prior = bounds.log_density(poses)
+            log_w = log_L.copy()  # log p_0 - log U = 0 on the support
+            if not np.any(np.isfinite(log_w)):
+                msg = (f"SMC {phase} update k={self.k + 1}: re-exploration is degenerate too; "
+                       "the belief is reset to uniform draws over the bounds with equal weights")
+                warnings.warn(msg, DegenerateWeightsWarning, stacklevel=3)
+                log.warning(msg)
+                degenerate = "reset_to_prior"
+                log_w = np.zeros(n)
+                log_L = np.zeros(n)
+        log_evidence = float(logsumexp(log_w) - np.log(n))
+        W = np.exp(log_w - logsumexp(log_w))
+        W /= W.sum()
+        ess_pre = float(1.0 / np.sum(W * W))
+
+        t0 = time.perf_counter()
+        resampled = cfg.resample_when == "always" or ess_pre < cfg.ess_threshold * n
+        if resampled:
+            A = resampling.resample(cfg.resampling, W, n, rng)
+            poses, log_L, log_prior = poses[A], log_L[A], log_prior[A]
+            log_w = np.zeros(n)
+        t["resample"] = time.perf_counter() - t0
+
+        acc: list[float] = []
+        t0 = time.perf_counter()
+        if sweeps > 0 and degenerate != "reset_to_prior":
+            poses, acc = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps)
+        t["mh"] = time.perf_counter() - t0
+
+        self._poses, self._log_w = poses, log_w
+        self.k += 1
+        Wn = np.exp(log_w - logsumexp(log_w))
+        diag = {
+            "k": self.k, "phase": phase, "num_particles": int(n), "alpha": float(alpha),
+            "ess_pre_resample": ess_pre, "ess": float(1.0 / np.sum((Wn / Wn.sum()) ** 2)),
+            "resampled": bool(resampled), "log_evidence": log_evidence,
+            "mh_sweeps": int(sweeps), "mh_acceptance": acc,
+            "mh_acceptance_mean": float(np.mean(acc)) if acc else None,
+            "explored_fraction": float(np.mean(draw.explored)),
+            "likelihood_bad": n_bad, "degenerate": degenerate,
+            "unique_particles": int(len(np.unique(poses, axis=0))),
+            "timings": t,
+        }
+        self.history.append(diag)
+        return diag
+
+    def _mh(self, poses, log_L, log_prior, prev, sigma, log_L_of, sweeps):
+        cfg, bounds = self.cfg, self.bounds
+        posterior = cfg.mh_target == "posterior" and prev is not None
+
+        def log_prior_of(x):
+            lp0 = bounds.log_density(x)
+            if not posterior:
+                return lp0
+            return kernel_mixture_log_density(x, prev[0], prev[1], sigma) + np.where(np.isfinite(lp0), 0.0, -np.inf)
+
+        def log_target(x):
+            lp = log_prior_of(x)
+            out = np.full(len(x), -np.inf)
+            ok = np.isfinite(lp)  # never evaluate the likelihood off the support
+            if np.any(ok):
+                out[ok] = log_L_of(x[ok]) + lp[ok]
+            return out
+
+        lt0 = log_L + (log_prior if posterior else bounds.log_density(poses))
+        x, _, acc = mh_rejuvenate(poses, log_target, cfg.mh_step, sweeps, self._rng, log_t=lt0)
+        return x, acc
+
+    def _require_reset(self):
+        if self.bounds is None:
+            raise BctoolkitError(f"{type(self).__name__}: call reset(bounds, rng) before using the estimator")
+
+
+@register("estimator", "pf")
+class PFEstimator(SMCEstimator):
+    """BCv-PF: the BayesContact SMC without MH moves."""
+
+    Config = PFConfig
+    _use_mh = False
