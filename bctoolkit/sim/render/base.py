@@ -1,0 +1,160 @@
+"""Shared parts of the depth renderers: config, camera handling, region of interest.
+
+Both renderers draw the hole block (``task.geometry.hole_mesh()`` in frame O, placed at
+``X_WO = task.X_WO(pose)``, standing on the table) and the table plane z = 0 in W, seen from
+a pinhole camera C (z forward, x right, y down) at ``X_WC``. Depth is the camera-frame z [m]
+of the nearest surface at each pixel centre; **0 marks "no return"** (nothing between the
+``near`` and ``far`` clipping planes). An optional region of interest ``roi = (u0, v0, u1,
+v1)`` (pixel columns u0..u1-1, rows v0..v1-1) crops the image: ``render`` then returns
+(N, v1 - v0, u1 - u0) images of that window (same camera, shifted principal point).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.errors import ConfigError, ObservationError
+from bctoolkit.core.interfaces import Renderer
+from bctoolkit.core.observations import CameraIntrinsics
+from bctoolkit.core.pose import as_poses
+
+__all__ = ["RendererConfig", "DepthRendererBase", "roi_for_bounds", "table_depth"]
+
+
+class RendererConfig(PluginConfig):
+    near: float = Field(0.01, gt=0, description="near clipping plane, m")
+    far: float = Field(5.0, gt=0, description="far clipping plane, m (farther = no return)")
+    table: Literal["analytic", "gpu", "none"] = Field(
+        "analytic", description="table plane z = 0: 'analytic' (ray-plane depth composited behind "
+        "the block, exact while the camera is above the table), 'gpu' (drawn as geometry), 'none'")
+    table_half_size: float = Field(4.0, gt=0, description="half side of the table square about the camera, m")
+    roi: list[int] | None = Field(None, description="[u0, v0, u1, v1] pixel window, or null for the full image")
+
+    @field_validator("roi")
+    @classmethod
+    def _roi(cls, v):
+        if v is None:
+            return v
+        if len(v) != 4 or v[2] <= v[0] or v[3] <= v[1] or min(v) < 0:
+            raise ValueError("roi: expected [u0, v0, u1, v1] with 0 <= u0 < u1 and 0 <= v0 < v1 (pixels)")
+        return [int(x) for x in v]
+
+
+class DepthRendererBase(Renderer):
+    """Camera / ROI bookkeeping shared by the batched and the VTK renderers."""
+
+    Config = RendererConfig
+
+    def __init__(self, cfg: RendererConfig, task):
+        if cfg.far <= cfg.near:
+            raise ConfigError(f"renderer.far ({cfg.far}) must exceed renderer.near ({cfg.near})")
+        self.cfg = cfg
+        self.task = task
+        self.geometry = task.geometry
+        self.hole_z = float(task.hole_z)
+        self.intrinsics: CameraIntrinsics | None = None
+        self.X_WC: np.ndarray | None = None
+        self.roi: tuple[int, int, int, int] | None = None
+
+    # ------------------------------------------------------------------ camera
+    def set_camera(self, intrinsics: CameraIntrinsics, X_WC: np.ndarray, roi=None) -> None:
+        """Set the camera (intrinsics of the full image, pose X_WC (4, 4)) and optionally a
+        region of interest (u0, v0, u1, v1); ``roi=None`` falls back to ``cfg.roi``."""
+        if not isinstance(intrinsics, CameraIntrinsics):
+            raise ObservationError("renderer.set_camera: intrinsics must be a CameraIntrinsics")
+        X_WC = np.asarray(X_WC, dtype=np.float64)
+        if X_WC.shape != (4, 4) or not np.all(np.isfinite(X_WC)):
+            raise ObservationError(f"renderer.set_camera: X_WC must be a finite (4, 4) transform, got {X_WC.shape}")
+        roi = roi if roi is not None else self.cfg.roi
+        if roi is None:
+            roi = (0, 0, intrinsics.width, intrinsics.height)
+        u0, v0, u1, v1 = (int(r) for r in roi)
+        if not (0 <= u0 < u1 <= intrinsics.width and 0 <= v0 < v1 <= intrinsics.height):
+            raise ConfigError(f"renderer roi {roi} must lie inside the {intrinsics.width}x{intrinsics.height} image")
+        if self.cfg.table == "analytic" and X_WC[2, 3] <= 0:
+            raise ObservationError(
+                f"renderer.set_camera: camera height {X_WC[2, 3]:.3f} m is not above the table; "
+                "the analytic table needs p_WC.z > 0 (use renderer.table: gpu)")
+        self.intrinsics = intrinsics
+        self.X_WC = X_WC
+        self.roi = (u0, v0, u1, v1)
+        self._background = None
+        self._on_camera()
+
+    def _on_camera(self) -> None:  # subclass hook
+        pass
+
+    @property
+    def render_intrinsics(self) -> CameraIntrinsics:
+        """Intrinsics of the rendered (cropped) window."""
+        K = self.intrinsics
+        u0, v0, u1, v1 = self.roi
+        return CameraIntrinsics(u1 - u0, v1 - v0, K.fx, K.fy, K.cx - u0, K.cy - v0)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        u0, v0, u1, v1 = self.roi
+        return (v1 - v0, u1 - u0)
+
+    def background(self) -> np.ndarray:
+        """(h, w) float32 depth of the scene without the block: the analytic table plane in
+        'analytic' mode, else zeros (in 'gpu' mode the table is drawn with each hypothesis)."""
+        if self._background is None:
+            if self.cfg.table == "analytic":
+                bg = table_depth(self.render_intrinsics, self.X_WC, self.cfg.far)
+                bg[bg < self.cfg.near] = 0.0
+            else:
+                bg = np.zeros(self.shape)
+            self._background = bg.astype(np.float32)
+        return self._background
+
+    def _check(self, poses) -> np.ndarray:
+        if self.intrinsics is None:
+            self.set_camera(self.task.intrinsics, self.task.observe_X_WC())
+        return as_poses(poses, "renderer.render(poses)")
+
+    def X_CO(self, poses: np.ndarray) -> np.ndarray:
+        """Object poses in the camera frame, (N, 4, 4)."""
+        X_CW = np.linalg.inv(self.X_WC)
+        return X_CW @ self.task.X_WO(poses)
+
+
+def table_depth(intrinsics: CameraIntrinsics, X_WC: np.ndarray, far: float = np.inf) -> np.ndarray:
+    """Analytic depth (H, W) of the table plane z = 0 in W (0 where the ray misses it or
+    beyond ``far``)."""
+    v, u = np.mgrid[0:intrinsics.height, 0:intrinsics.width].astype(np.float64)
+    d_C = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
+                    np.ones_like(u)], axis=-1)  # rays with z = 1 in C
+    d_Wz = d_C @ X_WC[2, :3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -X_WC[2, 3] / d_Wz  # = camera-frame depth, since d_C.z = 1
+    ok = np.isfinite(t) & (t > 0) & (t <= far)
+    return np.where(ok, t, 0.0)
+
+
+def roi_for_bounds(task, intrinsics: CameraIntrinsics, X_WC: np.ndarray, margin_px: int = 2,
+                   bounds=None) -> tuple[int, int, int, int]:
+    """Pixel window (u0, v0, u1, v1) containing the block's image for every pose in the prior
+    support (``task.bounds`` or ``bounds``): the support's xy box grown by the mesh's
+    footprint radius, between the table and the block top, projected, plus ``margin_px``."""
+    b = bounds if bounds is not None else task.bounds
+    verts = np.asarray(task.geometry.hole_mesh().vertices)
+    r = float(np.max(np.hypot(verts[:, 0], verts[:, 1])))
+    lo, hi = b.lo[:2] - r, b.hi[:2] + r
+    zs = (0.0, task.hole_z + float(np.max(verts[:, 2])))
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in zs])
+    X_CW = np.linalg.inv(X_WC)
+    p_C = corners @ X_CW[:3, :3].T + X_CW[:3, 3]
+    if np.any(p_C[:, 2] <= 0):
+        return (0, 0, intrinsics.width, intrinsics.height)
+    u = intrinsics.fx * p_C[:, 0] / p_C[:, 2] + intrinsics.cx
+    v = intrinsics.fy * p_C[:, 1] / p_C[:, 2] + intrinsics.cy
+    u0 = int(np.clip(np.floor(u.min()) - margin_px, 0, intrinsics.width - 1))
+    v0 = int(np.clip(np.floor(v.min()) - margin_px, 0, intrinsics.height - 1))
+    u1 = int(np.clip(np.ceil(u.max()) + margin_px + 1, u0 + 1, intrinsics.width))
+    v1 = int(np.clip(np.ceil(v.max()) + margin_px + 1, v0 + 1, intrinsics.height))
+    return (u0, v0, u1, v1)

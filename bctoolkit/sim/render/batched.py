@@ -1,0 +1,307 @@
+"""Batched depth renderer: many pose hypotheses per draw call (moderngl on EGL).
+
+Each hypothesis i is one *instance* of the hole mesh, drawn into its own tile of one large
+framebuffer (tile (col, row) = (i mod cols, i div cols)). The vertex shader projects with the
+pinhole intrinsics into the tile's clip space, then maps the tile into the framebuffer's
+clip space; four ``gl_ClipDistance`` planes (the tile's frustum sides) clip each instance to
+its own tile, so geometry of one hypothesis never bleeds into a neighbour. The fragment
+shader writes the camera-frame z (perspective-correct, so exact at the pixel centre) into an
+R32F target; a 24-bit depth buffer resolves visibility. The table plane is a second instanced
+draw (one quad per tile) in ``table: gpu`` mode; by default (``table: analytic``) the table's
+ray-plane depth is composited behind the block in NumPy, which is exact because the block
+rests on the table and the camera is above it (and saves a full-tile fill). Batches larger than the framebuffer (``max_framebuffer`` px a side)
+are rendered in chunks.
+
+``render_scores`` fuses the per-pixel depth score of Eq. 4 into the same pass (the observed
+window is a texture; the score of the nearest fragment wins the depth test; pixels with no
+return keep the outlier-only score), so only the per-tile sums travel back to NumPy. The depth
+likelihood uses it when ``fused: true``.
+
+Needs an EGL OpenGL >= 3.3 driver (Mesa llvmpipe on CPU; a GPU where present). If none can be
+created, construction raises :class:`NotAvailableError`; the fallback is the (slow) reference
+renderer ``vtk`` (``likelihood.renderer.kind: vtk``).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.errors import NotAvailableError
+from bctoolkit.core.registry import register
+from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig
+
+__all__ = ["BatchedRenderer"]
+
+_VERT = """
+#version 330
+in vec3 in_p;
+in vec4 in_X0;
+in vec4 in_X1;
+in vec4 in_X2;
+uniform int u_table;
+uniform vec4 u_T0;
+uniform vec4 u_T1;
+uniform vec4 u_T2;
+uniform vec4 u_K;       // fx, fy, cx + 0.5, cy + 0.5 of the tile window
+uniform vec2 u_size;    // tile width, height [px]
+uniform int u_cols;
+uniform int u_rows;
+uniform vec2 u_nf;      // near, far [m]
+uniform int u_first;    // instance index of tile 0 in this chunk (instances are chunk-relative)
+out float v_z;
+flat out ivec2 v_tile;
+out float gl_ClipDistance[4];
+void main() {
+    vec4 p = vec4(in_p, 1.0);
+    vec3 pc = (u_table == 1) ? vec3(dot(u_T0, p), dot(u_T1, p), dot(u_T2, p))
+                             : vec3(dot(in_X0, p), dot(in_X1, p), dot(in_X2, p));
+    float Z = pc.z;
+    float xt = (u_K.x * pc.x + u_K.z * Z) * 2.0 / u_size.x - Z;
+    float yt = (u_K.y * pc.y + u_K.w * Z) * 2.0 / u_size.y - Z;
+    int i = gl_InstanceID;
+    int col = i % u_cols;
+    int row = i / u_cols;
+    gl_ClipDistance[0] = Z - xt;
+    gl_ClipDistance[1] = Z + xt;
+    gl_ClipDistance[2] = Z - yt;
+    gl_ClipDistance[3] = Z + yt;
+    float xb = (xt + Z * (1.0 + 2.0 * float(col))) / float(u_cols) - Z;
+    float yb = (yt + Z * (1.0 + 2.0 * float(row))) / float(u_rows) - Z;
+    float n = u_nf.x, f = u_nf.y;
+    gl_Position = vec4(xb, yb, (f + n) / (f - n) * Z - 2.0 * f * n / (f - n), Z);
+    v_z = Z;
+    v_tile = ivec2(col * int(u_size.x), row * int(u_size.y));
+}
+"""
+
+_FRAG_DEPTH = """
+#version 330
+in float v_z;
+flat in ivec2 v_tile;
+out float f_depth;
+void main() { f_depth = v_z; }
+"""
+
+_FRAG_SCORE = """
+#version 330
+in float v_z;
+flat in ivec2 v_tile;
+uniform sampler2D u_obs;   // observed window depth [m], 0 = missing (R32F)
+uniform float u_A;         // log((1 - p_out) / (2 b))
+uniform float u_inv_b;     // 1 / b
+uniform sampler2D u_bg;    // score of the background (no block) at each pixel (R32F)
+uniform float u_c;         // log(p_out) + c_out
+out float f_score;
+void main() {
+    ivec2 uv = ivec2(gl_FragCoord.xy) - v_tile;
+    float o = texelFetch(u_obs, uv, 0).r;
+    float s = u_c;
+    if (o > 0.0) {
+        float t = u_A - abs(o - v_z) * u_inv_b - u_c;
+        s = u_c + max(t, 0.0) + log(1.0 + exp(-abs(t)));
+    }
+    f_score = s - texelFetch(u_bg, uv, 0).r;  // relative to the background's score
+}
+"""
+
+_GL_CLIP_DISTANCE0 = 0x3000
+
+
+@register("renderer", "batched")
+class BatchedRenderer(DepthRendererBase):
+    """Instanced, tiled depth rendering of many pose hypotheses per draw (moderngl/EGL)."""
+
+    class Config(RendererConfig):
+        kind: Literal["batched"] = "batched"
+        max_framebuffer: int = Field(4096, ge=64, le=16384, description="framebuffer side limit, px")
+        backend: str = Field("egl", description="moderngl standalone backend")
+        cull: bool = Field(True, description="cull back faces (the mesh is closed, outward normals)")
+
+    def __init__(self, cfg, task):
+        super().__init__(cfg, task)
+        try:
+            import moderngl
+
+            self.ctx = moderngl.create_standalone_context(backend=cfg.backend, require=330)
+        except Exception as e:  # no EGL / no GL 3.3 driver
+            raise NotAvailableError(
+                f"renderer 'batched': could not create an OpenGL 3.3 context on backend "
+                f"{cfg.backend!r} ({e}). Install Mesa EGL (apt-get install libegl1 libgl1) or use "
+                f"the reference renderer (renderer.kind: vtk)."
+            ) from e
+        self._mgl = moderngl
+        ctx = self.ctx
+        self.gl_renderer = ctx.info.get("GL_RENDERER", "?")
+        for k in range(4):
+            ctx.enable_direct(_GL_CLIP_DISTANCE0 + k)
+        self.prog_depth = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_DEPTH)
+        self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
+        mesh = self.geometry.hole_mesh()
+        verts = np.asarray(mesh.vertices, dtype=np.float32)
+        faces = np.asarray(mesh.faces, dtype=np.int32)
+        self._vbo = ctx.buffer(verts.tobytes())
+        self._ibo = ctx.buffer(faces.tobytes())
+        self._tbo = ctx.buffer(reserve=4 * 3 * 4)  # table quad, set per camera
+        self._tibo = ctx.buffer(np.array([0, 1, 2, 0, 2, 3], dtype=np.int32).tobytes())
+        self._inst_cap = 0
+        self._inst = None
+        self._vaos: dict = {}
+        self._fbo = None
+        self._fbo_key = None
+        self._obs_tex = None
+
+    # ------------------------------------------------------------------ GL resources
+    def _ensure_instances(self, n: int) -> None:
+        if n <= self._inst_cap:
+            return
+        cap = max(n, 256)
+        self._inst = self.ctx.buffer(reserve=cap * 12 * 4, dynamic=True)
+        self._inst_cap = cap
+        self._vaos = {}
+        for name, prog in (("depth", self.prog_depth), ("score", self.prog_score)):
+            for what, vbo, ibo in (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo)):
+                self._vaos[name, what] = self.ctx.vertex_array(
+                    prog, [(vbo, "3f", "in_p"), (self._inst, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2")],
+                    index_buffer=ibo, index_element_size=4)
+
+    def _layout(self):
+        h, w = self.shape
+        m = self.cfg.max_framebuffer
+        cols = max(1, m // w)
+        rows = max(1, m // h)
+        return h, w, cols, rows
+
+    def _ensure_fbo(self, fb_w: int, fb_h: int) -> None:
+        key = (fb_w, fb_h)
+        if self._fbo_key is not None and self._fbo_key[0] >= fb_w and self._fbo_key[1] >= fb_h:
+            return
+        if self._fbo is not None:
+            self._fbo.release()
+            for a in self._fbo_attach:
+                a.release()
+        ctx = self.ctx
+        W = max(fb_w, self._fbo_key[0] if self._fbo_key else 0)
+        H = max(fb_h, self._fbo_key[1] if self._fbo_key else 0)
+        color = ctx.renderbuffer((W, H), components=1, dtype="f4")
+        depth = ctx.depth_renderbuffer((W, H))
+        self._fbo_attach = (color, depth)
+        self._fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+        self._fbo_key = (W, H)
+        del key
+
+    def _on_camera(self) -> None:
+        X_CW = np.linalg.inv(self.X_WC)
+        self._X_CW = X_CW
+        c = self.X_WC[:2, 3]
+        s = self.cfg.table_half_size
+        quad = np.array([[c[0] - s, c[1] - s, 0], [c[0] + s, c[1] - s, 0],
+                         [c[0] + s, c[1] + s, 0], [c[0] - s, c[1] + s, 0]], dtype=np.float32)
+        self._tbo.write(quad.tobytes())
+        K = self.render_intrinsics
+        h, w = self.shape
+        for prog in (self.prog_depth, self.prog_score):
+            prog["u_K"].value = (K.fx, K.fy, K.cx + 0.5, K.cy + 0.5)
+            prog["u_size"].value = (float(w), float(h))
+            prog["u_nf"].value = (self.cfg.near, self.cfg.far)
+            for r, name in enumerate(("u_T0", "u_T1", "u_T2")):
+                prog[name].value = tuple(float(x) for x in X_CW[r])
+
+    # ------------------------------------------------------------------ drawing
+    def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float):
+        """Yield (start, n, framebuffer array (rows*h, cols*w) float32) per chunk."""
+        h, w, cols_max, rows_max = self._layout()
+        per_chunk = cols_max * rows_max
+        X = self.X_CO(poses)[:, :3, :].astype(np.float32)  # rows of X_CO, (N, 3, 4)
+        N = len(poses)
+        prog = self.prog_depth if mode == "depth" else self.prog_score
+        ctx = self.ctx
+        self._ensure_instances(min(N, per_chunk))
+        for start in range(0, N, per_chunk):
+            n = min(per_chunk, N - start)
+            cols = min(cols_max, n)
+            rows = -(-n // cols)
+            fb_w, fb_h = cols * w, rows * h
+            self._ensure_fbo(fb_w, fb_h)
+            self._inst.write(np.ascontiguousarray(X[start:start + n]).tobytes())
+            prog["u_cols"].value = cols
+            prog["u_rows"].value = rows
+            fbo = self._fbo
+            fbo.use()
+            vp = (0, 0, fb_w, fb_h)
+            fbo.viewport = vp
+            fbo.clear(clear_value, 0.0, 0.0, 0.0, depth=1.0, viewport=vp)
+            ctx.enable(self._mgl.DEPTH_TEST)
+            if self.cfg.cull:
+                # the y-down pixel mapping mirrors the image: outward (CCW) faces appear CW
+                ctx.front_face = "cw"
+                ctx.enable(self._mgl.CULL_FACE)
+            else:
+                ctx.disable(self._mgl.CULL_FACE)
+            prog["u_table"].value = 0
+            self._vaos[mode, "block"].render(self._mgl.TRIANGLES, instances=n)
+            if self.cfg.table == "gpu":
+                prog["u_table"].value = 1
+                self._vaos[mode, "table"].render(self._mgl.TRIANGLES, instances=n)
+            raw = fbo.read(viewport=vp, components=1, dtype="f4")
+            yield start, n, np.frombuffer(raw, dtype=np.float32).reshape(fb_h, fb_w), rows, cols
+
+    def render(self, poses) -> np.ndarray:
+        """(N, 3) planar hole poses -> (N, h, w) float32 camera-frame depth [m], 0 = no return
+        (h, w: the ROI window, the full image by default)."""
+        poses = self._check(poses)
+        h, w = self.shape
+        out = np.empty((len(poses), h, w), dtype=np.float32)
+        for start, n, fb, rows, cols in self._draw_chunks(poses, "depth", 0.0):
+            tiles = fb.reshape(rows, h, cols, w).transpose(0, 2, 1, 3).reshape(rows * cols, h, w)
+            out[start:start + n] = tiles[:n]
+        if self.cfg.table == "analytic":  # the block rests on the table: it is always in front
+            np.copyto(out, self.background()[None], where=out == 0)
+        return out
+
+    def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
+                      A: float, inv_b: float, c: float) -> np.ndarray:
+        """Sum over the window's pixels of the Eq. 4 pixel score, fused into the render pass.
+
+        obs_window: (h, w) observed depth of the ROI window [m], 0 where missing; bg_scores:
+        (h, w) pixel scores of :meth:`background` (what a pixel shows where no block
+        fragment lands). A fragment at depth õ scores c + softplus(A - |o - õ|/b - c) where
+        o > 0, else the outlier-only c = log(p_out) + c_out. Each tile sums
+        bg_score + [hit] (score - bg_score). Returns (N,) float64 sums.
+        """
+        poses = self._check(poses)
+        h, w = self.shape
+        obs = np.ascontiguousarray(obs_window, dtype=np.float32)
+        bg = np.ascontiguousarray(bg_scores, dtype=np.float32)
+        if obs.shape != (h, w) or bg.shape != (h, w):
+            raise ValueError(f"render_scores: obs_window and bg_scores must be {(h, w)}, got {obs.shape}, {bg.shape}")
+        if self._obs_tex is None or self._obs_tex[0].size != (w, h):
+            if self._obs_tex is not None:
+                for tex in self._obs_tex:
+                    tex.release()
+            self._obs_tex = tuple(self.ctx.texture((w, h), 1, dtype="f4") for _ in range(2))
+            for tex in self._obs_tex:
+                tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
+        self._obs_tex[0].write(obs.tobytes())
+        self._obs_tex[1].write(bg.tobytes())
+        self._obs_tex[0].use(location=0)
+        self._obs_tex[1].use(location=1)
+        p = self.prog_score
+        p["u_obs"].value = 0
+        p["u_bg"].value = 1
+        p["u_A"].value = float(A)
+        p["u_inv_b"].value = float(inv_b)
+        p["u_c"].value = float(c)
+        bg_sum = float(np.sum(bg, dtype=np.float64))
+        out = np.empty(len(poses), dtype=np.float64)
+        for start, n, fb, rows, cols in self._draw_chunks(poses, "score", 0.0):
+            sums = fb.reshape(rows, h, cols, w).sum(axis=(1, 3), dtype=np.float64).reshape(-1)
+            out[start:start + n] = sums[:n] + bg_sum
+        return out
+
+    def close(self) -> None:
+        if getattr(self, "ctx", None) is not None:
+            self.ctx.release()
+            self.ctx = None
