@@ -1,0 +1,236 @@
+"""Manifold UKF baseline (``manifold_ukf``, the paper's Man-UKF) on the planar pose x = (x, y, θ).
+
+filterpy's ``UnscentedKalmanFilter`` with manifold hooks: ``residual_x`` and ``state_add`` wrap
+the yaw, ``x_mean_fn`` takes the circular mean of the sigma yaws, and pose measurements use a
+wrapped ``residual_z`` and circular ``z_mean_fn``. The process model is static (the hole does
+not move) with a small process noise Q added at every update; that predict step also
+regenerates the sigma points from the current (x, P), which filterpy's ``update`` otherwise
+reuses (FIELD-NOTES: a second update on stale sigmas drives variances negative).
+
+Measurements (same observation stream as the SMC):
+
+- depth frame, ``vision = "pose"`` (default): the planar registration of the frame (the ICP
+  baseline's ``PlanarRegistration``) as a direct pose measurement z = x + v, v ~ N(0, R_v).
+  Registration gives a global answer, so the first frame can collapse the broad prior.
+- depth frame, ``vision = "sdf"``: K segmented depth points p_k (world) must lie on the hole
+  surface: z_k = sd(X_OW(x) p_k) = 0 with σ = ``sigma_sdf``. Cheap and registration-free, but
+  only locally informative (it needs a prior already near the truth).
+- contact probe: the F/T-localised contact points o^f_j of the shared contact evidence
+  (``extract_evidence``) must lie on the hole surface: sd(X_OW(x) o^f_j) = 0 with
+  σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). A no-contact probe carries no point
+  and is skipped (reported in the diagnostics).
+
+The covariance P is of the additive residual (δx, δy, δθ) in world axes; ``belief()`` returns it
+as a ``GaussianBelief``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.actions import PoseBounds
+from bctoolkit.core.belief import GaussianBelief
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.errors import ObservationError
+from bctoolkit.core.interfaces import Estimator
+from bctoolkit.core.observations import ContactEvidence, ContactObservation, DepthObservation
+from bctoolkit.core.pose import wrap_yaw
+from bctoolkit.core.registry import register
+from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig
+
+__all__ = ["ManifoldUKF", "contact_evidence_of", "points_in_O", "residual_pose", "pose_mean"]
+
+
+# ----------------------------------------------------------------------------- manifold hooks
+def residual_pose(a, b) -> np.ndarray:
+    """a ⊖ b for planar poses (additive in x, y; wrapped in θ)."""
+    d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    d[..., 2] = wrap_yaw(d[..., 2])
+    return d
+
+
+def state_add(x, dx) -> np.ndarray:
+    """x ⊕ δ with the yaw wrapped."""
+    y = np.asarray(x, dtype=np.float64) + np.asarray(dx, dtype=np.float64)
+    y[..., 2] = wrap_yaw(y[..., 2])
+    return y
+
+
+def pose_mean(sigmas, Wm) -> np.ndarray:
+    """Weighted mean of sigma poses: arithmetic in (x, y); in θ the mean of the wrapped
+    residuals about the first (centre) sigma point, θ_0 + Σ W_i wrap(θ_i - θ_0).
+
+    With Merwe weights the centre weight is negative; atan2(Σ W sin θ, Σ W cos θ) then flips to
+    the antipode once the yaw spread is large (a broad full-circle prior), while the tangent-
+    space mean stays exact for the symmetric sigma set."""
+    s = np.asarray(sigmas, dtype=np.float64)
+    xy = Wm @ s[:, :2]
+    th0 = s[0, 2]
+    th = th0 + Wm @ wrap_yaw(s[:, 2] - th0)
+    return np.array([xy[0], xy[1], wrap_yaw(th)])
+
+
+def _euclid_mean(sigmas, Wm) -> np.ndarray:
+    return np.asarray(Wm) @ np.asarray(sigmas)
+
+
+def _euclid_residual(a, b) -> np.ndarray:
+    return np.asarray(a) - np.asarray(b)
+
+
+# ----------------------------------------------------------------------------- shared helpers
+def contact_evidence_of(obs, task) -> ContactEvidence:
+    """The shared F/T contact evidence (Eq. 6-7) of a probe: ``extract_evidence`` for a raw
+    ``ContactObservation``; a ``ContactEvidence`` passes through."""
+    if isinstance(obs, ContactEvidence):
+        return obs
+    if isinstance(obs, ContactObservation):
+        from bctoolkit.likelihoods.contact_evidence import extract_evidence
+
+        return extract_evidence(obs, task)
+    raise ObservationError(
+        f"contact update: expected a ContactObservation or ContactEvidence, got {type(obs).__name__}")
+
+
+def points_in_O(p_W: np.ndarray, poses: np.ndarray, hole_z: float) -> np.ndarray:
+    """World points (M, 3) in the hole frame O of each planar pose (..., 3) -> (..., M, 3)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    c, s = np.cos(poses[..., 2])[..., None], np.sin(poses[..., 2])[..., None]
+    dx = p_W[:, 0] - poses[..., 0][..., None]
+    dy = p_W[:, 1] - poses[..., 1][..., None]
+    qz = np.broadcast_to(p_W[:, 2] - hole_z, dx.shape)
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, qz], axis=-1)
+
+
+# ----------------------------------------------------------------------------- estimator
+@register("estimator", "manifold_ukf")
+class ManifoldUKF(Estimator):
+    """Manifold UKF (Man-UKF) on (x, y, θ): registration pose + contact signed-distance updates."""
+
+    class Config(PluginConfig):
+        kind: Literal["manifold_ukf"] = "manifold_ukf"
+        vision: Literal["pose", "sdf"] = "pose"
+        registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
+        sigma_vision: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+                                          min_length=3, max_length=3,
+                                          description="pose-measurement std (m, m, rad)")
+        sigma_sdf: float = Field(0.002, gt=0, description="m, depth-point signed-distance std (vision=sdf)")
+        sdf_points: int = Field(50, ge=1, description="depth points per frame (vision=sdf)")
+        sigma_contact: float = Field(0.001, gt=0, description="m, contact-point signed-distance std")
+        max_contact_points: int = Field(32, ge=1, description="contact points used per probe (highest scores)")
+        process_noise: list[float] = Field(default_factory=lambda: [1e-5, 1e-5, 1e-4],
+                                           min_length=3, max_length=3,
+                                           description="per-update process std (m, m, rad) of the static model")
+        alpha: float = Field(0.7, gt=0, le=1.0, description="sigma-point spread (0.5-1 per FIELD-NOTES)")
+        beta: float = Field(2.0, ge=0)
+        kappa: float = Field(0.0)
+
+    uses_contact = True
+
+    def __init__(self, cfg: Config, task):
+        from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+        self.cfg = cfg
+        self.task = task
+        self.reg = PlanarRegistration(cfg.registration, task)
+        pts = MerweScaledSigmaPoints(3, alpha=cfg.alpha, beta=cfg.beta, kappa=cfg.kappa,
+                                     subtract=residual_pose)
+        self.ukf = UnscentedKalmanFilter(
+            dim_x=3, dim_z=3, dt=1.0, hx=lambda x: np.asarray(x, dtype=np.float64), fx=lambda x, dt: x,
+            points=pts, x_mean_fn=pose_mean, z_mean_fn=pose_mean,
+            residual_x=residual_pose, residual_z=residual_pose)
+        self.ukf.state_add = state_add
+        self.ukf.Q = np.diag(np.square(cfg.process_noise))
+        self._bounds = task.bounds
+        self._rng = np.random.default_rng(0)
+        self.reset(task.bounds, np.random.default_rng(0))
+
+    # --- state
+    def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
+        """Moment-matched uniform prior: mean = support centre, var = width² / 12 per axis."""
+        self._bounds = bounds
+        self._rng = rng
+        self.set_state(bounds.center, np.diag((bounds.hi - bounds.lo) ** 2 / 12.0))
+
+    def set_state(self, x, P) -> None:
+        self.ukf.x = state_add(np.asarray(x, dtype=np.float64).reshape(3), np.zeros(3))
+        self.ukf.P = np.array(P, dtype=np.float64).reshape(3, 3)
+        self.ukf.sigmas_f = self.ukf.points_fn.sigma_points(self.ukf.x, self.ukf.P)
+
+    def belief(self) -> GaussianBelief:
+        return GaussianBelief(self.ukf.x, self.ukf.P)
+
+    def estimate(self) -> np.ndarray:
+        return state_add(self.ukf.x, np.zeros(3))
+
+    # --- generic UKF step
+    def update_measurement(self, z, hx, R, pose_like: bool = False) -> dict:
+        """Predict (static model + Q; regenerates the sigma points), then update with
+        measurement z ~ hx(x) + N(0, R). ``pose_like``: z is a planar pose (wrapped residual,
+        circular mean); otherwise Euclidean."""
+        u = self.ukf
+        u.predict()
+        u.z_mean = pose_mean if pose_like else _euclid_mean
+        u.residual_z = residual_pose if pose_like else _euclid_residual
+        z = np.asarray(z, dtype=np.float64).reshape(-1)
+        u._dim_z = z.shape[0]
+        u.update(z, R=np.asarray(R, dtype=np.float64), hx=hx)
+        P = 0.5 * (u.P + u.P.T)
+        w, V = np.linalg.eigh(P)
+        u.P = (V * np.maximum(w, 1e-14)) @ V.T
+        u.x = state_add(u.x, np.zeros(3))
+        u.sigmas_f = u.points_fn.sigma_points(u.x, u.P)  # fresh sigmas for any later update
+        nis = float(u.y @ u.SI @ u.y)
+        return {"nis": nis, "dim_z": int(z.shape[0]), "trace_P": float(np.trace(u.P))}
+
+    # --- observations
+    def update(self, obs, action=None) -> dict:
+        if isinstance(obs, DepthObservation):
+            return self._update_depth(obs)
+        if isinstance(obs, (ContactObservation, ContactEvidence)):
+            return self._update_contact(contact_evidence_of(obs, self.task))
+        raise ObservationError(
+            f"ManifoldUKF.update: obs must be a DepthObservation or ContactObservation, got {type(obs).__name__}")
+
+    def _sd_hx(self, p_W):
+        g, hz = self.task.geometry, self.task.hole_z
+
+        def hx(x):
+            return g.signed_distance(points_in_O(p_W, x, hz))
+
+        return hx
+
+    def _update_depth(self, obs: DepthObservation) -> dict:
+        cfg = self.cfg
+        if cfg.vision == "pose":
+            res = self.reg.register(obs, self._bounds, init=self.estimate())
+            d = {"measurement": "pose", **res.diagnostics()}
+            if not res.ok:
+                return d
+            R = np.diag(np.square(cfg.sigma_vision))
+            d.update(self.update_measurement(res.pose, lambda x: state_add(x, np.zeros(3)), R, pose_like=True))
+            return d
+        p = self.reg.scene_points(obs, self._bounds)
+        if len(p) < cfg.registration.min_scene_points:
+            return {"measurement": "sdf", "n_points": int(len(p)), "updated": False}
+        p = p[np.sort(self._rng.choice(len(p), size=min(cfg.sdf_points, len(p)), replace=False))]
+        R = np.eye(len(p)) * cfg.sigma_sdf**2
+        d = {"measurement": "sdf", "n_points": int(len(p))}
+        d.update(self.update_measurement(np.zeros(len(p)), self._sd_hx(p), R))
+        return d
+
+    def _update_contact(self, ev: ContactEvidence) -> dict:
+        if not ev.in_contact or ev.points_W.shape[0] == 0:
+            return {"measurement": "contact", "in_contact": False, "updated": False}
+        k = min(self.cfg.max_contact_points, ev.points_W.shape[0])
+        idx = np.argsort(-ev.scores, kind="stable")[:k]
+        p = ev.points_W[idx]
+        s = np.clip(ev.scores[idx], 1e-3, 1.0)
+        R = np.diag(self.cfg.sigma_contact**2 / s)
+        d = {"measurement": "contact", "in_contact": True, "n_points": int(k)}
+        d.update(self.update_measurement(np.zeros(k), self._sd_hx(p), R))
+        return d

@@ -1,0 +1,137 @@
+"""Manifold UKF baseline: identities (UKF == KF on a linear-Gaussian model), the yaw wrap,
+contact updates, and pose recovery on a ray-cast frame."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_icp import make_task
+
+from bctoolkit.core.observations import ContactEvidence
+from bctoolkit.core.pose import to_se3, yaw_distance
+
+
+@pytest.fixture(scope="module")
+def task():
+    return make_task()
+
+
+def _ukf(task, **kw):
+    from bctoolkit.estimators.ukf import ManifoldUKF
+
+    est = ManifoldUKF(ManifoldUKF.Config(**kw), task)
+    est.reset(task.bounds, np.random.default_rng(0))
+    return est
+
+
+def contact_evidence(task, pose, n, rng, scores=None):
+    """Contact points sampled on the top face/rim of the model at the true pose, in W."""
+    p_O, _ = task.geometry.sample_hole_surface(4 * n, rng)
+    p_O = p_O[p_O[:, 2] > -0.01][:n]  # points a probe from above can touch
+    X = to_se3(np.asarray(pose), task.hole_z)
+    p_W = p_O @ X[:3, :3].T + X[:3, 3]
+    sc = np.ones(len(p_W)) if scores is None else scores
+    return ContactEvidence(p_W, sc, True, task.hole_z, np.eye(4)[None])
+
+
+def test_ukf_equals_linear_kf_on_linear_gaussian_model(task):
+    est = _ukf(task, process_noise=[0.0, 0.0, 0.0])
+    x0 = np.array([0.551, -0.002, 0.3])
+    P0 = np.array([[4e-6, 1e-6, 2e-6], [1e-6, 9e-6, -1e-6], [2e-6, -1e-6, 1e-3]])
+    est.set_state(x0, P0)
+    H = np.array([[1.0, 0.0, 0.01], [0.3, 1.0, 0.0]])
+    R = np.diag([1e-6, 2e-6])
+    z = np.array([0.5535, 0.1623])
+    est.update_measurement(z, lambda x: H @ x, R)
+    S = H @ P0 @ H.T + R
+    K = P0 @ H.T @ np.linalg.inv(S)
+    x_kf = x0 + K @ (z - H @ x0)
+    P_kf = P0 - K @ S @ K.T
+    b = est.belief()
+    np.testing.assert_allclose(b.mean(), x_kf, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.cov, P_kf, rtol=1e-9, atol=1e-16)
+    # a second update in the same step uses regenerated sigma points: still the KF answer
+    z2 = np.array([0.5531, 0.1619])
+    est.update_measurement(z2, lambda x: H @ x, R)
+    S2 = H @ P_kf @ H.T + R
+    K2 = P_kf @ H.T @ np.linalg.inv(S2)
+    np.testing.assert_allclose(est.belief().mean(), x_kf + K2 @ (z2 - H @ x_kf), atol=1e-12)
+    np.testing.assert_allclose(est.belief().cov, P_kf - K2 @ S2 @ K2.T, rtol=1e-8, atol=1e-16)
+
+
+def test_pose_measurement_across_the_yaw_wrap(task):
+    est = _ukf(task, process_noise=[0.0, 0.0, 0.0])
+    est.set_state([0.55, 0.0, math.pi - 0.05], np.diag([1e-6, 1e-6, 0.01]))
+    z = np.array([0.55, 0.0, -math.pi + 0.05])  # 0.1 rad away across the wrap
+    R = np.diag([1e-6, 1e-6, 0.01])
+    est.update_measurement(z, lambda x: x, R, pose_like=True)
+    th = est.estimate()[2]
+    # equal variances: the posterior sits half-way, on the wrap, not near 0
+    assert yaw_distance(th, math.pi) < 1e-6
+    assert est.belief().cov[2, 2] == pytest.approx(0.005, rel=1e-6)
+    # the wrap-aware residual: a measurement just past +π pulls the yaw toward it
+    est.update_measurement(np.array([0.55, 0.0, -math.pi + 0.02]), lambda x: x, R, pose_like=True)
+    # KF on the tangent: π + 0.02 · 0.005 / (0.005 + 0.01), wrapped to just above -π
+    assert est.estimate()[2] == pytest.approx(-math.pi + 0.02 / 3, abs=1e-9)
+
+
+def test_contact_updates_reduce_covariance_and_error(task):
+    rng = np.random.default_rng(4)
+    true = np.array([0.553, -0.003, 0.4])
+    est = _ukf(task)
+    est.set_state(true + np.array([0.0015, -0.001, 0.02]), np.diag([2e-3**2, 2e-3**2, 0.03**2]))
+    P_before = est.belief().cov
+    err_before = np.linalg.norm(est.estimate()[:2] - true[:2])
+    d = est.update(contact_evidence(task, true, 12, rng))
+    assert d["measurement"] == "contact" and d["n_points"] == 12
+    P_after = est.belief().cov
+    assert np.linalg.det(P_after) < 0.5 * np.linalg.det(P_before)
+    assert np.all(np.diag(P_after) <= np.diag(P_before) + 1e-12)
+    assert np.linalg.eigvalsh(P_after).min() > 0
+    assert np.linalg.norm(est.estimate()[:2] - true[:2]) < err_before
+
+
+def test_no_contact_probe_is_skipped(task):
+    est = _ukf(task)
+    P = est.belief().cov
+    ev = ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, 0.0, np.eye(4)[None])
+    d = est.update(ev)
+    assert d["updated"] is False
+    np.testing.assert_array_equal(est.belief().cov, P)
+
+
+def test_vision_pose_update_recovers_pose_from_broad_prior(task):
+    from bctoolkit.estimators.icp import raycast_depth
+
+    true = np.array([0.556, -0.004, 0.7])
+    est = _ukf(task)
+    assert est.belief().cov[2, 2] > 3.0  # full-yaw prior: var (2π)²/12
+    d = est.update(raycast_depth(task, true))
+    assert d["registered"] and d["measurement"] == "pose"
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3 and yaw_distance(e[2], true[2]) < math.radians(1.0)
+    assert np.sqrt(est.belief().cov[2, 2]) < math.radians(2.5)
+
+
+def test_vision_sdf_update_refines_a_nearby_prior(task):
+    from bctoolkit.estimators.icp import raycast_depth
+
+    true = np.array([0.552, 0.001, -0.3])
+    est = _ukf(task, vision="sdf", sdf_points=60)
+    est.set_state(true + np.array([0.001, 0.001, 0.02]), np.diag([2e-3**2, 2e-3**2, 0.03**2]))
+    before = est.belief().cov
+    d = est.update(raycast_depth(task, true))
+    assert d["measurement"] == "sdf" and d["n_points"] == 60
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3
+    assert yaw_distance(e[2], true[2]) < 0.02
+    assert np.linalg.det(est.belief().cov) < np.linalg.det(before)
+
+
+def test_bad_observation_type_is_a_typed_error(task):
+    from bctoolkit.core.errors import ObservationError
+
+    with pytest.raises(ObservationError, match="DepthObservation or ContactObservation"):
+        _ukf(task).update(np.zeros(3))
