@@ -192,7 +192,7 @@ class ProfileGeometry:
         """Mitre-offset level t ∈ [0, c] of points in the ring between the pocket and its
         chamfered top outline (the ring is tiled by one trapezoid per pocket edge)."""
         P, Pt = ring(self.pocket_profile), ring(self.pocket_top)
-        quads = np.stack([P, np.roll(P, -1, 0), np.roll(Pt, -1, 0), Pt], axis=1)  # (E, 4, 2)
+        quads = np.stack([P, Pt, np.roll(Pt, -1, 0), np.roll(P, -1, 0)], axis=1)  # (E, 4, 2) CCW
         e = np.roll(quads, -1, axis=1) - quads
         rel = xy[:, None, None, :] - quads[None]  # (M, E, 4, 2)
         cr = e[None, ..., 0] * rel[..., 1] - e[None, ..., 1] * rel[..., 0]
