@@ -1,0 +1,104 @@
+"""Shared pieces of the probing policies: the candidate action set A_dip, the concentration
+stopping criterion, and a base class whose config carries both.
+
+ProbeAction semantics (docs/architecture.md): the peg goes to X_WR ∘ a with X_WR =
+``task.reference``; "probe the hypothesis x" means a = relative(X_WR, x), i.e. the peg placed
+at the hole pose hypothesis x (same planar position and yaw).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import PluginConfig, StrictModel
+from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.interfaces import Policy
+from bctoolkit.core.pose import compose, relative
+
+__all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action",
+           "candidate_actions", "symmetry_order", "is_concentrated"]
+
+
+class CandidateConfig(StrictModel):
+    """A_dip: a grid of offsets (Δx, Δy in the centre's frame, Δθ) around a belief centre,
+    plus optionally the probe-the-hypothesis actions of the top particles."""
+
+    center: Literal["map", "mean", "reference"] = Field("map", description="grid centre: MAP or mean particle, or X_WR")
+    dxy: list[float] = Field(default_factory=lambda: [-0.004, -0.002, 0.0, 0.002, 0.004],
+                             description="offsets along the centre's x and y axes, m (grid = dxy × dxy)")
+    dtheta: list[float] = Field(default_factory=lambda: [0.0], description="yaw offsets, rad")
+    top_particles: int = Field(0, ge=0, description="also add a = relative(X_WR, x_i) for the top-k particles")
+
+
+class StopConfig(StrictModel):
+    """Stop probing when the belief is concentrated (besides the probe budget)."""
+
+    enabled: bool = True
+    position_spread: float = Field(0.0005, gt=0, description="weighted RMS position spread threshold, m")
+    yaw_spread: float = Field(0.02, gt=0, description="circular yaw spread threshold modulo the symmetry, rad")
+
+
+class PolicyConfig(PluginConfig):
+    candidates: CandidateConfig = Field(default_factory=CandidateConfig)
+    stop: StopConfig = Field(default_factory=StopConfig)
+
+
+def hypothesis_action(task, pose) -> ProbeAction:
+    """The action that places the peg at hole-pose hypothesis ``pose`` (3,)."""
+    return ProbeAction.from_array(relative(np.asarray(task.reference, dtype=np.float64),
+                                           np.asarray(pose, dtype=np.float64)))
+
+
+def candidate_actions(belief, task, cfg: CandidateConfig | None = None) -> list[ProbeAction]:
+    """A_dip around the belief: X_WR⁻¹ ∘ c ∘ (Δx, Δy, Δθ) for every grid offset, c the centre."""
+    cfg = cfg or CandidateConfig()
+    ref = np.asarray(task.reference, dtype=np.float64)
+    c = {"map": belief.map, "mean": belief.mean}.get(cfg.center, lambda: ref)()
+    dx, dy, dt = np.meshgrid(cfg.dxy, cfg.dxy, cfg.dtheta, indexing="ij")
+    offs = np.stack([dx.ravel(), dy.ravel(), dt.ravel()], axis=1)
+    targets = compose(np.broadcast_to(c, offs.shape), offs)
+    if cfg.top_particles:
+        targets = np.concatenate([targets, belief.top_k(cfg.top_particles).poses])
+    acts = relative(np.broadcast_to(ref, targets.shape), targets)
+    if len(acts) == 0:
+        raise ConfigError("policy.candidates: the candidate set is empty; give dxy and dtheta at least one value")
+    return [ProbeAction.from_array(a) for a in acts]
+
+
+def symmetry_order(task) -> int:
+    """C_n order of the pocket from ``task.geometry.symmetry`` (n angles in [0, 2π))."""
+    sym = getattr(getattr(task, "geometry", None), "symmetry", None)
+    return max(1, len(np.atleast_1d(sym))) if sym is not None else 1
+
+
+def is_concentrated(belief, task, cfg: StopConfig | None = None) -> tuple[bool, dict]:
+    """Concentration test: position spread and symmetry-aware yaw spread below thresholds."""
+    cfg = cfg or StopConfig()
+    n = symmetry_order(task)
+    ps, ys = float(belief.position_spread()), float(belief.yaw_spread(n))
+    stop = bool(cfg.enabled and ps < cfg.position_spread and ys < cfg.yaw_spread)
+    return stop, {"position_spread": ps, "yaw_spread": ys, "symmetry_order": n}
+
+
+class ProbePolicy(Policy):
+    """Base: holds the task, builds A_dip (``candidates``) and the stop test (``should_stop``)."""
+
+    Config = PolicyConfig
+
+    def __init__(self, cfg, task):
+        self.cfg = cfg
+        self.task = task
+        self.estimator = None
+
+    def bind(self, estimator) -> None:
+        self.estimator = estimator
+
+    def candidates(self, belief) -> list[ProbeAction]:
+        return candidate_actions(belief, self.task, self.cfg.candidates)
+
+    def should_stop(self, belief) -> bool:
+        return is_concentrated(belief, self.task, self.cfg.stop)[0]

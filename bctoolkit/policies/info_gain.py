@@ -1,0 +1,107 @@
+"""Myopic approximate information gain (Alg. 1) over the candidate set A_dip.
+
+With the belief truncated to its top-K particles and renormalised (w_i, x_i), for each action a
+and each particle i the observation õ_i = S(x_i, a) is simulated once, all K weights are
+updated with the joint weight function (Eq. 16 with the particles kept: ŵ_j ∝ w_j
+L(õ_i | x_j, a)), and
+
+    H_0 = -Σ_i w_i log w_i,   H̄(a) = Σ_i w_i H(ŵ^(i)),   IG(a) = H_0 - H̄(a),   a* = argmax IG.
+
+The K×K matrix [i, j] = L(õ_i | x_j, a) comes from the joint likelihood's
+``pairwise_log_likelihood(poses (K, 3), action) -> (K, K)`` (each (particle, action) simulated
+once); the entropies are computed for all actions at once.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+from scipy.special import logsumexp
+
+from bctoolkit.core.config import build
+from bctoolkit.core.errors import ConfigError, ObservationError
+from bctoolkit.core.registry import register
+from bctoolkit.policies.base import PolicyConfig, ProbePolicy
+
+__all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies"]
+
+
+def _entropy_rows(log_w: np.ndarray) -> np.ndarray:
+    """Entropy [nats] of each row's normalised weights (rows of log-weights, -inf allowed)."""
+    lz = logsumexp(log_w, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore"):
+        lp = log_w - lz
+    p = np.exp(lp)
+    return -np.sum(np.where(p > 0, p * lp, 0.0), axis=-1)
+
+
+def predicted_entropies(log_w: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """H(ŵ^(i)) for pairwise log-likelihoods P (..., K, K) and prior log-weights log_w (K,).
+
+    Row i is the predicted posterior after the observation simulated from particle i. A row
+    with no finite entry (õ_i impossible under every hypothesis, e.g. a failed simulation)
+    carries no information: its entropy is H_0.
+    """
+    P = np.where(np.isnan(P), -np.inf, np.asarray(P, dtype=np.float64))
+    L = log_w[None, :] + P if P.ndim == 2 else log_w[None, None, :] + P
+    finite = np.any(np.isfinite(L), axis=-1)
+    H0 = _entropy_rows(log_w[None, :])[0]
+    L = np.where(finite[..., None], L, 0.0)
+    return np.where(finite, _entropy_rows(L), H0)
+
+
+def information_gain(log_w, P) -> np.ndarray:
+    """IG(a) = H_0 - Σ_i w_i H(ŵ^(i)) for P (A, K, K) (or (K, K)); log_w (K,) normalised or not."""
+    log_w = np.asarray(log_w, dtype=np.float64)
+    log_w = log_w - logsumexp(log_w)
+    w = np.exp(log_w)
+    H0 = _entropy_rows(log_w[None, :])[0]
+    Hi = predicted_entropies(log_w, np.asarray(P, dtype=np.float64))
+    return H0 - Hi @ w
+
+
+@register("policy", "info_gain")
+class InfoGainPolicy(ProbePolicy):
+    """Alg. 1: argmax over A_dip of the one-step expected entropy reduction of the top-K belief."""
+
+    class Config(PolicyConfig):
+        kind: Literal["info_gain"] = "info_gain"
+        top_k: int = Field(64, gt=0, description="K: particles kept for Alg. 1")
+        likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"},
+                                           description="joint likelihood used when not bound to an estimator")
+
+    def __init__(self, cfg, task, likelihood=None):
+        super().__init__(cfg, task)
+        self._lik = likelihood
+        self.last_scores: np.ndarray | None = None
+
+    def bind(self, estimator) -> None:
+        super().bind(estimator)
+        self._lik = estimator.joint_likelihood
+
+    @property
+    def likelihood(self):
+        if self._lik is None:
+            self._lik = build("likelihood", self.cfg.likelihood, self.task)
+        return self._lik
+
+    def scores(self, belief, candidates) -> np.ndarray:
+        """IG(a) (|A|,) [nats] for each candidate."""
+        if not candidates:
+            raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
+        b = belief.top_k(self.cfg.top_k)
+        K = len(b)
+        P = np.empty((len(candidates), K, K))
+        for m, a in enumerate(candidates):
+            Pm = np.asarray(self.likelihood.pairwise_log_likelihood(b.poses, a), dtype=np.float64)
+            if Pm.shape != (K, K):
+                raise ObservationError(f"pairwise_log_likelihood: expected shape ({K}, {K}), got {Pm.shape}")
+            P[m] = Pm
+        return information_gain(b.log_w, P)
+
+    def select(self, belief, candidates, rng):
+        ig = self.scores(belief, candidates)
+        self.last_scores = ig
+        return candidates[int(np.argmax(ig))]
