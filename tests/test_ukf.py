@@ -28,7 +28,7 @@ def _ukf(task, **kw):
 
 def contact_evidence(task, pose, n, rng, scores=None):
     """Contact points sampled on the top face/rim of the model at the true pose, in W."""
-    p_O, _ = task.geometry.sample_hole_surface(4 * n, rng)
+    p_O, _ = task.geometry.sample_hole_surface(10 * n + 40, rng)
     p_O = p_O[p_O[:, 2] > -0.01][:n]  # points a probe from above can touch
     X = to_se3(np.asarray(pose), task.hole_z)
     p_W = p_O @ X[:3, :3].T + X[:3, 3]

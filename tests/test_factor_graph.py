@@ -1,0 +1,117 @@
+"""GTSAM factor-graph baseline: contact-factor Jacobian vs numerical differentiation, synthetic
+recovery, vision + contact fusion, under-constrained graphs reported (not crashed)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_icp import make_task
+from test_ukf import contact_evidence
+
+from bctoolkit.core.pose import yaw_distance
+
+
+@pytest.fixture(scope="module")
+def task():
+    return make_task()
+
+
+def _fg(task, **kw):
+    from bctoolkit.estimators.factor_graph import FactorGraphEstimator
+
+    est = FactorGraphEstimator(FactorGraphEstimator.Config(**kw), task)
+    est.reset(task.bounds, np.random.default_rng(0))
+    return est
+
+
+def test_contact_factor_jacobian_matches_numerical_derivative(task):
+    import gtsam
+
+    from bctoolkit.estimators.factor_graph import contact_factor
+
+    rng = np.random.default_rng(1)
+    true = np.array([0.552, 0.003, 0.6])
+    ev = contact_evidence(task, true, 6, rng)
+    key = gtsam.symbol("x", 0)
+    noise = gtsam.noiseModel.Isotropic.Sigma(1, 0.001)
+    X0 = gtsam.Pose2(0.5525, 0.0026, 0.61)  # near the truth, off the surface: non-zero residuals
+    checked = 0
+    for p in ev.points_W:
+        f = contact_factor(key, task.geometry, p, task.hole_z, noise)
+        v = gtsam.Values()
+        v.insert(key, X0)
+        lin = f.linearize(v)
+        A, b = lin.jacobian()  # whitened: A = H / σ, b = -e / σ
+        H = A * 0.001
+        e0 = -b[0] * 0.001
+        num = np.zeros(3)
+        eps = 1e-7
+        for i in range(3):
+            dxi = np.zeros(3)
+            dxi[i] = eps
+            vp, vm = gtsam.Values(), gtsam.Values()
+            vp.insert(key, X0.retract(dxi))
+            vm.insert(key, X0.retract(-dxi))
+            num[i] = (f.unwhitenedError(vp)[0] - f.unwhitenedError(vm)[0]) / (2 * eps)
+        assert f.unwhitenedError(v)[0] == pytest.approx(e0, abs=1e-12)
+        np.testing.assert_allclose(H.reshape(3), num, rtol=1e-4, atol=1e-6)
+        checked += int(np.abs(num).max() > 0.1)
+    assert checked >= 3  # most points have a non-trivial gradient
+
+
+def test_contact_factors_recover_synthetic_pose(task):
+    rng = np.random.default_rng(2)
+    true = np.array([0.548, -0.006, -1.2])
+    est = _fg(task)
+    est._x = true + np.array([0.002, -0.0015, 0.03])  # initial value near the truth
+    d = est.update(contact_evidence(task, true, 25, rng))
+    assert d["measurement"] == "contact" and d["n_points"] == 25 and not d["under_constrained"]
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-4 and yaw_distance(e[2], true[2]) < 1e-3
+    assert d["marginals"] is True
+    sd = np.sqrt(np.diag(est.belief().cov))
+    assert np.all(sd < [1e-3, 1e-3, 0.05])
+
+
+@pytest.mark.parametrize("solver", ["lm", "isam2"])
+def test_vision_then_contact_fusion(task, solver):
+    from bctoolkit.estimators.icp import raycast_depth
+
+    rng = np.random.default_rng(3)
+    true = np.array([0.556, -0.004, 0.7])
+    est = _fg(task, solver=solver)
+    d = est.update(raycast_depth(task, true))
+    assert d["registered"] and d["solver"] == solver
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3 and yaw_distance(e[2], true[2]) < math.radians(1.0)
+    P_vision = est.belief().cov
+    d2 = est.update(contact_evidence(task, true, 10, rng))
+    assert d2["factors"] == 12  # bounds prior + 1 vision + 10 contacts
+    assert np.linalg.det(est.belief().cov) < np.linalg.det(P_vision)
+    e2 = est.estimate()
+    assert np.linalg.norm(e2[:2] - true[:2]) < 1e-3
+
+
+def test_under_constrained_graph_is_reported_not_crashed(task):
+    rng = np.random.default_rng(4)
+    true = np.array([0.55, 0.0, 0.2])
+    for solver in ("lm", "isam2"):
+        est = _fg(task, bounds_prior=False, solver=solver)
+        est._x = true.copy()
+        d = est.update(contact_evidence(task, true, 1, rng))  # one point: rank 1
+        assert d["under_constrained"] is True and d["rank"] < 3
+        b = est.belief()
+        assert np.all(np.isfinite(b.cov)) and np.linalg.eigvalsh(b.cov).min() > 0
+        # unconstrained directions fall back to the prior variance scale
+        assert np.trace(b.cov) > 1e-4
+
+
+def test_no_contact_probe_adds_no_factor(task):
+    from bctoolkit.core.observations import ContactEvidence
+
+    est = _fg(task)
+    n = est.graph.size()
+    d = est.update(ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, 0.0, np.eye(4)[None]))
+    assert d["updated"] is False and est.graph.size() == n
