@@ -44,7 +44,7 @@ from bctoolkit.core.observations import ContactEvidence, ContactObservation, Con
 
 __all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "score_candidates",
            "peg_candidates", "line_of_action_candidates", "resample_descent",
-           "evidence_from_prediction"]
+           "evidence_from_prediction", "synthetic_observation"]
 
 
 class EvidenceConfig(StrictModel):
@@ -237,3 +237,44 @@ def evidence_from_prediction(pred: ContactPrediction, i: int, X_TC: np.ndarray |
     X = pred.X_WT_traj[i]
     X_WC = None if X_TC is None else X @ X_TC
     return ContactEvidence(pts, np.ones(len(pts)), in_c, float(pred.stop_z[i]), X, X_WC)
+
+
+def synthetic_observation(task, pred: ContactPrediction, i: int, action, *, force: float = 8.0,
+                          mu_t: float = 0.0, X_TS: np.ndarray | None = None,
+                          rng: np.random.Generator | None = None, f_noise: float = 0.0,
+                          t_noise: float = 0.0, n_samples: int = 24,
+                          bias=(0.2, -0.1, -2.5, 0.01, -0.005, 0.0), depth=None) -> ContactObservation:
+    """A raw probe observation (wrench series + tool poses) consistent with hypothesis i of a
+    prediction: the tool descends from the probe start to the predicted stop; in contact, the
+    last quarter of the samples carry the sensor reading of a point force of ``force`` N (plus
+    a tangential fraction ``mu_t``) at the predicted contact point, on top of a constant
+    ``bias``; optional Gaussian F/T noise. For tests, benchmarks and fake worlds, not estimators.
+    """
+    from bctoolkit.core.observations import StopReason
+    from bctoolkit.core.pose import to_se3
+
+    X_TS = np.eye(4) if X_TS is None else np.asarray(X_TS, float)
+    p_WT = task.probe_tool_pose(action)
+    z0 = task.hole_z + task.approach_height
+    z1 = float(pred.stop_z[i])
+    n = int(n_samples)
+    X_WT = to_se3(np.tile(p_WT, (n, 1)), 0.0)
+    X_WT[:, 2, 3] = np.linspace(z0, z1, n)
+    w = np.tile(np.asarray(bias, float), (n, 1))
+    in_c = bool(pred.in_contact[i] and pred.mask[i].any())
+    if in_c:
+        X_WTs = X_WT[-1]
+        p_T = X_WTs[:3, :3].T @ (pred.points_W[i][pred.mask[i]][0] - X_WTs[:3, 3])
+        f_c = np.array([mu_t * force, 0.0, force])  # on the peg, in T (upward push + friction)
+        R_TS, p_TS = X_TS[:3, :3], X_TS[:3, 3]
+        w_c = np.concatenate([R_TS.T @ -f_c, R_TS.T @ -np.cross(p_T - p_TS, f_c)])
+        k0 = n - max(2, n // 4)
+        ramp = np.zeros(n)
+        ramp[k0:] = np.linspace(0.5, 1.0, n - k0)
+        w = w + ramp[:, None] * w_c[None, :]
+    if rng is not None:
+        w[:, :3] += rng.normal(0.0, f_noise, (n, 3))
+        w[:, 3:] += rng.normal(0.0, t_noise, (n, 3))
+    reason = StopReason.FORCE_THRESHOLD if in_c else StopReason.MAX_DISPLACEMENT
+    return ContactObservation(np.linspace(0.0, (z0 - z1) / task.speed + 1e-3, n), w, X_WT, reason,
+                              action, X_WT @ task.X_TC, X_TS, depth)

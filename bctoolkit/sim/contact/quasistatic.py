@@ -84,7 +84,9 @@ class QuasiStaticContactModel(ContactModel):
         c = float(getattr(g, "chamfer", 0.0) or 0.0)
         self._c = c
         self._pocket = g.pocket_profile
-        top = g.pocket_profile.buffer(c, join_style="mitre") if c > 0 else g.pocket_profile
+        top = getattr(g, "pocket_top", None)
+        if top is None:
+            top = g.pocket_profile.buffer(c, join_style="mitre") if c > 0 else g.pocket_profile
         self._B = g.block_footprint.difference(top)  # top face at z = 0 (O)
         self._band = top.difference(g.pocket_profile) if c > 0 else None
         self._F = g.block_footprint

@@ -1,0 +1,132 @@
+"""Quasi-static guarded dip: known stop heights and rim contacts, batch == brute force."""
+
+import numpy as np
+import pytest
+import shapely
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import build
+from bctoolkit.core.pose import compose, inverse
+from test_contact_evidence import make_task
+
+
+@pytest.fixture(scope="module")
+def task():
+    return make_task()
+
+
+def model_for(task, **kw):
+    return build("contact_model", {"kind": "quasistatic", **kw}, task)
+
+
+def hole_under_peg(task, action, offset=(0.0, 0.0, 0.0)):
+    """Hypothesis whose pocket frame is the peg's planar pose ∘ offset."""
+    return compose(task.probe_tool_pose(action), np.asarray(offset, float))[None, :]
+
+
+def test_aligned_pocket_lets_the_peg_descend_below_the_top_face(task):
+    a = ProbeAction(0.002, -0.001, 0.3)
+    pred = model_for(task).simulate(hole_under_peg(task, a), a)
+    z_low = task.hole_z + task.approach_height - task.max_displacement
+    assert pred.valid[0] and not pred.in_contact[0]
+    assert pred.stop_z[0] == pytest.approx(z_low)
+    assert pred.stop_z[0] < task.hole_z
+    assert not pred.mask[0].any()
+
+
+def test_3mm_off_stops_on_the_rim_with_contact_on_the_rim():
+    task = make_task("rectangle")  # plain rectangle: the rim patch is one strip
+    g = task.geometry
+    a = ProbeAction(0.0, 0.0, 0.0)
+    # the hole 3 mm to -x of the peg: the peg's +x side lands on the top face beyond the pocket
+    pose = hole_under_peg(task, a, (-0.003, 0.0, 0.0))
+    pred = model_for(task).simulate(pose, a)
+    assert pred.in_contact[0]
+    assert pred.stop_z[0] == pytest.approx(task.hole_z)
+    p_W = pred.points_W[0][pred.mask[0]]
+    assert p_W.shape == (1, 3)
+    # contact point in O: on the block's top face, in the rim strip between pocket and peg edge
+    X_OW = inverse(pose[0])
+    c, s = np.cos(X_OW[2]), np.sin(X_OW[2])
+    xy = np.array([c * p_W[0, 0] - s * p_W[0, 1] + X_OW[0], s * p_W[0, 0] + c * p_W[0, 1] + X_OW[1]])
+    p_O = np.array([xy[0], xy[1], p_W[0, 2] - task.hole_z])
+    assert abs(g.signed_distance(p_O[None])[0]) < 1e-6
+    x_pocket = g.pocket_profile.bounds[2]
+    x_peg = g.peg_profile.bounds[2] + 0.003
+    assert x_pocket < p_O[0] < x_peg
+    assert p_O[0] == pytest.approx(0.5 * (x_pocket + x_peg), abs=2e-4)  # centroid of the strip
+
+
+def test_shallow_pocket_stops_on_the_floor():
+    task = make_task(pocket_depth=0.005)
+    a = ProbeAction(0.0, 0.0, 0.0)
+    pred = model_for(task).simulate(hole_under_peg(task, a), a)
+    assert pred.in_contact[0]
+    assert pred.stop_z[0] == pytest.approx(task.hole_z - 0.005)
+    np.testing.assert_allclose(pred.points_W[0, 0, :2], task.probe_tool_pose(a)[:2]
+                               + np.asarray(task.geometry.peg_profile.centroid.coords[0]), atol=1e-9)
+
+
+def test_missing_the_block_is_no_contact(task):
+    a = ProbeAction(0.0, 0.0, 0.0)
+    pred = model_for(task).simulate(hole_under_peg(task, a, (0.2, 0.0, 0.0)), a)
+    assert not pred.in_contact[0]
+
+
+def test_chamfer_lowers_the_stop_by_the_chamfer_height():
+    task = make_task(chamfer=0.001)
+    a = ProbeAction(0.0, 0.0, 0.0)
+    # peg edge 0.2 mm past the pocket wall (clearance 0.5 mm, 0.7 mm offset) onto the 45° chamfer
+    pred = model_for(task).simulate(hole_under_peg(task, a, (-0.0007, 0.0, 0.0)), a)
+    assert pred.in_contact[0]
+    assert pred.stop_z[0] == pytest.approx(task.hole_z - 0.0008, abs=2e-5)
+
+
+def brute_force_stop(task, pose, action, spacing=2.5e-4):
+    """Max of the block's height field over a dense grid of the peg footprint (no chamfer)."""
+    g = task.geometry
+    x0, y0, x1, y1 = g.peg_profile.bounds
+    gx, gy = np.meshgrid(np.arange(x0, x1 + spacing, spacing), np.arange(y0, y1 + spacing, spacing))
+    pts_T = np.stack([gx.ravel(), gy.ravel()], 1)
+    bnd = shapely.get_coordinates(shapely.segmentize(g.peg_profile.exterior, spacing / 2))
+    pts_T = np.concatenate([pts_T[shapely.contains_xy(g.peg_profile, pts_T[:, 0], pts_T[:, 1])], bnd])
+    X_OT = compose(inverse(pose), task.probe_tool_pose(action))
+    c, s = np.cos(X_OT[2]), np.sin(X_OT[2])
+    xy = np.stack([c * pts_T[:, 0] - s * pts_T[:, 1] + X_OT[0], s * pts_T[:, 0] + c * pts_T[:, 1] + X_OT[1]], 1)
+    inF = shapely.contains_xy(g.block_footprint, xy[:, 0], xy[:, 1])
+    inQ = shapely.contains_xy(g.pocket_profile, xy[:, 0], xy[:, 1])
+    h = np.where(inF & ~inQ, 0.0, np.where(inQ, -g.pocket_depth, -g.block_height))
+    z = task.hole_z + h.max()
+    z_low = task.hole_z + task.approach_height - task.max_displacement
+    return max(z, z_low)
+
+
+def test_batched_prediction_matches_brute_force_and_single_calls(task):
+    rng = np.random.default_rng(0)
+    a = ProbeAction(0.001, -0.002, 0.5)
+    p_WT = task.probe_tool_pose(a)
+    poses = np.concatenate([
+        compose(p_WT, np.c_[rng.uniform(-0.004, 0.004, (40, 2)), rng.uniform(-0.2, 0.2, 40)]),
+        compose(p_WT, np.c_[rng.uniform(-0.05, 0.05, (20, 2)), rng.uniform(-np.pi, np.pi, 20)]),
+        compose(p_WT, np.c_[rng.uniform(-2e-4, 2e-4, (10, 2)), rng.uniform(-0.005, 0.005, 10)]),
+        compose(p_WT, np.array([[0.07, 0.0, 0.0], [0.0, -0.08, 1.0]])),
+    ])
+    m = model_for(task)
+    pred = m.simulate(poses, a)
+    for i in range(len(poses)):
+        assert pred.stop_z[i] == pytest.approx(brute_force_stop(task, poses[i], a), abs=1e-9)
+        one = m.simulate(poses[i:i + 1], a)
+        assert one.stop_z[0] == pred.stop_z[i]
+        np.testing.assert_array_equal(one.points_W[0], pred.points_W[i])
+    assert pred.in_contact.any() and (~pred.in_contact).any()
+    assert pred.X_WT_traj.shape == (len(poses), 16, 4, 4)
+    np.testing.assert_allclose(pred.X_WT_traj[:, -1, 2, 3], pred.stop_z)
+
+
+def test_patch_points_lie_on_the_top_face(task):
+    a = ProbeAction(0.0, 0.0, 0.0)
+    pose = hole_under_peg(task, a, (-0.003, 0.001, 0.05))
+    pred = model_for(task, patch_points=True).simulate(pose, a)
+    pts = pred.points_W[0][pred.mask[0]]
+    assert len(pts) > 3
+    np.testing.assert_allclose(pts[:, 2], task.hole_z)

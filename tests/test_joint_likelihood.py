@@ -1,0 +1,113 @@
+"""Joint likelihood (Eq. 9): term switches and weights, the depth term, 180° flips, pairwise."""
+
+import numpy as np
+import pytest
+from test_contact_evidence import make_task
+
+from bctoolkit.core import registry
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import PluginConfig, build
+from bctoolkit.core.interfaces import Likelihood
+from bctoolkit.core.observations import DepthObservation
+from bctoolkit.core.pose import compose
+from bctoolkit.likelihoods.contact_evidence import evidence_from_prediction, synthetic_observation
+
+
+@pytest.fixture(scope="module")
+def task():
+    return make_task()
+
+
+@pytest.fixture(scope="module")
+def model(task):
+    return build("contact_model", {"kind": "quasistatic"}, task)
+
+
+X_TRUE = np.array([[0.552, 0.003, -0.4]])
+
+
+def test_terms_switch_and_weight(task, model):
+    rng = np.random.default_rng(2)
+    a = ProbeAction(0.004, 0.002, -0.4)
+    obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a)
+    H = np.c_[X_TRUE[0, 0] + rng.uniform(-0.01, 0.01, 50), X_TRUE[0, 1] + rng.uniform(-0.01, 0.01, 50),
+              rng.uniform(-np.pi, np.pi, 50)]
+    c = build("likelihood", {"kind": "contact"}, task).log_likelihood(H, obs)
+    t = build("likelihood", {"kind": "trajectory"}, task).log_likelihood(H, obs)
+    j = build("likelihood", {"kind": "joint"}, task).log_likelihood(H, obs)
+    np.testing.assert_allclose(j, c + t)
+    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5}, task)
+    np.testing.assert_allclose(jw.log_likelihood(H, obs), 2 * c + 0.5 * t)
+    jc = build("likelihood", {"kind": "joint", "use_trajectory": False}, task)
+    np.testing.assert_allclose(jc.log_likelihood(H, obs), c)
+    jt = build("likelihood", {"kind": "joint", "use_contact": False}, task)
+    np.testing.assert_allclose(jt.log_likelihood(H, obs), t)
+
+
+class _FakeDepth(Likelihood):
+    """Depth stand-in: -|x - 0.55| per hypothesis (test only)."""
+
+    class Config(PluginConfig):
+        kind: str = "_test_fake_depth"
+
+    def __init__(self, cfg, task):
+        self.calls = 0
+
+    def log_likelihood(self, poses, obs, action=None):
+        assert isinstance(obs, DepthObservation)
+        return -np.abs(poses[:, 0] - 0.55)
+
+
+def test_depth_term_is_used_when_the_probe_has_a_depth_image(task, model):
+    registry.register("likelihood", "_test_fake_depth")(_FakeDepth)
+    try:
+        a = ProbeAction(0.004, 0.002, -0.4)
+        img = DepthObservation(np.full((task.intrinsics.height, task.intrinsics.width), 0.1),
+                               task.intrinsics, task.observe_X_WC())
+        pred = model.simulate(X_TRUE, a)
+        obs_d = synthetic_observation(task, pred, 0, a, depth=img)
+        obs = synthetic_observation(task, pred, 0, a)
+        H = compose(X_TRUE[0], np.array([[0, 0, 0], [0.002, 0, 0], [0, 0, 1.0]]))
+        j = build("likelihood", {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "w_depth": 3.0}, task)
+        base = j.log_likelihood(H, obs)
+        np.testing.assert_allclose(j.log_likelihood(H, obs_d), base - 3.0 * np.abs(H[:, 0] - 0.55))
+        off = build("likelihood", {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "use_depth": False}, task)
+        np.testing.assert_allclose(off.log_likelihood(H, obs_d), base)
+    finally:
+        registry._unregister("likelihood", "_test_fake_depth")
+
+
+def test_distinguishes_the_180_degree_flip_of_a_toothed_profile(task, model):
+    """Depth of the block's top alone cannot tell the flipped pocket (the footprint is
+    symmetric); a probe that would enter the true pocket hits the top face under the flip."""
+    g = task.geometry
+    assert not any(abs(s - np.pi) < 1e-6 for s in g.symmetry)  # the pocket is not C2
+    flip = compose(X_TRUE[0], [0.0, 0.0, np.pi])[None]
+    joint = build("likelihood", {"kind": "joint"}, task)
+    contact = build("likelihood", {"kind": "contact"}, task)
+    rng = np.random.default_rng(4)
+    H = np.r_[X_TRUE, flip]
+    total_j, total_c = np.zeros(2), np.zeros(2)
+    for a in (ProbeAction(0.002, 0.003, -0.4), ProbeAction(0.0, 0.004, -0.4)):
+        obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a, rng=rng, f_noise=0.05, t_noise=0.002)
+        total_j += joint.log_likelihood(H, obs)
+        total_c += contact.log_likelihood(H, obs)
+    assert total_j[0] - total_j[1] > 20.0
+    assert total_c[0] - total_c[1] > 5.0
+
+
+def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task):
+    rng = np.random.default_rng(7)
+    joint = build("likelihood", {"kind": "joint"}, task)
+    a = ProbeAction(0.003, -0.002, 0.2)
+    K = 24
+    P = np.c_[0.55 + rng.uniform(-0.006, 0.006, K), rng.uniform(-0.006, 0.006, K), rng.uniform(-np.pi, np.pi, K)]
+    P[:3] = compose(task.probe_tool_pose(a), np.array([[0, 0, 0], [0.0002, 0, 0.001], [-0.003, 0, 0]]))
+    W = joint.pairwise_log_likelihood(P, a)
+    assert W.shape == (K, K) and not np.any(np.isnan(W))
+    np.testing.assert_allclose(np.diag(W), 0.0, atol=1e-9)  # each hypothesis explains itself
+    pred = joint.model.simulate(P, a)
+    assert pred.in_contact.any() and (~pred.in_contact).any()
+    for i in range(K):
+        ev = evidence_from_prediction(pred, i, task.X_TC)
+        np.testing.assert_allclose(W[i], joint.log_likelihood(P, ev, a), rtol=1e-10, atol=1e-9)
