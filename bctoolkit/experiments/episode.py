@@ -69,9 +69,10 @@ class Scorer:
     """Pose errors of estimates against the ground truth, symmetry-aware where asked."""
 
     def __init__(self, geometry, hole_z: float, rng: np.random.Generator, n_points: int = MODEL_POINTS):
-        from bctoolkit.metrics import pose_errors as pe
+        import importlib
 
-        self.pe = pe
+        # the module (bctoolkit.metrics re-exports a function of the same name)
+        self.pe = importlib.import_module("bctoolkit.metrics.pose_errors")
         self.geometry = geometry
         self.hole_z = float(hole_z)
         self.points = np.asarray(geometry.model_points(n_points, rng), dtype=np.float64)
@@ -81,15 +82,17 @@ class Scorer:
         """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad]."""
         pe = self.pe
         est = np.atleast_2d(np.asarray(est, dtype=np.float64))
-        gt = np.asarray(gt, dtype=np.float64).reshape(3)
-        G = np.broadcast_to(gt, est.shape)
+        G = np.asarray(gt, dtype=np.float64).reshape(1, 3)
+
+        def arr(v):
+            return np.asarray(v, dtype=np.float64).reshape(-1)
+
         return {
-            "add_s_m": np.asarray(pe.add_s(est, G, self.points), dtype=np.float64).reshape(-1),
-            "add_m": np.asarray(pe.add(est, G, self.points), dtype=np.float64).reshape(-1),
-            "pos_err_m": np.asarray(pe.translation_error(est, G), dtype=np.float64).reshape(-1),
-            "rot_err_rad": np.asarray(pe.rotation_error(est, G), dtype=np.float64).reshape(-1),
-            "rot_err_sym_rad": np.asarray(pe.rotation_error_sym(est, G, self.symmetry),
-                                          dtype=np.float64).reshape(-1),
+            "add_s_m": arr(pe.add_s(est, G, self.points)),
+            "add_m": arr(pe.add(est, G, self.points)),
+            "pos_err_m": arr(pe.translation_error(est, G)),
+            "rot_err_rad": arr(pe.rotation_error(est, G)),
+            "rot_err_sym_rad": arr(pe.symmetric_rotation_error(est, G, self.symmetry)),
         }
 
     def one(self, est, gt) -> dict[str, float]:
@@ -123,9 +126,9 @@ def _candidates(policy, belief, task: TaskModel, rng):
     own = getattr(policy, "candidates", None)
     if callable(own):
         return list(own(belief))
-    from bctoolkit.policies import candidates as cand
+    from bctoolkit.policies.base import candidate_actions
 
-    return list(cand.candidate_actions(task, belief))
+    return list(candidate_actions(belief, task))
 
 
 def _should_stop(policy, estimator, belief) -> bool:
