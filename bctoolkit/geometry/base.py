@@ -13,7 +13,7 @@ from __future__ import annotations
 from functools import cached_property
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 from shapely.geometry import Polygon, box
 
 from bctoolkit.core.config import PluginConfig
@@ -43,19 +43,6 @@ class GeometryConfig(PluginConfig):
                           "contact, decomposition and signed distance")
     mesh_scale: float = Field(1.0, gt=0.0, description="scale applied to hole_mesh_file")
 
-    @model_validator(mode="after")
-    def _check_sizes(self):
-        if min(self.block_footprint) <= 0:
-            raise ValueError(f"block_footprint must be positive [m], got {self.block_footprint}")
-        if self.pocket_depth >= self.block_height:
-            raise ValueError(
-                f"pocket_depth {self.pocket_depth} m breaks through the block bottom "
-                f"(block_height {self.block_height} m); make pocket_depth < block_height")
-        if self.chamfer >= self.pocket_depth:
-            raise ValueError(f"chamfer {self.chamfer} m must be smaller than pocket_depth {self.pocket_depth} m")
-        return self
-
-
 MIN_WALL = 1e-3  # m: thinnest block wall around the pocket
 
 
@@ -73,6 +60,15 @@ class ProfileGeometry:
         self.pocket_depth = float(cfg.pocket_depth)
         self.peg_length = float(cfg.peg_length)
         self.chamfer = float(cfg.chamfer)
+        if min(cfg.block_footprint) <= 0:
+            raise GeometryError(f"block_footprint: sizes must be positive [m], got {list(cfg.block_footprint)}")
+        if self.pocket_depth >= self.block_height:
+            raise GeometryError(
+                f"pocket_depth: {self.pocket_depth} m breaks through the block bottom "
+                f"(block_height {self.block_height} m); make pocket_depth < block_height")
+        if self.chamfer >= self.pocket_depth:
+            raise GeometryError(
+                f"chamfer: {self.chamfer} m must be smaller than pocket_depth {self.pocket_depth} m")
         self.pocket_profile: Polygon = mitre_offset(self.peg_profile, self.clearance, "clearance")
         self.pocket_top: Polygon = (mitre_offset(self.pocket_profile, self.chamfer, "chamfer")
                                     if self.chamfer > 0 else self.pocket_profile)
@@ -205,12 +201,11 @@ class ProfileGeometry:
     def signed_distance(self, points_O) -> np.ndarray:
         """(M,) signed Euclidean distance [m] from points (M, 3) in O to the hole block's
         surface, negative inside the solid. Exact and closed-form without a chamfer (the block
-        is the union of two prisms); with a chamfer the magnitude comes from the mesh."""
+        is the union of two prisms); with a chamfer the magnitude is the exact distance to the mesh's triangles (O(M·T),
+        slower)."""
         p = _points(points_O)
         if self.chamfer > 0:
-            import trimesh
-
-            _, dist, _ = trimesh.proximity.closest_point(self._profile_hole_mesh, p)
+            dist = _meshes.mesh_distance(self._profile_hole_mesh.triangles, p)
             return np.where(self.contains_O(p), -dist, dist)
         xy, z = p[:, :2], p[:, 2]
         H, d = self.block_height, self.pocket_depth

@@ -19,7 +19,7 @@ from bctoolkit.core.errors import GeometryError
 from bctoolkit.geometry.planar import edge_normals, ring
 
 __all__ = ["hole_block_mesh", "prism_mesh", "check_mesh", "mesh_to_obj", "load_user_mesh",
-           "sample_surface"]
+           "sample_surface", "mesh_distance"]
 
 
 def _triangulate(outer: np.ndarray, holes=()) -> np.ndarray:
@@ -168,3 +168,34 @@ def sample_surface(m, n: int, rng: np.random.Generator):
     tri = np.asarray(m.triangles)[fi]
     pts = tri[:, 0] + u[:, :1] * (tri[:, 1] - tri[:, 0]) + u[:, 1:] * (tri[:, 2] - tri[:, 0])
     return pts, np.asarray(m.face_normals)[fi].copy()
+
+
+def _seg_dist2(p, a, b):
+    ab = b - a
+    t = np.clip(np.einsum("mtj,tj->mt", p - a[None], ab) / np.maximum(np.einsum("tj,tj->t", ab, ab), 1e-300), 0, 1)
+    d = p - (a[None] + t[..., None] * ab[None])
+    return np.einsum("mtj,mtj->mt", d, d)
+
+
+def mesh_distance(triangles: np.ndarray, points: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:
+    """(M,) exact Euclidean distance [m] from points (M, 3) to a triangle soup (T, 3, 3):
+    the plane distance where the projection falls inside a triangle, else the nearest edge.
+    Vectorised over points × triangles (O(M·T) memory per chunk)."""
+    tri = np.asarray(triangles, dtype=np.float64)
+    pts = np.asarray(points, dtype=np.float64)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    step = max(1, chunk // max(len(tri), 1))
+    out = np.empty(len(pts))
+    for s in range(0, len(pts), step):
+        p = pts[s:s + step, None, :]  # (m, 1, 3)
+        h = np.einsum("mtj,tj->mt", p - a[None], n)
+        q = p - h[..., None] * n[None]
+        inside = np.ones(h.shape, bool)
+        for u, v in ((a, b), (b, c), (c, a)):
+            inside &= np.einsum("mtj,tj->mt", np.cross(v - u, q - u[None]), n) >= 0
+        d2 = np.minimum(np.minimum(_seg_dist2(p, a, b), _seg_dist2(p, b, c)), _seg_dist2(p, c, a))
+        d2 = np.where(inside, h * h, d2)
+        out[s:s + step] = np.sqrt(d2.min(axis=1))
+    return out

@@ -39,16 +39,18 @@ def validate_outline(coords, field: str = "outline") -> Polygon:
     a = a[keep]
     if len(a) < 3:
         raise GeometryError(f"{field}: a polygon needs at least 3 distinct vertices, got {len(a)}")
+    x, y = a[:, 0], a[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    if area < MIN_AREA:
+        raise GeometryError(
+            f"{field}: degenerate polygon (area {area:.3g} m²: collinear or tiny); vertices "
+            f"are in metres, e.g. [[0, 0], [0.02, 0], [0, 0.02]]")
     poly = Polygon(a)
     if not poly.is_valid:
         why = shapely.is_valid_reason(poly)
         raise GeometryError(
             f"{field}: the outline is not a simple polygon ({why}); list the vertices in order "
             f"around the boundary without crossing edges")
-    if poly.area < MIN_AREA:
-        raise GeometryError(
-            f"{field}: degenerate polygon (area {poly.area:.3g} m²); vertices are in metres, "
-            f"e.g. [[0, 0], [0.02, 0], [0, 0.02]]")
     ext = float(np.max(np.ptp(a, axis=0)))
     if ext > 1.0:
         raise GeometryError(

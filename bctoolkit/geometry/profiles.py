@@ -177,7 +177,7 @@ class PolygonGeometry(ProfileGeometry):
 
     class Config(GeometryConfig):
         kind: Literal["polygon"] = "polygon"
-        outline: list[Size2] = Field(..., min_length=3, description="peg outline vertices [m]")
+        outline: list[Size2] = Field(..., description="peg outline vertices [m]")
         recenter: bool = Field(True, description="move the outline's area centroid to the origin")
         label: str | None = Field(None, description="display name (defaults to 'polygon')")
 
