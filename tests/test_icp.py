@@ -1,9 +1,8 @@
 """ICP baselines (``ransac_icp``, ``kiss_icp``) and the shared planar registration.
 
 Scans are ray-cast from the nominal hole mesh with open3d (``icp.raycast_depth``), so these
-tests do not depend on the batched renderer. ``BoxPocketGeometry`` is a small asymmetric
-block-with-pocket implementing the geometry API attributes the baselines use; the other
-baseline tests import it from here.
+tests do not depend on the batched renderer. ``make_task`` (the default scenario's nominal
+task on a geometry plugin) is shared with the other baseline tests.
 """
 
 from __future__ import annotations
@@ -19,57 +18,13 @@ from bctoolkit.core.pose import yaw_distance
 from bctoolkit.core.task import TaskModel, look_at
 
 
-class BoxPocketGeometry:
-    """Block [x0, x1] × [y0, y1] × [-h, 0] (in O) minus a centred rectangular pocket
-    (2a × 2b, depth d). The block is off-centre, so no yaw maps it onto itself."""
-
-    name = "box_pocket_test"
-
-    def __init__(self, x=(-0.03, 0.045), y=(-0.025, 0.035), h=0.04, a=0.011, b=0.007, d=0.02):
-        import shapely.geometry as sg
-
-        self.x, self.y, self.block_height, self.a, self.b, self.pocket_depth = x, y, h, a, b, d
-        self.block_footprint = sg.box(x[0], y[0], x[1], y[1])
-        self.pocket_profile = sg.box(-a, -b, a, b)
-        self.symmetry = np.array([0.0])
-        self.clearance, self.chamfer, self.peg_length = 0.0005, 0.0, 0.05
-        self._mesh = None
-
-    def hole_mesh(self):
-        import trimesh
-
-        if self._mesh is None:
-            blk = trimesh.creation.box(extents=[self.x[1] - self.x[0], self.y[1] - self.y[0], self.block_height])
-            blk.apply_translation([0.5 * (self.x[0] + self.x[1]), 0.5 * (self.y[0] + self.y[1]), -0.5 * self.block_height])
-            pk = trimesh.creation.box(extents=[2 * self.a, 2 * self.b, 2 * self.pocket_depth])
-            self._mesh = blk.difference(pk)
-        return self._mesh
-
-    @staticmethod
-    def _box_sdf(p, lo, hi):
-        c, e = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        q = np.abs(p - c) - e
-        return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(np.max(q, axis=-1), 0.0)
-
-    def signed_distance(self, points_O):
-        p = np.asarray(points_O, dtype=np.float64)
-        blk = self._box_sdf(p, np.array([self.x[0], self.y[0], -self.block_height]), np.array([self.x[1], self.y[1], 0.0]))
-        pk = self._box_sdf(p, np.array([-self.a, -self.b, -self.pocket_depth]), np.array([self.a, self.b, 1.0]))
-        return np.maximum(blk, -pk)
-
-    def sample_hole_surface(self, n, rng):
-        import trimesh
-
-        m = self.hole_mesh()
-        pts, fi = trimesh.sample.sample_surface(m, int(n), seed=rng)
-        return np.asarray(pts), np.asarray(m.face_normals[fi])
-
-
 def make_task(geometry=None, half_xy=0.015, half_theta=math.pi, center=(0.55, 0.0, 0.0)) -> TaskModel:
-    """The default scenario's nominal task (as ``TaskModel.from_config`` builds it) on ``geometry``."""
+    """The default scenario's nominal task (as ``TaskModel.from_config`` builds it) on
+    ``geometry`` (default: the asymmetric ``rectangle_teeth`` plugin)."""
+    from bctoolkit.core.config import build
     from bctoolkit.core.observations import CameraIntrinsics
 
-    g = geometry or BoxPocketGeometry()
+    g = geometry if geometry is not None else build("geometry", {"kind": "rectangle_teeth"})
     bounds = PoseBounds.around(center, half_xy, half_theta)
     p_TC, look = np.array([0.0, -0.06, 0.08]), np.array([0.0, 0.0, -0.12])
     X_TC = np.eye(4)
@@ -88,16 +43,6 @@ def _cfg(cls, **kw):
     return cls.Config(**kw)
 
 
-# ----------------------------------------------------------------------------- fixture sanity
-def test_box_pocket_sdf_zero_on_sampled_surface(task):
-    rng = np.random.default_rng(0)
-    p, n = task.geometry.sample_hole_surface(500, rng)
-    assert np.max(np.abs(task.geometry.signed_distance(p))) < 1e-7
-    # stepping along the outward normal goes outside (positive), inward goes inside
-    assert np.all(task.geometry.signed_distance(p + 1e-4 * n) > 0)
-    assert np.all(task.geometry.signed_distance(p - 1e-4 * n) < 0)
-
-
 # ----------------------------------------------------------------------------- registration
 TRUE_POSES = [np.array([0.556, -0.004, 0.7]), np.array([0.545, 0.007, -2.9])]
 
@@ -112,6 +57,21 @@ def test_planar_multistart_recovers_pose_within_1mm_1deg(task, pose):
     assert res.ok and res.n_points > 200
     assert np.linalg.norm(res.pose[:2] - pose[:2]) < 1e-3
     assert yaw_distance(res.pose[2], pose[2]) < math.radians(1.0)
+
+
+@pytest.mark.parametrize("kind", ["ellipse_teeth", "rectangle", "ellipse", "arch"])
+def test_planar_multistart_on_other_geometries_up_to_symmetry(kind):
+    """Symmetric profiles (rectangle: 2-fold, ellipse: 2-fold) are recovered up to their
+    symmetry group; the yaw error is the symmetry-aware one."""
+    from bctoolkit.core.config import build
+    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
+
+    g = build("geometry", {"kind": kind})
+    t = make_task(g)
+    pose = np.array([0.547, 0.004, 2.2])
+    res = PlanarRegistration(RegistrationConfig(), t).register(raycast_depth(t, pose), t.bounds)
+    assert np.linalg.norm(res.pose[:2] - pose[:2]) < 1e-3
+    assert min(yaw_distance(res.pose[2], pose[2] + s) for s in g.symmetry) < math.radians(1.5)
 
 
 def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
@@ -177,14 +137,13 @@ def test_kiss_icp_from_center_converges_for_small_offset(task):
     assert yaw_distance(e[2], pose[2]) < math.radians(1.0)
 
 
-@pytest.mark.slow
 def test_fpfh_ransac_variant_runs_and_returns_planar_pose(task):
     """FPFH+RANSAC is the textbook variant; on single views it may flip (FIELD-NOTES), so only
     check that it runs and returns a finite planar pose near the block."""
     from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
 
     pose = TRUE_POSES[0]
-    reg = PlanarRegistration(RegistrationConfig(method="fpfh_ransac", ransac_iterations=20000), task)
+    reg = PlanarRegistration(RegistrationConfig(method="fpfh_ransac"), task)
     res = reg.register(raycast_depth(task, pose), task.bounds)
     assert res.ok and np.all(np.isfinite(res.pose))
     assert np.linalg.norm(res.pose[:2] - pose[:2]) < 0.05

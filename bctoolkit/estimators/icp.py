@@ -53,14 +53,17 @@ class RegistrationConfig(StrictModel):
     """Depth-frame -> planar pose registration (shared by the ICP, UKF and GTSAM baselines)."""
 
     method: Literal["planar_multistart", "fpfh_ransac"] = "planar_multistart"
-    model_points: int = Field(4000, ge=100, description="model surface samples (in O)")
+    model_points: int = Field(20000, ge=100, description="model surface samples (in O); their spacing must stay below min_correspondence")
     model_seed: int = Field(0, description="seed of the model surface sampling")
     max_scene_points: int = Field(1500, ge=20, description="scene points kept (random subset)")
     min_scene_points: int = Field(30, ge=3, description="fewer segmented points: no registration")
     table_margin: float = Field(0.002, ge=0, description="m: points below z = table + margin are table")
     crop_margin: float = Field(0.01, ge=0, description="m added to the footprint radius for the xy crop")
     yaw_starts: int = Field(24, ge=1, description="planar multi-start: yaw starts over the prior support")
-    iterations: int = Field(30, ge=1, description="ICP Gauss-Newton iterations")
+    coarse_points: int = Field(300, ge=10, description="scene points of the coarse multi-start stage")
+    coarse_iterations: int = Field(12, ge=1, description="ICP iterations of the coarse stage (all starts)")
+    refine_top: int = Field(3, ge=1, description="best coarse starts refined with all scene points")
+    iterations: int = Field(30, ge=1, description="ICP Gauss-Newton iterations of the refinement")
     max_correspondence: float = Field(0.008, gt=0, description="m, initial correspondence gate")
     min_correspondence: float = Field(0.002, gt=0, description="m, final correspondence gate")
     huber: float = Field(0.001, gt=0, description="m, Huber threshold on point-to-plane residuals")
@@ -140,7 +143,9 @@ def planar_icp(p_W: np.ndarray, model: ModelCloud, poses0: np.ndarray, hole_z: f
     The pose is perturbed on the right, X_WO ← X_WO ∘ δ with δ = (v_x, v_y, ω) in O, so a scene
     point in O moves as q ← δ⁻¹ q and the residual r = n·(q - m) has Jacobian
     -[n_x, n_y, n_y q_x - n_x q_y]. The correspondence gate shrinks geometrically from
-    ``max_corr`` to ``min_corr``; residuals get Huber weights.
+    ``max_corr`` to ``min_corr``; residuals get Huber weights; each step is limited to one
+    gate in translation and 0.2 rad in yaw (a trust region: a start far from the model
+    cannot diverge on a handful of correspondences).
 
     Returns (poses (S, 3), cost (S,), inlier fraction (S,)); cost is the mean truncated squared
     residual min(r², τ²) with τ = min_corr (points without a correspondence count τ²).
@@ -162,6 +167,10 @@ def planar_icp(p_W: np.ndarray, model: ModelCloud, poses0: np.ndarray, hole_z: f
         b = np.einsum("sm,smi,sm->si", w, J, r)
         delta = -np.linalg.solve(A, b[..., None])[..., 0]
         delta[np.sum(w, axis=1) < 3] = 0.0
+        # trust region: at most one gate in translation and 0.2 rad in yaw per step
+        n_xy = np.linalg.norm(delta[:, :2], axis=1, keepdims=True)
+        delta[:, :2] *= np.minimum(1.0, gates[it] / np.maximum(n_xy, 1e-300))
+        delta[:, 2] = np.clip(delta[:, 2], -0.2, 0.2)
         poses = compose(poses, delta)
         if np.all(np.abs(delta[:, :2]) < 1e-7) and np.all(np.abs(delta[:, 2]) < 1e-6):
             break
@@ -239,6 +248,14 @@ class PlanarRegistration:
             poses0 = self.starts(p_W, bounds)
         if init is not None:
             poses0 = np.vstack([poses0, np.asarray(init, dtype=np.float64).reshape(1, 3)])
+        if len(poses0) > cfg.refine_top:
+            # coarse stage: every start on a scene subset, keep the best few
+            p_c = _subsample(p_W, cfg.coarse_points, self._rng)
+            poses_c, cost_c, _ = planar_icp(p_c, self.model, poses0, self.task.hole_z,
+                                            cfg.coarse_iterations, cfg.max_correspondence,
+                                            max(cfg.min_correspondence, 0.5 * cfg.max_correspondence),
+                                            cfg.huber)
+            poses0 = poses_c[np.argsort(cost_c, kind="stable")[: cfg.refine_top]]
         poses, cost, inl = planar_icp(p_W, self.model, poses0, self.task.hole_z,
                                       iterations or cfg.iterations, cfg.max_correspondence,
                                       cfg.min_correspondence, cfg.huber)
