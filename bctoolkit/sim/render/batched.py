@@ -193,6 +193,10 @@ class BatchedRenderer(DepthRendererBase):
         del key
 
     def _on_camera(self) -> None:
+        with self.ctx:
+            self._upload_camera()
+
+    def _upload_camera(self) -> None:
         X_CW = np.linalg.inv(self.X_WC)
         self._X_CW = X_CW
         c = self.X_WC[:2, 3]
@@ -254,12 +258,17 @@ class BatchedRenderer(DepthRendererBase):
         poses = self._check(poses)
         h, w = self.shape
         out = np.empty((len(poses), h, w), dtype=np.float32)
-        for start, n, fb, rows, cols in self._draw_chunks(poses, "depth", 0.0):
-            tiles = fb.reshape(rows, h, cols, w).transpose(0, 2, 1, 3).reshape(rows * cols, h, w)
-            out[start:start + n] = tiles[:n]
+        with self.ctx:  # make this renderer's context current (several may coexist)
+            self._render_into(poses, out)
         if self.cfg.table == "analytic":  # the block rests on the table: it is always in front
             np.copyto(out, self.background()[None], where=out == 0)
         return out
+
+    def _render_into(self, poses, out) -> None:
+        h, w = self.shape
+        for start, n, fb, rows, cols in self._draw_chunks(poses, "depth", 0.0):
+            tiles = fb.reshape(rows, h, cols, w).transpose(0, 2, 1, 3).reshape(rows * cols, h, w)
+            out[start:start + n] = tiles[:n]
 
     def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
                       A: float, inv_b: float, c: float) -> np.ndarray:
@@ -272,6 +281,10 @@ class BatchedRenderer(DepthRendererBase):
         bg_score + [hit] (score - bg_score). Returns (N,) float64 sums.
         """
         poses = self._check(poses)
+        with self.ctx:  # make this renderer's context current (several may coexist)
+            return self._render_scores(poses, obs_window, bg_scores, A, inv_b, c)
+
+    def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c) -> np.ndarray:
         h, w = self.shape
         obs = np.ascontiguousarray(obs_window, dtype=np.float32)
         bg = np.ascontiguousarray(bg_scores, dtype=np.float32)

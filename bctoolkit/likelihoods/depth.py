@@ -1,0 +1,191 @@
+"""Rendering-based depth likelihood (Eq. 3-4).
+
+    L_depth(o^d | x) = 1/(HW) Σ_{u,v} ℓ_{u,v}(o^d | x)                                   (3)
+    ℓ_{u,v} = log[ (1 - p_out) Lap(o_{u,v}; õ_{u,v}(x), b) + p_out exp(c_out) ]          (4)
+    Lap(y; μ, b) = exp(-|y - μ| / b) / (2 b)
+
+õ = R(x) is the depth image rendered for hypothesis x (``renderer`` plugin: ``batched`` or
+``vtk``) from the observation's camera (intrinsics, X_WC); o is the observed image [m].
+
+- **Stable form.** With A = log((1 - p_out)/(2b)), c = log(p_out) + c_out and
+  t = A - |o - õ|/b - c: ℓ = c + max(t, 0) + log1p(exp(-|t|)), in float32 (|t| is at most a
+  few hundred; sums over pixels are accumulated in float64).
+- **Missing pixels (documented rule: outlier-only).** A pixel missing in the observation
+  (NaN, ±inf, 0: ``valid`` False) or with no return in the rendering (õ = 0) scores the
+  outlier term alone, ℓ = c = log(p_out) + c_out: the lowest score a pixel can get, the same
+  for every hypothesis where the observation is missing, never NaN.
+- **reduce.** ``mean`` (Eq. 3) divides by HW, the number of pixels of the full image, which
+  tempers the image's evidence to that of one pixel and makes scores comparable across
+  resolutions; ``sum`` is the untempered product over pixels.
+- **Region of interest.** With ``roi: auto``, only the window that can contain the block for
+  poses in the prior support (grown by ``roi_margin``) is rendered; every pixel outside it
+  shows the background (table) whatever the hypothesis, so its score is computed once per
+  observation and added: the result equals the full-image Eq. 3 for poses in that support.
+- **Chunking.** Hypotheses are scored in chunks of at most ``chunk_pixels`` rendered pixels,
+  so memory stays bounded for any N. With ``fused: true`` and the batched renderer, ℓ is
+  computed in the fragment shader and only per-hypothesis sums return to NumPy.
+- The renderer is built once and its camera set only when the observation's camera (intrinsics,
+  X_WC) changes; the per-observation arrays are cached for the last observation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from bctoolkit.core.config import Plugin, PluginConfig, build
+from bctoolkit.core.errors import ObservationError
+from bctoolkit.core.interfaces import Likelihood
+from bctoolkit.core.observations import DepthObservation
+from bctoolkit.core.pose import as_poses
+from bctoolkit.core.registry import register
+
+__all__ = ["DepthLikelihood", "pixel_log_likelihood", "depth_log_likelihood"]
+
+
+def _constants(b: float, p_out: float, c_out: float) -> tuple[float, float, float]:
+    """(A, 1/b, c) of the stable form."""
+    return math.log((1.0 - p_out) / (2.0 * b)), 1.0 / b, math.log(p_out) + c_out
+
+
+def pixel_log_likelihood(obs_depth: np.ndarray, rendered: np.ndarray, b: float, p_out: float,
+                         c_out: float) -> np.ndarray:
+    """Eq. 4 per pixel, float32, broadcasting ``obs_depth`` (..., H, W) against ``rendered``
+    (N, H, W) [m]; 0 (or non-finite) in either means missing -> the outlier-only score."""
+    A, inv_b, c = _constants(b, p_out, c_out)
+    o = np.asarray(obs_depth, dtype=np.float32)
+    r = np.asarray(rendered, dtype=np.float32)
+    ok = np.isfinite(o) & (o > 0)
+    o = np.where(ok, o, np.float32(0.0))
+    t = np.abs(o - r)
+    t *= np.float32(-inv_b)
+    t += np.float32(A - c)
+    s = np.maximum(t, np.float32(0.0))
+    np.abs(t, out=t)
+    np.negative(t, out=t)
+    np.exp(t, out=t)
+    np.log1p(t, out=t)
+    s += t
+    s += np.float32(c)
+    hit = ok & (r > 0) & np.isfinite(r)
+    return np.where(hit, s, np.float32(c))
+
+
+def depth_log_likelihood(obs_depth, rendered, b, p_out, c_out, reduce: str = "mean") -> np.ndarray:
+    """Eq. 3 for rendered images (N, H, W) against one observed image (H, W): (N,) float64."""
+    s = pixel_log_likelihood(obs_depth, rendered, b, p_out, c_out)
+    tot = s.reshape(s.shape[0], -1).sum(axis=1, dtype=np.float64)
+    return tot / (s.shape[-1] * s.shape[-2]) if reduce == "mean" else tot
+
+
+@register("likelihood", "depth")
+class DepthLikelihood(Likelihood):
+    """Eq. 3-4: Laplace + constant-outlier pixel score of rendered vs observed depth."""
+
+    class Config(PluginConfig):
+        kind: Literal["depth"] = "depth"
+        renderer: Plugin("renderer") = Field(default_factory=lambda: {"kind": "batched"})
+        b: float = Field(0.003, gt=0, description="Laplace scale of the inlier model, m")
+        p_out: float = Field(0.1, gt=0, lt=1, description="outlier probability")
+        c_out: float = Field(0.0, description="constant outlier log-density, log(1/m): 0 = uniform over 1 m")
+        reduce: Literal["mean", "sum"] = Field("mean", description="mean: Eq. 3 (tempered by 1/HW); sum: untempered")
+        roi: Literal["none", "auto"] = Field("auto", description="render only the window the block can reach")
+        roi_margin: float = Field(0.01, ge=0, description="m added to the prior support for the auto ROI")
+        fused: bool = Field(True, description="score in the renderer's pass when it supports it (batched)")
+        chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
+
+        @model_validator(mode="after")
+        def _finite(self):
+            for k in ("b", "p_out", "c_out", "roi_margin"):
+                if not math.isfinite(getattr(self, k)):
+                    raise ValueError(f"{k} must be finite")
+            return self
+
+    def __init__(self, cfg, task):
+        self.cfg = cfg
+        self.task = task
+        self.renderer = build("renderer", cfg.renderer, task)
+        self._camera_key = None
+        self._obs_key = None
+        self._obs_cache = None
+
+    # ------------------------------------------------------------------ caching
+    def _set_camera(self, obs: DepthObservation) -> None:
+        K = obs.intrinsics
+        key = (K, obs.X_WC.tobytes())
+        if key == self._camera_key:
+            return
+        roi = None
+        if self.cfg.roi == "auto":
+            from bctoolkit.core.actions import PoseBounds
+            from bctoolkit.sim.render.base import roi_for_bounds
+
+            bb = self.task.bounds
+            m = np.array([self.cfg.roi_margin, self.cfg.roi_margin, 0.0])
+            grown = PoseBounds(bb.lo - m, bb.hi + m)
+            roi = roi_for_bounds(self.task, K, obs.X_WC, margin_px=2, bounds=grown)
+        else:
+            roi = (0, 0, K.width, K.height)
+        self.renderer.set_camera(K, obs.X_WC, roi=roi)
+        self._camera_key = key
+        self._obs_key = None
+
+    def _prepare(self, obs: DepthObservation):
+        """Per-observation arrays: observed window, background scores, outside-ROI sum."""
+        key = (id(obs), obs.depth.tobytes())
+        if key == self._obs_key:
+            return self._obs_cache
+        from bctoolkit.sim.render.base import table_depth
+
+        cfg = self.cfg
+        u0, v0, u1, v1 = self.renderer.roi
+        o = np.where(obs.valid, obs.depth, 0.0).astype(np.float32)
+        window = np.ascontiguousarray(o[v0:v1, u0:u1])
+        bg_window = self.renderer.background()
+        bg_scores = pixel_log_likelihood(window, bg_window[None], cfg.b, cfg.p_out, cfg.c_out)[0]
+        outside = 0.0
+        if (u1 - u0, v1 - v0) != (obs.intrinsics.width, obs.intrinsics.height):
+            rcfg = self.renderer.cfg
+            if rcfg.table == "none":
+                bg_full = np.zeros_like(o)
+            else:
+                bg_full = table_depth(obs.intrinsics, obs.X_WC, rcfg.far)
+                bg_full[bg_full < rcfg.near] = 0.0
+            s_full = pixel_log_likelihood(o, bg_full[None], cfg.b, cfg.p_out, cfg.c_out)[0]
+            mask = np.ones(o.shape, dtype=bool)
+            mask[v0:v1, u0:u1] = False
+            outside = float(np.sum(s_full[mask], dtype=np.float64))
+        self._obs_cache = (window, bg_scores, outside)
+        self._obs_key = key
+        return self._obs_cache
+
+    # ------------------------------------------------------------------ Eq. 3-4
+    def log_likelihood(self, poses, obs, action=None) -> np.ndarray:
+        """(N, 3) hole poses -> (N,) Eq. 3 scores (finite; float64)."""
+        if not isinstance(obs, DepthObservation):
+            raise ObservationError(
+                f"depth likelihood obs: expected a DepthObservation, got {type(obs).__name__}")
+        poses = as_poses(poses, "depth likelihood poses")
+        self._set_camera(obs)
+        window, bg_scores, outside = self._prepare(obs)
+        cfg = self.cfg
+        N = len(poses)
+        h, w = self.renderer.shape
+        chunk = max(1, cfg.chunk_pixels // (h * w))
+        A, inv_b, c = _constants(cfg.b, cfg.p_out, cfg.c_out)
+        fused = cfg.fused and hasattr(self.renderer, "render_scores")
+        out = np.empty(N, dtype=np.float64)
+        for s in range(0, N, chunk):
+            P = poses[s:s + chunk]
+            if fused:
+                out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c)
+            else:
+                r = self.renderer.render(P)
+                out[s:s + len(P)] = depth_log_likelihood(window, r, cfg.b, cfg.p_out, cfg.c_out, "sum")
+        out += outside
+        if cfg.reduce == "mean":
+            out /= obs.intrinsics.width * obs.intrinsics.height
+        return out
