@@ -34,7 +34,7 @@ def _entropy_rows(log_w: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         lp = log_w - lz
     p = np.exp(lp)
-    return -np.sum(np.where(p > 0, p * lp, 0.0), axis=-1)
+    return -np.sum(p * np.where(p > 0, lp, 0.0), axis=-1)
 
 
 def predicted_entropies(log_w: np.ndarray, P: np.ndarray) -> np.ndarray:
