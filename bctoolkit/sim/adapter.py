@@ -1,0 +1,249 @@
+"""``drake_iiwa``: the simulated robot behind the :class:`RobotAdapter` interface.
+
+The world holds its OWN truth: the hole pose (``scenario.hole_pose`` or a uniform draw in
+``scenario.bounds``), the true hand-eye transform (nominal ⊕ calibration error), friction,
+contact stiffness, controller compliance and the sensor models of ``bctoolkit.sim.noise``.
+Observations report poses the way a real robot would: forward kinematics of the (noisy)
+encoder readings and the NOMINAL hand-eye ``task.X_TC``.
+
+Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematically, at rest)
+to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
+tared after ``settle_time`` at rest, and the impedance setpoint descends along -z at
+``task.speed``. The dip stops at the first F/T sample with |f| > ``task.force_threshold``
+(``FORCE_THRESHOLD``) or when the observed tip has descended ``task.max_displacement``
+(``MAX_DISPLACEMENT``; also when the setpoint has run ``max_displacement + overshoot`` and
+the arm has settled). The returned series runs from the start of the descent (t = 0) to the
+stop sample inclusive; the stop height is the last row of ``X_WT``. Then the arm retracts
+(kinematically) to the start pose. With the default settings a probe over the block's top
+face stops within ~0.1 mm of the top face (the impedance lag and contact compliance are
+small at 20 mm/s); one over the pocket descends ``max_displacement`` unless it hits the
+pocket floor; one off the block stops at the table or after ``max_displacement``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.errors import SimulationError, WorkspaceError
+from bctoolkit.core.interfaces import RobotAdapter
+from bctoolkit.core.registry import register
+from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, InsertConfig, PhysicsConfig
+from bctoolkit.sim.noise import (
+    DepthNoiseConfig,
+    EncoderNoiseConfig,
+    FTNoiseConfig,
+    HandEyeErrorConfig,
+)
+
+__all__ = ["DrakeIiwaAdapter"]
+
+
+class DrakeIiwaConfig(PluginConfig):
+    """World realism and robot parameters (each model has its own ``enabled`` switch;
+    ``ideal: true`` switches all sensor/calibration errors off for debugging)."""
+
+    kind: Literal["drake_iiwa"] = "drake_iiwa"
+    ideal: bool = False
+    physics: PhysicsConfig = Field(default_factory=PhysicsConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    insert: InsertConfig = Field(default_factory=InsertConfig)
+    hardware: HardwareConfig = Field(default_factory=HardwareConfig)
+    depth_noise: DepthNoiseConfig = Field(default_factory=DepthNoiseConfig)
+    ft_noise: FTNoiseConfig = Field(default_factory=FTNoiseConfig)
+    encoder_noise: EncoderNoiseConfig = Field(default_factory=EncoderNoiseConfig)
+    hand_eye: HandEyeErrorConfig = Field(default_factory=HandEyeErrorConfig)
+    settle_time: float = Field(0.02, ge=0, description="s at rest before the tare")
+    overshoot: float = Field(0.002, ge=0, description="m the setpoint runs past max_displacement")
+    depth_at_probe_end: bool = Field(False, description="take a depth image at each probe's stop")
+    wall_clock_limit: float = Field(30.0, gt=0, description="s of wall time per simulated segment")
+    record: str | None = Field(None, description="HDF5 file recording every observation/action")
+
+
+@register("adapter", "drake_iiwa")
+class DrakeIiwaAdapter(RobotAdapter):
+    """Drake iiwa14 + ATI F/T + wrist depth camera world (guarded probes, insertion)."""
+
+    Config = DrakeIiwaConfig
+
+    def __init__(self, cfg: DrakeIiwaConfig, scenario, task, rng: np.random.Generator):
+        from bctoolkit.core.pose import to_se3
+        from bctoolkit.sim.iiwa.world import IiwaWorld
+        from bctoolkit.sim.noise import FTSensorModel, sample_hand_eye_error
+
+        self.cfg = cfg
+        self.scenario = scenario
+        self.task = task
+        rng_pose, rng_he, rng_depth, rng_ft, rng_enc = rng.spawn(5)
+        if scenario.hole_pose is not None:
+            self._x_true = np.asarray(scenario.hole_pose, dtype=np.float64)
+        else:
+            self._x_true = task.bounds.sample(1, rng_pose)[0]
+        g = task.geometry
+        self.X_WO = to_se3(self._x_true, g.block_height)
+        ideal = cfg.ideal
+        he = cfg.hand_eye if not ideal else cfg.hand_eye.model_copy(update={"enabled": False})
+        self.delta_TC = sample_hand_eye_error(he, rng_he)
+        self.X_TC_true = task.X_TC @ self.delta_TC
+        self._depth_cfg = cfg.depth_noise if not ideal else cfg.depth_noise.model_copy(update={"enabled": False})
+        ftc = cfg.ft_noise if not ideal else cfg.ft_noise.model_copy(update={"enabled": False})
+        self._rng_depth = rng_depth
+        self._rng_enc = rng_enc
+        self.ft = FTSensorModel(ftc, rng_ft)
+        enc = cfg.encoder_noise
+        self._enc_on = enc.enabled and not ideal
+        self._enc_offset = rng_enc.standard_normal(7) * enc.offset_sigma if self._enc_on else np.zeros(7)
+        self.world = IiwaWorld(g, self.X_WO, self.X_TC_true, task.intrinsics, cfg.physics,
+                               cfg.controller, cfg.hardware, cfg.wall_clock_limit)
+        self.X_TS = self.world.X_TS
+        self.dt = cfg.physics.time_step
+        self.recorder = None
+        if cfg.record:
+            from bctoolkit.sim.replay import Recorder
+
+            self.recorder = Recorder(cfg.record, scenario, self._x_true)
+
+    # ------------------------------------------------------------------ helpers
+    def _encoders(self, q: np.ndarray) -> np.ndarray:
+        if not self._enc_on:
+            return q.copy()
+        return q + self._enc_offset + self._rng_enc.standard_normal(q.shape) * self.cfg.encoder_noise.sigma
+
+    def _teleport(self, X_WT: np.ndarray, what: str):
+        try:
+            return self.world.teleport(X_WT)
+        except WorkspaceError as e:
+            if self.recorder is not None:
+                self.recorder.add_error(what, str(e))
+            raise
+
+    def _settle_and_tare(self):
+        self.ft.reset_filter()
+        if self.cfg.settle_time > 0:
+            def cb(t, w, q, p, log):
+                self.ft.measure(w, self.dt)
+            self.world.run_segment(self.world.X_WT_true()[:3, 3], 1.0, self.cfg.settle_time, cb)
+        else:
+            self.ft.measure(self.world.true_wrench(), self.dt)
+        self.ft.tare(10)
+
+    def _depth_now(self, t: float):
+        from bctoolkit.core.observations import DepthObservation
+        from bctoolkit.sim.noise import apply_depth_noise
+
+        clean = self.world.render_depth()
+        noisy = apply_depth_noise(clean, self.task.intrinsics, self._depth_cfg, self._rng_depth)
+        X_WC = self.world.fk(self._encoders(self.world.q())) @ self.task.X_TC
+        return DepthObservation.from_raw(noisy, self.task.intrinsics, X_WC, t)
+
+    # ------------------------------------------------------------------ RobotAdapter
+    def observe_depth(self):
+        """A depth image from the vision pose (tool above the reference, ``observe_height``)."""
+        self._teleport(self.task.observe_X_WT(), "observe_depth")
+        obs = self._depth_now(self.world.root.get_time())
+        if self.recorder is not None:
+            self.recorder.add_depth(obs)
+        return obs
+
+    def probe(self, action):
+        """Guarded probe of ``action`` -> :class:`ContactObservation` (see module doc)."""
+        from bctoolkit.core.observations import ContactObservation, StopReason
+
+        task, w = self.task, self.world
+        X0 = task.probe_start_X_WT(action)
+        self._teleport(X0, f"probe({action})")
+        try:
+            self._settle_and_tare()
+            z0_obs = w.fk(self._encoders(w.q()))[2, 3]
+            t0 = w.root.get_time()
+            rows_t, rows_w, rows_X = [], [], []
+            thr, dmax = task.force_threshold, task.max_displacement
+
+            def cb(t, wr, q, p, log):
+                X = w.fk(self._encoders(q))
+                f = self.ft.measure(wr, self.dt)
+                rows_t.append(t - t0)
+                rows_w.append(f)
+                rows_X.append(X)
+                if np.linalg.norm(f[:3]) > thr:
+                    return StopReason.FORCE_THRESHOLD.value
+                if z0_obs - X[2, 3] >= dmax:
+                    return StopReason.MAX_DISPLACEMENT.value
+                return None
+
+            travel = dmax + self.cfg.overshoot
+            log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], task.speed, travel / task.speed + 0.3, cb)
+        except SimulationError as e:
+            if self.recorder is not None:
+                self.recorder.add_error(f"probe({action})", str(e))
+            w.set_positions(w.solve_ik(X0, w.q()) if np.all(np.isfinite(w.q())) else
+                            np.asarray(self.cfg.controller.q_nominal))
+            raise
+        reason = log.stop or StopReason.MAX_DISPLACEMENT.value
+        X_WT = np.asarray(rows_X)
+        depth = self._depth_now(w.root.get_time()) if self.cfg.depth_at_probe_end else None
+        obs = ContactObservation(np.asarray(rows_t), np.asarray(rows_w), X_WT, StopReason(reason),
+                                 action, X_WT @ task.X_TC, self.X_TS, depth)
+        w.set_positions(w.solve_ik(X0, w.q()))  # retract to the start pose
+        if self.recorder is not None:
+            self.recorder.add_probe(obs)
+        return obs
+
+    def insert(self, pose):
+        """Insert the peg at the estimated planar hole pose under impedance control."""
+        from bctoolkit.core.pose import as_poses, to_se3
+        from bctoolkit.metrics.insertion import InsertionResult
+
+        x = as_poses(pose, "insert(pose)")[0]
+        ic, w, g = self.cfg.insert, self.world, self.task.geometry
+        hz_true = float(self.X_WO[2, 3])
+        X0 = to_se3(x, self.task.hole_z + ic.approach_height)
+        self._teleport(X0, f"insert({x.tolist()})")
+        self._settle_and_tare()
+        w_rest = w.true_wrench()
+        target = ic.depth_fraction * g.pocket_depth
+        R_WS = (w.X_WT_true() @ self.X_TS)[:3, :3]
+        stats = {"lat": 0.0, "f": 0.0, "depth": -np.inf}
+        t0 = w.root.get_time()
+
+        def cb(t, wr, q, p, log):
+            fc = wr[:3] - w_rest[:3]
+            f_W = R_WS @ fc
+            stats["lat"] = max(stats["lat"], float(np.hypot(f_W[0], f_W[1])))
+            stats["f"] = max(stats["f"], float(np.linalg.norm(fc)))
+            stats["depth"] = hz_true - p[2]
+            f_meas = self.ft.measure(wr, self.dt)
+            if np.linalg.norm(f_meas[:3]) > ic.force_limit:
+                return "force_limit"
+            if stats["depth"] >= target:
+                return "success"
+            return None
+
+        travel = ic.approach_height + target + ic.overshoot
+        try:
+            log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], ic.speed, ic.time_limit, cb)
+        except SimulationError as e:
+            if self.recorder is not None:
+                self.recorder.add_error(f"insert({x.tolist()})", str(e))
+            raise
+        reason = log.stop or "time_limit"
+        res = InsertionResult(success=reason == "success", final_depth=float(stats["depth"]),
+                              max_lateral_force=stats["lat"], max_force=stats["f"],
+                              duration=float(w.root.get_time() - t0), reason=reason)
+        w.set_positions(w.solve_ik(X0, w.q()))
+        if self.recorder is not None:
+            self.recorder.add_insert(x, res)
+        return res
+
+    def ground_truth(self) -> np.ndarray:
+        """The TRUE planar hole pose (3,) (experiment runner only)."""
+        return self._x_true.copy()
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
+        self.world.close()

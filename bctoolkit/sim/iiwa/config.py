@@ -1,0 +1,76 @@
+"""Typed parameters of the Drake iiwa world (pydantic; no pydrake import here).
+
+These are the WORLD's values. They differ on purpose from the defaults of the estimators'
+forward models (``bctoolkit/sim/contact``, ``bctoolkit/sim/render``): friction, contact
+stiffness, controller compliance and all sensor imperfections belong to the world only.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from bctoolkit.core.config import StrictModel
+
+__all__ = ["PhysicsConfig", "ControllerConfig", "InsertConfig", "HardwareConfig"]
+
+
+class PhysicsConfig(StrictModel):
+    """Drake MultibodyPlant settings (discrete SAP, lagged approximation; see FIELD-NOTES).
+
+    friction: steel peg on an aluminium block, dry: μ ≈ 0.45-0.6, lightly oiled ≈ 0.3
+    (Engineering ToolBox / Marks' handbook tables); the world uses 0.42. Point-contact
+    stiffness 2e6 N/m (effective, per contact point) and Hunt-Crossley dissipation 20 s/m
+    approximate a stiff metal contact with a compliant F/T flexure in series; both differ
+    from the forward models' defaults. ``contact``: ``point`` (convex pieces of the block and
+    the peg) or ``hydroelastic`` (rigid block mesh, compliant convex peg pieces).
+    """
+
+    time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step")
+    friction: float = Field(0.42, ge=0, description="Coulomb friction coefficient (world)")
+    contact_stiffness: float = Field(2.0e5, gt=0, description="effective point-contact stiffness, N/m")
+    dissipation: float = Field(20.0, ge=0, description="Hunt-Crossley dissipation, s/m")
+    hydroelastic_modulus: float = Field(5.0e7, gt=0, description="Pa, compliant peg (hydroelastic only)")
+    contact: str = Field("point", pattern="^(point|hydroelastic)$")
+    joint_damping: float = Field(0.5, ge=0, description="viscous joint damping, N·m·s/rad (SDF value)")
+    rotor_inertia: list[float] = Field(
+        default_factory=lambda: [3e-5, 3e-5, 2e-5, 2e-5, 1e-5, 6e-6, 6e-6],
+        description="motor rotor inertia per joint, kg·m² (reflected = rotor · gear²)")
+    gear_ratio: float = Field(160.0, gt=0, description="harmonic-drive ratio (iiwa: 1:160)")
+
+
+class ControllerConfig(StrictModel):
+    """Cartesian impedance of the tool frame. Defaults are KUKA Sunrise.OS's
+    CartesianImpedanceControlMode defaults (2000 N/m translation, 200 N·m/rad rotation,
+    damping ratio 0.7); the nullspace term holds the nominal posture."""
+
+    K_trans: float = Field(2000.0, gt=0, description="N/m")
+    K_rot: float = Field(200.0, gt=0, description="N·m/rad")
+    zeta: float = Field(0.7, gt=0, description="damping ratio")
+    k_null: float = Field(10.0, ge=0, description="nullspace stiffness, N·m/rad")
+    q_nominal: list[float] = Field(default_factory=lambda: [0.0, 0.95, 0.0, -1.6, 0.0, 0.6, 0.0],
+                                   description="rad, posture seed for IK and nullspace")
+
+
+class InsertConfig(StrictModel):
+    """Insertion under impedance control. Success: the peg tip reaches ``depth_fraction`` ×
+    pocket depth below the block top within ``time_limit`` without |f| exceeding
+    ``force_limit``; the setpoint is driven ``overshoot`` below that depth."""
+
+    depth_fraction: float = Field(0.6, gt=0, le=1.0)
+    overshoot: float = Field(0.005, ge=0, description="m")
+    speed: float = Field(0.02, gt=0, description="m/s")
+    force_limit: float = Field(25.0, gt=0, description="N")
+    time_limit: float = Field(2.5, gt=0, description="s of simulated time")
+    approach_height: float = Field(0.01, gt=0, description="m above the block top where it starts")
+
+
+class HardwareConfig(StrictModel):
+    """Masses of the tooling (ATI Gamma SI-130-10: 0.255 kg, Ø75.4 × 33.3 mm; steel peg)."""
+
+    sensor_mass: float = Field(0.255, gt=0, description="kg")
+    sensor_radius: float = Field(0.0377, gt=0, description="m")
+    sensor_height: float = Field(0.0333, gt=0, description="m")
+    peg_density: float = Field(7850.0, gt=0, description="kg/m³ (steel)")
+    camera_near: float = Field(0.02, gt=0, description="m, render clipping")
+    camera_far: float = Field(2.0, gt=0, description="m, render clipping")
+    table_size: float = Field(1.6, gt=0, description="m")

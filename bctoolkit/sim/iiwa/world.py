@@ -1,0 +1,424 @@
+"""The Drake world: KUKA iiwa14 + ATI-like F/T sensor + peg + wrist depth camera, a table and
+the hole block at its TRUE pose, simulated with a discrete MultibodyPlant (SAP, lagged).
+
+Frames (docs/architecture.md): W world (table top z = 0, robot base at the origin); F the
+flange (z out of the flange); S the F/T sensor frame on the tool side of the sensor, z along
+the tool direction (ATI convention: z points away from the robot); T the tool (peg tip
+centre, z up the peg), X_TS = [Ry(π), (0, 0, peg_length)]; C the camera (z forward); O the
+hole block (top face on the pocket axis).
+
+F/T: the reaction of the weld joint between sensor (parent, frame S) and peg (child, frame
+S on the peg) is Drake's F_CJc_Jc: the spatial force of the sensor on the peg at S,
+expressed in S, i.e. exactly the toolkit's wrench convention (reordered from [τ; f] to
+[f; τ]). At rest it reads -m_peg g along S's z (the sensor holds the peg up, S z points down).
+
+Segments of motion that carry no information (moving between probes, retracting) are done
+kinematically: the arm state is reset to the IK solution at rest. The guarded dip and the
+insertion are simulated dynamically under the impedance controller.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bctoolkit.core.errors import SimulationError, WorkspaceError
+from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, PhysicsConfig
+from bctoolkit.sim.iiwa.controller import make_impedance_controller, rotation_error
+
+__all__ = ["IiwaWorld", "SegmentLog", "MODEL_SDF", "flange_height_at_zero", "X_FT_of"]
+
+MODEL_SDF = Path(__file__).resolve().parent / "models" / "iiwa14.sdf"
+#: height of the flange above the base at q = 0 (sum of the public offsets), m
+FLANGE_HEIGHT_Q0 = 0.1575 + 0.2025 + 0.2045 + 0.2155 + 0.1845 + 0.2155 + 0.081 + 0.045
+
+
+def flange_height_at_zero() -> float:
+    return FLANGE_HEIGHT_Q0
+
+
+def _R_FT() -> np.ndarray:
+    """Ry(π): the tool's z is opposite to the flange's, x opposite too (tool yaw 0 at the
+    nominal posture)."""
+    return np.diag([-1.0, 1.0, -1.0])
+
+
+def X_FT_of(sensor_height: float, peg_length: float) -> np.ndarray:
+    """Tool (peg tip) pose in the flange frame: sensor then peg along F's z."""
+    X = np.eye(4)
+    X[:3, :3] = _R_FT()
+    X[2, 3] = sensor_height + peg_length
+    return X
+
+
+def X_TS_of(peg_length: float) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = _R_FT()
+    X[2, 3] = peg_length
+    return X
+
+
+@dataclass
+class SegmentLog:
+    """Samples of one simulated segment (one per plant step)."""
+
+    t: list = field(default_factory=list)
+    wrench_meas: list = field(default_factory=list)  # tared F/T measurement [f; τ] in S
+    wrench_true: list = field(default_factory=list)  # noise-free weld reaction [f; τ] in S
+    q_obs: list = field(default_factory=list)  # encoder readings
+    p_WT_true: list = field(default_factory=list)  # true tool origin
+    stop: str | None = None
+    failure: str | None = None
+
+
+class IiwaWorld:
+    """Builds the diagram once; then :meth:`teleport`, :meth:`run_segment`, :meth:`render_depth`.
+
+    ``geometry``: a geometry plugin instance; ``X_WO``: TRUE hole pose (4, 4); ``X_TC_true``:
+    the TRUE camera pose in T (nominal ⊕ calibration error); ``intrinsics``: camera.
+    """
+
+    def __init__(self, geometry, X_WO: np.ndarray, X_TC_true: np.ndarray, intrinsics,
+                 physics: PhysicsConfig | None = None, controller: ControllerConfig | None = None,
+                 hardware: HardwareConfig | None = None, wall_clock_limit: float = 30.0):
+        t0 = time.perf_counter()
+        self.geometry = geometry
+        self.physics = physics or PhysicsConfig()
+        self.ctrl_cfg = controller or ControllerConfig()
+        self.hw = hardware or HardwareConfig()
+        self.X_WO = np.asarray(X_WO, dtype=np.float64)
+        self.X_TC_true = np.asarray(X_TC_true, dtype=np.float64)
+        self.intrinsics = intrinsics
+        self.wall_clock_limit = float(wall_clock_limit)
+        self.peg_length = float(geometry.peg_length)
+        self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length)
+        self.X_TS = X_TS_of(self.peg_length)
+        self._tmp = Path(tempfile.mkdtemp(prefix="bctoolkit_world_"))
+        try:
+            self._build()
+        except Exception:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
+        self.build_time = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ construction
+    def _contact_props(self, compliant: bool = False):
+        from pydrake.geometry import (
+            AddCompliantHydroelasticProperties,
+            AddContactMaterial,
+            ProximityProperties,
+        )
+        from pydrake.multibody.plant import CoulombFriction
+
+        ph = self.physics
+        props = ProximityProperties()
+        # point stiffnesses of two geometries combine in series: give each 2 k
+        AddContactMaterial(ph.dissipation, 2.0 * ph.contact_stiffness,
+                           CoulombFriction(ph.friction, ph.friction), props)
+        if ph.contact == "hydroelastic":
+            if compliant:
+                AddCompliantHydroelasticProperties(0.002, ph.hydroelastic_modulus, props)
+            else:
+                from pydrake.geometry import AddRigidHydroelasticProperties
+
+                AddRigidHydroelasticProperties(0.002, props)
+        return props
+
+    def _build(self):
+        from pydrake.common import MemoryFile
+        from pydrake.geometry import (
+            Box,
+            ClippingRange,
+            CollisionFilterDeclaration,
+            Convex,
+            DepthRange,
+            DepthRenderCamera,
+            InMemoryMesh,
+            MakeRenderEngineVtk,
+            Mesh,
+            RenderCameraCore,
+            RenderEngineVtkParams,
+        )
+        from pydrake.math import RigidTransform, RotationMatrix
+        from pydrake.multibody.parsing import Parser
+        from pydrake.multibody.plant import (
+            AddMultibodyPlantSceneGraph,
+            DiscreteContactApproximation,
+        )
+        from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+        from pydrake.systems.sensors import CameraInfo
+
+        from bctoolkit.geometry.convex import convex_partition
+
+        g, ph, hw = self.geometry, self.physics, self.hw
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=ph.time_step)
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kLagged)
+        scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
+        arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+
+        # F/T sensor body: frame at the mount face (= flange F), S at its tool-side face
+        ms, rs, hs = hw.sensor_mass, hw.sensor_radius, hw.sensor_height
+        M_sensor = SpatialInertia(ms, [0, 0, hs / 2],
+                                  UnitInertia.SolidCylinder(rs, hs, [0, 0, 1]).ShiftFromCenterOfMass([0, 0, -hs / 2]))
+        sensor = plant.AddRigidBody("ft_sensor", arm, M_sensor)
+        plant.WeldFrames(plant.GetFrameByName("iiwa_flange", arm), sensor.body_frame(), RigidTransform())
+        plant.RegisterVisualGeometry(sensor, RigidTransform([0, 0, hs / 2]),
+                                     _cylinder(rs, hs), "ft_sensor_visual", [0.6, 0.6, 0.65, 1.0])
+
+        # peg: body frame = T (tip centre, z up the peg)
+        area = float(g.peg_profile.area)
+        L = self.peg_length
+        m_peg = hw.peg_density * area * L
+        bx0, by0, bx1, by1 = g.peg_profile.bounds
+        c = g.peg_profile.centroid
+        p_com = np.array([c.x, c.y, L / 2])
+        G = UnitInertia.SolidBox(bx1 - bx0, by1 - by0, L).ShiftFromCenterOfMass(-p_com)
+        peg = plant.AddRigidBody("peg", arm, SpatialInertia(m_peg, p_com, G))
+        self.m_peg = m_peg
+        frame_S_sensor = plant.AddFrame(_fixed_frame("ft_S", sensor.body_frame(), RigidTransform([0, 0, hs])))
+        frame_S_peg = plant.AddFrame(_fixed_frame("ft_S_on_peg", peg.body_frame(), RigidTransform(self.X_TS)))
+        weld = plant.AddJoint(WeldJoint("ft_weld", frame_S_sensor, frame_S_peg, RigidTransform()))
+        peg_props = self._contact_props(compliant=True)
+        for k, poly in enumerate(convex_partition(g.peg_profile)):
+            verts = np.vstack([np.c_[poly, np.zeros(len(poly))], np.c_[poly, np.full(len(poly), L)]])
+            shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj", f"peg{k}.obj")))
+            plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}", peg_props)
+        peg_obj = self._tmp / "peg.obj"
+        g.peg_obj(str(peg_obj))
+        plant.RegisterVisualGeometry(peg, RigidTransform(), Mesh(str(peg_obj)), "peg_visual",
+                                     [0.75, 0.75, 0.78, 1.0])
+
+        # table and the hole block, anchored to the world at the TRUE pose
+        world = plant.world_body()
+        table_props = self._contact_props()
+        S = hw.table_size
+        plant.RegisterCollisionGeometry(world, RigidTransform([0.5, 0, -0.025]), Box(S, S, 0.05),
+                                        "table", table_props)
+        plant.RegisterVisualGeometry(world, RigidTransform([0.5, 0, -0.025]), Box(S, S, 0.05),
+                                     "table_visual", [0.45, 0.4, 0.35, 1.0])
+        X_WO = RigidTransform(self.X_WO)
+        block_props = self._contact_props()
+        if ph.contact == "hydroelastic":
+            hole_col = self._tmp / "hole_collision.obj"
+            g.hole_obj(str(hole_col))
+            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_col)), "hole_block", block_props)
+        else:
+            for k in range(len(g.convex_pieces())):
+                shape = Convex(InMemoryMesh(mesh_file=MemoryFile(g.convex_piece_obj(k), ".obj", f"hole{k}.obj")))
+                plant.RegisterCollisionGeometry(world, X_WO, shape, f"hole_piece_{k}", block_props)
+        hole_obj = self._tmp / "hole.obj"
+        g.hole_obj(str(hole_obj))
+        plant.RegisterVisualGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_visual",
+                                     [0.55, 0.6, 0.7, 1.0])
+        plant.Finalize()
+
+        # rotor inertia on the actuators (FIELD-NOTES: without it the wrist oscillates)
+        for i, idx in enumerate(plant.GetJointActuatorIndices(arm)):
+            act = plant.get_joint_actuator(idx)
+            act.set_default_rotor_inertia(ph.rotor_inertia[i])
+            act.set_default_gear_ratio(ph.gear_ratio)
+
+        # the arm, sensor and peg never collide with one another
+        bodies = [plant.get_body(b) for b in plant.GetBodyIndices(arm)]
+        arm_set = plant.CollectRegisteredGeometries(bodies)
+        scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(arm_set))
+
+        self.T = peg.body_frame()
+        controller = builder.AddSystem(make_impedance_controller(
+            plant, self.T, self.ctrl_cfg.K_trans, self.ctrl_cfg.K_rot, self.ctrl_cfg.zeta,
+            self.ctrl_cfg.k_null, self.ctrl_cfg.q_nominal))
+        builder.Connect(plant.get_state_output_port(arm), controller.state_port)
+        builder.Connect(controller.get_output_port(0), plant.get_actuation_input_port(arm))
+        self.diagram = builder.Build()
+        self.plant, self.scene_graph, self.controller, self.arm = plant, scene_graph, controller, arm
+        self.weld_index = int(weld.ordinal()) if hasattr(weld, "ordinal") else int(weld.index())
+        self.simulator = Simulator(self.diagram)
+        self.root = self.simulator.get_mutable_context()
+        self.plant_ctx = plant.GetMyMutableContextFromRoot(self.root)
+        self.sg_ctx = scene_graph.GetMyContextFromRoot(self.root)
+        self.fk_ctx = plant.CreateDefaultContext()  # for kinematics of observed joint angles
+        self.q_lo = plant.GetPositionLowerLimits()
+        self.q_hi = plant.GetPositionUpperLimits()
+        K = self.intrinsics
+        core = RenderCameraCore("vtk", CameraInfo(K.width, K.height, K.fx, K.fy, K.cx, K.cy),
+                                ClippingRange(hw.camera_near, hw.camera_far), RigidTransform())
+        self.depth_camera = DepthRenderCamera(core, DepthRange(hw.camera_near * 1.01, hw.camera_far * 0.99))
+        self._RigidTransform, self._RotationMatrix = RigidTransform, RotationMatrix
+        self.set_positions(np.asarray(self.ctrl_cfg.q_nominal, float))
+        self.simulator.Initialize()
+
+    def close(self):
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    # ------------------------------------------------------------------ kinematics
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """X_WT (4, 4) of joint angles q through the model's kinematics."""
+        self.plant.SetPositions(self.fk_ctx, self.arm, q)
+        return self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), self.T).GetAsMatrix4()
+
+    def fk_flange(self, q: np.ndarray) -> np.ndarray:
+        self.plant.SetPositions(self.fk_ctx, self.arm, q)
+        F = self.plant.GetFrameByName("iiwa_flange", self.arm)
+        return self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), F).GetAsMatrix4()
+
+    def q(self) -> np.ndarray:
+        return self.plant.GetPositions(self.plant_ctx, self.arm).copy()
+
+    def X_WT_true(self) -> np.ndarray:
+        return self.plant.CalcRelativeTransform(self.plant_ctx, self.plant.world_frame(), self.T).GetAsMatrix4()
+
+    def solve_ik(self, X_WT_goal: np.ndarray, q_seed: np.ndarray | None = None,
+                 tol_p: float = 1e-6, tol_R: float = 1e-5) -> np.ndarray:
+        """Damped-least-squares IK of the tool pose within joint limits; several seeds.
+
+        Raises :class:`WorkspaceError` when no seed converges."""
+        from pydrake.multibody.tree import JacobianWrtVariable
+
+        pl, ctx = self.plant, self.fk_ctx
+        X_goal = np.asarray(X_WT_goal, dtype=np.float64)
+        q_nom = np.asarray(self.ctrl_cfg.q_nominal, float)
+        yaw_goal = np.arctan2(X_goal[1, 0], X_goal[0, 0])
+        X_nom = self.fk(q_nom)
+        yaw_nom = np.arctan2(X_nom[1, 0], X_nom[0, 0])
+        dyaw = (yaw_goal - yaw_nom + np.pi) % (2 * np.pi) - np.pi
+        lim7 = self.q_hi[6] - 0.02
+        seeds = [] if q_seed is None else [np.asarray(q_seed, float)]
+        for q7 in (q_nom[6] - dyaw, q_nom[6] - dyaw + 2 * np.pi, q_nom[6] - dyaw - 2 * np.pi):
+            s = q_nom.copy()
+            if abs(q7) > lim7:  # put the rest of the yaw on joint 1
+                s[0] += np.sign(q7) * (abs(q7) - lim7) * -1.0
+                q7 = np.sign(q7) * lim7
+            s[6] = q7
+            seeds.append(s)
+        lo, hi = self.q_lo + 1e-4, self.q_hi - 1e-4
+        best = np.inf
+        for q in seeds:
+            q = np.clip(q.copy(), lo, hi)
+            for _ in range(60):
+                pl.SetPositions(ctx, self.arm, q)
+                X = pl.CalcRelativeTransform(ctx, pl.world_frame(), self.T).GetAsMatrix4()
+                e = np.concatenate([rotation_error(X_goal[:3, :3], X[:3, :3]), X_goal[:3, 3] - X[:3, 3]])
+                err_p, err_R = np.linalg.norm(e[3:]), np.linalg.norm(e[:3])
+                best = min(best, err_p + 0.1 * err_R)
+                if err_p < tol_p and err_R < tol_R:
+                    return q
+                J = pl.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kQDot, self.T, np.zeros(3),
+                                                   pl.world_frame(), pl.world_frame())
+                lam2 = 1e-6 if err_p + err_R > 1e-3 else 1e-9
+                JJt = J @ J.T + lam2 * np.eye(6)
+                dq = J.T @ np.linalg.solve(JJt, e)
+                N = np.eye(7) - J.T @ np.linalg.solve(JJt, J)
+                dq += N @ (0.05 * (q_nom - q))
+                q = np.clip(q + dq, lo, hi)
+        raise WorkspaceError(
+            f"IK failed for the tool pose p_WT = {np.round(X_goal[:3, 3], 4).tolist()} m, yaw "
+            f"{np.degrees(yaw_goal):.1f} deg (residual {best:.2e}); keep probe/insertion targets "
+            f"within reach of the iiwa14 (0.35-0.75 m from the base, above the table)")
+
+    # ------------------------------------------------------------------ state
+    def set_positions(self, q: np.ndarray) -> None:
+        """Kinematic reset: arm at q at rest; the controller holds the current tool pose."""
+        self.plant.SetPositions(self.plant_ctx, self.arm, q)
+        self.plant.SetVelocities(self.plant_ctx, self.arm, np.zeros(self.plant.num_velocities()))
+        X = self.X_WT_true()
+        self.controller.set_plan(X, X[:3, 3], 1.0, self.root.get_time())
+
+    def teleport(self, X_WT: np.ndarray) -> np.ndarray:
+        """Move (kinematically) to the tool pose X_WT; returns q."""
+        q = self.solve_ik(X_WT, self.q())
+        self.set_positions(q)
+        return q
+
+    def true_wrench(self) -> np.ndarray:
+        """Noise-free F/T wrench [f; τ] (6,) of the sensor on the peg, in S, about S."""
+        F = self.plant.get_reaction_forces_output_port().Eval(self.plant_ctx)[self.weld_index]
+        return np.concatenate([F.translational(), F.rotational()])
+
+    def X_WC_true(self) -> np.ndarray:
+        return self.X_WT_true() @ self.X_TC_true
+
+    def render_depth(self) -> np.ndarray:
+        """Clean depth image (H, W) [m] from the TRUE camera pose; inf/0 = no return."""
+        qo = self.scene_graph.get_query_output_port().Eval(self.sg_ctx)
+        img = qo.RenderDepthImage(self.depth_camera, self.scene_graph.world_frame_id(),
+                                  self._RigidTransform(self.X_WC_true()))
+        return np.array(img.data, dtype=np.float64)[:, :, 0]
+
+    # ------------------------------------------------------------------ simulation
+    def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample) -> SegmentLog:
+        """Simulate: the setpoint moves from the current tool pose to ``p_end`` at ``speed``;
+        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
+        stop string (ends the segment) or None. Raises :class:`SimulationError` on a NaN
+        state or when the wall-clock guard is exceeded (the log so far is in the error's
+        ``log`` attribute)."""
+        from pydrake.systems.framework import EventStatus
+
+        log = SegmentLog()
+        X0 = self.X_WT_true()
+        t_start = self.root.get_time()
+        self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
+        wall0 = time.perf_counter()
+        plant, pctx, arm, W, T = self.plant, self.plant_ctx, self.arm, self.plant.world_frame(), self.T
+
+        def monitor(root):
+            x = plant.GetPositionsAndVelocities(pctx, arm)
+            if not np.all(np.isfinite(x)):
+                log.failure = "the simulation diverged (NaN state)"
+                return EventStatus.ReachedTermination(self.diagram, log.failure)
+            if time.perf_counter() - wall0 > self.wall_clock_limit:
+                log.failure = f"wall-clock guard: segment ran over {self.wall_clock_limit} s"
+                return EventStatus.ReachedTermination(self.diagram, log.failure)
+            w = self.true_wrench()
+            if not np.all(np.isfinite(w)):
+                log.failure = "the simulation diverged (non-finite contact wrench)"
+                return EventStatus.ReachedTermination(self.diagram, log.failure)
+            p = plant.CalcRelativeTransform(pctx, W, T).translation()
+            stop = on_sample(root.get_time(), w, x[:7], p, log)
+            if stop:
+                log.stop = stop
+                return EventStatus.ReachedTermination(self.diagram, stop)
+            return EventStatus.DidNothing()
+
+        self.simulator.set_monitor(monitor)
+        try:
+            self.simulator.AdvanceTo(t_start + duration)
+        except RuntimeError as e:
+            log.failure = f"Drake failed: {e}"
+        finally:
+            self.simulator.clear_monitor()
+        if log.failure:
+            err = SimulationError(f"{log.failure} (at t = {self.root.get_time():.3f} s); raise "
+                                  f"world.wall_clock_limit or check the contact parameters")
+            err.log = log
+            raise err
+        return log
+
+
+def _fixed_frame(name, parent, X):
+    from pydrake.multibody.tree import FixedOffsetFrame
+
+    return FixedOffsetFrame(name, parent, X)
+
+
+def _cylinder(r, h):
+    from pydrake.geometry import Cylinder
+
+    return Cylinder(r, h)
+
+
+def _hull_obj(verts: np.ndarray) -> str:
+    import trimesh
+
+    m = trimesh.convex.convex_hull(verts)
+    lines = [f"v {a:.9g} {b:.9g} {c:.9g}" for a, b, c in m.vertices]
+    lines += [f"f {i + 1} {j + 1} {k + 1}" for i, j, k in m.faces]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,259 @@
+"""Episode recordings (HDF5, h5py) and ``replay``: a :class:`RobotAdapter` that plays one back.
+
+Schema (``schema = "bctoolkit.recording"``, ``schema_version = 1``)::
+
+    /                     attrs: schema, schema_version, created (ISO 8601 UTC),
+                                 bctoolkit_version, scenario_yaml (the resolved ScenarioConfig),
+                                 n_events
+    /ground_truth         (3,) f8: TRUE planar hole pose (x [m], y [m], θ [rad]); only the
+                          experiment runner reads it (ReplayAdapter.ground_truth)
+    /events/000000 ...    one group per event, in order; attrs: type, index
+      type "depth":   depth (H, W) f8 camera-frame z [m] (0 = no return), valid (H, W) bool,
+                      X_WC (4, 4) f8 observed camera pose; attrs t [s],
+                      intrinsics [width, height, fx, fy, cx, cy]
+      type "probe":   action (3,) f8 (dx, dy, dθ); t (T,) f8 [s from the start of the dip];
+                      wrench_S (T, 6) f8 [f; τ] on the tool in S [N, N·m]; X_WT (T, 4, 4) f8;
+                      X_WC (T, 4, 4) f8 (optional); X_TS (4, 4) f8; attrs stop_reason;
+                      optional subgroup depth/ laid out as a "depth" event
+      type "insert":  pose (3,) f8 commanded planar pose; attrs success, final_depth [m],
+                      max_lateral_force [N], max_force [N], duration [s], reason
+      type "error":   attrs what, message (a failed action; the events before it are intact)
+
+Every event is flushed to disk as it is written, so a crash or a typed error mid-episode
+loses nothing recorded before it. Arrays are stored in float64, so a replay returns
+observations identical to the recorded ones.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.errors import ConfigError, NotAvailableError
+from bctoolkit.core.interfaces import RobotAdapter
+from bctoolkit.core.registry import register
+
+__all__ = ["Recorder", "read_recording", "ReplayAdapter", "SCHEMA", "SCHEMA_VERSION"]
+
+SCHEMA = "bctoolkit.recording"
+SCHEMA_VERSION = 1
+
+
+def _scenario_yaml(scenario) -> str:
+    if scenario is None:
+        return ""
+    from bctoolkit.core.config import dump_yaml
+
+    return dump_yaml(scenario)
+
+
+class Recorder:
+    """Append-only HDF5 episode writer (see the module docstring for the schema)."""
+
+    def __init__(self, path, scenario=None, ground_truth=None):
+        import h5py
+
+        from bctoolkit import __version__ as version
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.f = h5py.File(self.path, "w")
+        a = self.f.attrs
+        a["schema"] = SCHEMA
+        a["schema_version"] = SCHEMA_VERSION
+        a["created"] = _dt.datetime.now(_dt.UTC).isoformat()
+        a["bctoolkit_version"] = str(version)
+        a["scenario_yaml"] = _scenario_yaml(scenario)
+        a["n_events"] = 0
+        if ground_truth is not None:
+            self.f.create_dataset("ground_truth", data=np.asarray(ground_truth, dtype=np.float64))
+        self.events = self.f.create_group("events")
+        self.n = 0
+        self.f.flush()
+
+    def _new(self, kind: str):
+        g = self.events.create_group(f"{self.n:06d}")
+        g.attrs["type"] = kind
+        g.attrs["index"] = self.n
+        self.n += 1
+        self.f.attrs["n_events"] = self.n
+        return g
+
+    @staticmethod
+    def _write_depth(g, obs) -> None:
+        K = obs.intrinsics
+        g.create_dataset("depth", data=np.asarray(obs.depth, dtype=np.float64), compression="gzip")
+        g.create_dataset("valid", data=np.asarray(obs.valid, dtype=bool), compression="gzip")
+        g.create_dataset("X_WC", data=np.asarray(obs.X_WC, dtype=np.float64))
+        g.attrs["t"] = float(obs.t)
+        g.attrs["intrinsics"] = np.array([K.width, K.height, K.fx, K.fy, K.cx, K.cy], dtype=np.float64)
+
+    def add_depth(self, obs) -> None:
+        self._write_depth(self._new("depth"), obs)
+        self.f.flush()
+
+    def add_probe(self, obs) -> None:
+        g = self._new("probe")
+        g.create_dataset("action", data=obs.action.as_array())
+        g.create_dataset("t", data=np.asarray(obs.t, dtype=np.float64))
+        g.create_dataset("wrench_S", data=np.asarray(obs.wrench_S, dtype=np.float64))
+        g.create_dataset("X_WT", data=np.asarray(obs.X_WT, dtype=np.float64))
+        if obs.X_WC is not None:
+            g.create_dataset("X_WC", data=np.asarray(obs.X_WC, dtype=np.float64))
+        g.create_dataset("X_TS", data=np.asarray(obs.X_TS, dtype=np.float64))
+        g.attrs["stop_reason"] = obs.stop_reason.value
+        if obs.depth is not None:
+            self._write_depth(g.create_group("depth"), obs.depth)
+        self.f.flush()
+
+    def add_insert(self, pose, result) -> None:
+        g = self._new("insert")
+        g.create_dataset("pose", data=np.asarray(pose, dtype=np.float64))
+        for k, v in result.to_dict().items():
+            g.attrs[k] = v
+        self.f.flush()
+
+    def add_error(self, what: str, message: str) -> None:
+        g = self._new("error")
+        g.attrs["what"] = what
+        g.attrs["message"] = message
+        self.f.flush()
+
+    def close(self) -> None:
+        if self.f:
+            self.f.flush()
+            self.f.close()
+            self.f = None
+
+
+def _read_depth(g):
+    from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
+
+    w, h, fx, fy, cx, cy = np.asarray(g.attrs["intrinsics"], dtype=np.float64)
+    K = CameraIntrinsics(int(w), int(h), fx, fy, cx, cy)
+    return DepthObservation(g["depth"][()], K, g["X_WC"][()], g["valid"][()], float(g.attrs["t"]))
+
+
+def read_recording(path) -> dict:
+    """Load a recording: ``{"attrs": {...}, "ground_truth": (3,) or None, "events":
+    [(type, payload), ...]}`` with payloads DepthObservation, ContactObservation,
+    (pose, InsertionResult) or {"what", "message"}."""
+    import h5py
+
+    from bctoolkit.core.actions import ProbeAction
+    from bctoolkit.core.observations import ContactObservation, StopReason
+    from bctoolkit.metrics.insertion import InsertionResult
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"replay.path: recording {str(p)!r} does not exist; record one with "
+                          f"world.record=<file.h5> or `bctoolkit run configs/scripted_probes.yaml`")
+    with h5py.File(p, "r") as f:
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        if attrs.get("schema") != SCHEMA:
+            raise ConfigError(f"replay.path: {p} is not a bctoolkit recording (schema {attrs.get('schema')!r})")
+        gt = f["ground_truth"][()] if "ground_truth" in f else None
+        events = []
+        for name in sorted(f["events"]):
+            g = f["events"][name]
+            kind = g.attrs["type"]
+            if kind == "depth":
+                events.append(("depth", _read_depth(g)))
+            elif kind == "probe":
+                depth = _read_depth(g["depth"]) if "depth" in g else None
+                obs = ContactObservation(
+                    g["t"][()], g["wrench_S"][()], g["X_WT"][()], StopReason(g.attrs["stop_reason"]),
+                    ProbeAction.from_array(g["action"][()]), g["X_WC"][()] if "X_WC" in g else None,
+                    g["X_TS"][()], depth)
+                events.append(("probe", obs))
+            elif kind == "insert":
+                a = g.attrs
+                res = InsertionResult(bool(a["success"]), float(a["final_depth"]),
+                                      float(a["max_lateral_force"]), float(a["max_force"]),
+                                      float(a["duration"]), str(a["reason"]))
+                events.append(("insert", (g["pose"][()], res)))
+            else:
+                events.append(("error", {"what": str(g.attrs["what"]), "message": str(g.attrs["message"])}))
+    return {"attrs": attrs, "ground_truth": gt, "events": events}
+
+
+class ReplayConfig(PluginConfig):
+    """Replay a recorded episode: depth frames in recorded order; a probe or insertion is
+    answered with the first unused recorded one whose action/pose matches within ``atol``."""
+
+    kind: Literal["replay"] = "replay"
+    path: str = Field(..., description="HDF5 recording (see bctoolkit.sim.replay)")
+    atol: float = Field(1e-9, ge=0, description="action/pose match tolerance")
+    cycle_depth: bool = Field(False, description="restart the depth frames when they run out")
+
+
+@register("adapter", "replay")
+class ReplayAdapter(RobotAdapter):
+    """Replays a recorded episode through the RobotAdapter interface (recorded actions only)."""
+
+    Config = ReplayConfig
+
+    def __init__(self, cfg: ReplayConfig, scenario=None, task=None, rng=None):
+        self.cfg = cfg
+        rec = read_recording(cfg.path)
+        self.attrs = rec["attrs"]
+        self._gt = rec["ground_truth"]
+        self.depths = [p for k, p in rec["events"] if k == "depth"]
+        self.probes = [p for k, p in rec["events"] if k == "probe"]
+        self.inserts = [p for k, p in rec["events"] if k == "insert"]
+        self._next_depth = 0
+        self._used_probes: set[int] = set()
+        self._used_inserts: set[int] = set()
+
+    @property
+    def recorded_actions(self) -> list:
+        return [o.action for o in self.probes]
+
+    def observe_depth(self):
+        if self._next_depth >= len(self.depths):
+            if self.cfg.cycle_depth and self.depths:
+                self._next_depth = 0
+            else:
+                raise NotAvailableError(
+                    f"replay: all {len(self.depths)} recorded depth frames were used; set "
+                    f"replay.cycle_depth=true or ask for fewer vision frames")
+        obs = self.depths[self._next_depth]
+        self._next_depth += 1
+        return obs
+
+    def probe(self, action):
+        a = action.as_array()
+        for i, obs in enumerate(self.probes):
+            if i not in self._used_probes and _close_action(obs.action.as_array(), a, self.cfg.atol):
+                self._used_probes.add(i)
+                return obs
+        raise NotAvailableError(
+            f"replay: no unused recorded probe matches {action}; recorded actions: "
+            f"{[tuple(np.round(o.action.as_array(), 6)) for o in self.probes]}. A replay can only "
+            f"answer the actions that were recorded (use a policy that picks them)")
+
+    def insert(self, pose):
+        x = np.asarray(pose, dtype=np.float64).reshape(3)
+        for i, (p, res) in enumerate(self.inserts):
+            if i not in self._used_inserts and _close_action(p, x, self.cfg.atol):
+                self._used_inserts.add(i)
+                return res
+        raise NotAvailableError(
+            f"replay: no recorded insertion at pose {x.tolist()}; recorded: "
+            f"{[p.tolist() for p, _ in self.inserts]}")
+
+    def ground_truth(self) -> np.ndarray:
+        if self._gt is None:
+            raise NotAvailableError("replay: the recording holds no ground truth")
+        return np.asarray(self._gt, dtype=np.float64).copy()
+
+
+def _close_action(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
+    d = np.abs(a - b)
+    d[2] = abs((a[2] - b[2] + np.pi) % (2 * np.pi) - np.pi)
+    return bool(np.all(d <= atol))
