@@ -10,7 +10,7 @@ A sweep YAML (see ``configs/demo.yaml``)::
       BCv-SMC: {estimator: {kind: smc}, vision_only: true}    # vision phase only
       Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}
     geometries: [rectangle_teeth, {kind: ellipse_teeth}]
-    poses: {count: 3, seed: 2026}   # hole poses sampled in the prior bounds (or `list:`)
+    poses: {count: 3, seed: 2026}   # hole poses sampled in the prior bounds (or `explicit:`)
     seeds: [0, 1]               # inference seeds (episode seed: world, estimator, policy)
     executor: {kind: local, workers: 2}
     protocol: {tuning: {pose_seed: 7, count: 5, seeds: [100, 101]}}
@@ -64,15 +64,15 @@ STEP_KEYS = ("index", "phase", "frame", "probe", "add_s_m", "add_m", "pos_err_m"
 # ----------------------------------------------------------------------------- schema
 class PosesConfig(StrictModel):
     """Ground-truth hole poses: ``count`` sampled uniformly in ``center ± (half_xy, half_theta)``
-    (centre = the base episode's prior-bounds centre) from ``seed``, or an explicit ``list``."""
+    (centre = the base episode's prior-bounds centre) from ``seed``, or ``explicit`` poses."""
 
     count: int = Field(3, ge=1)
     seed: int = 2026
     half_xy: float | None = Field(None, gt=0, description="m; default 0.8 × the prior's half_xy")
     half_theta: float = Field(math.pi, gt=0, le=math.pi)
-    list: list[list[float]] | None = None  # noqa: A003 - YAML key
+    explicit: list[list[float]] | None = Field(None, description="explicit [[x, y, theta], ...] (overrides count/seed)")
 
-    @field_validator("list")
+    @field_validator("explicit")
     @classmethod
     def _three(cls, v):
         if v is not None:
@@ -179,8 +179,8 @@ def sample_poses(center, half_xy: float, half_theta: float, count: int, seed: in
 
 def table_poses(sweep: SweepConfig, base_cfg: EpisodeConfig) -> np.ndarray:
     pc = sweep.poses
-    if pc.list is not None:
-        return np.asarray(pc.list, dtype=np.float64)
+    if pc.explicit is not None:
+        return np.asarray(pc.explicit, dtype=np.float64)
     b = base_cfg.scenario.bounds
     half_xy = pc.half_xy if pc.half_xy is not None else 0.8 * b.half_xy
     return sample_poses(b.center, half_xy, min(pc.half_theta, b.half_theta), pc.count, pc.seed)

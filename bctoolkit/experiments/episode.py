@@ -76,10 +76,13 @@ class Scorer:
         self.geometry = geometry
         self.hole_z = float(hole_z)
         self.points = np.asarray(geometry.model_points(n_points, rng), dtype=np.float64)
+        self.points_coarse = self.points[: max(1, n_points // 4)]  # for per-particle errors
         self.symmetry = np.asarray(getattr(geometry, "symmetry", [0.0]), dtype=np.float64)
 
-    def errors(self, est, gt) -> dict[str, np.ndarray]:
-        """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad]."""
+    def errors(self, est, gt, coarse: bool = False) -> dict[str, np.ndarray]:
+        """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad];
+        ``coarse`` uses a quarter of the model points (per-particle errors for figures)."""
+        P = self.points_coarse if coarse else self.points
         pe = self.pe
         est = np.atleast_2d(np.asarray(est, dtype=np.float64))
         G = np.asarray(gt, dtype=np.float64).reshape(1, 3)
@@ -88,8 +91,8 @@ class Scorer:
             return np.asarray(v, dtype=np.float64).reshape(-1)
 
         return {
-            "add_s_m": arr(pe.add_s(est, G, self.points)),
-            "add_m": arr(pe.add(est, G, self.points)),
+            "add_s_m": arr(pe.add_s(est, G, P)),
+            "add_m": arr(pe.add(est, G, P)),
             "pos_err_m": arr(pe.translation_error(est, G)),
             "rot_err_rad": arr(pe.rotation_error(est, G)),
             "rot_err_sym_rad": arr(pe.symmetric_rotation_error(est, G, self.symmetry)),
@@ -360,7 +363,7 @@ class _ParticleLog:
         top = belief.top_k(self.k)
         # weights of the kept particles within the full belief
         W = np.exp(top.log_w - np.max(belief.log_w)) / np.sum(np.exp(belief.log_w - np.max(belief.log_w)))
-        e = self.scorer.errors(top.poses, self.gt)
+        e = self.scorer.errors(top.poses, self.gt, coarse=True)
         self.rows.append({"poses": top.poses, "w": W, **e})
 
     def mark_vision(self, obs, task: TaskModel) -> None:

@@ -2,8 +2,9 @@
 
 - ``local``: a process pool over the cores (``spawn`` start method by default, so workers
   never inherit a parent's GL/Drake state). A worker that dies (segfault, OOM kill) breaks the
-  pool: the jobs in flight are resubmitted to a fresh pool, and a job involved in
-  ``max_crashes`` pool deaths is reported as failed. Workers exit when their parent dies, so
+  pool: the jobs that were in flight are rerun one at a time in a fresh single-worker pool,
+  and a job that kills its worker alone ``max_crashes`` times is reported as failed
+  (:class:`WorkerDied`); the other jobs are unaffected. Workers exit when their parent dies, so
   a killed sweep leaves no orphans burning the cores.
 - ``ray``: Ray tasks, on an existing cluster (``address``) or a local instance started with
   ``num_cpus`` workers.
@@ -66,7 +67,7 @@ class LocalExecutor(Executor):
         start_method: Literal["spawn", "forkserver", "fork", "inline"] = Field(
             "spawn", description="'inline' runs jobs one by one in this process (debugging)")
         threads_per_worker: int = Field(1, ge=1, description="OMP/BLAS threads in each worker")
-        max_crashes: int = Field(2, ge=1, description="pool deaths a job may be involved in before it is failed")
+        max_crashes: int = Field(1, ge=1, description="times a job may kill its worker when run alone before it is failed")
 
     def __init__(self, cfg: Config | None = None):
         self.cfg = cfg if cfg is not None else self.Config()
@@ -88,29 +89,53 @@ class LocalExecutor(Executor):
             return
         yield from self._pool_map(fn, jobs)
 
+    def _pool(self, n, ctx, env):
+        from concurrent.futures import ProcessPoolExecutor
+
+        return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
+                                   initargs=(os.getpid(), env))
+
     def _pool_map(self, fn, jobs):
         import multiprocessing as mp
-        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        from collections import deque
+        from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
         t = str(self.cfg.threads_per_worker)
         env = {k: t for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
         env["MPLBACKEND"] = "Agg"
         ctx = mp.get_context(self.cfg.start_method)
-        pending = list(range(len(jobs)))  # indices not yet finished, in submission order
+        pending = deque(range(len(jobs)))
+        suspects: deque[int] = deque()  # in flight when a worker died: rerun one by one
         crashes = [0] * len(jobs)
-        while pending:
+        while pending or suspects:
+            if suspects:
+                i = suspects.popleft()
+                pool = self._pool(1, ctx, env)
+                try:
+                    res = pool.submit(fn, jobs[i]).result()
+                except BrokenProcessPool:
+                    crashes[i] += 1
+                    if crashes[i] < self.cfg.max_crashes:
+                        suspects.append(i)
+                        continue
+                    res = WorkerDied(f"the worker process died while running this job alone "
+                                     f"({crashes[i]} times)")
+                except Exception as e:  # noqa: BLE001
+                    res = e
+                finally:
+                    pool.shutdown(wait=False, cancel_futures=True)
+                yield jobs[i], res
+                continue
             n = min(self.workers, len(pending))
-            pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
-                                       initargs=(os.getpid(), env))
-            futs = {}
-            queue = list(pending)
+            pool = self._pool(n, ctx, env)
+            futs: dict = {}
             broken = False
             try:
-                # keep at most 2 jobs per worker queued: a pool death then touches few jobs
+                # at most 2 jobs per worker queued: a worker death then touches few jobs
                 def top_up():
-                    while queue and len(futs) < 2 * n:
-                        i = queue.pop(0)
+                    while pending and len(futs) < 2 * n:
+                        i = pending.popleft()
                         futs[pool.submit(fn, jobs[i])] = i
 
                 top_up()
@@ -122,18 +147,18 @@ class LocalExecutor(Executor):
                             res = fut.result()
                         except BrokenProcessPool:
                             broken = True
-                            crashes[i] += 1
-                            if crashes[i] >= self.cfg.max_crashes:
-                                pending.remove(i)
-                                yield jobs[i], WorkerDied(
-                                    f"the worker process died while running this job "
-                                    f"({crashes[i]} pool deaths)")
+                            suspects.append(i)
                             continue
                         except Exception as e:  # noqa: BLE001
                             res = e
-                        pending.remove(i)
                         yield jobs[i], res
                     if broken:
+                        for fut, i in list(futs.items()):
+                            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                                yield jobs[i], fut.result()
+                            else:
+                                suspects.append(i)
+                        futs.clear()
                         break
                     top_up()
             finally:

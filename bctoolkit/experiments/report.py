@@ -177,7 +177,7 @@ def _protocol_text(data: dict) -> list[str]:
         return lines
     tp = np.asarray(res.get("table_poses") or [], dtype=float).reshape(-1, 3)
     up = np.asarray(res.get("tuning_poses") or [], dtype=float).reshape(-1, 3)
-    if poses.get("list") is not None:
+    if poses.get("explicit") is not None:
         src = f"{len(tp)} poses listed explicitly in the sweep config"
     else:
         src = f"{len(tp)} poses sampled uniformly in the prior bounds from pose seed {poses.get('seed')}"
