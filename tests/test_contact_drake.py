@@ -65,3 +65,18 @@ def test_wall_clock_timeout_marks_hypotheses_invalid(task):
     a = ProbeAction(0.0, 0.0, 0.0)
     pred = m.simulate(compose(task.probe_tool_pose(a), np.array([[0.0, 0.0, 0.0]])), a)
     assert not pred.valid[0]
+
+
+def test_process_pool_gives_the_same_predictions(task):
+    a = ProbeAction(0.0, 0.0, 0.0)
+    rng = np.random.default_rng(0)
+    H = compose(task.probe_tool_pose(a), np.c_[rng.uniform(-0.004, 0.004, (4, 2)), rng.uniform(-0.3, 0.3, 4)])
+    one = build("contact_model", {"kind": "drake"}, task).simulate(H, a)
+    pool = build("contact_model", {"kind": "drake", "workers": 2}, task)
+    try:
+        two = pool.simulate(H, a)
+    finally:
+        pool.close()
+    np.testing.assert_array_equal(one.valid, two.valid)
+    np.testing.assert_allclose(one.stop_z, two.stop_z)
+    np.testing.assert_allclose(one.points_W, two.points_W)
