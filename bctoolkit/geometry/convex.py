@@ -1,9 +1,14 @@
 """Exact convex decomposition of the hole block (block minus pocket) into convex prisms,
 for Drake point contact (which treats a ``Mesh`` as its convex hull).
 
-2-D: the ring region footprint − pocket is triangulated (constrained Delaunay, shapely) and
-the triangles are merged greedily across shared diagonals while the union stays convex
-(Hertel–Mehlhorn: at most 4× the optimal piece count). 3-D pieces (all exact, disjoint up
+2-D (``ring_partition``): the region between the convex hull of the pocket and the (convex)
+footprint is cut by "spokes", rays from each hull vertex along its outward bisector to the
+footprint boundary: one convex piece behind every hull edge, as thick as the edge is long,
+extending straight out to the block side (what point contact wants: a point pushed through a
+pocket wall ends up in the piece behind that wall, whose nearest face is the wall). The
+small regions hull − pocket (between teeth) and any non-convex case are triangulated
+(constrained Delaunay, shapely) and merged greedily across shared diagonals while the union
+stays convex (Hertel–Mehlhorn: at most 4× the optimal piece count). 3-D pieces (all exact, disjoint up
 to shared faces):
 - the floor slab: footprint × [-block_height, -pocket_depth] (footprint pieces);
 - the wall prisms: (footprint − pocket) pieces × [-pocket_depth, -c];
@@ -21,7 +26,7 @@ from shapely.geometry import Polygon
 from bctoolkit.core.errors import GeometryError
 from bctoolkit.geometry.planar import ring
 
-__all__ = ["convex_partition", "block_pieces", "is_convex", "pieces_contain"]
+__all__ = ["convex_partition", "ring_partition", "block_pieces", "is_convex", "pieces_contain"]
 
 
 def _cross(o, a, b):
@@ -98,6 +103,66 @@ def convex_partition(region: Polygon) -> list[np.ndarray]:
     return [np.asarray(p, dtype=np.float64) for p in alive]
 
 
+def _spokes(footprint: Polygon, hull: Polygon) -> list[np.ndarray] | None:
+    """Convex pieces of footprint − hull (both convex) cut by the hull's vertex bisector
+    rays; None if the construction does not tile the region (then use CDT + merging)."""
+    from bctoolkit.geometry.planar import edge_normals
+
+    F, H = ring(footprint), np.asarray(_drop_collinear([tuple(p) for p in ring(hull)]))
+    if not is_convex(F) or len(H) < 3:
+        return None
+    mF = edge_normals(F)
+    cF = np.einsum("ij,ij->i", mF, F)
+    nH = edge_normals(H)
+    bis = nH + np.roll(nH, 1, axis=0)
+    bis /= np.linalg.norm(bis, axis=1, keepdims=True)
+    hits, kk = [], []
+    for p, b in zip(H, bis):
+        den = mF @ b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(den > 1e-12, (cF - mF @ p) / den, np.inf)
+        k = int(np.argmin(s))
+        hits.append(p + s[k] * b)
+        kk.append(k)
+    pieces = []
+    nF = len(F)
+    for i in range(len(H)):
+        j = (i + 1) % len(H)
+        poly = [tuple(H[i]), tuple(hits[i])]
+        k = kk[i]
+        while k != kk[j]:
+            k = (k + 1) % nF
+            poly.append(tuple(F[k]))
+            if len(poly) > nF + 4:
+                return None
+        poly += [tuple(hits[j]), tuple(H[j])]
+        dedup = [q for t, q in enumerate(poly) if np.hypot(*np.subtract(q, poly[t - 1])) > 1e-12]
+        dedup = _drop_collinear(dedup)
+        v = np.asarray(dedup)
+        if len(v) < 3 or not is_convex(v):
+            return None
+        pieces.append(v)
+    area = sum(Polygon(v).area for v in pieces)
+    if abs(area - (footprint.area - hull.area)) > 1e-9 * footprint.area:
+        return None
+    return pieces
+
+
+def ring_partition(footprint: Polygon, pocket: Polygon) -> list[np.ndarray]:
+    """Convex pieces of footprint − pocket: spokes outside the pocket's convex hull, CDT +
+    merging inside it (see the module docstring)."""
+    hull = pocket.convex_hull
+    spokes = _spokes(footprint, hull)
+    if spokes is None:
+        return convex_partition(Polygon(ring(footprint), [ring(pocket)[::-1]]))
+    rest = hull.difference(pocket)
+    parts = [] if rest.is_empty else (list(rest.geoms) if hasattr(rest, "geoms") else [rest])
+    for part in parts:
+        if part.geom_type == "Polygon" and part.area > 1e-14:
+            spokes += convex_partition(part)
+    return spokes
+
+
 def _prism(v2: np.ndarray, z0: float, z1: float) -> np.ndarray:
     k = len(v2)
     return np.concatenate([np.c_[v2, np.full(k, z0)], np.c_[v2, np.full(k, z1)]], axis=0)
@@ -108,11 +173,9 @@ def block_pieces(footprint: Polygon, pocket: Polygon, pocket_top: Polygon,
     """Vertex arrays (k, 3) in O of convex pieces whose union is the hole block."""
     H, d, c = block_height, pocket_depth, chamfer
     out = [_prism(p, -H, -d) for p in convex_partition(footprint)]
-    ring_region = Polygon(ring(footprint), [ring(pocket)[::-1]])
-    out += [_prism(p, -d, -c if c > 0 else 0.0) for p in convex_partition(ring_region)]
+    out += [_prism(p, -d, -c if c > 0 else 0.0) for p in ring_partition(footprint, pocket)]
     if c > 0:
-        top_region = Polygon(ring(footprint), [ring(pocket_top)[::-1]])
-        out += [_prism(p, -c, 0.0) for p in convex_partition(top_region)]
+        out += [_prism(p, -c, 0.0) for p in ring_partition(footprint, pocket_top)]
         P, Pt = ring(pocket), ring(pocket_top)
         Pn, Ptn = np.roll(P, -1, axis=0), np.roll(Pt, -1, axis=0)
         for i in range(len(P)):
