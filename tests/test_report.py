@@ -1,0 +1,139 @@
+"""Report from a fixture results.jsonl with known values: Table I columns and numbers,
+insertion k/n, headline reductions, targets, protocol statement, figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+import yaml
+
+from bctoolkit.experiments.report import TABLE1_COLUMNS, write_report
+from bctoolkit.experiments.store import ResultsStore
+
+# method -> ADD-S per episode (mm); pos = ADD-S / 2; ori (deg) = 10 × ADD-S; sym = 5 × ADD-S
+ADD_S = {
+    "BC-IG": [3.0, 4.0, 5.0],
+    "BC-MAP": [4.0, 4.0, 4.0],
+    "BCv-SMC": [6.0, 6.0, 6.0],
+    "Man-UKF": [5.0, 5.0, 5.0],
+    "GTSAM": [8.0, 8.0, 8.0],
+    "ICP": [40.0, 40.0, 40.0],
+}
+INSERTED = {"BC-IG": [True, True, False], "BCv-SMC": [False, False, True]}
+GEOMS = ("rect", "arch")
+
+
+def _steps(final_mm, probes):
+    vis = final_mm * 1.5 if probes else final_mm
+    out = [{"index": 0, "phase": "prior", "add_s_m": 0.02, "add_m": 0.03, "pos_err_m": 0.01, "rot_err_rad": 1.5,
+            "rot_err_sym_rad": 1.0},
+           {"index": 1, "phase": "vision", "frame": 1, "add_s_m": vis * 1e-3, "add_m": vis * 1e-3,
+            "pos_err_m": vis * 5e-4, "rot_err_rad": math.radians(10 * vis), "rot_err_sym_rad": math.radians(5 * vis)}]
+    for j in range(probes):
+        v = final_mm if j == probes - 1 else vis
+        out.append({"index": 2 + j, "phase": "contact", "probe": j + 1, "add_s_m": v * 1e-3, "add_m": v * 1e-3,
+                    "pos_err_m": v * 5e-4, "rot_err_rad": math.radians(10 * v),
+                    "rot_err_sym_rad": math.radians(5 * v)})
+    return out
+
+
+def write_fixture(d):
+    recs = []
+    for g in GEOMS:
+        for m, vals in ADD_S.items():
+            for i, a in enumerate(vals):
+                probes = 0 if m in ("BCv-SMC", "ICP") else 2
+                ins = INSERTED.get(m, [True, True, True])[i]
+                recs.append({"key": f"{g}-{m}-{i}", "status": "ok", "method": m, "geometry": g,
+                             "pose_index": i, "seed": 0, "episode_dir": None,
+                             "summary": {"add_s_m": a * 1e-3, "add_m": a * 1e-3, "pos_err_m": a * 5e-4,
+                                         "rot_err_rad": math.radians(10 * a), "rot_err_sym_rad": math.radians(5 * a),
+                                         "inserted": ins, "num_probes": probes,
+                                         "probes_to_add_s_2mm": None, "wall_s": 1.0, "timings": {}},
+                             "steps": _steps(a, probes)})
+    # a method that never ran (refuses) and a superseded failure of a key that later succeeded
+    recs.append({"key": "rect-FP-0", "status": "error", "method": "FP", "geometry": "rect",
+                 "pose_index": 0, "seed": 0, "error": "NotAvailableError: FoundationPose needs CUDA"})
+    recs.insert(0, {"key": "rect-BC-IG-0", "status": "error", "method": "BC-IG", "geometry": "rect",
+                    "pose_index": 0, "seed": 0, "error": "RuntimeError: transient"})
+    with ResultsStore(d) as st:
+        for r in recs:
+            st.append(r)
+    sweep = {"name": "fixture", "seeds": [0], "poses": {"count": 3, "seed": 2026},
+             "protocol": {"tuning": {"pose_seed": 7, "count": 2, "seeds": [100]}},
+             "resolved": {"methods": list(ADD_S) + ["FP"], "table_poses": [[0.55, 0, 0], [0.551, 0, 1], [0.552, 0, 2]],
+                          "tuning_poses": [[0.549, 0.001, 0.3], [0.548, 0.0, 0.1]]}}
+    (d / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+
+
+def test_report_from_fixture(tmp_path):
+    write_fixture(tmp_path)
+    path = write_report(tmp_path)
+    assert path == tmp_path / "report.md"
+    with open(tmp_path / "table1.csv") as f:
+        r = csv.reader(f)
+        header = next(r)
+        rows = [dict(zip(header, x)) for x in r]
+    assert tuple(header) == TABLE1_COLUMNS
+    assert len(rows) == len(GEOMS) * len(ADD_S)  # FP never ran: no numeric row
+    ig = next(x for x in rows if x["geometry"] == "rect" and x["method"] == "BC-IG")
+    assert int(ig["n"]) == 3
+    assert float(ig["add_s_mm_mean"]) == pytest.approx(4.0)
+    assert float(ig["add_s_mm_std"]) == pytest.approx(1.0)  # sample std of 3, 4, 5
+    assert float(ig["pos_mm_mean"]) == pytest.approx(2.0)
+    assert float(ig["ori_deg_mean"]) == pytest.approx(40.0)
+    assert float(ig["ori_sym_deg_mean"]) == pytest.approx(20.0)
+    assert (int(ig["insert_success"]), int(ig["insert_n"])) == (2, 3)
+
+    head = json.loads((tmp_path / "headline.json").read_text())
+    vs = head["over"]["BCv-SMC"]
+    assert vs["add_s"] == pytest.approx(1 - 4 / 6)
+    assert vs["pos"] == pytest.approx(1 - 2 / 3)
+    assert vs["ori"] == pytest.approx(1 - 40 / 60)
+    assert head["over"]["Man-UKF"]["add_s"] == pytest.approx(1 - 4 / 5)
+    assert head["over"]["Man-UKF"]["per_geometry"]["arch"]["add_s"] == pytest.approx(0.2)
+    t = head["targets"]
+    assert t["add_s_reduction_vs_vision"]["met"] is True
+    assert t["beats_on_add_s_every_geometry"]["Man-UKF"]["met"] is True
+    assert t["beats_on_add_s_every_geometry"]["ICP"]["met"] is True
+    assert t["insertion_rate"] == {"target": 0.9, "value": pytest.approx(4 / 6), "k": 4, "n": 6, "met": False}
+
+    md = path.read_text()
+    assert "not run: NotAvailableError: FoundationPose needs CUDA" in md
+    assert "Disjoint: **yes**" in md
+    assert "pose seed 2026" in md and "pose seed 7" in md
+    assert "33.3%" in md  # headline ADD-S over BCv-SMC
+    assert "**not met**" in md  # insertion
+    for fig in ("fig5_ig_vs_map.png", "fig6_probes_insertion.png", "convergence_mean.png", "fig4_convergence.png"):
+        assert (tmp_path / fig).is_file(), fig
+        assert f"]({fig})" in md
+
+
+def test_report_flags_overlapping_tuning_set(tmp_path):
+    write_fixture(tmp_path)
+    sw = yaml.safe_load((tmp_path / "sweep.yaml").read_text())
+    sw["protocol"]["tuning"]["seeds"] = [0, 100]
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sw))
+    md = write_report(tmp_path, figures=False).read_text()
+    assert "Disjoint: **NO**" in md and "shared seeds [0]" in md
+
+
+def test_report_without_results_is_a_clear_error(tmp_path):
+    from bctoolkit.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="results.jsonl does not exist"):
+        write_report(tmp_path)
+
+
+def test_cli_report(tmp_path):
+    from typer.testing import CliRunner
+
+    from bctoolkit.cli import app
+
+    write_fixture(tmp_path)
+    r = CliRunner().invoke(app, ["report", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    assert "report.md" in r.output and (tmp_path / "headline.json").is_file()
