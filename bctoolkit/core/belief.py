@@ -158,6 +158,10 @@ class GaussianBelief:
     def mean(self) -> np.ndarray:
         return self.mean_.copy()
 
+    def map(self) -> np.ndarray:
+        """Mode (3,): the mean, for a Gaussian (lets MAP-centred policies take either belief)."""
+        return self.mean_.copy()
+
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         eig = np.linalg.eigvalsh(self.cov)
         P = self.cov + np.eye(3) * max(0.0, -eig.min() + 1e-18)

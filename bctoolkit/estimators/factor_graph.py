@@ -95,6 +95,8 @@ class FactorGraphEstimator(Estimator):
         rank_tol: float = Field(1e-9, gt=0, description="relative eigenvalue below which a direction is unconstrained")
 
     uses_contact = True
+    #: no particle likelihood to share with an information-gain policy (it builds its own)
+    joint_likelihood = None
 
     def __init__(self, cfg: Config, task):
         import gtsam

@@ -332,6 +332,7 @@ class _PointEstimator(Estimator):
     GaussianBelief with the configured covariance."""
 
     uses_contact = False
+    joint_likelihood = None
 
     def __init__(self, cfg, task):
         self.cfg = cfg

@@ -130,6 +130,8 @@ class ManifoldUKF(Estimator):
         kappa: float = Field(0.0)
 
     uses_contact = True
+    #: no particle likelihood to share with an information-gain policy (it builds its own)
+    joint_likelihood = None
 
     def __init__(self, cfg: Config, task):
         from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
