@@ -270,3 +270,46 @@ def test_pickle_round_trip(geoms):
     h = pickle.loads(pickle.dumps(g))
     assert np.array_equal(h.symmetry, g.symmetry)
     np.testing.assert_allclose(h.hole_mesh().volume, g.hole_mesh().volume)
+
+
+@pytest.mark.parametrize("kind", FIVE)
+def test_peg_convex_pieces(geoms, kind):
+    g = geoms[kind]
+    pieces = g.peg_convex_pieces()
+    vol = sum(trimesh.convex.convex_hull(v).volume for v in pieces)
+    np.testing.assert_allclose(vol, g.peg_mesh().volume, rtol=1e-9)
+    if kind in ("rectangle", "ellipse", "arch"):
+        assert len(pieces) == 1
+
+
+@pytest.mark.parametrize("kind", ["rectangle", "ellipse", "arch"])
+def test_wall_pieces_are_fat(geoms, kind):
+    # spokes: one piece behind every pocket edge, no sliver fans (thickness 3V/A ≥ 1 mm)
+    for v in geoms[kind].convex_pieces():
+        h = trimesh.convex.convex_hull(v)
+        assert 3 * h.volume / h.area > 1e-3
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_star_polygons_are_valid_pairs(seed):
+    rng = np.random.default_rng(100 + seed)
+    k = int(rng.integers(5, 14))
+    phi = np.sort(rng.uniform(0, 2 * np.pi, k))
+    phi = phi[np.r_[True, np.diff(phi) > 0.15]]
+    if len(phi) < 3:
+        phi = np.array([0.0, 2.0, 4.0])
+    r = rng.uniform(0.006, 0.016, len(phi))
+    outline = np.c_[r * np.cos(phi), r * np.sin(phi)]
+    try:
+        g = build("geometry", {"kind": "polygon", "outline": outline.tolist(), "chamfer": 0.0005})
+    except GeometryError as e:  # a narrow concave corner may not take the chamfer: say so
+        assert "chamfer" in str(e)
+        g = build("geometry", {"kind": "polygon", "outline": outline.tolist()})
+    m = g.hole_mesh()
+    assert m.is_watertight and m.volume > 0
+    pieces = g.convex_pieces()
+    vol = sum(trimesh.convex.convex_hull(v).volume for v in pieces)
+    np.testing.assert_allclose(vol, m.volume, rtol=1e-9)
+    pts = rng.uniform([-0.02, -0.02, -0.03], [0.02, 0.02, 0.002], (3000, 3))
+    count = pieces_contain(pieces, pts).sum(axis=1)
+    assert np.array_equal(count > 0, g.contains_O(pts)) and count.max() <= 1

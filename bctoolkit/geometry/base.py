@@ -159,6 +159,18 @@ class ProfileGeometry:
         block minus the pocket, interiors disjoint (for Drake ``Convex`` shapes)."""
         return [p.copy() for p in self._pieces]
 
+    @cached_property
+    def _peg_pieces(self):
+        out = []
+        for v in _convex.convex_partition(self.peg_profile):
+            k = len(v)
+            out.append(np.concatenate([np.c_[v, np.zeros(k)], np.c_[v, np.full(k, self.peg_length)]]))
+        return out
+
+    def peg_convex_pieces(self) -> list[np.ndarray]:
+        """Vertex arrays (k, 3) in T of convex prisms whose union is the peg."""
+        return [p.copy() for p in self._peg_pieces]
+
     def convex_piece_obj(self, k: int, path=None) -> str:
         """OBJ text of the convex hull of piece ``k`` (for ``Convex(InMemoryMesh(...))``)."""
         import trimesh
