@@ -96,6 +96,9 @@ def make_impedance_controller(plant, tool_frame, K_trans, K_rot, zeta, k_null, q
             x = self.state_port.Eval(context)
             q, v = x[:nq], x[nq:]
             pl, ctx = self.plant, self.ctx
+            if not np.all(np.isfinite(x)):  # diverged: the simulator's monitor raises
+                output.SetFromVector(np.zeros(nv))
+                return
             if self.D is None:
                 self._refresh_inertia(q)
             pl.SetPositions(ctx, q)

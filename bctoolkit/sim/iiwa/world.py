@@ -363,6 +363,11 @@ class IiwaWorld:
         from pydrake.systems.framework import EventStatus
 
         log = SegmentLog()
+        if not np.all(np.isfinite(self.plant.GetPositionsAndVelocities(self.plant_ctx, self.arm))):
+            err = SimulationError("the world state is not finite (NaN) before a segment; the "
+                                  "previous segment diverged: rebuild the adapter")
+            err.log = log
+            raise err
         X0 = self.X_WT_true()
         t_start = self.root.get_time()
         self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
@@ -396,8 +401,9 @@ class IiwaWorld:
         finally:
             self.simulator.clear_monitor()
         if log.failure:
-            err = SimulationError(f"{log.failure} (at t = {self.root.get_time():.3f} s); raise "
-                                  f"world.wall_clock_limit or check the contact parameters")
+            fix = ("raise world.wall_clock_limit" if "wall-clock" in log.failure else
+                   "reduce world.physics.time_step or contact_stiffness; rebuild the adapter")
+            err = SimulationError(f"{log.failure} (at t = {self.root.get_time():.3f} s); {fix}")
             err.log = log
             raise err
         return log

@@ -1,0 +1,219 @@
+"""The Drake iiwa world: kinematics, F/T, guarded probes, insertion, depth, errors.
+
+The world is built once for the module (about 1-2 s); each probe simulates ≲ 1.5 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import ScenarioConfig, build, validate
+from bctoolkit.core.errors import ConfigError, SimulationError, WorkspaceError
+from bctoolkit.core.observations import ContactObservation, DepthObservation, StopReason
+from bctoolkit.core.pose import compose, relative, to_se3
+from bctoolkit.core.task import TaskModel
+
+HOLE = [0.553, -0.004, 0.4]  # true hole pose (x, y, θ) of the test world
+
+
+def make_adapter(tmp_path=None, **world):
+    cfg = {"kind": "drake_iiwa", **world}
+    if tmp_path is not None:
+        cfg["record"] = str(tmp_path / "rec.h5")
+    sc = validate(ScenarioConfig, {"hole_pose": HOLE, "world": cfg})
+    task = TaskModel.from_config(sc)
+    return build("adapter", sc.world, sc, task, np.random.default_rng(7)), task
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    ad, task = make_adapter(tmp_path_factory.mktemp("world"))
+    yield ad, task
+    ad.close()
+
+
+def action_at(task, offset_O):
+    """The probe action that puts the peg at planar pose ``offset_O`` in the (true) hole frame."""
+    tool = compose(np.asarray(HOLE), np.asarray(offset_O, float))
+    return ProbeAction.from_array(relative(task.reference, tool))
+
+
+# ----------------------------------------------------------------------------- kinematics
+def test_flange_height_at_zero_matches_public_model(world):
+    ad, _ = world
+    X = ad.world.fk_flange(np.zeros(7))
+    np.testing.assert_allclose(X[:3, 3], [0.0, 0.0, 1.306], atol=1e-12)  # 360+420+400+126 mm
+
+
+def test_tool_points_down_and_peg_chain(world):
+    ad, _ = world
+    w = ad.world
+    q = w.solve_ik(to_se3(np.array([0.55, 0.0, 0.7]), 0.06))
+    X_WT, X_WF = w.fk(q), w.fk_flange(q)
+    # the peg tip is sensor height + peg length below the flange, along world -z
+    np.testing.assert_allclose(X_WF[:3, 3] - X_WT[:3, 3], [0, 0, w.hw.sensor_height + w.peg_length], atol=1e-6)
+    np.testing.assert_allclose(X_WT[:3, 2], [0, 0, 1], atol=2e-5)
+
+
+@pytest.mark.parametrize("yaw", [-np.pi, -1.6, 0.0, 1.6, np.pi - 1e-3])
+def test_ik_peg_down_across_workspace_bounds(world, yaw):
+    ad, task = world
+    lo, hi = task.bounds.lo, task.bounds.hi
+    for x in (lo[0] - 0.03, hi[0] + 0.03):
+        for y in (lo[1] - 0.03, hi[1] + 0.03):
+            X_goal = to_se3(np.array([x, y, yaw]), task.hole_z + task.approach_height)
+            q = ad.world.solve_ik(X_goal)
+            assert np.all(q >= ad.world.q_lo) and np.all(q <= ad.world.q_hi)
+            np.testing.assert_allclose(ad.world.fk(q), X_goal, atol=1e-5)
+
+
+def test_unreachable_probe_raises_workspace_error_and_is_recorded(world):
+    ad, _ = world
+    n0 = ad.recorder.n
+    with pytest.raises(WorkspaceError, match="IK failed"):
+        ad.probe(ProbeAction(1.5, 0.0, 0.0))
+    assert ad.recorder.n == n0 + 1  # an "error" event
+
+
+# ----------------------------------------------------------------------------- F/T
+def test_ft_at_rest_untared_is_minus_mg_and_tared_is_zero(world):
+    ad, task = world
+    w = ad.world
+    w.teleport(task.probe_start_X_WT(ProbeAction(0.0, 0.0, 0.0)))
+    samples = []
+    w.run_segment(w.X_WT_true()[:3, 3], 1.0, 0.05, lambda t, wr, q, p, log: samples.append(wr))
+    f = np.mean(samples[-10:], axis=0)
+    mg = w.m_peg * 9.81
+    # the sensor holds the peg up; S's z points down the tool (ATI convention) -> -m g
+    np.testing.assert_allclose(f[:3], [0.0, 0.0, -mg], atol=2e-3 * mg)
+    ad._settle_and_tare()
+    y = np.array([ad.ft.measure(wr, ad.dt) for wr in samples[-20:]])
+    assert np.all(np.abs(y[:, :3].mean(axis=0)) < 0.05)  # N, ~ noise σ / √n + drift
+    assert abs(np.mean(y[:, 2]) + mg) > 0.5 * mg  # the tare removed the weight
+
+
+# ----------------------------------------------------------------------------- probes
+def test_probe_over_top_face_stops_at_top_face(world):
+    ad, task = world
+    a = action_at(task, [0.028, 0.0, 0.0])  # footprint mostly on the top face, off the pocket
+    obs = ad.probe(a)
+    assert isinstance(obs, ContactObservation)
+    assert obs.stop_reason == StopReason.FORCE_THRESHOLD
+    assert np.linalg.norm(obs.wrench_S[-1, :3]) > task.force_threshold
+    assert abs(obs.X_WT[-1, 2, 3] - task.hole_z) < 5e-4
+    assert obs.t[0] >= 0.0 and len(obs.t) == len(obs.X_WT) == len(obs.wrench_S)
+    # contact pushes the peg up: the sensor pushes it down, +z in S (S z is down)
+    assert obs.wrench_S[-1, 2] > 0
+    # before contact the tared reading is ~0
+    assert np.all(np.abs(obs.wrench_S[: len(obs.t) // 2, :3]) < 0.5)
+    np.testing.assert_allclose(obs.X_TS[:3, 3], [0, 0, task.geometry.peg_length])
+    np.testing.assert_allclose(obs.X_WC, obs.X_WT @ task.X_TC)
+
+
+def test_probe_aligned_with_pocket_descends_below_top(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.0, 0.0, 0.0]))
+    assert obs.stop_reason == StopReason.MAX_DISPLACEMENT
+    z_start = task.hole_z + task.approach_height
+    assert obs.X_WT[-1, 2, 3] < task.hole_z - 0.005
+    assert abs((z_start - obs.X_WT[-1, 2, 3]) - task.max_displacement) < 5e-4
+
+
+def test_probe_off_block_reaches_max_displacement(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
+    assert obs.stop_reason == StopReason.MAX_DISPLACEMENT
+    assert np.all(np.linalg.norm(obs.wrench_S[:, :3], axis=1) < task.force_threshold)
+
+
+def test_probe_yaw_misaligned_over_pocket_hits_rim(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.0, 0.0, 0.5]))  # rotated peg does not fit
+    assert obs.stop_reason == StopReason.FORCE_THRESHOLD
+    assert abs(obs.X_WT[-1, 2, 3] - task.hole_z) < 5e-4
+
+
+# ----------------------------------------------------------------------------- insertion
+def test_insert_at_true_pose_succeeds(world):
+    ad, _ = world
+    r = ad.insert(np.asarray(HOLE))
+    assert r.success, r
+    assert r.reason == "success" and r.final_depth >= 0.5 * ad.task.geometry.pocket_depth
+
+
+def test_insert_5mm_off_fails(world):
+    ad, _ = world
+    r = ad.insert(np.asarray(HOLE) + [0.005, 0.0, 0.0])
+    assert not r.success
+    assert r.final_depth < 1e-3 and r.max_force > 5.0
+
+
+# ----------------------------------------------------------------------------- depth
+def test_depth_sees_the_pocket(world):
+    ad, task = world
+    obs = ad.observe_depth()
+    assert isinstance(obs, DepthObservation)
+    K = obs.intrinsics
+    v, u = np.nonzero(obs.valid)
+    z = obs.depth[v, u]
+    p_C = np.stack([(u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z, np.ones_like(z)])
+    X_OW = np.linalg.inv(to_se3(np.asarray(HOLE), task.hole_z))
+    p_O = (X_OW @ obs.X_WC @ p_C)[:3].T
+    g = task.geometry
+    from shapely import contains_xy
+
+    in_pocket = contains_xy(g.pocket_profile.buffer(-0.003), p_O[:, 0], p_O[:, 1])
+    on_top = (contains_xy(g.block_footprint.buffer(-0.004), p_O[:, 0], p_O[:, 1])
+              & ~contains_xy(g.pocket_profile.buffer(0.004), p_O[:, 0], p_O[:, 1]))
+    in_pocket &= p_O[:, 2] < 0.05  # not the peg tip (in view above the pocket)
+    assert in_pocket.sum() > 10 and on_top.sum() > 50
+    assert np.median(z[in_pocket]) > np.median(z[on_top]) + 0.5 * g.pocket_depth
+    assert abs(np.median(p_O[in_pocket, 2]) + g.pocket_depth) < 3e-3
+    assert abs(np.median(p_O[on_top, 2])) < 3e-3  # top face at z_O = 0 (hand-eye error ≲ mm)
+    assert not np.all(obs.valid)  # dropouts exist
+
+
+# ----------------------------------------------------------------------------- errors
+def test_wall_clock_guard_raises_simulation_error(world):
+    ad, _ = world
+    n0 = ad.recorder.n
+    old = ad.world.wall_clock_limit
+    ad.world.wall_clock_limit = 1e-9
+    try:
+        with pytest.raises(SimulationError, match="wall-clock"):
+            ad.probe(ProbeAction(0.0, 0.0, 0.0))
+    finally:
+        ad.world.wall_clock_limit = old
+    assert ad.recorder.n == n0 + 1
+    ad.probe(ProbeAction(0.03, 0.0, 0.0))  # the world still works afterwards
+
+
+def test_nan_state_raises_simulation_error(world):
+    ad, task = world
+    w = ad.world
+    w.teleport(task.probe_start_X_WT(ProbeAction(0.0, 0.0, 0.0)))
+    x = w.plant_ctx.get_mutable_discrete_state_vector()
+    x.SetAtIndex(7 + 3, np.nan)  # a joint velocity
+    with pytest.raises(SimulationError, match="not finite"):
+        w.run_segment(w.X_WT_true()[:3, 3], 1.0, 0.01, lambda *a: None)
+    # divergence in the middle of a segment (NaN injected after the 3rd step)
+    q_ok = w.solve_ik(task.observe_X_WT())
+    w.set_positions(q_ok)
+    n = [0]
+
+    def inject(t, wr, q, p, log):
+        n[0] += 1
+        if n[0] == 3:
+            w.plant_ctx.get_mutable_discrete_state_vector().SetAtIndex(7 + 3, np.nan)
+
+    with pytest.raises(SimulationError, match="NaN|diverged"):
+        w.run_segment(w.X_WT_true()[:3, 3], 1.0, 0.05, inject)
+    w.set_positions(q_ok)
+    assert np.all(np.isfinite(w.X_WT_true()))
+
+
+def test_bad_world_config_is_a_config_error():
+    with pytest.raises(ConfigError, match="stifness"):
+        validate(ScenarioConfig, {"world": {"kind": "drake_iiwa", "physics": {"stifness": 1.0}}})
