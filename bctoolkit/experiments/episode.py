@@ -143,16 +143,49 @@ def _should_stop(policy, estimator, belief) -> bool:
     return False
 
 
+class _Recording:
+    """Records every observation and action of any adapter through the world's HDF5
+    ``Recorder`` (``bctoolkit.sim.replay``), so ``replay`` can play the episode back."""
+
+    def __init__(self, adapter, recorder):
+        self.adapter, self.recorder = adapter, recorder
+        self.path = recorder.path
+
+    def observe_depth(self):
+        obs = self.adapter.observe_depth()
+        self.recorder.add_depth(obs)
+        return obs
+
+    def probe(self, action):
+        obs = self.adapter.probe(action)
+        self.recorder.add_probe(obs)
+        return obs
+
+    def insert(self, pose):
+        res = self.adapter.insert(pose)
+        self.recorder.add_insert(pose, res)
+        return res
+
+    def ground_truth(self):
+        return self.adapter.ground_truth()
+
+    def close(self):
+        try:
+            self.recorder.close()
+        finally:
+            self.adapter.close()
+
+
 def _open_recorder(adapter, path: Path, cfg: EpisodeConfig):
-    """Wrap the adapter in the world's HDF5 recorder; returns (adapter, recorder or None)."""
+    """Wrap the adapter in a recorder; returns (adapter, recording or None). Skipped when the
+    world records by itself (``scenario.world.record`` set)."""
+    if getattr(cfg.scenario.world, "record", None):
+        return adapter, None
     try:
-        from bctoolkit.sim import replay
+        from bctoolkit.sim.replay import Recorder
     except ImportError:
         return adapter, None
-    make = getattr(replay, "RecordingAdapter", None)
-    if make is None:
-        return adapter, None
-    rec = make(adapter, path, config=cfg.model_dump(mode="json"))
+    rec = _Recording(adapter, Recorder(path, cfg.scenario, adapter.ground_truth()))
     return rec, rec
 
 

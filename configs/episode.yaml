@@ -1,0 +1,23 @@
+# The default single episode: BC-IG (BayesContact SMC + information-gain probing) on
+# Rectangle-teeth in the Drake iiwa14 world.
+#   bctoolkit run configs/episode.yaml [--set KEY=VALUE ...] [--out DIR]
+# Budgets: --set budget.probes=N --set vision.frames=G --set estimator.num_particles=N
+#          --set seed=S --set 'scenario.hole_pose=[x, y, theta]'  (m, m, rad; null: sampled)
+# Swap the method: --set estimator.kind=manifold_ukf --set policy.kind=map
+name: episode
+seed: 0
+scenario:
+  geometry: {kind: rectangle_teeth}
+  hole_pose: [0.553, -0.004, 0.7]
+  bounds: {center: [0.55, 0.0, 0.0], half_xy: 0.015, half_theta: 3.141592653589793}
+  world: {kind: drake_iiwa}
+estimator:
+  kind: smc
+  num_particles: 2000
+policy:
+  kind: info_gain
+vision:
+  frames: 3
+budget:
+  probes: 8
+insert: true
