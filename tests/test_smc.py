@@ -68,10 +68,10 @@ def test_mixture_density_matches_direct_sum():
     x[:3, 2], c[:3, 2] = np.pi - 1e-3, -np.pi + 1e-3  # across the yaw cut
     for sig in ([1e-3, 2e-3, 0.05], [3e-3, 3e-3, 1.2]):
         ref = logsumexp(kernel_log_density(x[:, None], c[None], sig) + np.log(W), axis=1)
-        assert np.allclose(kernel_mixture_log_density(x, c, W, sig), ref, atol=1e-9)
+        assert np.allclose(kernel_mixture_log_density(x, c, W, sig), ref, atol=2e-5)  # float32 blocks
     # duplicates are merged with their weights summed
     assert np.allclose(kernel_mixture_log_density(x, np.repeat(c, 3, axis=0), np.repeat(W, 3), sig),
-                       ref, atol=1e-9)
+                       ref, atol=2e-5)
 
 
 def test_proposal_samples_follow_its_density():

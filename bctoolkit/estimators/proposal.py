@@ -78,6 +78,7 @@ def kernel_mixture_log_density(x, centres, W, sigma) -> np.ndarray:
 
     Dense over (n, C) blocks, shifted by each row's nearest centre so no row underflows; the
     second yaw image of the wrapped kernel is added only where it exceeds 1e-16 relative.
+    Accuracy: ~1e-6 relative in the density (float32 blocks).
     """
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
     s = _sigma(sigma)
@@ -92,26 +93,37 @@ def kernel_mixture_log_density(x, centres, W, sigma) -> np.ndarray:
         return out
     norm = -1.5 * _LOG_2PI - np.log(s[0] * s[1] * s[2])
     band = np.pi - 37.0 * s[2] ** 2 / (2.0 * np.pi)  # |dθ| beyond this: add the image term
-    cs = c / s
+    # float32 blocks (relative error ~1e-6 in the density) on coordinates centred on the
+    # first centre and scaled by σ, so the float32 differences keep their precision
+    f = np.float32
+    o = c[0]
+    cs = ((c - o) / s).astype(f)
+    xs = ((x - o) / s).astype(f)
+    cth, xth = c[:, 2].astype(f), x[:, 2].astype(f)
+    w32 = w.astype(f)
+    two_pi, inv_s2 = f(2.0 * np.pi), f(1.0 / s[2])
     out = np.empty(len(x))
     step = max(1, _CHUNK // max(len(c), 1))
     for a in range(0, len(x), step):
-        xb = x[a:a + step]
-        dth = xb[:, None, 2] - c[None, :, 2]
-        dth -= (2.0 * np.pi) * np.round(dth / (2.0 * np.pi))
-        zx = xb[:, None, 0] / s[0] - cs[None, :, 0]
-        zy = xb[:, None, 1] / s[1] - cs[None, :, 1]
-        D = zx * zx
-        D += zy * zy
-        zt = dth / s[2]
-        D += zt * zt
+        b = slice(a, a + step)
+        dth = xth[b, None] - cth[None, :]
+        dth -= two_pi * np.round(dth / two_pi)
+        D = xs[b, None, 0] - cs[None, :, 0]
+        D *= D
+        zy = xs[b, None, 1] - cs[None, :, 1]
+        zy *= zy
+        D += zy
+        zy = dth * inv_s2
+        zy *= zy
+        D += zy
         m = D.min(axis=1)
         D -= m[:, None]
-        E = np.exp(-0.5 * D)
+        D *= f(-0.5)
+        E = np.exp(D, out=D)
         far = np.abs(dth) > band
         if np.any(far):
-            E[far] *= 1.0 + np.exp(-2.0 * np.pi * (np.pi - np.abs(dth[far])) / s[2] ** 2)
-        out[a:a + step] = -0.5 * m + np.log(E @ w) + norm
+            E[far] *= 1.0 + np.exp(-2.0 * np.pi * (np.pi - np.abs(dth[far].astype(np.float64))) / s[2] ** 2)
+        out[b] = -0.5 * m.astype(np.float64) + np.log((E @ w32).astype(np.float64)) + norm
     return out
 
 

@@ -83,6 +83,8 @@ class _BaseConfig(PluginConfig):
     ess_threshold: float = Field(0.5, ge=0, le=1, description="resample when ESS/N < this (resample_when=ess)")
     weight_correction: bool = Field(True, description="log p - log π correction of Eq. 13/16; False: the paper's uncorrected variant")
     point_estimate: Literal["mean", "map"] = "mean"
+    beta_depth: float = Field(1.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written)")
+    beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
     joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
 
@@ -155,6 +157,17 @@ def _clean(log_L, n: int, name: str) -> tuple[np.ndarray, int]:
     return np.where(bad, -np.inf, a), int(bad.sum())
 
 
+class _Scaled:
+    """β·L of a likelihood plugin (β = 1: the plugin itself)."""
+
+    def __init__(self, lik, beta: float):
+        self.lik, self.beta = lik, float(beta)
+
+    def log_likelihood(self, poses, obs, action=None):
+        out = self.lik.log_likelihood(poses, obs, action)
+        return out if self.beta == 1.0 else self.beta * np.asarray(out, dtype=np.float64)
+
+
 @register("estimator", "smc")
 class SMCEstimator(Estimator):
     """BayesContact SMC (vision SIR + MH, contact SIR; Eq. 12-16)."""
@@ -222,19 +235,19 @@ class SMCEstimator(Estimator):
         cfg = self.cfg
         if isinstance(obs, DepthObservation):
             phase, lik, name = "vision", self.depth_likelihood, "depth_likelihood"
-            n, alpha, sigma = cfg.num_particles, cfg.alpha, cfg.kernel_sigma
+            n, alpha, sigma, beta = cfg.num_particles, cfg.alpha, cfg.kernel_sigma, cfg.beta_depth
             sweeps = getattr(cfg, "mh_sweeps", 0) if self._use_mh else 0
         elif isinstance(obs, ContactObservation):
             phase, lik, name = "contact", self.joint_likelihood, "joint_likelihood"
             n = cfg.num_particles_contact or cfg.num_particles
-            alpha, sigma = cfg.alpha_contact, cfg.kernel_sigma_contact
+            alpha, sigma, beta = cfg.alpha_contact, cfg.kernel_sigma_contact, cfg.beta_contact
             sweeps = getattr(cfg, "mh_sweeps_contact", 0) if self._use_mh else 0
             action = obs.action if action is None else action
         else:
             raise ObservationError(
                 f"SMC.update obs: expected a DepthObservation or ContactObservation, got {type(obs).__name__}"
             )
-        return self._sir_step(phase, obs, action, lik, name, n, alpha, sigma, sweeps)
+        return self._sir_step(phase, obs, action, _Scaled(lik, beta), name, n, alpha, sigma, sweeps)
 
     # -- one SIR (+ MH) step
     def _sir_step(self, phase, obs, action, lik, name, n, alpha, sigma, sweeps) -> dict:
