@@ -191,3 +191,49 @@ def test_errors(task, batched):
     with pytest.raises(ObservationError, match="table"):
         batched.set_camera(task.intrinsics, X)
     batched.set_camera(task.intrinsics, task.observe_X_WC())
+
+
+_LOSS_SCRIPT = r"""
+import gc, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_render import make_task, random_poses
+from bctoolkit.core.config import build
+from pydrake.geometry import (Box, ClippingRange, DepthRange, DepthRenderCamera, GeometryId,
+                              MakeRenderEngineVtk, PerceptionProperties, RenderCameraCore,
+                              RenderEngineVtkParams, RenderLabel)
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo, ImageDepth32F
+
+task = make_task()
+r = build("renderer", {"kind": "batched"}, task)
+P = random_poses(task, 6, seed=7)
+ref = r.render(P)
+engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL"))
+props = PerceptionProperties()
+props.AddProperty("label", "id", RenderLabel(1))
+engine.RegisterVisual(GeometryId.get_new_id(), Box(1, 1, 1), props, RigidTransform(), False)
+cam = DepthRenderCamera(RenderCameraCore("x", CameraInfo(8, 8, 0.5), ClippingRange(0.01, 5),
+                                         RigidTransform()), DepthRange(0.02, 4.0))
+engine.UpdateViewpoint(RigidTransform([0, 0, -2.0]))
+engine.RenderDepthImage(cam, ImageDepth32F(8, 8))
+del engine
+gc.collect()
+again = r.render(P)
+print("REBUILDS", r.context_rebuilds, "EQUAL", bool(np.array_equal(again, ref)))
+"""
+
+
+def test_batched_survives_a_destroyed_vtk_engine():
+    """Destroying the process's only Drake RenderEngineVtk terminates the shared EGL display
+    (measured: the old moderngl context then silently renders garbage); the batched renderer
+    notices and rebuilds its context. Run in a fresh process (no cached engine alive)."""
+    import os
+    import subprocess
+    import sys
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    out = subprocess.run([sys.executable, "-c", _LOSS_SCRIPT, here], capture_output=True, text=True,
+                         timeout=120, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "EQUAL True" in out.stdout, out.stdout

@@ -24,6 +24,8 @@ renderer ``vtk`` (``likelihood.renderer.kind: vtk``).
 
 from __future__ import annotations
 
+import ctypes
+from contextlib import contextmanager
 from typing import Literal
 
 import numpy as np
@@ -108,6 +110,20 @@ void main() {
 """
 
 _GL_CLIP_DISTANCE0 = 0x3000
+_EGL = []
+
+
+def _egl_lost() -> bool:
+    """True if no EGL context is current right after entering ours (context lost)."""
+    if not _EGL:
+        try:
+            lib = ctypes.CDLL("libEGL.so.1")
+            lib.eglGetCurrentContext.restype = ctypes.c_void_p
+            _EGL.append(lib)
+        except OSError:
+            _EGL.append(None)
+    lib = _EGL[0]
+    return lib is not None and not lib.eglGetCurrentContext()
 
 
 @register("renderer", "batched")
@@ -122,14 +138,20 @@ class BatchedRenderer(DepthRendererBase):
 
     def __init__(self, cfg, task):
         super().__init__(cfg, task)
+        self.ctx = None
+        self.context_rebuilds = 0
+        self._build_gl()
+
+    def _build_gl(self) -> None:
+        """Create the EGL context and every GL object (again after a context loss)."""
         try:
             import moderngl
 
-            self.ctx = moderngl.create_standalone_context(backend=cfg.backend, require=330)
+            self.ctx = moderngl.create_standalone_context(backend=self.cfg.backend, require=330)
         except Exception as e:  # no EGL / no GL 3.3 driver
             raise NotAvailableError(
                 f"renderer 'batched': could not create an OpenGL 3.3 context on backend "
-                f"{cfg.backend!r} ({e}). Install Mesa EGL (apt-get install libegl1 libgl1) or use "
+                f"{self.cfg.backend!r} ({e}). Install Mesa EGL (apt-get install libegl1 libgl1) or use "
                 f"the reference renderer (renderer.kind: vtk)."
             ) from e
         self._mgl = moderngl
@@ -152,6 +174,21 @@ class BatchedRenderer(DepthRendererBase):
         self._fbo = None
         self._fbo_key = None
         self._obs_tex = None
+        if self.intrinsics is not None:
+            self._upload_camera()
+
+    @contextmanager
+    def _current(self):
+        """Make this renderer's context current (several may coexist in a process). If the
+        context was lost, rebuild it: destroying a Drake RenderEngineVtk (EGL) terminates the
+        process's shared EGL display, after which the old context silently renders garbage."""
+        with self.ctx:
+            lost = self.cfg.backend == "egl" and _egl_lost()
+        if lost:
+            self.context_rebuilds += 1
+            self._build_gl()
+        with self.ctx:
+            yield
 
     # ------------------------------------------------------------------ GL resources
     def _ensure_instances(self, n: int) -> None:
@@ -193,7 +230,7 @@ class BatchedRenderer(DepthRendererBase):
         del key
 
     def _on_camera(self) -> None:
-        with self.ctx:
+        with self._current():
             self._upload_camera()
 
     def _upload_camera(self) -> None:
@@ -258,7 +295,7 @@ class BatchedRenderer(DepthRendererBase):
         poses = self._check(poses)
         h, w = self.shape
         out = np.empty((len(poses), h, w), dtype=np.float32)
-        with self.ctx:  # make this renderer's context current (several may coexist)
+        with self._current():
             self._render_into(poses, out)
         if self.cfg.table == "analytic":  # the block rests on the table: it is always in front
             np.copyto(out, self.background()[None], where=out == 0)
@@ -281,7 +318,7 @@ class BatchedRenderer(DepthRendererBase):
         bg_score + [hit] (score - bg_score). Returns (N,) float64 sums.
         """
         poses = self._check(poses)
-        with self.ctx:  # make this renderer's context current (several may coexist)
+        with self._current():
             return self._render_scores(poses, obs_window, bg_scores, A, inv_b, c)
 
     def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c) -> np.ndarray:

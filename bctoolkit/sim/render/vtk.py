@@ -15,6 +15,7 @@ shift (0.3 mm of depth on the tilted table at 64×64). ``pixel_center_offset`` (
 
 from __future__ import annotations
 
+import hashlib
 import tempfile
 from pathlib import Path
 from typing import Literal
@@ -28,6 +29,11 @@ from bctoolkit.core.registry import register
 from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig
 
 __all__ = ["VtkRenderer"]
+
+# Engines live for the whole process and are shared by renderers of the same mesh/table: a
+# destroyed RenderEngineVtk (EGL) terminates the process's shared EGL display, which kills
+# every other EGL context (moderngl's, other engines'); each engine only holds the fixed scene.
+_ENGINES: dict = {}
 
 
 @register("renderer", "vtk")
@@ -50,28 +56,35 @@ class VtkRenderer(DepthRendererBase):
             from pydrake.math import RigidTransform
         except ImportError as e:
             raise NotAvailableError(f"renderer 'vtk' needs pydrake ({e}); pip install drake") from e
-        self._tmp = tempfile.TemporaryDirectory(prefix="bctoolkit_vtk_")
-        obj = Path(self._tmp.name) / "hole.obj"
-        self.geometry.hole_obj(str(obj))
-        try:
-            self.engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=cfg.backend))
-        except Exception as e:
-            raise NotAvailableError(f"renderer 'vtk': RenderEngineVtk({cfg.backend}) failed: {e}") from e
-
-        def props(label):
-            p = PerceptionProperties()
-            p.AddProperty("label", "id", RenderLabel(label))
-            return p
-
         self._X_WpO = to_se3(np.zeros(3), self.hole_z)
-        self.engine.RegisterVisual(GeometryId.get_new_id(), Mesh(str(obj)), props(1),
-                                   RigidTransform(self._X_WpO), needs_updates=False)
+        with tempfile.TemporaryDirectory(prefix="bctoolkit_vtk_") as tmp:
+            obj = Path(tmp) / "hole.obj"
+            self.geometry.hole_obj(str(obj))
+            text = obj.read_text()
+            key = (hashlib.sha1(text.encode()).hexdigest(), self.hole_z, cfg.table != "none",
+                   cfg.table_half_size, cfg.backend)
+            self.engine = _ENGINES.get(key)
+            if self.engine is not None:
+                return
+            try:
+                engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=cfg.backend))
+            except Exception as e:
+                raise NotAvailableError(f"renderer 'vtk': RenderEngineVtk({cfg.backend}) failed: {e}") from e
+
+            def props(label):
+                p = PerceptionProperties()
+                p.AddProperty("label", "id", RenderLabel(label))
+                return p
+
+            engine.RegisterVisual(GeometryId.get_new_id(), Mesh(str(obj)), props(1),
+                                  RigidTransform(self._X_WpO), needs_updates=False)
         if cfg.table != "none":
             s = 2.0 * cfg.table_half_size + 2.0  # covers any camera offset the batch may have
             X = np.eye(4)
             X[2, 3] = -0.05
-            self.engine.RegisterVisual(GeometryId.get_new_id(), Box(2 * s, 2 * s, 0.1), props(2),
-                                       RigidTransform(X), needs_updates=False)
+            engine.RegisterVisual(GeometryId.get_new_id(), Box(2 * s, 2 * s, 0.1), props(2),
+                                  RigidTransform(X), needs_updates=False)
+        _ENGINES[key] = self.engine = engine
 
     def _on_camera(self) -> None:
         from pydrake.geometry import ClippingRange, DepthRange, DepthRenderCamera, RenderCameraCore
@@ -100,5 +113,3 @@ class VtkRenderer(DepthRendererBase):
             out[i] = np.where(np.isfinite(d) & (d > 0), d, 0.0)
         return out
 
-    def close(self) -> None:
-        self._tmp.cleanup()
