@@ -155,8 +155,13 @@ def test_signed_distance_matches_mesh_distance(geoms, kind):
     dist = mesh_distance(g.hole_mesh().triangles, pts)
     np.testing.assert_allclose(np.abs(sd), dist, atol=1e-12)
     assert np.array_equal(sd < 0, g.contains_O(pts))
-    # and with a chamfer (mesh magnitude, analytic sign) on the boundary
+    # and with a chamfer (patch-wise minimum): against brute force, and on the boundary
     gc = build("geometry", {"kind": kind, "chamfer": 0.0008})
+    near_rim = rng.uniform([-0.022, -0.022, -0.004], [0.022, 0.022, 0.003], (600, 3))
+    pts = np.concatenate([pts, near_rim])
+    sdc = gc.signed_distance(pts)
+    np.testing.assert_allclose(np.abs(sdc), mesh_distance(gc.hole_mesh().triangles, pts), atol=1e-12)
+    assert np.array_equal(sdc < 0, gc.contains_O(pts))
     pc, nc = gc.sample_hole_surface(300, rng)
     assert np.all(np.abs(gc.signed_distance(pc)) < 1e-12)
     sdc = gc.signed_distance(pc + 1e-4 * nc)  # 0.1 mm off the surface along the normal

@@ -52,6 +52,26 @@ def test_add_s_zero_under_symmetry_and_add_not():
     assert rotation_error(est, gt) == pytest.approx(np.pi)
 
 
+def test_add_s_small_for_symmetric_flip_with_sampled_model():
+    # plain surface samples (not symmetrised): ADD-S is at the sampling density, ADD is not
+    g = build("geometry", {"kind": "ellipse"})
+    P = g.model_points(4000, np.random.default_rng(21))
+    gt = np.array([0.0, 0.0, 0.2])
+    flip = gt + [0.0, 0.0, np.pi]
+    assert add_s(flip, gt, P) < 1.5e-3 < 0.01 < add(flip, gt, P)
+    # the C1 teeth part is not invariant: its flip costs more than the sampling density
+    gt_teeth = build("geometry", {"kind": "ellipse_teeth"})
+    Pt = gt_teeth.model_points(4000, np.random.default_rng(21))
+    assert add_s(flip, gt, Pt) > add_s(flip, gt, P)
+
+
+def test_insertion_result_metric_type():
+    from bctoolkit.metrics.insertion import InsertionResult
+
+    r = InsertionResult(success=True, final_depth=0.02, max_lateral_force=3.5)
+    assert r.to_dict()["final_depth"] == 0.02 and r.to_dict()["success"] is True
+
+
 def test_add_geq_add_s_always(geom):
     rng = np.random.default_rng(3)
     P = geom.model_points(200, rng)

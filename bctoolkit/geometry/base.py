@@ -212,13 +212,13 @@ class ProfileGeometry:
 
     def signed_distance(self, points_O) -> np.ndarray:
         """(M,) signed Euclidean distance [m] from points (M, 3) in O to the hole block's
-        surface, negative inside the solid. Exact and closed-form without a chamfer (the block
-        is the union of two prisms); with a chamfer the magnitude is the exact distance to the mesh's triangles (O(M·T),
-        slower)."""
+        surface, negative inside the solid; exact. Without a chamfer it is closed-form (the
+        block is the union of two prisms); with one, the minimum over the surface patches
+        (top, bottom, outer walls, pocket walls, floor in closed form; the chamfer quads only
+        for points whose lower bound could beat the rest)."""
         p = _points(points_O)
         if self.chamfer > 0:
-            dist = _meshes.mesh_distance(self._profile_hole_mesh.triangles, p)
-            return np.where(self.contains_O(p), -dist, dist)
+            return self._chamfered_signed_distance(p)
         xy, z = p[:, :2], p[:, 2]
         H, d = self.block_height, self.pocket_depth
         sdF = box_sdf2(xy, self._half)
@@ -237,6 +237,39 @@ class ProfileGeometry:
         depth = np.minimum(-sd_box, dpock)
         solid = (sd_box <= 0.0) & ~(in_P & (z > -d))
         return np.where(solid, -np.maximum(depth, 0.0), outside)
+
+    @cached_property
+    def _chamfer_triangles(self) -> np.ndarray:
+        P, Pt, c = ring(self.pocket_profile), ring(self.pocket_top), self.chamfer
+        lo = np.c_[P, np.full(len(P), -c)]
+        hi = np.c_[Pt, np.zeros(len(Pt))]
+        lo_n, hi_n = np.roll(lo, -1, axis=0), np.roll(hi, -1, axis=0)
+        return np.concatenate([np.stack([lo, lo_n, hi_n], 1), np.stack([lo, hi_n, hi], 1)])
+
+    def _chamfered_signed_distance(self, p: np.ndarray) -> np.ndarray:
+        xy, z = p[:, :2], p[:, 2]
+        H, d, c = self.block_height, self.pocket_depth, self.chamfer
+        sdF = box_sdf2(xy, self._half)
+        in_P = contains(self.pocket_profile, xy)
+        dP = boundary_distance(ring(self.pocket_profile), xy)
+        in_T = contains(self.pocket_top, xy)
+        dT = boundary_distance(ring(self.pocket_top), xy)
+
+        def dz(lo, hi):
+            return np.maximum(np.maximum(lo - z, z - hi), 0.0)
+
+        D = np.minimum.reduce([
+            np.hypot(np.where(in_T, dT, np.maximum(sdF, 0.0)), z),  # top face (F − P_top) at z = 0
+            np.hypot(np.maximum(sdF, 0.0), z + H),  # bottom face
+            np.hypot(sdF, dz(-H, 0.0)),  # outer walls ∂F × [-H, 0]
+            np.hypot(dP, dz(-d, -c)),  # pocket walls ∂P × [-d, -c]
+            np.hypot(np.where(in_P, 0.0, dP), z + d),  # pocket floor
+        ])
+        lb = np.hypot(np.where(in_T, 0.0, dT), dz(-c, 0.0))  # chamfer faces lie in P_top × [-c, 0]
+        near = lb < D
+        if np.any(near):
+            D[near] = np.minimum(D[near], _meshes.mesh_distance(self._chamfer_triangles, p[near]))
+        return np.where(self.contains_O(p), -D, D)
 
     # -- sampling -----------------------------------------------------------------------
     def sample_peg_surface(self, n: int, rng: np.random.Generator):
