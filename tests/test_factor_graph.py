@@ -115,3 +115,35 @@ def test_no_contact_probe_adds_no_factor(task):
     n = est.graph.size()
     d = est.update(ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, 0.0, np.eye(4)[None]))
     assert d["updated"] is False and est.graph.size() == n
+
+
+@pytest.mark.parametrize("kind", ["gtsam", "manifold_ukf"])
+def test_raw_probes_through_shared_contact_evidence(task, kind):
+    """Vision frame, then raw guarded-probe observations (quasi-static model at the true pose,
+    F/T series through ``extract_evidence``): the same stream the SMC gets. The belief stays
+    finite and positive definite, never grows, and the estimate stays near the truth."""
+    from bctoolkit.core.actions import ProbeAction
+    from bctoolkit.core.config import build
+    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_observation
+
+    rng = np.random.default_rng(5)
+    true = np.array([0.556, -0.004, 0.7])
+    cm = build("contact_model", {"kind": "quasistatic"}, task)
+    est = build("estimator", {"kind": kind}, task)
+    est.reset(task.bounds, np.random.default_rng(0))
+    est.update(raycast_depth(task, true))
+    logdet = np.linalg.slogdet(est.belief().cov)[1]
+    for a in [ProbeAction(0.006, 0.0), ProbeAction(-0.004, -0.003, 0.5), ProbeAction(0.03, 0.03)]:
+        obs = synthetic_observation(task, cm.simulate(true[None], a), 0, a, rng=rng, f_noise=0.05,
+                                    t_noise=0.002)
+        d = est.update(obs, a)
+        assert d["measurement"] == "contact"
+        assert d["in_contact"] == extract_evidence(obs, task).in_contact
+        P = est.belief().cov
+        assert np.all(np.isfinite(P)) and np.linalg.eigvalsh(P).min() > 0
+        new = np.linalg.slogdet(P)[1]
+        assert new <= logdet + 1e-3  # process noise may add a hair
+        logdet = new
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - true[:2]) < 3e-3 and yaw_distance(e[2], true[2]) < math.radians(3.0)

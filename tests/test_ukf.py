@@ -135,3 +135,18 @@ def test_bad_observation_type_is_a_typed_error(task):
 
     with pytest.raises(ObservationError, match="DepthObservation or ContactObservation"):
         _ukf(task).update(np.zeros(3))
+
+
+def test_frames_at_yaw_pi_fuse_without_2pi_jumps(task):
+    """True yaw just below π: registrations land on either side of the wrap; the fused
+    estimate stays at ±π (a 2π jump would give a yaw error near 2π or a broken covariance)."""
+    from bctoolkit.estimators.icp import raycast_depth
+
+    true = np.array([0.551, 0.002, math.pi - 0.004])
+    est = _ukf(task)
+    for k in range(3):
+        d = est.update(raycast_depth(task, true))
+        assert d["registered"]
+        assert yaw_distance(est.estimate()[2], true[2]) < math.radians(1.0)
+    assert np.sqrt(est.belief().cov[2, 2]) < math.radians(2.0)
+    assert np.linalg.eigvalsh(est.belief().cov).min() > 0
