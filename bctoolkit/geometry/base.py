@@ -13,6 +13,7 @@ from __future__ import annotations
 from functools import cached_property
 
 import numpy as np
+import shapely
 from pydantic import Field
 from shapely.geometry import Polygon, box
 
@@ -21,7 +22,7 @@ from bctoolkit.core.errors import GeometryError
 from bctoolkit.geometry import convex as _convex
 from bctoolkit.geometry import meshes as _meshes
 from bctoolkit.geometry.planar import (box_sdf2, boundary_distance, contains, edge_normals,
-                                       mitre_offset, ring)
+                                       mitre_offset, ring, ring_edges)
 from bctoolkit.geometry.symmetry import common_symmetry, maps_onto_itself, symmetry_angles
 
 __all__ = ["GeometryConfig", "ProfileGeometry"]
@@ -82,6 +83,10 @@ class ProfileGeometry:
                 f"{np.round(self.pocket_top.bounds, 4).tolist()}) breaks through the block's side "
                 f"wall (block_footprint {list(cfg.block_footprint)} m, wall ≥ {MIN_WALL} m); "
                 f"enlarge block_footprint or reduce clearance/chamfer/the profile")
+        for poly in (self.peg_profile, self.pocket_profile, self.pocket_top):
+            shapely.prepare(poly)  # fast point-in-polygon queries
+        self._P_edges = ring_edges(ring(self.pocket_profile))
+        self._T_edges = ring_edges(ring(self.pocket_top))
         self.symmetry_order = self._symmetry_order(cfg)
         self.symmetry: np.ndarray = symmetry_angles(self.symmetry_order)
 
@@ -223,7 +228,7 @@ class ProfileGeometry:
         H, d = self.block_height, self.pocket_depth
         sdF = box_sdf2(xy, self._half)
         in_P = contains(self.pocket_profile, xy)
-        dP = boundary_distance(ring(self.pocket_profile), xy)
+        dP = boundary_distance(self._P_edges, xy)
         # outside: distance to the union of F × [-H, -d] and (F − P) × [-d, 0]
         dz1 = np.maximum(np.maximum(-H - z, z + d), 0.0)
         d1 = np.hypot(np.maximum(sdF, 0.0), dz1)
@@ -251,9 +256,9 @@ class ProfileGeometry:
         H, d, c = self.block_height, self.pocket_depth, self.chamfer
         sdF = box_sdf2(xy, self._half)
         in_P = contains(self.pocket_profile, xy)
-        dP = boundary_distance(ring(self.pocket_profile), xy)
+        dP = boundary_distance(self._P_edges, xy)
         in_T = contains(self.pocket_top, xy)
-        dT = boundary_distance(ring(self.pocket_top), xy)
+        dT = boundary_distance(self._T_edges, xy)
 
         def dz(lo, hi):
             return np.maximum(np.maximum(lo - z, z - hi), 0.0)

@@ -11,7 +11,7 @@ from shapely.geometry.polygon import orient
 from bctoolkit.core.errors import GeometryError
 
 __all__ = ["validate_outline", "drop_short_edges", "ring", "edge_normals", "mitre_offset", "boundary_distance",
-           "contains", "box_sdf2"]
+           "contains", "box_sdf2", "ring_edges"]
 
 MIN_AREA = 1e-8  # m² (0.01 mm²): below this a profile is degenerate
 MIN_EDGE = 1e-6  # m
@@ -119,26 +119,32 @@ def drop_short_edges(poly: Polygon, min_edge: float) -> Polygon:
 
 
 def contains(poly: Polygon, xy: np.ndarray) -> np.ndarray:
-    """(M,) bool: points strictly/boundary inside ``poly`` (shapely ``contains_xy``)."""
+    """(M,) bool: points inside ``poly`` or on its boundary (shapely ``intersects_xy``;
+    prepare the polygon with ``shapely.prepare`` for speed)."""
     xy = np.asarray(xy, dtype=np.float64)
-    return shapely.contains_xy(poly, xy[:, 0], xy[:, 1]) | shapely.intersects_xy(
-        poly.exterior, xy[:, 0], xy[:, 1])
+    return shapely.intersects_xy(poly, xy[:, 0], xy[:, 1])
 
 
-def boundary_distance(v: np.ndarray, xy: np.ndarray, chunk: int = 8192) -> np.ndarray:
-    """(M,) Euclidean distance [m] from points ``xy`` (M, 2) to the closed ring ``v`` (V, 2),
-    vectorised over points × edges."""
+def boundary_distance(v, xy: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """(M,) Euclidean distance [m] from points ``xy`` (M, 2) to the closed ring ``v`` (V, 2)
+    (or its ``ring_edges(v)``), vectorised over points × edges."""
+    a, ab, ab2 = v if isinstance(v, tuple) else ring_edges(v)
     xy = np.asarray(xy, dtype=np.float64)
-    a = v
+    if len(xy) <= chunk:
+        p = xy[:, None, :] - a[None]
+        u = np.clip((p[..., 0] * ab[:, 0] + p[..., 1] * ab[:, 1]) / ab2, 0.0, 1.0)
+        dx = p[..., 0] - u * ab[:, 0]
+        dy = p[..., 1] - u * ab[:, 1]
+        return np.sqrt(np.min(dx * dx + dy * dy, axis=1))
+    return np.concatenate([boundary_distance((a, ab, ab2), xy[s:s + chunk], chunk)
+                           for s in range(0, len(xy), chunk)])
+
+
+def ring_edges(v: np.ndarray):
+    """(start points (E, 2), edge vectors (E, 2), squared lengths (E,)) of the closed ring."""
+    v = np.asarray(v, dtype=np.float64)
     ab = np.roll(v, -1, axis=0) - v
-    ab2 = np.einsum("ij,ij->i", ab, ab)
-    out = np.empty(len(xy))
-    for s in range(0, len(xy), chunk):
-        p = xy[s:s + chunk, None, :] - a[None]  # (m, E, 2)
-        u = np.clip(np.einsum("mej,ej->me", p, ab) / ab2, 0.0, 1.0)
-        d = p - u[..., None] * ab[None]
-        out[s:s + chunk] = np.sqrt(np.min(np.einsum("mej,mej->me", d, d), axis=1))
-    return out
+    return v, ab, np.einsum("ij,ij->i", ab, ab)
 
 
 def box_sdf2(xy: np.ndarray, half: np.ndarray) -> np.ndarray:
