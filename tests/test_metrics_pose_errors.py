@@ -4,8 +4,14 @@ import pytest
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.pose import to_se3
-from bctoolkit.metrics.pose_errors import (add, add_s, pose_errors, rotation_error,
-                                           symmetric_rotation_error, translation_error)
+from bctoolkit.metrics.pose_errors import (
+    add,
+    add_s,
+    pose_errors,
+    rotation_error,
+    symmetric_rotation_error,
+    translation_error,
+)
 
 
 def _brute_add_s(X, Xs, P, order="paper"):

@@ -21,8 +21,15 @@ from bctoolkit.core.config import PluginConfig
 from bctoolkit.core.errors import GeometryError
 from bctoolkit.geometry import convex as _convex
 from bctoolkit.geometry import meshes as _meshes
-from bctoolkit.geometry.planar import (box_sdf2, boundary_distance, contains, edge_normals,
-                                       mitre_offset, ring, ring_edges)
+from bctoolkit.geometry.planar import (
+    boundary_distance,
+    box_sdf2,
+    contains,
+    edge_normals,
+    mitre_offset,
+    ring,
+    ring_edges,
+)
 from bctoolkit.geometry.symmetry import common_symmetry, maps_onto_itself, symmetry_angles
 
 __all__ = ["GeometryConfig", "ProfileGeometry"]

@@ -109,7 +109,7 @@ def drop_short_edges(poly: Polygon, min_edge: float) -> Polygon:
         if L[k] >= min_edge:
             break
 
-        def tri(i):
+        def tri(i, a=a):
             o, p, q = a[i - 1], a[i], a[(i + 1) % len(a)]
             return abs((p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]))
 
