@@ -15,7 +15,8 @@ from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators.proposal import (ExploreExploitProposal, kernel_log_density,
                                            kernel_mixture_log_density, wrapped_normal_log_density)
-from bctoolkit.estimators.smc import DegenerateWeightsWarning, PFEstimator, SMCEstimator, mh_rejuvenate
+from bctoolkit.estimators.smc import (DegenerateWeightsWarning, PFEstimator, SMCEstimator, mh_rejuvenate,
+                                     mh_rejuvenate_delayed)
 
 BOUNDS = PoseBounds(np.array([-0.01, -0.01, -np.pi]), np.array([0.01, 0.01, np.pi]))
 INTR = CameraIntrinsics.from_fov(4, 4, 0.6)
@@ -185,6 +186,35 @@ def test_mh_leaves_known_target_invariant():
     z = np.mean(np.exp(1j * x[:, 2]))
     from scipy.special import i0, i1
     assert abs(np.angle(z) - th0) < 0.03 and abs(np.abs(z) - i1(kappa) / i0(kappa)) < 0.015
+
+
+def test_delayed_acceptance_mh_leaves_factorised_target_invariant():
+    """prior = von Mises in θ × support, likelihood = Gaussian in xy: same invariance, and
+    the likelihood is evaluated only for proposals the prior lets through."""
+    rng = np.random.default_rng(17)
+    mu, s, th0, kappa = np.array([0.0, 0.001]), 0.0015, -3.0, 3.0
+    n = 20_000
+    x0 = np.column_stack([rng.normal(mu[0], s, n), rng.normal(mu[1], s, n),
+                          wrap_yaw(rng.vonmises(th0, kappa, n))])
+    log_lik = GaussVM(mu=mu, s=s, kappa=0.0)
+    seen = []
+
+    def ll(p):
+        seen.append(len(p))
+        return log_lik.log_likelihood(p, None)
+
+    def lp(p):
+        return kappa * np.cos(p[:, 2] - th0)
+
+    x, l_, p_, acc, evals = mh_rejuvenate_delayed(x0, ll, lp, [1e-3, 1e-3, 0.6], 15, rng)
+    assert seen[1:] == evals and all(e < n for e in evals)  # the prior screened some out
+    assert np.allclose(l_, log_lik.log_likelihood(x, None)) and np.allclose(p_, lp(x))
+    assert 0.2 < np.mean(acc) < 0.9
+    assert np.allclose(x[:, :2].mean(0), mu, atol=1e-4)
+    assert np.allclose(x[:, :2].std(0), s, rtol=0.03)
+    z = np.mean(np.exp(1j * x[:, 2]))
+    from scipy.special import i0, i1
+    assert abs(wrap_yaw(np.angle(z) - th0)) < 0.03 and abs(np.abs(z) - i1(kappa) / i0(kappa)) < 0.015
 
 
 def test_mh_converges_from_wrong_start_and_respects_support():

@@ -14,7 +14,8 @@ One update k, for a depth image (vision phase, k ≤ γ) or a probe (contact pha
    variant: log w = L (still 0 outside the support).
 3. Resample (``systematic`` by default) every step or when ESS/N < ``ess_threshold``.
 4. Vision phase: random-walk MH rejuvenation (Eq. 14-15), ``mh_sweeps`` sweeps with Gaussian
-   steps ``mh_step``, targeting the step's posterior L + log p_{k-1} (``mh_target =
+   steps ``mh_step`` (delayed acceptance: the prior ratio is tested before the likelihood is
+   evaluated, which is exact and saves renders), targeting the step's posterior L + log p_{k-1} (``mh_target =
    "posterior"``) or Eq. 15 literally, L + log p_0 (``"likelihood"``). MH never changes the
    weights. Contact phase: no MH by default (``mh_sweeps_contact``).
 
@@ -45,7 +46,8 @@ from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
 from bctoolkit.estimators.proposal import ExploreExploitProposal, kernel_mixture_log_density
 
-__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "DegenerateWeightsWarning"]
+__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed",
+           "DegenerateWeightsWarning"]
 
 log = logging.getLogger(__name__)
 
@@ -146,6 +148,49 @@ def mh_rejuvenate(poses, log_target, step, sweeps: int, rng: np.random.Generator
         lt[accept] = ltp[accept]
         rates.append(float(np.mean(accept)))
     return x, lt, rates
+
+
+def mh_rejuvenate_delayed(poses, log_lik, log_prior, step, sweeps: int, rng: np.random.Generator,
+                          log_l=None, log_p=None):
+    """Random-walk MH on the factorised target prior(x)·L(x) with delayed acceptance
+    (Christen & Fox 2005): a proposal first passes min(1, prior'/prior) (cheap), and only then
+    is its likelihood evaluated for min(1, L'/L). The acceptance probability is the product,
+    so detailed balance holds for prior·L: q·min(p, p')·min(L, L') is symmetric. Saves the
+    likelihood (render) of proposals the prior rejects, including all off-support ones.
+
+    Returns (poses, log_l, log_p, acceptance per sweep, likelihood evaluations per sweep).
+    """
+    x = np.array(poses, dtype=np.float64, copy=True)
+    step = np.asarray(step, dtype=np.float64)
+    lp = np.asarray(log_prior(x) if log_p is None else log_p, dtype=np.float64).copy()
+    ll = np.asarray(log_lik(x) if log_l is None else log_l, dtype=np.float64).copy()
+    rates, evals = [], []
+    n = len(x)
+    for _ in range(int(sweeps)):
+        xp = x + rng.standard_normal(x.shape) * step
+        xp[:, 2] = wrap_yaw(xp[:, 2])
+        lpp = np.asarray(log_prior(xp), dtype=np.float64)
+        lpp = np.where(np.isnan(lpp), -np.inf, lpp)
+        with np.errstate(invalid="ignore"):
+            d1 = lpp - lp
+        u1, u2 = rng.uniform(size=n), rng.uniform(size=n)
+        s1 = np.isfinite(lpp) & (np.log(u1) < np.where(np.isnan(d1), -np.inf, d1))
+        accept = np.zeros(n, dtype=bool)
+        idx = np.flatnonzero(s1)
+        llp = np.full(len(idx), -np.inf)
+        if len(idx):
+            llp = np.asarray(log_lik(xp[idx]), dtype=np.float64)
+            llp = np.where(np.isnan(llp), -np.inf, llp)
+            with np.errstate(invalid="ignore"):
+                d2 = llp - ll[idx]
+            accept[idx] = np.log(u2[idx]) < np.where(np.isnan(d2), -np.inf, d2)
+        acc_idx = np.flatnonzero(accept)
+        x[acc_idx] = xp[acc_idx]
+        lp[acc_idx] = lpp[acc_idx]
+        ll[acc_idx] = llp[np.searchsorted(idx, acc_idx)]
+        rates.append(float(np.mean(accept)))
+        evals.append(int(len(idx)))
+    return x, ll, lp, rates, evals
 
 
 def _clean(log_L, n: int, name: str) -> tuple[np.ndarray, int]:
@@ -314,9 +359,10 @@ class SMCEstimator(Estimator):
         t["resample"] = time.perf_counter() - t0
 
         acc: list[float] = []
+        evals: list[int] = []
         t0 = time.perf_counter()
         if sweeps > 0 and degenerate != "reset_to_prior":
-            poses, acc = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps)
+            poses, acc, evals = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps)
         t["mh"] = time.perf_counter() - t0
 
         self._poses, self._log_w = poses, log_w
@@ -328,6 +374,7 @@ class SMCEstimator(Estimator):
             "resampled": bool(resampled), "log_evidence": log_evidence,
             "mh_sweeps": int(sweeps), "mh_acceptance": acc,
             "mh_acceptance_mean": float(np.mean(acc)) if acc else None,
+            "mh_likelihood_evals": evals,
             "explored_fraction": float(np.mean(draw.explored)),
             "likelihood_bad": n_bad, "degenerate": degenerate,
             "unique_particles": int(len(np.unique(poses, axis=0))),
@@ -346,17 +393,10 @@ class SMCEstimator(Estimator):
                 return lp0
             return kernel_mixture_log_density(x, prev[0], prev[1], sigma) + np.where(np.isfinite(lp0), 0.0, -np.inf)
 
-        def log_target(x):
-            lp = log_prior_of(x)
-            out = np.full(len(x), -np.inf)
-            ok = np.isfinite(lp)  # never evaluate the likelihood off the support
-            if np.any(ok):
-                out[ok] = log_L_of(x[ok]) + lp[ok]
-            return out
-
-        lt0 = log_L + (log_prior if posterior else bounds.log_density(poses))
-        x, _, acc = mh_rejuvenate(poses, log_target, cfg.mh_step, sweeps, self._rng, log_t=lt0)
-        return x, acc
+        lp0 = log_prior if posterior else bounds.log_density(poses)
+        x, _, _, acc, evals = mh_rejuvenate_delayed(poses, log_L_of, log_prior_of, cfg.mh_step, sweeps,
+                                                    self._rng, log_l=log_L, log_p=lp0)
+        return x, acc, evals
 
     def _require_reset(self):
         if self.bounds is None:

@@ -1,0 +1,138 @@
+"""BayesContact SMC and information-gain probing: wall times with the real likelihoods.
+
+Records (bench/results/smc.json, DESIGN.md format; unit s, medians after a warm-up):
+- ``smc_vision_phase`` {N, frames, sweeps, beta_depth}: γ = 3 depth frames (the batched
+  renderer's image of the default ``rectangle_teeth`` scenario at a fixed pose, plus 1 mm
+  noise), SIR + 10 MH sweeps each, depth likelihood (Eq. 3-4). Baseline ``pf``: the same
+  update without MH (same N, same frames). Extra: position / yaw error of the estimate.
+- ``smc_contact_update`` {N}: one contact-phase SIR update with the joint likelihood
+  (quasistatic contact model) from a belief around the pose, observation synthesised from the
+  model at the pose. Baseline ``joint_likelihood``: evaluating the joint likelihood alone on N
+  hypotheses (ratio = SMC overhead).
+- ``ig_select`` {K, A, contact_model}: Alg. 1 selection over |A| = 25 candidates. Baseline
+  ``pairwise_only``: the |A| pairwise_log_likelihood calls alone (ratio = policy overhead).
+Each record has ``target_s`` (the issue's target on this 2-core machine, for the largest N/K).
+
+Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, os.path.dirname(__file__))
+
+import numpy as np  # noqa: E402
+from _common import Bench, median_time  # noqa: E402
+
+from bctoolkit.core.belief import ParticleBelief  # noqa: E402
+from bctoolkit.core.config import ScenarioConfig, build  # noqa: E402
+from bctoolkit.core.observations import DepthObservation  # noqa: E402
+from bctoolkit.core.pose import wrap_yaw  # noqa: E402
+from bctoolkit.core.task import TaskModel  # noqa: E402
+from bctoolkit.likelihoods.contact_evidence import synthetic_observation  # noqa: E402
+from bctoolkit.policies.base import CandidateConfig, candidate_actions, hypothesis_action  # noqa: E402
+
+X_TRUE = np.array([0.5585, 0.0042, 0.9])  # a bench pose, not one of the experiment scenarios
+BETA_DEPTH = 32.0
+
+
+def setup():
+    task = TaskModel.from_config(ScenarioConfig())
+    depth = build("likelihood", {"kind": "depth"}, task)
+    X_WC = task.observe_X_WC()
+    depth.renderer.set_camera(task.intrinsics, X_WC)
+    img = depth.renderer.render(X_TRUE[None])[0]
+    rng = np.random.default_rng(0)
+    frames = [DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0),
+                                        task.intrinsics, X_WC) for _ in range(3)]
+    joint = build("likelihood", {"kind": "joint"}, task)
+    return task, depth, joint, frames
+
+
+def local_belief(n, rng, yaw_modes=(0.0, np.pi)):
+    """A post-vision-like belief: ±1.5 mm, ±0.05 rad around the pose, two yaw modes."""
+    m = rng.choice(np.asarray(yaw_modes), size=n)
+    p = X_TRUE + np.column_stack([rng.normal(0, 1.5e-3, n), rng.normal(0, 1.5e-3, n),
+                                  m + rng.normal(0, 0.05, n)])
+    p[:, 2] = wrap_yaw(p[:, 2])
+    return ParticleBelief.uniform(p)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    reps = 1 if args.quick else 3
+    task, depth, joint, frames = setup()
+    b = Bench("smc")
+
+    # ------------------------------------------------------------------ vision phase
+    for N in ((500, 2000) if args.quick else (500, 1000, 2000)):
+        errs = {}
+
+        def run(kind, N=N, errs=errs):
+            cfg = {"kind": kind, "num_particles": N, "beta_depth": BETA_DEPTH}
+            if kind == "smc":
+                cfg["mh_sweeps"] = 10
+            est = build("estimator", cfg, task)
+            est._depth = depth  # share the renderer (its GL context and caches)
+            est.reset(task.bounds, np.random.default_rng(len(errs)))
+            for o in frames:
+                d = est.update(o)
+            e = est.estimate()
+            errs[kind] = (float(np.linalg.norm(e[:2] - X_TRUE[:2])), float(abs(wrap_yaw(e[2] - X_TRUE[2]))),
+                          d.get("mh_acceptance_mean"))
+
+        t_pf = median_time(lambda: run("pf"), repeats=reps, warmup=0 if N > 500 else 1)
+        t_smc = median_time(lambda: run("smc"), repeats=reps, warmup=0)
+        b.record("smc_vision_phase", {"N": N, "frames": 3, "sweeps": 10, "beta_depth": BETA_DEPTH},
+                 t_smc, "s", baseline="pf", baseline_value=t_pf,
+                 target_s=10.0 if N == 2000 else None, pos_err_m=errs["smc"][0],
+                 yaw_err_rad=errs["smc"][1], mh_acceptance=errs["smc"][2],
+                 pf_pos_err_m=errs["pf"][0], pf_yaw_err_rad=errs["pf"][1])
+
+    # ------------------------------------------------------------------ contact update
+    a = hypothesis_action(task, X_TRUE + np.array([0.002, 0.0, 0.0]))
+    obs = synthetic_observation(task, joint.model.simulate(X_TRUE[None], a), 0, a)
+    for N in ((125, 500) if args.quick else (125, 250, 500)):
+        rng = np.random.default_rng(N)
+        prior = local_belief(N, rng)
+        est = build("estimator", {"kind": "smc", "num_particles": N}, task)
+        est._joint = joint
+        est.reset(task.bounds, np.random.default_rng(1))
+
+        def update(est=est, prior=prior):
+            est.set_belief(prior)
+            est.update(obs, a)
+
+        t_upd = median_time(update, repeats=reps + 2)
+        t_lik = median_time(lambda prior=prior: joint.log_likelihood(prior.poses, obs, a), repeats=reps + 2)
+        b.record("smc_contact_update", {"N": N, "contact_model": "quasistatic"}, t_upd, "s",
+                 baseline="joint_likelihood", baseline_value=t_lik, target_s=1.0 if N == 500 else None)
+
+    # ------------------------------------------------------------------ IG selection
+    belief = local_belief(2000, np.random.default_rng(7))
+    cands = candidate_actions(belief, task, CandidateConfig(center="mean"))
+    assert len(cands) == 25
+    for K in ((16, 64) if args.quick else (16, 32, 64)):
+        pol = build("policy", {"kind": "info_gain", "top_k": K}, task)
+        pol._lik = joint
+        t_ig = median_time(lambda pol=pol: pol.select(belief, cands, np.random.default_rng(0)), repeats=reps + 2)
+        top = belief.top_k(K).poses
+        t_pair = median_time(lambda top=top: [joint.pairwise_log_likelihood(top, c) for c in cands],
+                             repeats=reps + 2)
+        b.record("ig_select", {"K": K, "A": len(cands), "contact_model": "quasistatic"}, t_ig, "s",
+                 baseline="pairwise_only", baseline_value=t_pair, target_s=2.0 if K == 64 else None,
+                 ig_max_nats=float(np.max(pol.last_scores)))
+    b.write()
+
+
+if __name__ == "__main__":
+    t0 = time.perf_counter()
+    main()
+    print(f"total {time.perf_counter() - t0:.1f} s")
