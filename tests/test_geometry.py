@@ -269,6 +269,15 @@ def test_user_mesh_file(tmp_path):
         g.hole_mesh()
 
 
+def test_summary_is_plain_data(geoms):
+    import json
+
+    d = geoms["arch"].summary()
+    assert json.loads(json.dumps(d)) == d
+    assert d["kind"] == "arch" and d["symmetry_order"] == 1 and d["convex_pieces"] >= 2
+    assert d["peg_size"] == pytest.approx([0.026, 0.025])
+
+
 def test_pickle_round_trip(geoms):
     g = geoms["ellipse_teeth"]
     g.hole_mesh(), g.convex_pieces()

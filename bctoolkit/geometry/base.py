@@ -117,6 +117,16 @@ class ProfileGeometry:
         return (f"{type(self).__name__}(name={self.name!r}, peg {1e3 * (b[2] - b[0]):.1f}×"
                 f"{1e3 * (b[3] - b[1]):.1f} mm, clearance {1e3 * self.clearance:.2f} mm, C{self.symmetry_order})")
 
+    def summary(self) -> dict:
+        """Plain-data description (m, rad) for logs and reports."""
+        b = self.peg_profile.bounds
+        return {"name": self.name, "kind": self.cfg.kind, "peg_size": [b[2] - b[0], b[3] - b[1]],
+                "peg_area": float(self.peg_profile.area), "clearance": self.clearance,
+                "block_footprint": list(self.cfg.block_footprint), "block_height": self.block_height,
+                "pocket_depth": self.pocket_depth, "chamfer": self.chamfer, "peg_length": self.peg_length,
+                "symmetry_order": self.symmetry_order, "symmetry": self.symmetry.tolist(),
+                "convex_pieces": len(self._pieces)}
+
     # -- meshes -------------------------------------------------------------------------
     @cached_property
     def _profile_hole_mesh(self):
