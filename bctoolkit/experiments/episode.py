@@ -76,7 +76,7 @@ class Scorer:
         self.geometry = geometry
         self.hole_z = float(hole_z)
         self.points = np.asarray(geometry.model_points(n_points, rng), dtype=np.float64)
-        self.points_coarse = self.points[: max(1, n_points // 4)]  # for per-particle errors
+        self.points_coarse = self.points[::4]  # every 4th (an unbiased subset): per-particle errors
         self.symmetry = np.asarray(getattr(geometry, "symmetry", [0.0]), dtype=np.float64)
 
     def errors(self, est, gt, coarse: bool = False) -> dict[str, np.ndarray]:

@@ -535,6 +535,8 @@ def _figures(data, rows) -> list[tuple[str, str]]:
             for b, ne in zip(bars, nev):
                 if ne:
                     axes[0].annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center", va="bottom", fontsize=7)
+        top = max([r["summary"].get("num_probes", 0) for r in data["ok"]] or [1])
+        axes[0].set_ylim(0, max(1, top) + 0.5)
         axes[0].set_ylabel("probes to ADD-S ≤ 2 mm")
         axes[0].set_xticks(x, geoms)
         axes[0].legend(fontsize=7)

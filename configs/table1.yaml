@@ -1,0 +1,42 @@
+# The paper's simulation protocol (Table I, Fig. 4-6): 5 geometries x 20 hole poses x 5
+# inference seeds for every method. 9 runnable methods -> 4,500 episodes: meant for a Ray
+# cluster or a long local run (resumable: rerun the same command to continue).
+#   bctoolkit ablate configs/table1.yaml --executor ray --address auto --out runs/table1
+#   bctoolkit ablate configs/table1.yaml --out runs/table1            # local process pool
+name: table1
+base: episode.yaml
+episode:
+  vision: {frames: 3}
+  budget: {probes: 10}
+variants:
+  # vision + contact
+  BC-IG:    {estimator: {kind: smc}, policy: {kind: info_gain}}
+  BC-MAP:   {estimator: {kind: smc}, policy: {kind: map}}
+  BC-TS:    {estimator: {kind: smc}, policy: {kind: thompson}}
+  Man-UKF:  {estimator: {kind: manifold_ukf}, policy: {kind: map}}
+  GTSAM:    {estimator: {kind: gtsam}, policy: {kind: map}}
+  # vision only (the vision phase, then insertion at the vision estimate)
+  BCv-SMC:  {estimator: {kind: smc}, vision_only: true}
+  BCv-PF:   {estimator: {kind: pf}, vision_only: true}
+  ICP:      {estimator: {kind: ransac_icp}, vision_only: true}
+  KISS-ICP: {estimator: {kind: kiss_icp}, vision_only: true}
+  # FoundationPose needs CUDA and its weights: it refuses here and its row reads "not run"
+  FP:       {estimator: {kind: foundationpose}, vision_only: true}
+geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
+poses: {count: 20, seed: 2026}
+seeds: [0, 1, 2, 3, 4]
+executor: {kind: local}
+record: false
+protocol:
+  tuning:
+    pose_seed: 7
+    count: 10
+    seeds: [100, 101, 102]
+    note: "Use configs/tuning.yaml (these poses and seeds) for any parameter search."
+report:
+  ours: BC-IG
+  vision_baseline: BCv-SMC
+  parametric: Man-UKF
+  others: [GTSAM, ICP, KISS-ICP]
+  map_variant: BC-MAP
+  example_geometry: ellipse_teeth
