@@ -137,33 +137,42 @@ class FTSensorModel:
     """
 
     def __init__(self, cfg: FTNoiseConfig, rng: np.random.Generator):
+        from collections import deque
+
         self.cfg = cfg
         self.rng = rng
         on = cfg.enabled
         self.sigma = np.array(list(cfg.sigma_force) + list(cfg.sigma_torque)) if on else np.zeros(6)
         self.walk = (np.array([cfg.bias_walk_force] * 3 + [cfg.bias_walk_torque] * 3) if on
                      else np.zeros(6))
-        b0 = np.array([cfg.initial_bias_force] * 3 + [cfg.initial_bias_torque] * 3) if on else np.zeros(6)
+        self._noisy = bool(np.any(self.sigma > 0) or np.any(self.walk > 0))
+        b0 = (np.array([cfg.initial_bias_force] * 3 + [cfg.initial_bias_torque] * 3) if on
+              else np.zeros(6))
         self.bias = rng.standard_normal(6) * b0
         self.offset = np.zeros(6)
+        self.fc = cfg.lowpass_hz if on else 0.0
+        self._alpha = {}
         self.y = None  # filter state (untared)
-        self.history: list[np.ndarray] = []
+        self.history = deque(maxlen=64)
 
     def reset_filter(self) -> None:
         self.y = None
-        self.history = []
+        self.history.clear()
 
     def measure(self, w_true: np.ndarray, dt: float) -> np.ndarray:
         """Tared measurement (6,) [f; τ] in S of the true wrench ``w_true`` (6,)."""
-        w = np.asarray(w_true, dtype=np.float64)
-        if np.any(self.walk > 0):
-            self.bias = self.bias + self.rng.standard_normal(6) * self.walk * np.sqrt(dt)
-        raw = w + self.bias + (self.rng.standard_normal(6) * self.sigma if np.any(self.sigma > 0) else 0.0)
-        fc = self.cfg.lowpass_hz if self.cfg.enabled else 0.0
-        if self.y is None or fc <= 0:
+        if self._noisy:
+            n = self.rng.standard_normal(12)
+            self.bias = self.bias + n[:6] * self.walk * np.sqrt(dt)
+            raw = w_true + self.bias + n[6:] * self.sigma
+        else:
+            raw = w_true + self.bias
+        if self.y is None or self.fc <= 0:
             self.y = raw
         else:
-            a = 1.0 - np.exp(-2.0 * np.pi * fc * dt)
+            a = self._alpha.get(dt)
+            if a is None:
+                a = self._alpha[dt] = 1.0 - np.exp(-2.0 * np.pi * self.fc * dt)
             self.y = self.y + a * (raw - self.y)
         self.history.append(self.y)
         return self.y - self.offset
@@ -171,7 +180,7 @@ class FTSensorModel:
     def tare(self, n: int = 10) -> np.ndarray:
         """Set the offset to the mean of the last ``n`` untared readings; returns it."""
         if self.history:
-            self.offset = np.mean(self.history[-n:], axis=0)
+            self.offset = np.mean(list(self.history)[-n:], axis=0)
         return self.offset
 
 

@@ -28,6 +28,8 @@ Forward-model parameters (``penetration``, tolerances) are this model's own; pro
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field
 
@@ -59,6 +61,84 @@ def descent_trajectory(p_WT: np.ndarray, z0: float, stop_z: np.ndarray, max_disp
     return X
 
 
+def _halfplanes(V: np.ndarray):
+    """Outward normals (..., H, 2) and offsets (..., H) of CCW convex polygons V (..., H, 2):
+    inside is n·p <= c for every edge."""
+    E = np.roll(V, -1, axis=-2) - V
+    n = np.stack([E[..., 1], -E[..., 0]], axis=-1)
+    return n, np.sum(n * V, axis=-1)
+
+
+def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Boundary integrals of the parts of segments A→B (N, E, 2) inside convex polygons given
+    by half-planes n (N|1, H, 2), c (N|1, H) (Cyrus-Beck clipping), summed over the segments:
+    (N, 3) = [∮ ½(x dy - y dx), ∮ ½x² dy, -∮ ½y² dx] (area and first moments by Green)."""
+    nx, ny, cc = n[:, None, :, 0], n[:, None, :, 1], c[:, None, :]
+    fa = A[..., 0, None] * nx + A[..., 1, None] * ny - cc  # (N, E, H)
+    fb = B[..., 0, None] * nx + B[..., 1, None] * ny - cc
+    den = fa - fb
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = fa / den
+    lo = np.where(den > 0, t, -np.inf)  # entering half-plane: t >= t*
+    hi = np.where(den < 0, t, np.inf)  # leaving: t <= t*
+    out = (den == 0) & (fa > 0)  # parallel and outside
+    t0 = np.maximum(0.0, lo.max(axis=-1))
+    t1 = np.minimum(1.0, hi.min(axis=-1))
+    t1 = np.where(out.any(axis=-1), t0, np.maximum(t1, t0))
+    D = B - A
+    P = A + t0[..., None] * D
+    Q = A + t1[..., None] * D
+    area = 0.5 * (P[..., 0] * Q[..., 1] - Q[..., 0] * P[..., 1])
+    mx = (Q[..., 1] - P[..., 1]) * (P[..., 0] ** 2 + P[..., 0] * Q[..., 0] + Q[..., 0] ** 2) / 6.0
+    my = -(Q[..., 0] - P[..., 0]) * (P[..., 1] ** 2 + P[..., 1] * Q[..., 1] + Q[..., 1] ** 2) / 6.0
+    return np.stack([area.sum(-1), mx.sum(-1), my.sum(-1)], axis=-1)
+
+
+class _Pieces:
+    """Convex CCW pieces with their edges and half-planes, stacked for broadcasting."""
+
+    def __init__(self, pieces: list):
+        self.V = [np.asarray(v, float) for v in pieces]
+        self.Vn = [np.roll(v, -1, axis=0) for v in self.V]
+        hp = [_halfplanes(v) for v in self.V]
+        self.n = [h[0] for h in hp]
+        self.c = [h[1] for h in hp]
+
+    def to_frame(self, X: np.ndarray) -> list:
+        """Pieces expressed in N frames whose planar poses in this frame are X (N, 3):
+        [(A, B, n, c)] with A, B (N, H, 2) edge ends, n (N, H, 2), c (N, H)."""
+        cT, sT = np.cos(X[:, 2])[:, None], np.sin(X[:, 2])[:, None]
+        tx, ty = X[:, 0:1], X[:, 1:2]
+
+        def tr(V):
+            dx, dy = V[None, :, 0] - tx, V[None, :, 1] - ty
+            return np.stack([cT * dx + sT * dy, -sT * dx + cT * dy], axis=-1)
+
+        out = []
+        for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c):
+            nT = np.stack([cT * n[None, :, 0] + sT * n[None, :, 1], -sT * n[None, :, 0] + cT * n[None, :, 1]], -1)
+            cTn = c[None, :] - (n[None, :, 0] * tx + n[None, :, 1] * ty)
+            out.append((tr(V), tr(Vn), nT, cTn))
+        return out
+
+    def fixed(self) -> list:
+        return [(V[None], Vn[None], n[None], c[None]) for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c)]
+
+
+def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
+    """Area and first moments (N, 3) of (∪ P_k) ∩ (∪ C_l) for convex CCW pieces given as
+    (A, B, n, c) edge/half-plane tuples (P: fixed, leading dim 1; C: per hypothesis, N).
+    Pieces of each union must have disjoint interiors; the integrals then add up exactly
+    (shared internal edges cancel)."""
+    N = C_moving[0][0].shape[0]
+    acc = np.zeros((N, 3))
+    for Pa, Pb, nP, cP in P_fixed:
+        for Ca, Cb, nC, cC in C_moving:
+            acc += _clipped_integrals(Pa, Pb, nC, cC)  # ∂P_k inside C_l
+            acc += _clipped_integrals(Ca, Cb, nP, cP)  # ∂C_l inside P_k
+    return acc
+
+
 @register("contact_model", "quasistatic")
 class QuasiStaticContactModel(ContactModel):
     """Geometric guarded dip: vertical descent of the extruded peg onto the block's height field."""
@@ -70,6 +150,11 @@ class QuasiStaticContactModel(ContactModel):
         patch_points: bool = Field(False, description="also return the contact patch's vertices")
         max_patch_points: int = Field(32, ge=1, description="padding size M-1 for patch vertices")
         traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
+        method: Literal["auto", "clip", "shapely"] = Field(
+            "auto", description="clip: vectorised convex-piece clipping (Green's theorem), fast for "
+            "profiles with few edges; shapely: GEOS polygon intersections (reference, better for "
+            "many-edge profiles); auto: clip when Σ edge pairs <= clip_max_pairs")
+        clip_max_pairs: int = Field(2000, ge=0, description="auto: edge-pair budget of the clip method")
 
     def __init__(self, cfg: Config, task):
         import shapely
@@ -92,6 +177,18 @@ class QuasiStaticContactModel(ContactModel):
         self._F = g.block_footprint
         for geom in (self._B, self._pocket, self._F) + ((self._band,) if c > 0 else ()):
             shapely.prepare(geom)
+        from bctoolkit.geometry.convex import convex_partition
+
+        ccw = lambda poly: [np.asarray(v, float) for v in convex_partition(shapely.geometry.polygon.orient(poly, 1.0))]  # noqa: E731
+        self._P_pieces = _Pieces(ccw(self._peg))  # in T
+        self._F_pieces = _Pieces(ccw(g.block_footprint))  # in O
+        self._top_pieces = _Pieces(ccw(top))  # pocket at the top face (grown by the chamfer)
+        self._pocket_pieces = self._top_pieces if c == 0 else _Pieces(ccw(g.pocket_profile))
+        E = sum(len(p) for p in self._P_pieces.V)
+        H = sum(len(p) for p in self._F_pieces.V + self._top_pieces.V
+                + (self._pocket_pieces.V if c > 0 else []))
+        self.method = cfg.method if cfg.method != "auto" else (
+            "clip" if 2 * E * H <= cfg.clip_max_pairs else "shapely")
 
     # ------------------------------------------------------------------ geometry
     def footprints_O(self, poses: np.ndarray, action: ProbeAction) -> np.ndarray:
@@ -114,23 +211,47 @@ class QuasiStaticContactModel(ContactModel):
         hole_z = task.hole_z
         z0 = hole_z + task.approach_height
         z_low = z0 - task.max_displacement
-        rings = self.footprints_O(poses, action)
-        pegs = shapely.polygons(rings)
-        inter = shapely.intersection(pegs, self._B)
-        a_top = shapely.area(inter)
-        on_top = a_top > cfg.area_tol
+        pegs = None if self.method == "clip" else shapely.polygons(self.footprints_O(poses, action))
+        X_OT = relative(poses, task.probe_tool_pose(action)[None, :])
+        cT, sT = np.cos(X_OT[:, 2]), np.sin(X_OT[:, 2])
+        peg_c = self._peg_centroid
+        cop_O = np.stack([cT * peg_c[0] - sT * peg_c[1] + X_OT[:, 0],
+                          sT * peg_c[0] + cT * peg_c[1] + X_OT[:, 1]], axis=1)  # floor / table patch
+        if self.method == "clip":
+            P_fixed = self._P_pieces.fixed()
+            I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))
+            I_top = overlap_integrals(P_fixed, self._top_pieces.to_frame(X_OT))
+            I_B = I_F - I_top  # peg ∩ top face
+            a_top = I_B[:, 0]
+            on_top = a_top > cfg.area_tol
+            I_pocket = I_top if self._c == 0 else overlap_integrals(P_fixed, self._pocket_pieces.to_frame(X_OT))
+            a_pocket_all = I_pocket[:, 0]
+            cT_top = I_B[:, 1:] / np.where(on_top, a_top, 1.0)[:, None]
+            cop_top = np.stack([cT * cT_top[:, 0] - sT * cT_top[:, 1] + X_OT[:, 0],
+                                sT * cT_top[:, 0] + cT * cT_top[:, 1] + X_OT[:, 1]], axis=1)
+            inter = None
+        else:
+            inter = shapely.intersection(pegs, self._B)
+            a_top = shapely.area(inter)
+            on_top = a_top > cfg.area_tol
+            cop_top = None
+            a_pocket_all = None
 
         h = np.full(N, -float(g.block_height))  # table
-        cop_O = shapely.get_coordinates(shapely.centroid(pegs)).reshape(N, 2)  # floor / table patch
         rest = ~on_top
         if np.any(rest):
-            a_pocket = shapely.area(shapely.intersection(pegs[rest], self._pocket))
+            if a_pocket_all is not None:
+                a_pocket = a_pocket_all[rest]
+            else:
+                a_pocket = shapely.area(shapely.intersection(pegs[rest], self._pocket))
             in_pocket = a_pocket >= self._peg_area - cfg.area_tol
             idx = np.flatnonzero(rest)
             h[idx[in_pocket]] = -float(g.pocket_depth)
             if self._band is not None:  # chamfer band: highest footprint vertex on the chamfer
                 cand = idx[~in_pocket]
                 if len(cand):
+                    if pegs is None:
+                        pegs = shapely.polygons(self.footprints_O(poses, action))
                     band = shapely.intersection(pegs[cand], self._band)
                     hit = shapely.area(band) > cfg.area_tol
                     for k in np.flatnonzero(hit):  # few hypotheses lie exactly on the chamfer
@@ -140,7 +261,10 @@ class QuasiStaticContactModel(ContactModel):
                         h[cand[k]] = min(0.0, float(d[j]) - self._c)
                         cop_O[cand[k]] = xy[j]
         if np.any(on_top):
-            cop_O[on_top] = shapely.get_coordinates(shapely.centroid(inter[on_top])).reshape(-1, 2)
+            if cop_top is not None:
+                cop_O[on_top] = cop_top[on_top]
+            else:
+                cop_O[on_top] = shapely.get_coordinates(shapely.centroid(inter[on_top])).reshape(-1, 2)
             h[on_top] = 0.0
 
         z_contact = hole_z + h
@@ -155,6 +279,10 @@ class QuasiStaticContactModel(ContactModel):
         pts_O[:, 0, 2] = h
         mask[:, 0] = in_contact
         if cfg.patch_points and np.any(on_top & in_contact):
+            if inter is None:
+                if pegs is None:
+                    pegs = shapely.polygons(self.footprints_O(poses, action))
+                inter = shapely.intersection(pegs, self._B)
             for i in np.flatnonzero(on_top & in_contact):
                 xy = shapely.get_coordinates(inter[i])[: cfg.max_patch_points]
                 pts_O[i, 1:1 + len(xy), :2] = xy

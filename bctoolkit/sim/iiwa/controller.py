@@ -96,7 +96,7 @@ def make_impedance_controller(plant, tool_frame, K_trans, K_rot, zeta, k_null, q
             x = self.state_port.Eval(context)
             q, v = x[:nq], x[nq:]
             pl, ctx = self.plant, self.ctx
-            if not np.all(np.isfinite(x)):  # diverged: the simulator's monitor raises
+            if not np.isfinite(x).all():  # diverged: the simulator's monitor raises
                 output.SetFromVector(np.zeros(nv))
                 return
             if self.D is None:

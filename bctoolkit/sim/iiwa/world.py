@@ -85,7 +85,8 @@ class IiwaWorld:
 
     def __init__(self, geometry, X_WO: np.ndarray, X_TC_true: np.ndarray, intrinsics,
                  physics: PhysicsConfig | None = None, controller: ControllerConfig | None = None,
-                 hardware: HardwareConfig | None = None, wall_clock_limit: float = 30.0):
+                 hardware: HardwareConfig | None = None, wall_clock_limit: float = 30.0,
+                 renderer: bool = True):
         t0 = time.perf_counter()
         self.geometry = geometry
         self.physics = physics or PhysicsConfig()
@@ -95,6 +96,7 @@ class IiwaWorld:
         self.X_TC_true = np.asarray(X_TC_true, dtype=np.float64)
         self.intrinsics = intrinsics
         self.wall_clock_limit = float(wall_clock_limit)
+        self.has_renderer = bool(renderer)
         self.peg_length = float(geometry.peg_length)
         self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length)
         self.X_TS = X_TS_of(self.peg_length)
@@ -161,7 +163,8 @@ class IiwaWorld:
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=ph.time_step)
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kLagged)
-        scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
+        if self.has_renderer:
+            scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
         arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
 
@@ -376,14 +379,14 @@ class IiwaWorld:
 
         def monitor(root):
             x = plant.GetPositionsAndVelocities(pctx, arm)
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x).all():
                 log.failure = "the simulation diverged (NaN state)"
                 return EventStatus.ReachedTermination(self.diagram, log.failure)
             if time.perf_counter() - wall0 > self.wall_clock_limit:
                 log.failure = f"wall-clock guard: segment ran over {self.wall_clock_limit} s"
                 return EventStatus.ReachedTermination(self.diagram, log.failure)
             w = self.true_wrench()
-            if not np.all(np.isfinite(w)):
+            if not np.isfinite(w).all():
                 log.failure = "the simulation diverged (non-finite contact wrench)"
                 return EventStatus.ReachedTermination(self.diagram, log.failure)
             p = plant.CalcRelativeTransform(pctx, W, T).translation()

@@ -66,10 +66,10 @@ void main() {
     int i = gl_InstanceID;
     int col = i % u_cols;
     int row = i / u_cols;
-    gl_ClipDistance[0] = Z - xt;
-    gl_ClipDistance[1] = Z + xt;
-    gl_ClipDistance[2] = Z - yt;
-    gl_ClipDistance[3] = Z + yt;
+    gl_ClipDistance[0] = 1.0;
+    gl_ClipDistance[1] = 1.0;
+    gl_ClipDistance[2] = 1.0;
+    gl_ClipDistance[3] = 1.0;
     float xb = (xt + Z * (1.0 + 2.0 * float(col))) / float(u_cols) - Z;
     float yb = (yt + Z * (1.0 + 2.0 * float(row))) / float(u_rows) - Z;
     float n = u_nf.x, f = u_nf.y;
