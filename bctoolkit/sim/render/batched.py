@@ -66,10 +66,10 @@ void main() {
     int i = gl_InstanceID;
     int col = i % u_cols;
     int row = i / u_cols;
-    gl_ClipDistance[0] = 1.0;
-    gl_ClipDistance[1] = 1.0;
-    gl_ClipDistance[2] = 1.0;
-    gl_ClipDistance[3] = 1.0;
+    gl_ClipDistance[0] = Z - xt;
+    gl_ClipDistance[1] = Z + xt;
+    gl_ClipDistance[2] = Z - yt;
+    gl_ClipDistance[3] = Z + yt;
     float xb = (xt + Z * (1.0 + 2.0 * float(col))) / float(u_cols) - Z;
     float yb = (yt + Z * (1.0 + 2.0 * float(row))) / float(u_rows) - Z;
     float n = u_nf.x, f = u_nf.y;
@@ -347,7 +347,9 @@ class BatchedRenderer(DepthRendererBase):
         bg_sum = float(np.sum(bg, dtype=np.float64))
         out = np.empty(len(poses), dtype=np.float64)
         for start, n, fb, rows, cols in self._draw_chunks(poses, "score", 0.0):
-            sums = fb.reshape(rows, h, cols, w).sum(axis=(1, 3), dtype=np.float64).reshape(-1)
+            # rows of w pixels in float32 (pairwise), then the h rows of each tile in float64
+            sums = fb.reshape(rows * h * cols, w).sum(axis=1).reshape(rows, h, cols)
+            sums = sums.sum(axis=1, dtype=np.float64).reshape(-1)
             out[start:start + n] = sums[:n] + bg_sum
         return out
 

@@ -1,0 +1,120 @@
+"""Depth likelihood throughput (render + Eq. 3-4 score), batched vs Drake VTK, same run.
+
+    python bench/depth_likelihood.py [--quick]
+
+Records (bench/results/depth_likelihood.json):
+- ``depth_likelihood`` {renderer, N, H, W} in evals/s; batched records carry baseline "vtk"
+  and the ratio. The VTK path renders one image at a time, so its rate does not depend on N:
+  it is timed on min(N, 128) hypotheses, interleaved with the batched repeats.
+- ``depth_likelihood_numpy`` the batched renderer with the NumPy scorer (``fused: false``).
+- ``depth_likelihood_peak_memory`` {N, H, W} in MiB: tracemalloc peak of one batched call
+  (host arrays) plus ``fbo_MiB``, the framebuffer (colour + depth) the GL driver holds.
+- ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
+  1 mm (256 random prior poses at 64x64), with the hit-mask mismatch fraction.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from _common import Bench  # noqa: E402
+
+from bctoolkit.core.config import CameraConfig, build  # noqa: E402
+from bctoolkit.core.observations import DepthObservation  # noqa: E402
+from bctoolkit.core.actions import PoseBounds  # noqa: E402
+from bctoolkit.core.task import TaskModel, look_at  # noqa: E402
+
+TRUE = np.array([0.553, -0.004, 0.35])
+
+
+def make_task(res: int, geometry: str = "rectangle_teeth") -> TaskModel:
+    cam = CameraConfig(width=res, height=res)
+    X_TC = np.eye(4)
+    X_TC[:3, 3] = cam.p_TC
+    X_TC[:3, :3] = look_at(cam.p_TC, cam.look_at_T)
+    return TaskModel(build("geometry", {"kind": geometry}), PoseBounds.around([0.55, 0.0, 0.0], 0.015),
+                     cam.intrinsics(), X_TC, np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02,
+                     cam.observe_height)
+
+
+def noisy_observation(task, rng) -> DepthObservation:
+    """VTK render of TRUE with 1 mm Laplace noise and 3% dropouts (NaN)."""
+    r = build("renderer", {"kind": "vtk"}, task)
+    r.set_camera(task.intrinsics, task.observe_X_WC())
+    d = r.render(TRUE)[0].astype(np.float64)
+    d = d + rng.laplace(0.0, 1e-3, d.shape)
+    d[rng.random(d.shape) < 0.03] = np.nan
+    return DepthObservation.from_raw(d, task.intrinsics, task.observe_X_WC())
+
+
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main(quick: bool = False) -> None:
+    bench = Bench("depth_likelihood")
+    rng = np.random.default_rng(0)
+    repeats = 3 if quick else 5
+    Ns = (256, 1024) if quick else (256, 1024, 4096)
+    for res in (64, 128):
+        task = make_task(res)
+        obs = noisy_observation(task, rng)
+        Lb = build("likelihood", {"kind": "depth"}, task)
+        Ln = build("likelihood", {"kind": "depth", "fused": False}, task)
+        Lv = build("likelihood", {"kind": "depth", "renderer": "vtk"}, task)
+        for N in Ns:
+            P = task.bounds.sample(N, rng)
+            Pv = P[: min(N, 128)]
+            for L, Q in ((Lb, P), (Ln, P), (Lv, Pv)):  # warm-up (shaders, buffers, caches)
+                L.log_likelihood(Q, obs)
+            tb, tn, tv = [], [], []
+            for _ in range(repeats):  # interleaved
+                tb.append(timed(lambda: Lb.log_likelihood(P, obs)))
+                tv.append(timed(lambda: Lv.log_likelihood(Pv, obs)))
+                tn.append(timed(lambda: Ln.log_likelihood(P, obs)))
+            vb = N / float(np.median(tb))
+            vn = N / float(np.median(tn))
+            vv = len(Pv) / float(np.median(tv))
+            params = {"N": N, "H": res, "W": res}
+            bench.record("depth_likelihood", {"renderer": "vtk", **params}, vv, "evals/s",
+                         timed_on=len(Pv))
+            bench.record("depth_likelihood", {"renderer": "batched", **params}, vb, "evals/s",
+                         baseline="vtk", baseline_value=vv, gl_renderer=Lb.renderer.gl_renderer,
+                         roi=list(Lb.renderer.roi))
+            bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
+                         baseline="vtk", baseline_value=vv)
+            tracemalloc.start()
+            Lb.log_likelihood(P, obs)
+            peak = tracemalloc.get_traced_memory()[1] / 2**20
+            tracemalloc.stop()
+            fbo = Lb.renderer._fbo_key
+            bench.record("depth_likelihood_peak_memory", params, peak, "MiB",
+                         fbo_MiB=(fbo[0] * fbo[1] * 8 / 2**20) if fbo else None)
+            print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
+                  f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB", flush=True)
+
+    # agreement of the two renderers on random prior poses
+    task = make_task(64)
+    P = task.bounds.sample(256, np.random.default_rng(1))
+    a = build("renderer", {"kind": "batched"}, task).render(P)
+    v = build("renderer", {"kind": "vtk"}, task).render(P)
+    both = (a > 0) & (v > 0)
+    frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
+    mism = float(np.mean((a > 0) != (v > 0)))
+    bench.record("depth_render_agreement", {"N": 256, "H": 64, "W": 64, "tol_m": 1e-3}, frac, "fraction",
+                 mask_mismatch_fraction=mism, median_abs_error_m=float(np.median(np.abs(a - v)[both])))
+    bench.write()
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
