@@ -101,7 +101,8 @@ def brute_force_stop(task, pose, action, spacing=2.5e-4):
     return max(z, z_low)
 
 
-def test_batched_prediction_matches_brute_force_and_single_calls(task):
+@pytest.mark.parametrize("method", ["clip", "shapely"])
+def test_batched_prediction_matches_brute_force_and_single_calls(task, method):
     rng = np.random.default_rng(0)
     a = ProbeAction(0.001, -0.002, 0.5)
     p_WT = task.probe_tool_pose(a)
@@ -111,7 +112,7 @@ def test_batched_prediction_matches_brute_force_and_single_calls(task):
         compose(p_WT, np.c_[rng.uniform(-2e-4, 2e-4, (10, 2)), rng.uniform(-0.005, 0.005, 10)]),
         compose(p_WT, np.array([[0.07, 0.0, 0.0], [0.0, -0.08, 1.0]])),
     ])
-    m = model_for(task)
+    m = model_for(task, method=method)
     pred = m.simulate(poses, a)
     for i in range(len(poses)):
         assert pred.stop_z[i] == pytest.approx(brute_force_stop(task, poses[i], a), abs=1e-9)
@@ -130,3 +131,47 @@ def test_patch_points_lie_on_the_top_face(task):
     pts = pred.points_W[0][pred.mask[0]]
     assert len(pts) > 3
     np.testing.assert_allclose(pts[:, 2], task.hole_z)
+
+
+def test_overlap_integrals_known_answer():
+    from bctoolkit.sim.contact.quasistatic import _Pieces, overlap_integrals
+
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    P = _Pieces([sq[:3], sq[[0, 2, 3]]])  # the unit square as two triangles
+    C = _Pieces([sq])
+    # P's frame at (-0.5, -0.25) in C's: C = [0.5, 1.5] x [0.25, 1.25] there, overlap
+    # [0.5, 1] x [0.25, 1]: area 0.375, centroid (0.75, 0.625); the second frame misses
+    I = overlap_integrals(P.fixed(), C.to_frame(np.array([[-0.5, -0.25, 0.0], [3.0, 0.0, 0.0]])))
+    np.testing.assert_allclose(I[0], [0.375, 0.375 * 0.75, 0.375 * 0.625], atol=1e-15)
+    np.testing.assert_allclose(I[1], 0.0, atol=1e-15)
+    # P's frame rotated by 90°: at the origin C lies in x >= 0, y <= 0 (touching only);
+    # at (1, 0) it maps onto P exactly
+    I = overlap_integrals(P.fixed(), C.to_frame(np.array([[0.0, 0.0, np.pi / 2], [1.0, 0.0, np.pi / 2]])))
+    np.testing.assert_allclose(I[:, 0], [0.0, 1.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("kind,extra", [("rectangle_teeth", {}), ("ellipse_teeth", {}), ("arch", {}),
+                                        ("rectangle_teeth", {"chamfer": 0.001})])
+def test_clip_method_equals_shapely_reference(kind, extra):
+    task = make_task(kind, **extra)
+    rng = np.random.default_rng(9)
+    a = ProbeAction(-0.001, 0.002, -0.7)
+    p_WT = task.probe_tool_pose(a)
+    H = np.concatenate([
+        compose(p_WT, np.c_[rng.uniform(-0.006, 0.006, (150, 2)), rng.uniform(-np.pi, np.pi, 150)]),
+        compose(p_WT, np.c_[rng.uniform(-1e-3, 1e-3, (50, 2)), rng.uniform(-0.02, 0.02, 50)]),
+    ])
+    pc = model_for(task, method="clip").simulate(H, a)
+    ps = model_for(task, method="shapely").simulate(H, a)
+    np.testing.assert_array_equal(pc.in_contact, ps.in_contact)
+    np.testing.assert_allclose(pc.stop_z, ps.stop_z, atol=1e-12)
+    np.testing.assert_allclose(pc.points_W, ps.points_W, atol=1e-9)
+    assert pc.in_contact.any() and (~pc.in_contact).any()
+
+
+def test_zero_clearance_aligned_peg_is_not_double_counted():
+    task = make_task("rectangle_teeth", clearance=0.0)
+    a = ProbeAction(0.0, 0.0, 0.0)
+    for method in ("clip", "shapely"):
+        pred = model_for(task, method=method).simulate(hole_under_peg(task, a), a)
+        assert not pred.in_contact[0], method  # exactly fits: slides in

@@ -69,23 +69,37 @@ def _halfplanes(V: np.ndarray):
     return n, np.sum(n * V, axis=-1)
 
 
-def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Boundary integrals of the parts of segments A→B (N, E, 2) inside convex polygons given
+def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray,
+                       same_direction_inside: bool) -> np.ndarray:
+    """Boundary integrals of the parts of segments A→B (N|1, E, 2) inside convex polygons given
     by half-planes n (N|1, H, 2), c (N|1, H) (Cyrus-Beck clipping), summed over the segments:
-    (N, 3) = [∮ ½(x dy - y dx), ∮ ½x² dy, -∮ ½y² dx] (area and first moments by Green)."""
+    (N, 3) = [∮ ½(x dy - y dx), ∮ ½x² dy, -∮ ½y² dx] (area and first moments by Green).
+
+    A segment lying on an edge line of the polygon (within 1 pm) counts as inside only if
+    ``same_direction_inside`` and it runs the same way as that edge: with True for the subject
+    polygon's edges and False for the clip polygon's, coincident boundaries and internal
+    partition edges are counted exactly once."""
+    D = B - A
     nx, ny, cc = n[:, None, :, 0], n[:, None, :, 1], c[:, None, :]
     fa = A[..., 0, None] * nx + A[..., 1, None] * ny - cc  # (N, E, H)
-    fb = B[..., 0, None] * nx + B[..., 1, None] * ny - cc
-    den = fa - fb
+    den = -(D[..., 0, None] * nx + D[..., 1, None] * ny)  # fa - fb
+    n_len = np.hypot(nx, ny)
+    D_len = np.hypot(D[..., 0], D[..., 1])[..., None]
+    par = np.abs(den) <= 1e-9 * n_len * D_len
+    online = par & (np.abs(fa) <= 1e-12 * n_len)
+    if same_direction_inside:  # edge direction of a CCW polygon: (-n_y, n_x)
+        same = (-D[..., 0, None] * ny + D[..., 1, None] * nx) > 0
+        excluded = online & ~same
+    else:
+        excluded = online
+    out = (par & ~online & (fa > 0)) | excluded
     with np.errstate(divide="ignore", invalid="ignore"):
         t = fa / den
-    lo = np.where(den > 0, t, -np.inf)  # entering half-plane: t >= t*
-    hi = np.where(den < 0, t, np.inf)  # leaving: t <= t*
-    out = (den == 0) & (fa > 0)  # parallel and outside
+    lo = np.where(~par & (den > 0), t, -np.inf)  # entering half-plane: t >= t*
+    hi = np.where(~par & (den < 0), t, np.inf)  # leaving: t <= t*
     t0 = np.maximum(0.0, lo.max(axis=-1))
     t1 = np.minimum(1.0, hi.min(axis=-1))
     t1 = np.where(out.any(axis=-1), t0, np.maximum(t1, t0))
-    D = B - A
     P = A + t0[..., None] * D
     Q = A + t1[..., None] * D
     area = 0.5 * (P[..., 0] * Q[..., 1] - Q[..., 0] * P[..., 1])
@@ -134,8 +148,8 @@ def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
     acc = np.zeros((N, 3))
     for Pa, Pb, nP, cP in P_fixed:
         for Ca, Cb, nC, cC in C_moving:
-            acc += _clipped_integrals(Pa, Pb, nC, cC)  # ∂P_k inside C_l
-            acc += _clipped_integrals(Ca, Cb, nP, cP)  # ∂C_l inside P_k
+            acc += _clipped_integrals(Pa, Pb, nC, cC, True)  # ∂P_k inside C_l
+            acc += _clipped_integrals(Ca, Cb, nP, cP, False)  # ∂C_l inside P_k
     return acc
 
 

@@ -1,0 +1,170 @@
+"""Contact forward models and F/T evidence: throughput, evidence time, fidelity vs the world.
+
+Records (bench/results/contact.json, DESIGN.md format):
+- ``contact_model`` {model, N} hypotheses/s: quasistatic (baseline drake, same run, same
+  hypotheses and probe) and drake. Quasistatic: median of 5 after a warm-up; drake: median of
+  3 (N = 64, 256) or a single timed run (N = 1024, ~20 s) after a warm-up.
+- ``contact_evidence`` {n_candidates} evidence/s of ``extract_evidence`` on a synthetic probe.
+- ``joint_likelihood`` {contact_model: quasistatic, N} evals/s (simulate + contact + trajectory).
+- ``contact_fidelity`` {model[, world_contact]}: fraction of Drake iiwa world probes where the
+  model, at the world's true hole pose, stops within 0.5 mm of the world's observed stop height
+  and its contact points are within 1 mm (symmetric mean Chamfer) of the F/T evidence extracted
+  from the world's probe (both "no contact" counts as 0 mm; a contact/no-contact mismatch
+  fails). Extra fields give the error distributions. The default world (point contact, sensor
+  noise) and a hydroelastic world are both reported.
+
+Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, os.path.dirname(__file__))
+
+import numpy as np  # noqa: E402
+from _common import Bench, median_time  # noqa: E402
+
+from bctoolkit.core.actions import ProbeAction  # noqa: E402
+from bctoolkit.core.config import ScenarioConfig, build  # noqa: E402
+from bctoolkit.core.pose import compose, relative  # noqa: E402
+from bctoolkit.core.task import TaskModel  # noqa: E402
+from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_observation  # noqa: E402
+
+
+def hypotheses(task, action, N, rng):
+    """Hypotheses around the probe: a mix of rim, top-face, pocket and miss outcomes."""
+    p = task.probe_tool_pose(action)
+    off = np.c_[rng.uniform(-0.006, 0.006, (N, 2)), rng.uniform(-np.pi, np.pi, N)]
+    k = N // 5
+    off[:k] = np.c_[rng.uniform(-3e-4, 3e-4, (k, 2)), rng.uniform(-0.01, 0.01, k)]  # aligned
+    return compose(p, off)
+
+
+def throughput(b: Bench, task, Ns, quick: bool):
+    rng = np.random.default_rng(0)
+    a = ProbeAction(0.002, -0.001, 0.3)
+    qs = build("contact_model", {"kind": "quasistatic"}, task)
+    dr = build("contact_model", {"kind": "drake"}, task)
+    dr.simulate(hypotheses(task, a, 4, rng), a)  # build + warm-up
+    for N in Ns:
+        H = hypotheses(task, a, N, rng)
+        t_q = median_time(lambda: qs.simulate(H, a), repeats=5, warmup=1)
+        reps = 1 if (N >= 1024 or quick) else 3
+        t_d = median_time(lambda: dr.simulate(H, a), repeats=reps, warmup=0)
+        v_q, v_d = N / t_q, N / t_d
+        b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s")
+        b.record("contact_model", {"model": "quasistatic", "N": N}, v_q, "hypotheses/s",
+                 baseline="drake", baseline_value=v_d)
+    # F/T evidence step
+    x = hypotheses(task, a, 1, np.random.default_rng(3))
+    x = compose(x[0], [-0.003, 0.0, 0.0])[None]
+    obs = synthetic_observation(task, qs.simulate(x, a), 0, a, rng=np.random.default_rng(1),
+                                f_noise=0.05, t_noise=0.002, n_samples=500)
+    for n in (1024, 4096):
+        from bctoolkit.likelihoods.contact_evidence import EvidenceConfig
+
+        cfg = EvidenceConfig(n_candidates=n)
+        t_e = median_time(lambda: extract_evidence(obs, task, cfg), repeats=9, warmup=1)
+        b.record("contact_evidence", {"n_candidates": n, "samples": 500}, 1.0 / t_e, "evidence/s",
+                 seconds=t_e)
+    J = build("likelihood", {"kind": "joint"}, task)
+    H = hypotheses(task, a, 1024, rng)
+    t_j = median_time(lambda: J.log_likelihood(H, obs), repeats=5, warmup=1)
+    b.record("joint_likelihood", {"contact_model": "quasistatic", "N": 1024}, 1024 / t_j, "evals/s")
+    P = H[:128]
+    t_p = median_time(lambda: J.pairwise_log_likelihood(P, a), repeats=5, warmup=1)
+    b.record("pairwise_log_likelihood", {"contact_model": "quasistatic", "K": 128}, 1.0 / t_p, "calls/s",
+             seconds=t_p)
+
+
+def chamfer(P, Q) -> float:
+    """Symmetric mean Chamfer distance [m] of two point sets (0 if both are empty)."""
+    if len(P) == 0 and len(Q) == 0:
+        return 0.0
+    if len(P) == 0 or len(Q) == 0:
+        return np.inf
+    d = np.linalg.norm(P[:, None] - Q[None], axis=-1)
+    return 0.5 * (d.min(1).mean() + d.min(0).mean())
+
+
+def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
+    rng = np.random.default_rng(123)
+    rows = {"quasistatic": [], "drake": []}
+    for k in range(n_poses):
+        sc = ScenarioConfig(world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
+        task = TaskModel.from_config(sc)
+        x_true = task.bounds.sample(1, rng)[0]
+        sc = ScenarioConfig(hole_pose=x_true.tolist(),
+                            world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
+        world = build("adapter", sc.world, sc, task, np.random.default_rng(1000 + k))
+        x = world.ground_truth()[None]
+        models = {m: build("contact_model", {"kind": m}, task) for m in rows}
+        a_true = relative(task.reference, x[0])
+        for j in range(n_probes):
+            if j % 5 == 0:
+                off = np.array([0.0, 0.0, 0.0])  # aligned: into the pocket
+            else:
+                off = np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)]
+            a = ProbeAction.from_array(compose(a_true, off))
+            try:
+                obs = world.probe(a)
+            except Exception as e:  # a world failure is reported, not counted
+                print(f"world probe failed: {e}")
+                continue
+            ev = extract_evidence(obs, task)
+            z_obs = float(obs.X_WT[-1, 2, 3])
+            for m, model in models.items():
+                pred = model.simulate(x, a)
+                pts = pred.points_W[0][pred.mask[0]] if pred.in_contact[0] else np.zeros((0, 3))
+                dz = abs(float(pred.stop_z[0]) - z_obs)
+                dc = chamfer(pts, ev.points_W if ev.in_contact else np.zeros((0, 3)))
+                rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0])))
+        world.close()
+    for m, r in rows.items():
+        if not r:
+            continue
+        dz = np.array([v[0] for v in r])
+        dc = np.array([v[1] for v in r])
+        ok = (dz <= 5e-4) & (dc <= 1e-3)
+        fin = dc[np.isfinite(dc)]
+        params = {"model": m} if world_contact == "point" else {"model": m, "world_contact": world_contact}
+        b.record("contact_fidelity", params, float(ok.mean()), "fraction",
+                 probes=len(r), stop_ok=float((dz <= 5e-4).mean()), points_ok=float((dc <= 1e-3).mean()),
+                 contact_agree=float(np.mean([v[2] == v[3] for v in r])),
+                 stop_err_mm={"median": float(np.median(dz) * 1e3), "p95": float(np.quantile(dz, 0.95) * 1e3),
+                              "max": float(dz.max() * 1e3)},
+                 chamfer_mm={"median": float(np.median(fin) * 1e3) if len(fin) else None,
+                             "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
+                             "max": float(fin.max() * 1e3) if len(fin) else None},
+                 world_contact=world_contact)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-fidelity", action="store_true")
+    ap.add_argument("--fidelity-only", action="store_true")
+    args = ap.parse_args()
+    b = Bench("contact")
+    t0 = time.perf_counter()
+    if not args.fidelity_only:
+        task = TaskModel.from_config(ScenarioConfig())  # rectangle_teeth, default probe settings
+        throughput(b, task, (64, 256) if args.quick else (64, 256, 1024), args.quick)
+    if not args.no_fidelity:
+        n_poses, n_probes = (1, 5) if args.quick else (3, 12)
+        for wc in ("point", "hydroelastic"):
+            try:
+                fidelity(b, n_poses, n_probes, wc)
+            except ImportError as e:
+                print(f"fidelity skipped: the world is not available ({e})")
+    b.write()
+    print(f"total {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
