@@ -269,6 +269,25 @@ def test_user_mesh_file(tmp_path):
         g.hole_mesh()
 
 
+def test_round_pocket_corners_are_the_exact_offset():
+    tri = [[0, 0], [0.03, 0], [0, 0.012]]  # acute tip of ~22°
+    gm = build("geometry", {"kind": "polygon", "outline": tri})
+    gr = build("geometry", {"kind": "polygon", "outline": tri, "pocket_corners": "round"})
+    c = gr.clearance
+    for g in (gm, gr):
+        assert g.pocket_profile.contains(g.peg_profile)
+        assert shapely.distance(g.pocket_profile.exterior, g.peg_profile.exterior) == pytest.approx(c, abs=1e-12)
+        assert g.hole_mesh().is_watertight
+        vol = sum(trimesh.convex.convex_hull(v).volume for v in g.convex_pieces())
+        np.testing.assert_allclose(vol, g.hole_mesh().volume, rtol=1e-9)
+    # round: every pocket point is within the clearance of the peg; mitre overshoots the tip
+    assert c < gr.pocket_profile.hausdorff_distance(gr.peg_profile) <= c / np.cos(np.pi / 16) + 1e-12
+    # the rectangle keeps its symmetry with rounded pocket corners
+    g = build("geometry", {"kind": "rectangle", "pocket_corners": "round"})
+    assert g.symmetry_order == 2 and g.hole_mesh().is_watertight
+    assert gm.pocket_profile.hausdorff_distance(gm.peg_profile) > 3 * c
+
+
 def test_summary_is_plain_data(geoms):
     import json
 

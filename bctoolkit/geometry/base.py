@@ -11,6 +11,7 @@ pocket).
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 import shapely
@@ -29,6 +30,7 @@ from bctoolkit.geometry.planar import (
     mitre_offset,
     ring,
     ring_edges,
+    round_offset,
 )
 from bctoolkit.geometry.symmetry import common_symmetry, maps_onto_itself, symmetry_angles
 
@@ -42,6 +44,11 @@ class GeometryConfig(PluginConfig):
     block_footprint: tuple[float, float] = Field((0.08, 0.08), description="block size x, y [m]")
     block_height: float = Field(0.04, gt=0.0, description="block height [m]")
     pocket_depth: float = Field(0.025, gt=0.0, description="pocket depth below the top face [m]")
+    pocket_corners: Literal["mitre", "round"] = Field(
+        "mitre", description="how the clearance grows convex corners: 'mitre' keeps sharp corners "
+                             "(gap up to clearance/sin(half-angle) at acute tips); 'round' follows "
+                             "the Minkowski offset with tangent chords of <= 22.5 deg (gap in "
+                             "[clearance, clearance/cos(11.25 deg)])")
     chamfer: float = Field(0.0, ge=0.0, description="rim chamfer (45°) width and depth [m]")
     peg_length: float = Field(0.06, gt=0.0, description="peg length [m]")
     symmetry_order: int | None = Field(
@@ -77,7 +84,10 @@ class ProfileGeometry:
         if self.chamfer >= self.pocket_depth:
             raise GeometryError(
                 f"chamfer: {self.chamfer} m must be smaller than pocket_depth {self.pocket_depth} m")
-        self.pocket_profile: Polygon = mitre_offset(self.peg_profile, self.clearance, "clearance")
+        if cfg.pocket_corners == "round" and self.clearance > 0:
+            self.pocket_profile: Polygon = round_offset(self.peg_profile, self.clearance)
+        else:
+            self.pocket_profile = mitre_offset(self.peg_profile, self.clearance, "clearance")
         self.pocket_top: Polygon = (mitre_offset(self.pocket_profile, self.chamfer, "chamfer")
                                     if self.chamfer > 0 else self.pocket_profile)
         hx, hy = 0.5 * float(cfg.block_footprint[0]), 0.5 * float(cfg.block_footprint[1])

@@ -10,7 +10,8 @@ from shapely.geometry.polygon import orient
 
 from bctoolkit.core.errors import GeometryError
 
-__all__ = ["validate_outline", "drop_short_edges", "ring", "edge_normals", "mitre_offset", "boundary_distance",
+__all__ = ["validate_outline", "drop_short_edges", "ring", "edge_normals", "mitre_offset", "round_offset",
+           "boundary_distance",
            "contains", "box_sdf2", "ring_edges"]
 
 MIN_AREA = 1e-8  # m² (0.01 mm²): below this a profile is degenerate
@@ -95,6 +96,34 @@ def mitre_offset(poly: Polygon, t: float, field: str = "clearance") -> Polygon:
             f"{field}: offsetting the profile by {t} m makes it self-intersect or fold over "
             f"({shapely.is_valid_reason(p)}); use a smaller {field} or a profile without "
             f"short edges/narrow notches")
+    return p
+
+
+def round_offset(poly: Polygon, t: float, max_turn: float = np.pi / 8, field: str = "clearance") -> Polygon:
+    """Grow ``poly`` by ``t`` [m] with rounded convex corners: each corner's arc is replaced
+    by tangent chords (at most ``max_turn`` rad of turn each), so the result contains the
+    exact Minkowski offset and every boundary point is between t and t/cos(max_turn/2) from
+    ``poly``. Concave corners are mitred (exact)."""
+    v = ring(poly)
+    if t == 0.0:
+        return Polygon(v)
+    n = edge_normals(v)
+    n_prev = np.roll(n, 1, axis=0)
+    out = []
+    for i in range(len(v)):
+        a, b = n_prev[i], n[i]
+        turn = float(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))  # > 0: convex (CCW ring)
+        k = max(1, int(np.ceil(turn / max_turn))) if turn > 0 else 1
+        ang0 = np.arctan2(a[1], a[0])
+        dirs = [np.array([np.cos(ang0 + j * turn / k), np.sin(ang0 + j * turn / k)]) for j in range(k + 1)]
+        dirs[-1] = b
+        for u, w in zip(dirs[:-1], dirs[1:]):
+            out.append(v[i] + t * (u + w) / (1.0 + u @ w))
+    p = Polygon(out)
+    if not p.is_valid or not p.contains(poly):
+        raise GeometryError(
+            f"{field}: offsetting the profile by {t} m makes it self-intersect "
+            f"({shapely.is_valid_reason(p)}); use a smaller {field}")
     return p
 
 
