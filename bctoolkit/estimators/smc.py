@@ -112,8 +112,12 @@ class SMCConfig(_BaseConfig):
     mh_step: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
                                  description="std of the MH random walk (m, m, rad)")
     mh_target: Literal["posterior", "likelihood"] = "posterior"
+    mh_jump_prob: float = Field(0.0, ge=0, le=1, description="probability of a yaw mode jump per MH proposal (0: Eq. 14 only)")
+    mh_yaw_jumps: list[float] = Field(default_factory=lambda: [np.pi / 2, np.pi, -np.pi / 2],
+                                      description="yaw jumps [rad], closed under negation")
 
     _m = field_validator("mh_step")(classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
+    _j = field_validator("mh_yaw_jumps")(classmethod(lambda cls, v: _check_jumps(v)))
 
 
 class PFConfig(_BaseConfig):
@@ -150,13 +154,36 @@ def mh_rejuvenate(poses, log_target, step, sweeps: int, rng: np.random.Generator
     return x, lt, rates
 
 
+def _jump_proposal(x, step, rng, yaw_jumps, jump_prob):
+    """x + ε, and with probability ``jump_prob`` also θ + J, J uniform over ``yaw_jumps`` (a set
+    closed under negation mod 2π, so the proposal stays symmetric)."""
+    xp = x + rng.standard_normal(x.shape) * step
+    if jump_prob > 0 and len(yaw_jumps):
+        J = np.asarray(yaw_jumps, dtype=np.float64)
+        jump = rng.uniform(size=len(x)) < jump_prob
+        xp[jump, 2] += J[rng.integers(len(J), size=int(jump.sum()))]
+    xp[:, 2] = wrap_yaw(xp[:, 2])
+    return xp
+
+
+def _check_jumps(jumps):
+    J = np.mod(np.asarray(jumps, dtype=np.float64), 2 * np.pi)
+    for j in J:
+        if not np.any(np.abs(wrap_yaw(J + j)) < 1e-9):
+            raise ValueError(f"mh_yaw_jumps: {jumps} is not closed under negation (mod 2π); "
+                             "the MH proposal must be symmetric, e.g. [1.5708, 3.1416, -1.5708]")
+    return [float(x) for x in jumps]
+
+
 def mh_rejuvenate_delayed(poses, log_lik, log_prior, step, sweeps: int, rng: np.random.Generator,
-                          log_l=None, log_p=None):
+                          log_l=None, log_p=None, yaw_jumps=(), jump_prob: float = 0.0):
     """Random-walk MH on the factorised target prior(x)·L(x) with delayed acceptance
     (Christen & Fox 2005): a proposal first passes min(1, prior'/prior) (cheap), and only then
     is its likelihood evaluated for min(1, L'/L). The acceptance probability is the product,
     so detailed balance holds for prior·L: q·min(p, p')·min(L, L') is symmetric. Saves the
     likelihood (render) of proposals the prior rejects, including all off-support ones.
+    Optional symmetric mode jumps in yaw (``yaw_jumps``, ``jump_prob``) let chains cross
+    between the modes of a near-symmetric pocket (not in the paper; off by default).
 
     Returns (poses, log_l, log_p, acceptance per sweep, likelihood evaluations per sweep).
     """
@@ -167,8 +194,7 @@ def mh_rejuvenate_delayed(poses, log_lik, log_prior, step, sweeps: int, rng: np.
     rates, evals = [], []
     n = len(x)
     for _ in range(int(sweeps)):
-        xp = x + rng.standard_normal(x.shape) * step
-        xp[:, 2] = wrap_yaw(xp[:, 2])
+        xp = _jump_proposal(x, step, rng, yaw_jumps, jump_prob)
         lpp = np.asarray(log_prior(xp), dtype=np.float64)
         lpp = np.where(np.isnan(lpp), -np.inf, lpp)
         with np.errstate(invalid="ignore"):
@@ -395,7 +421,8 @@ class SMCEstimator(Estimator):
 
         lp0 = log_prior if posterior else bounds.log_density(poses)
         x, _, _, acc, evals = mh_rejuvenate_delayed(poses, log_L_of, log_prior_of, cfg.mh_step, sweeps,
-                                                    self._rng, log_l=log_L, log_p=lp0)
+                                                    self._rng, log_l=log_L, log_p=lp0,
+                                                    yaw_jumps=cfg.mh_yaw_jumps, jump_prob=cfg.mh_jump_prob)
         return x, acc, evals
 
     def _require_reset(self):
