@@ -150,3 +150,25 @@ def test_frames_at_yaw_pi_fuse_without_2pi_jumps(task):
         assert yaw_distance(est.estimate()[2], true[2]) < math.radians(1.0)
     assert np.sqrt(est.belief().cov[2, 2]) < math.radians(2.0)
     assert np.linalg.eigvalsh(est.belief().cov).min() > 0
+
+
+def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
+    rng = np.random.default_rng(6)
+    true = np.array([0.553, -0.003, 0.4])
+    good = contact_evidence(task, true, 6, rng)
+    bad = ContactEvidence(good.points_W + np.array([0.0, 0.0, 0.01]), good.scores, True,
+                          good.stop_z, good.X_WT_traj)  # 10 mm above the surface
+    for gate, expect_gated in ((0.999, True), (None, False)):
+        est = _ukf(task, gate_probability=gate, process_noise=[0.0, 0.0, 0.0])
+        est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
+        x0, P0 = est.estimate(), est.belief().cov
+        d = est.update(bad)
+        assert d.get("gated", False) is expect_gated
+        if expect_gated:
+            np.testing.assert_array_equal(est.estimate(), x0)
+            np.testing.assert_array_equal(est.belief().cov, P0)
+        else:
+            assert not np.allclose(est.estimate(), x0)
+    est = _ukf(task, gate_probability=0.999)
+    est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
+    assert "gated" not in est.update(good)

@@ -20,6 +20,9 @@ Measurements (same observation stream as the SMC):
   σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). A no-contact probe carries no point
   and is skipped (reported in the diagnostics).
 
+Optionally (``gate_probability``) a measurement whose normalised innovation squared exceeds
+the χ²(dim z) quantile is rejected (the state before it is kept; ``gated`` in the diagnostics).
+
 The covariance P is of the additive residual (δx, δy, δθ) in world axes; ``belief()`` returns it
 as a ``GaussianBelief``.
 """
@@ -125,6 +128,7 @@ class ManifoldUKF(Estimator):
         process_noise: list[float] = Field(default_factory=lambda: [1e-5, 1e-5, 1e-4],
                                            min_length=3, max_length=3,
                                            description="per-update process std (m, m, rad) of the static model")
+        gate_probability: float | None = Field(None, gt=0, lt=1, description="reject a measurement whose NIS exceeds the χ²(dim z) quantile; null = no gate")
         alpha: float = Field(0.7, gt=0, le=1.0, description="sigma-point spread (0.5-1 per FIELD-NOTES)")
         beta: float = Field(2.0, ge=0)
         kappa: float = Field(0.0)
@@ -175,6 +179,7 @@ class ManifoldUKF(Estimator):
         measurement z ~ hx(x) + N(0, R). ``pose_like``: z is a planar pose (wrapped residual,
         circular mean); otherwise Euclidean."""
         u = self.ukf
+        x_prior, P_prior = u.x.copy(), u.P.copy()
         u.predict()
         u.z_mean = pose_mean if pose_like else _euclid_mean
         u.residual_z = residual_pose if pose_like else _euclid_residual
@@ -187,7 +192,16 @@ class ManifoldUKF(Estimator):
         u.x = state_add(u.x, np.zeros(3))
         u.sigmas_f = u.points_fn.sigma_points(u.x, u.P)  # fresh sigmas for any later update
         nis = float(u.y @ u.SI @ u.y)
-        return {"nis": nis, "dim_z": int(z.shape[0]), "trace_P": float(np.trace(u.P))}
+        d = {"nis": nis, "dim_z": int(z.shape[0])}
+        if self.cfg.gate_probability is not None:
+            from scipy.stats import chi2
+
+            gate = float(chi2.ppf(self.cfg.gate_probability, df=z.shape[0]))
+            if nis > gate:  # outlier: keep the prior state
+                self.set_state(x_prior, P_prior)
+                d["gated"] = True
+        d["trace_P"] = float(np.trace(u.P))
+        return d
 
     # --- observations
     def update(self, obs, action=None) -> dict:
