@@ -217,3 +217,27 @@ def test_nan_state_raises_simulation_error(world):
 def test_bad_world_config_is_a_config_error():
     with pytest.raises(ConfigError, match="stifness"):
         validate(ScenarioConfig, {"world": {"kind": "drake_iiwa", "physics": {"stifness": 1.0}}})
+
+
+def test_same_seed_same_world_observations():
+    obs = []
+    for _ in range(2):
+        ad, task = make_adapter()
+        obs.append((ad.ground_truth(), ad.X_TC_true, ad.observe_depth(), ad.probe(ProbeAction(0.03, 0.0, 0.0))))
+        ad.close()
+    (g0, c0, d0, p0), (g1, c1, d1, p1) = obs
+    assert np.array_equal(g0, g1) and np.array_equal(c0, c1)
+    assert np.array_equal(d0.depth, d1.depth) and np.array_equal(d0.X_WC, d1.X_WC)
+    assert np.array_equal(p0.wrench_S, p1.wrench_S) and np.array_equal(p0.X_WT, p1.X_WT)
+
+
+def test_sampled_hole_pose_lies_in_bounds_and_hand_eye_error_is_applied():
+    sc = validate(ScenarioConfig, {"hole_pose": None, "world": {"kind": "drake_iiwa"}})
+    task = TaskModel.from_config(sc)
+    ad = build("adapter", sc.world, sc, task, np.random.default_rng(11))
+    try:
+        assert task.bounds.contains(ad.ground_truth()[None])[0]
+        assert not np.allclose(ad.X_TC_true, task.X_TC)  # the world's camera is not the nominal one
+        assert np.linalg.norm(ad.X_TC_true[:3, 3] - task.X_TC[:3, 3]) < 0.01
+    finally:
+        ad.close()

@@ -18,16 +18,18 @@ class PhysicsConfig(StrictModel):
     """Drake MultibodyPlant settings (discrete SAP, lagged approximation; see FIELD-NOTES).
 
     friction: steel peg on an aluminium block, dry: μ ≈ 0.45-0.6, lightly oiled ≈ 0.3
-    (Engineering ToolBox / Marks' handbook tables); the world uses 0.42. Point-contact
-    stiffness 2e6 N/m (effective, per contact point) and Hunt-Crossley dissipation 20 s/m
-    approximate a stiff metal contact with a compliant F/T flexure in series; both differ
-    from the forward models' defaults. ``contact``: ``point`` (convex pieces of the block and
-    the peg) or ``hydroelastic`` (rigid block mesh, compliant convex peg pieces).
+    (Engineering ToolBox / Marks' handbook tables); the world uses 0.42. The point-contact
+    stiffness 3e5 N/m is the EFFECTIVE stiffness per contact point (each geometry gets 2k,
+    combined in series), standing for the series compliance of contact, F/T flexure and arm
+    structure that a rigid-joint model lacks; Hunt-Crossley dissipation 20 s/m. Both differ
+    from the forward models' defaults (bctoolkit/sim/contact: 2e5 N/m, 0.5 s/m, μ 0.3).
+    ``contact``: ``point`` (convex pieces of the block and the peg; several touching pieces
+    add up, FIELD-NOTES) or ``hydroelastic`` (rigid block mesh, compliant convex peg pieces).
     """
 
     time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step")
     friction: float = Field(0.42, ge=0, description="Coulomb friction coefficient (world)")
-    contact_stiffness: float = Field(2.0e5, gt=0, description="effective point-contact stiffness, N/m")
+    contact_stiffness: float = Field(3.0e5, gt=0, description="effective point-contact stiffness, N/m")
     dissipation: float = Field(20.0, ge=0, description="Hunt-Crossley dissipation, s/m")
     hydroelastic_modulus: float = Field(5.0e7, gt=0, description="Pa, compliant peg (hydroelastic only)")
     contact: str = Field("point", pattern="^(point|hydroelastic)$")
