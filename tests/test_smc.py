@@ -217,6 +217,31 @@ def test_delayed_acceptance_mh_leaves_factorised_target_invariant():
     assert abs(wrap_yaw(np.angle(z) - th0)) < 0.03 and abs(np.abs(z) - i1(kappa) / i0(kappa)) < 0.015
 
 
+def test_yaw_jumps_mix_between_modes_with_the_right_masses():
+    """Target: two narrow yaw modes, 0.7 at θ = 0.5 and 0.3 at θ = 0.5 + π. From all chains in
+    the first mode, random-walk MH stays there; symmetric jumps reach the 0.7 / 0.3 split."""
+    rng = np.random.default_rng(21)
+    k = 200.0
+
+    def lp(p):
+        return np.logaddexp(np.log(0.7) + k * np.cos(p[:, 2] - 0.5), np.log(0.3) + k * np.cos(p[:, 2] - 0.5 - np.pi))
+
+    def ll(p):
+        return -0.5 * np.sum(p[:, :2] ** 2, axis=1) / 0.001**2
+
+    n = 6000
+    x0 = np.column_stack([rng.normal(0, 0.001, (n, 2)), 0.5 + rng.normal(0, 0.07, n)])
+    far = []
+    for prob in (0.0, 0.3):
+        x, *_ = mh_rejuvenate_delayed(x0, ll, lp, [5e-4, 5e-4, 0.03], 40, rng,
+                                      yaw_jumps=[np.pi / 2, np.pi, -np.pi / 2], jump_prob=prob)
+        far.append(np.mean(np.abs(wrap_yaw(x[:, 2] - 0.5)) > np.pi / 2))
+    assert far[0] == 0.0
+    assert far[1] == pytest.approx(0.3, abs=0.03)
+    with pytest.raises(Exception, match="closed under negation"):
+        SMCEstimator.Config(mh_yaw_jumps=[np.pi / 2])
+
+
 def test_mh_converges_from_wrong_start_and_respects_support():
     rng = np.random.default_rng(8)
     lik = GaussVM(mu=(0.008, 0.0), s=0.002, kappa=0.0)
