@@ -17,7 +17,7 @@ import pytest
 import yaml
 from test_episode_fakes import FAKE_FILE, fake_episode
 
-from bctoolkit.core.config import validate
+from bctoolkit.core.config import EpisodeConfig, validate
 from bctoolkit.experiments.ablation import SweepConfig, expand, run_sweep
 from bctoolkit.experiments.store import ResultsStore, config_key, read_records
 
@@ -57,6 +57,8 @@ def test_expand_product_keys_and_vision_only(tmp_path):
     assert len({j["key"] for j in jobs}) == len(jobs)
     for j in jobs:
         assert j["key"] == config_key(j["config"])
+        # the job's config is exactly what validating it again gives (no shortcut drift)
+        assert validate(EpisodeConfig, j["config"]).model_dump(mode="json") == j["config"]
         assert j["config"]["name"] == j["method"]
         probes = j["config"]["budget"]["probes"]
         assert probes == (0 if j["method"] == "FAKE-V" else 1)
@@ -242,3 +244,31 @@ def test_cli_ablate_local_writes_report(tmp_path):
     assert f"report: {out / 'report.md'}" in r.output
     head = json.loads((out / "headline.json").read_text())
     assert head["ours"] == "BC-IG"
+
+
+@pytest.mark.parametrize("name", ["demo", "table1_small", "table1"])
+def test_shipped_sweeps_expand_and_keep_tuning_disjoint(name):
+    from bctoolkit.experiments.ablation import load_sweep, table_poses, tuning_poses
+
+    sweep, base_dir = load_sweep(REPO / "configs" / f"{name}.yaml")
+    jobs = expand(sweep, base_dir, None)
+    n_geo = len(sweep.geometries)
+    assert len(jobs) == len(sweep.variants) * n_geo * sweep.poses.count * len(sweep.seeds)
+    base = validate(EpisodeConfig, jobs[0]["config"])
+    tp, up = table_poses(sweep, base), tuning_poses(sweep, base)
+    assert not (np.abs(tp[:, None] - up[None]).max(axis=2) < 1e-9).any()
+    assert set(sweep.seeds).isdisjoint(sweep.protocol.tuning.seeds)
+    assert {"BC-IG", "BCv-SMC", "Man-UKF"} <= set(sweep.variants)
+    for j in jobs:  # vision-only variants run no probes
+        assert (j["config"]["budget"]["probes"] == 0) == j["vision_only"]
+
+
+def test_episode_yaml_is_bc_ig_on_rectangle_teeth():
+    from bctoolkit.core.config import load_config
+
+    cfg = load_config(EpisodeConfig, REPO / "configs" / "episode.yaml",
+                      ["budget.probes=2", "estimator.num_particles=300", "seed=4",
+                       "scenario.hole_pose=[0.55, 0.001, 0.2]", "vision.frames=1"])
+    assert (cfg.estimator.kind, cfg.policy.kind, cfg.scenario.geometry.kind) == ("smc", "info_gain", "rectangle_teeth")
+    assert (cfg.budget.probes, cfg.estimator.num_particles, cfg.seed, cfg.vision.frames) == (2, 300, 4, 1)
+    assert cfg.scenario.hole_pose == [0.55, 0.001, 0.2]

@@ -27,6 +27,7 @@ from __future__ import annotations
 import copy
 import importlib
 import importlib.util
+import json
 import math
 import os
 import re
@@ -213,20 +214,23 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
         vision_only = bool(v.pop("vision_only", False))
         for g in geoms:
             gspec = {"kind": g} if isinstance(g, str) else dict(g)
+            # validate once per (variant, geometry); poses and seeds only change two leaves
+            data = _merge(base, v)
+            data = _merge(data, {"seed": int(sweep.seeds[0]), "name": method,
+                                 "scenario": {"geometry": gspec, "hole_pose": [float(x) for x in poses[0]]}})
+            if vision_only:
+                data = _merge(data, {"budget": {"probes": 0}})
+            try:
+                template = json.dumps(validate(EpisodeConfig, data).model_dump(mode="json"))
+            except ConfigError as e:
+                raise ConfigError(f"variant {method!r}, geometry {gspec.get('kind')!r}: {e}") from None
+            gname = json.loads(template)["scenario"]["geometry"]["kind"]
             for pi, pose in enumerate(poses):
                 for seed in sweep.seeds:
-                    data = _merge(base, v)
-                    data = _merge(data, {"seed": int(seed), "name": method,
-                                         "scenario": {"geometry": gspec, "hole_pose": [float(x) for x in pose]}})
-                    if vision_only:
-                        data = _merge(data, {"budget": {"probes": 0}})
-                    try:
-                        cfg = validate(EpisodeConfig, data)
-                    except ConfigError as e:
-                        raise ConfigError(f"variant {method!r}, geometry {gspec.get('kind')!r}: {e}") from None
-                    resolved = cfg.model_dump(mode="json")
+                    resolved = json.loads(template)
+                    resolved["seed"] = int(seed)
+                    resolved["scenario"]["hole_pose"] = [float(x) for x in pose]
                     key = config_key(resolved)
-                    gname = cfg.scenario.geometry.kind
                     ep_dir = None
                     if out_dir is not None and sweep.keep_episode_dirs:
                         ep_dir = str(Path(out_dir) / "episodes" /

@@ -51,7 +51,11 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def canonical_json(obj: Any) -> str:
-    return json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"))
+    """Sorted-key compact JSON; plain-JSON input takes the fast path (same output)."""
+    try:
+        return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        return json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"))
 
 
 def config_key(resolved: dict) -> str:
