@@ -203,6 +203,10 @@ def test_concentration_stop_is_symmetry_aware():
     wide[:, 0] += rng.normal(0, 0.003, n)
     assert not is_concentrated(ParticleBelief.uniform(wide), task())[0]
     assert not is_concentrated(b, task(), StopConfig(enabled=False))[0]
+    tight_fit = task()
+    tight_fit.geometry.clearance = 1e-4  # the default threshold is the geometry's clearance
+    stop, info = is_concentrated(b, tight_fit)
+    assert not stop and info["position_threshold"] == 1e-4 and info["position_spread"] > 1e-4
     pol = build("policy", {"kind": "map", "stop": {"position_spread": 1e-6}}, task())
     assert not pol.should_stop(b) and len(pol.candidates(b)) == 25
 

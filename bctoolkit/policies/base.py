@@ -38,8 +38,8 @@ class StopConfig(StrictModel):
     """Stop probing when the belief is concentrated (besides the probe budget)."""
 
     enabled: bool = True
-    position_spread: float = Field(0.0005, gt=0, description="weighted RMS position spread threshold, m")
-    yaw_spread: float = Field(0.02, gt=0, description="circular yaw spread threshold modulo the symmetry, rad")
+    position_spread: float | None = Field(None, gt=0, description="weighted RMS position spread threshold, m; null: the geometry's clearance (else 0.5 mm)")
+    yaw_spread: float = Field(0.03, gt=0, description="circular yaw spread threshold modulo the symmetry, rad")
 
 
 class PolicyConfig(PluginConfig):
@@ -80,8 +80,12 @@ def is_concentrated(belief, task, cfg: StopConfig | None = None) -> tuple[bool, 
     cfg = cfg or StopConfig()
     n = symmetry_order(task)
     ps, ys = float(belief.position_spread()), float(belief.yaw_spread(n))
-    stop = bool(cfg.enabled and ps < cfg.position_spread and ys < cfg.yaw_spread)
-    return stop, {"position_spread": ps, "yaw_spread": ys, "symmetry_order": n}
+    p_thr = cfg.position_spread
+    if p_thr is None:
+        p_thr = float(getattr(getattr(task, "geometry", None), "clearance", 5e-4))
+    stop = bool(cfg.enabled and ps < p_thr and ys < cfg.yaw_spread)
+    return stop, {"position_spread": ps, "yaw_spread": ys, "symmetry_order": n,
+                  "position_threshold": p_thr, "yaw_threshold": cfg.yaw_spread}
 
 
 class ProbePolicy(Policy):
