@@ -13,11 +13,17 @@ tared after ``settle_time`` at rest, and the impedance setpoint descends along -
 (``FORCE_THRESHOLD``) or when the observed tip has descended ``task.max_displacement``
 (``MAX_DISPLACEMENT``; also when the setpoint has run ``max_displacement + overshoot`` and
 the arm has settled). The returned series runs from the start of the descent (t = 0) to the
-stop sample inclusive; the stop height is the last row of ``X_WT``. Then the arm retracts
-(kinematically) to the start pose. With the default settings a probe over the block's top
-face stops within ~0.1 mm of the top face (the impedance lag and contact compliance are
-small at 20 mm/s); one over the pocket descends ``max_displacement`` unless it hits the
-pocket floor; one off the block stops at the table or after ``max_displacement``.
+stop sample inclusive, one sample per plant step (2 ms); the stop height is the last row of
+``X_WT``. Then the arm retracts (kinematically) to the start pose.
+
+What a probe gives (default world, measured on rectangle_teeth, 12 random top-face probes):
+the stop height is 5-40 µm (mean 23 µm) below the first-contact height: one sample of F/T
+latency (Drake's reaction output reports the last step's forces) at 20 mm/s plus contact
+compliance. The stop sample is the first-contact impact: |f| jumps from ~0 to 25-80 N within
+one 2 ms sample, with a lateral part of 10-20 % of f_z (the arm's Cartesian inertia couples
+the vertical impact into sliding). A probe over the pocket descends ``max_displacement``
+(±0.05 mm) unless it meets the pocket floor; off the block it ends by max displacement (the
+table is 0.04 m below the top face, out of reach of the default 0.02 m dip).
 """
 
 from __future__ import annotations
@@ -120,6 +126,16 @@ class DrakeIiwaAdapter(RobotAdapter):
                 self.recorder.add_error(what, str(e))
             raise
 
+    def _recover(self, what: str, err: Exception, X0: np.ndarray) -> None:
+        """After a failed segment: record the error, put the arm back at rest at X0."""
+        if self.recorder is not None:
+            self.recorder.add_error(what, str(err))
+        w = self.world
+        q = w.q()
+        q_seed = q if np.isfinite(q).all() else np.asarray(self.cfg.controller.q_nominal, float)
+        w.set_positions(q_seed)
+        w.set_positions(w.solve_ik(X0, q_seed))
+
     def _settle_and_tare(self):
         self.ft.reset_filter()
         if self.cfg.settle_time > 0:
@@ -177,10 +193,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             travel = dmax + self.cfg.overshoot
             log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], task.speed, travel / task.speed + 0.3, cb)
         except SimulationError as e:
-            if self.recorder is not None:
-                self.recorder.add_error(f"probe({action})", str(e))
-            w.set_positions(w.solve_ik(X0, w.q()) if np.all(np.isfinite(w.q())) else
-                            np.asarray(self.cfg.controller.q_nominal))
+            self._recover(f"probe({action})", e, X0)
             raise
         reason = log.stop or StopReason.MAX_DISPLACEMENT.value
         X_WT = np.asarray(rows_X)
@@ -226,8 +239,7 @@ class DrakeIiwaAdapter(RobotAdapter):
         try:
             log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], ic.speed, ic.time_limit, cb)
         except SimulationError as e:
-            if self.recorder is not None:
-                self.recorder.add_error(f"insert({x.tolist()})", str(e))
+            self._recover(f"insert({x.tolist()})", e, X0)
             raise
         reason = log.stop or "time_limit"
         res = InsertionResult(success=reason == "success", final_depth=float(stats["depth"]),

@@ -63,14 +63,19 @@ class ScriptedConfig(StrictModel):
     script: ScriptConfig = Field(default_factory=ScriptConfig)
 
 
-def run_scripted(config_path, overrides: list[str] | None, out_dir) -> Path:
+def run_scripted(config_path, overrides: list[str] | None, out_dir=None) -> Path:
     """Run the script of ``config_path`` (with ``--set`` style ``overrides``); returns the
-    path of the HDF5 recording in ``out_dir``."""
+    path of the HDF5 recording in ``out_dir`` (default ``runs/<name>-<UTC time>``)."""
     from bctoolkit.core.actions import ProbeAction
     from bctoolkit.core.config import build
     from bctoolkit.core.task import TaskModel
 
     cfg = load_config(ScriptedConfig, config_path, overrides)
+    if out_dir is None:
+        import datetime as _dt
+
+        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+        out_dir = Path("runs") / f"{cfg.name}-{stamp}"
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rec_path = out / cfg.script.recording
