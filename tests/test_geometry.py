@@ -346,3 +346,13 @@ def test_random_star_polygons_are_valid_pairs(seed):
     pts = rng.uniform([-0.02, -0.02, -0.03], [0.02, 0.02, 0.002], (3000, 3))
     count = pieces_contain(pieces, pts).sum(axis=1)
     assert np.array_equal(count > 0, g.contains_O(pts)) and count.max() <= 1
+
+
+def test_example_figure_script_runs(tmp_path):
+    import runpy
+    from pathlib import Path
+
+    mod = runpy.run_path(str(Path(__file__).parents[1] / "examples" / "geometries.py"))
+    out = mod["main"](tmp_path / "g.png")
+    assert out.is_file() and out.stat().st_size > 10_000
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
