@@ -137,3 +137,18 @@ def test_cli_report(tmp_path):
     r = CliRunner().invoke(app, ["report", str(tmp_path)])
     assert r.exit_code == 0, r.output
     assert "report.md" in r.output and (tmp_path / "headline.json").is_file()
+
+
+def test_report_counts_only_the_current_sweeps_keys(tmp_path):
+    write_fixture(tmp_path)
+    sw = yaml.safe_load((tmp_path / "sweep.yaml").read_text())
+    keep = [f"{g}-{m}-{i}" for g in GEOMS for m in ADD_S for i in range(3) if not (m == "BC-IG" and i == 2)]
+    sw["resolved"]["keys"] = keep
+    sw["resolved"]["num_jobs"] = len(keep)
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sw))
+    write_report(tmp_path, figures=False)
+    with open(tmp_path / "table1.csv") as f:
+        rows = list(csv.DictReader(f))
+    ig = next(x for x in rows if x["geometry"] == "rect" and x["method"] == "BC-IG")
+    assert int(ig["n"]) == 2 and float(ig["add_s_mm_mean"]) == pytest.approx(3.5)
+    assert "records of other sweep configurations" in (tmp_path / "report.md").read_text()

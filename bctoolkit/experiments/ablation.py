@@ -346,6 +346,7 @@ def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
         "methods": list(sweep.variants),
         "vision_only": [m for m, v in sweep.variants.items() if v.get("vision_only")],
         "num_jobs": len(jobs),
+        "keys": [j["key"] for j in jobs],  # the report counts only these records
     }
     return to_jsonable(d)
 

@@ -56,6 +56,12 @@ def load(directory: str | Path) -> dict:
         sweep = yaml.safe_load((d / "sweep.yaml").read_text()) or {}
     rep = dict(DEFAULT_REPORT)
     rep.update(sweep.get("report") or {})
+    keys = (sweep.get("resolved") or {}).get("keys")
+    n_other = 0
+    if keys:
+        keep = set(keys)
+        n_other = sum(1 for r in recs if r["key"] not in keep)
+        recs = [r for r in recs if r["key"] in keep]
     methods = list((sweep.get("resolved") or {}).get("methods") or [])
     geoms: list[str] = []
     for r in recs:
@@ -65,7 +71,8 @@ def load(directory: str | Path) -> dict:
             geoms.append(r.get("geometry"))
     return {"dir": d, "ok": [r for r in recs if r.get("status") == "ok"],
             "failed": [r for r in recs if r.get("status") != "ok"], "sweep": sweep, "report": rep,
-            "methods": methods, "geometries": geoms}
+            "methods": methods, "geometries": geoms, "n_other": n_other,
+            "n_jobs": (sweep.get("resolved") or {}).get("num_jobs")}
 
 
 def _group(recs):
@@ -202,8 +209,12 @@ def _markdown(data, rows, head, figs) -> str:
     sw = data["sweep"]
     L = [f"# Report: {sw.get('name', data['dir'].name)}", ""]
     n_ok, n_fail = len(data["ok"]), len(data["failed"])
-    L += [f"{n_ok} episodes succeeded, {n_fail} failed; methods {', '.join(map(str, data['methods']))}; "
-          f"geometries {', '.join(map(str, data['geometries']))}.", ""]
+    L += [f"{n_ok} episodes succeeded, {n_fail} failed"
+          + (f" (of {data['n_jobs']} in the sweep)" if data.get("n_jobs") else "")
+          + f"; methods {', '.join(map(str, data['methods']))}; "
+          f"geometries {', '.join(map(str, data['geometries']))}."
+          + (f" {data['n_other']} records of other sweep configurations in the same results file are not counted."
+             if data.get("n_other") else ""), ""]
     if sw:
         ep = (sw.get("episode") or {})
         L += [f"Budgets (sweep overrides of the base episode): `{json.dumps(ep)}`.", ""]
