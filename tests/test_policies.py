@@ -221,3 +221,19 @@ def test_info_gain_binds_to_the_estimator_likelihood():
     b = bimodal_belief(np.random.default_rng(6), n=2)
     a = pol.select(b, pol.candidates(b), np.random.default_rng(0))
     assert isinstance(a, ProbeAction) and lik.pair_calls == 25
+
+
+def test_policies_accept_a_gaussian_belief_and_an_estimator_without_joint():
+    from bctoolkit.core.belief import GaussianBelief
+
+    t = task()
+    g = GaussianBelief(np.r_[REF[:2], 0.2], np.diag([1e-6, 1e-6, 0.01]))
+    lik = SlotProbe(t)
+    pol = InfoGainPolicy(InfoGainPolicy.Config(top_k=8), t, likelihood=lik)
+    pol.bind(SimpleNamespace())  # a baseline estimator: the policy keeps its own likelihood
+    assert pol.likelihood is lik
+    cands = pol.candidates(g)
+    assert len(cands) == 25 and pol.select(g, cands, np.random.default_rng(0)) in cands
+    a = MAPPolicy(MAPPolicy.Config(), t).select(g, cands, np.random.default_rng(0))
+    assert np.allclose(compose(REF, a.as_array()), g.mean())
+    assert isinstance(ThompsonPolicy(ThompsonPolicy.Config(), t).select(g, cands, np.random.default_rng(0)), ProbeAction)

@@ -19,7 +19,8 @@ from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Policy
 from bctoolkit.core.pose import compose, relative
 
-__all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action",
+__all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action", "point_of",
+           "particles_of",
            "candidate_actions", "symmetry_order", "is_concentrated"]
 
 
@@ -47,6 +48,23 @@ class PolicyConfig(PluginConfig):
     stop: StopConfig = Field(default_factory=StopConfig)
 
 
+def point_of(belief, which: str = "map") -> np.ndarray:
+    """The MAP particle (``which="map"``, particle beliefs) or the mean; a Gaussian belief's
+    MAP is its mean."""
+    if which == "map" and hasattr(belief, "map"):
+        return np.asarray(belief.map(), dtype=np.float64)
+    return np.asarray(belief.mean(), dtype=np.float64)
+
+
+def particles_of(belief, k: int, rng) -> "ParticleBelief":
+    """The top-k particles (renormalised) of a particle belief, or k draws of another belief."""
+    from bctoolkit.core.belief import ParticleBelief
+
+    if hasattr(belief, "top_k"):
+        return belief.top_k(k)
+    return ParticleBelief.uniform(belief.sample(k, rng))
+
+
 def hypothesis_action(task, pose) -> ProbeAction:
     """The action that places the peg at hole-pose hypothesis ``pose`` (3,)."""
     return ProbeAction.from_array(relative(np.asarray(task.reference, dtype=np.float64),
@@ -57,11 +75,11 @@ def candidate_actions(belief, task, cfg: CandidateConfig | None = None) -> list[
     """A_dip around the belief: X_WR⁻¹ ∘ c ∘ (Δx, Δy, Δθ) for every grid offset, c the centre."""
     cfg = cfg or CandidateConfig()
     ref = np.asarray(task.reference, dtype=np.float64)
-    c = {"map": belief.map, "mean": belief.mean}.get(cfg.center, lambda: ref)()
+    c = {"map": point_of(belief, "map"), "mean": point_of(belief, "mean")}.get(cfg.center, ref)
     dx, dy, dt = np.meshgrid(cfg.dxy, cfg.dxy, cfg.dtheta, indexing="ij")
     offs = np.stack([dx.ravel(), dy.ravel(), dt.ravel()], axis=1)
     targets = compose(np.broadcast_to(c, offs.shape), offs)
-    if cfg.top_particles:
+    if cfg.top_particles and hasattr(belief, "top_k"):
         targets = np.concatenate([targets, belief.top_k(cfg.top_particles).poses])
     acts = relative(np.broadcast_to(ref, targets.shape), targets)
     if len(acts) == 0:

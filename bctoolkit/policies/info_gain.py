@@ -23,7 +23,7 @@ from scipy.special import logsumexp
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.registry import register
-from bctoolkit.policies.base import PolicyConfig, ProbePolicy
+from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
 
 __all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies"]
 
@@ -78,8 +78,12 @@ class InfoGainPolicy(ProbePolicy):
         self.last_scores: np.ndarray | None = None
 
     def bind(self, estimator) -> None:
+        """Use the estimator's joint likelihood (the same weight function as its updates);
+        estimators without one (baselines) leave the policy's own ``likelihood``."""
         super().bind(estimator)
-        self._lik = estimator.joint_likelihood
+        lik = getattr(estimator, "joint_likelihood", None)
+        if lik is not None:
+            self._lik = lik
 
     @property
     def likelihood(self):
@@ -87,11 +91,12 @@ class InfoGainPolicy(ProbePolicy):
             self._lik = build("likelihood", self.cfg.likelihood, self.task)
         return self._lik
 
-    def scores(self, belief, candidates) -> np.ndarray:
-        """IG(a) (|A|,) [nats] for each candidate."""
+    def scores(self, belief, candidates, rng=None) -> np.ndarray:
+        """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's Gaussian)
+        is represented by K equally weighted draws (needs ``rng``)."""
         if not candidates:
             raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
-        b = belief.top_k(self.cfg.top_k)
+        b = particles_of(belief, self.cfg.top_k, rng if rng is not None else np.random.default_rng(0))
         K = len(b)
         P = np.empty((len(candidates), K, K))
         for m, a in enumerate(candidates):
@@ -102,6 +107,6 @@ class InfoGainPolicy(ProbePolicy):
         return information_gain(b.log_w, P)
 
     def select(self, belief, candidates, rng):
-        ig = self.scores(belief, candidates)
+        ig = self.scores(belief, candidates, rng)
         self.last_scores = ig
         return candidates[int(np.argmax(ig))]

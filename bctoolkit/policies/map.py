@@ -7,7 +7,7 @@ from typing import Literal
 import numpy as np
 
 from bctoolkit.core.registry import register
-from bctoolkit.policies.base import PolicyConfig, ProbePolicy, hypothesis_action
+from bctoolkit.policies.base import PolicyConfig, ProbePolicy, hypothesis_action, point_of
 
 __all__ = ["MAPPolicy", "nearest_candidate"]
 
@@ -31,5 +31,5 @@ class MAPPolicy(ProbePolicy):
         snap_to_candidates: bool = False  # return the nearest member of A_dip instead
 
     def select(self, belief, candidates, rng):
-        a = hypothesis_action(self.task, belief.map())
+        a = hypothesis_action(self.task, point_of(belief, "map"))
         return nearest_candidate(a, candidates) if self.cfg.snap_to_candidates and candidates else a
