@@ -9,6 +9,8 @@ Records (bench/results/depth_likelihood.json):
 - ``depth_likelihood_numpy`` the batched renderer with the NumPy scorer (``fused: false``).
 - ``depth_likelihood_peak_memory`` {N, H, W} in MiB: tracemalloc peak of one batched call
   (host arrays) plus ``fbo_MiB``, the framebuffer (colour + depth) the GL driver holds.
+- every throughput record carries ``evals_per_cpu_s`` (per second of process CPU time, all
+  threads) and ``loadavg_1min``: the machine is shared, so wall-clock rates move with others' load.
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
   1 mm (256 random prior poses at 64x64), with the hit-mask mismatch fraction.
 """
@@ -55,10 +57,14 @@ def noisy_observation(task, rng) -> DepthObservation:
     return DepthObservation.from_raw(d, task.intrinsics, task.observe_X_WC())
 
 
-def timed(fn) -> float:
-    t0 = time.perf_counter()
+def timed(fn, cpu: list | None = None) -> float:
+    """Wall time [s] of fn(); appends its process CPU time (all threads, incl. llvmpipe's) to cpu."""
+    c0, t0 = time.process_time(), time.perf_counter()
     fn()
-    return time.perf_counter() - t0
+    t = time.perf_counter() - t0
+    if cpu is not None:
+        cpu.append(time.process_time() - c0)
+    return t
 
 
 def main(quick: bool = False) -> None:
@@ -77,20 +83,24 @@ def main(quick: bool = False) -> None:
             Pv = P[: min(N, 128)]
             for L, Q in ((Lb, P), (Ln, P), (Lv, Pv)):  # warm-up (shaders, buffers, caches)
                 L.log_likelihood(Q, obs)
-            tb, tn, tv = [], [], []
+            tb, tn, tv, cb, cv = [], [], [], [], []
+            load = os.getloadavg()[0]
             for _ in range(repeats):  # interleaved
-                tb.append(timed(lambda: Lb.log_likelihood(P, obs)))
-                tv.append(timed(lambda: Lv.log_likelihood(Pv, obs)))
+                tb.append(timed(lambda: Lb.log_likelihood(P, obs), cb))
+                tv.append(timed(lambda: Lv.log_likelihood(Pv, obs), cv))
                 tn.append(timed(lambda: Ln.log_likelihood(P, obs)))
             vb = N / float(np.median(tb))
             vn = N / float(np.median(tn))
             vv = len(Pv) / float(np.median(tv))
             params = {"N": N, "H": res, "W": res}
+            # evals per CPU-second (process time, all threads): less sensitive to other users' load
             bench.record("depth_likelihood", {"renderer": "vtk", **params}, vv, "evals/s",
-                         timed_on=len(Pv))
+                         timed_on=len(Pv), evals_per_cpu_s=len(Pv) / float(np.median(cv)),
+                         loadavg_1min=load)
             bench.record("depth_likelihood", {"renderer": "batched", **params}, vb, "evals/s",
                          baseline="vtk", baseline_value=vv, gl_renderer=Lb.renderer.gl_renderer,
-                         roi=list(Lb.renderer.roi))
+                         roi=list(Lb.renderer.roi), evals_per_cpu_s=N / float(np.median(cb)),
+                         loadavg_1min=load)
             bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
                          baseline="vtk", baseline_value=vv)
             tracemalloc.start()
@@ -101,7 +111,7 @@ def main(quick: bool = False) -> None:
             bench.record("depth_likelihood_peak_memory", params, peak, "MiB",
                          fbo_MiB=(fbo[0] * fbo[1] * 8 / 2**20) if fbo else None)
             print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
-                  f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB", flush=True)
+                  f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
 
     # agreement of the two renderers on random prior poses
     task = make_task(64)

@@ -16,13 +16,13 @@ from bctoolkit.likelihoods.depth import depth_log_likelihood, pixel_log_likeliho
 TRUE = np.array([0.553, -0.004, 0.35])
 
 
-def make_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015):
+def make_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_theta=np.pi):
     g = build("geometry", {"kind": kind})
     p_TC = np.array([0.0, -0.06, 0.08])
     X_TC = np.eye(4)
     X_TC[:3, 3] = p_TC
     X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
-    return TaskModel(g, PoseBounds.around([0.55, 0.0, 0.0], half_xy), CameraIntrinsics.from_fov(w, h, 0.6),
+    return TaskModel(g, PoseBounds.around([0.55, 0.0, 0.0], half_xy, half_theta), CameraIntrinsics.from_fov(w, h, 0.6),
                      X_TC, np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02, 0.12)
 
 
@@ -154,6 +154,21 @@ def test_paths_agree_fused_numpy_roi_vtk(task, obs):
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
     Lv = build("likelihood", {"kind": "depth", "renderer": "vtk"}, task).log_likelihood(P[:10], obs)
     assert np.max(np.abs(Lv - ref[:10])) < 3 * one_px
+
+
+def test_auto_roi_equals_full_image_on_a_tight_prior():
+    """A tight prior (±2 mm, ±0.1 rad) and a wide camera: the auto ROI renders a fraction of
+    the image; the outside pixels' (table) scores are added once, so Eq. 3 is unchanged."""
+    t = make_task(w=64, h=64, half_xy=0.002, half_theta=0.1)
+    K = CameraIntrinsics.from_fov(64, 64, 1.2)
+    o = observe(t, TRUE * [1, 1, 0] + [0, 0, 0.05], K=K)
+    P = t.bounds.sample(24, np.random.default_rng(6))
+    La = build("likelihood", {"kind": "depth", "roi_margin": 0.0}, t)
+    Lf = build("likelihood", {"kind": "depth", "roi": "none"}, t)
+    a, f = La.log_likelihood(P, o), Lf.log_likelihood(P, o)
+    u0, v0, u1, v1 = La.renderer.roi
+    assert (u1 - u0) * (v1 - v0) < 0.6 * 64 * 64
+    assert np.max(np.abs(a - f)) < 2 * 10 / 64**2 and np.median(np.abs(a - f)) < 1e-5
 
 
 def test_camera_and_observation_caching(task, obs, lik):
