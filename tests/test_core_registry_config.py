@@ -160,3 +160,10 @@ def test_build_and_resolved_config_round_trip(tmp_path):
     again = load_config(Top, path)
     assert again == c
     assert "step: 0.003" in dump_yaml(c)
+
+
+def test_build_bad_values_raise_config_error():
+    with pytest.raises(ConfigError, match=r"invalid policy configuration:\n  step: Input should be greater than 0"):
+        build("policy", {"kind": "zz_greedy_test", "step": -1.0})
+    with pytest.raises(ConfigError, match="missing 'kind'"):
+        build("policy", {"step": 1.0})

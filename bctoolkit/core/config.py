@@ -93,7 +93,14 @@ def Plugin(kind: str):  # noqa: N802 - reads like a type
 
 def build(kind: str, cfg: PluginConfig | dict | str, *args, **kwargs):
     """Instantiate the plugin named by ``cfg.kind``: ``cls(validated_cfg, *args, **kwargs)``."""
-    cfg = _plugin_validator(kind)(cfg)
+    try:
+        cfg = _plugin_validator(kind)(cfg)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(e).replace("invalid configuration", f"invalid {kind} configuration")) from None
+    except ValueError as e:
+        if isinstance(e, ConfigError):
+            raise
+        raise ConfigError(f"invalid {kind} configuration: {e}") from None
     cls = registry.get(kind, cfg.kind)
     return cls(cfg, *args, **kwargs)
 
