@@ -212,6 +212,7 @@ def test_nan_state_raises_simulation_error(world):
         w.run_segment(w.X_WT_true()[:3, 3], 1.0, 0.05, inject)
     w.set_positions(q_ok)
     assert np.all(np.isfinite(w.X_WT_true()))
+    assert ad.probe(action_at(task, [0.028, 0.0, 0.0])).in_contact  # usable again
 
 
 def test_bad_world_config_is_a_config_error():
@@ -239,5 +240,50 @@ def test_sampled_hole_pose_lies_in_bounds_and_hand_eye_error_is_applied():
         assert task.bounds.contains(ad.ground_truth()[None])[0]
         assert not np.allclose(ad.X_TC_true, task.X_TC)  # the world's camera is not the nominal one
         assert np.linalg.norm(ad.X_TC_true[:3, 3] - task.X_TC[:3, 3]) < 0.01
+    finally:
+        ad.close()
+
+
+def test_ideal_world_has_exact_sensors():
+    ad, task = make_adapter(ideal=True)
+    try:
+        obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+        np.testing.assert_array_equal(ad.X_TC_true, task.X_TC)
+        # no encoder noise: the observed start pose is the commanded one (IK tolerance)
+        np.testing.assert_allclose(obs.X_WT[0][:3, 3], task.probe_start_X_WT(obs.action)[:3, 3], atol=1e-5)
+        free = obs.wrench_S[: len(obs.t) // 2, :3]
+        # tared and noise-free: only the peg's inertia as the descent starts (m a ≲ 0.3 N)
+        assert np.all(np.abs(free) < 0.3)
+        assert np.all(np.abs(free[len(free) // 2:]) < 0.02)  # steady descent
+        d = ad.observe_depth()
+        clean = ad.world.render_depth()
+        hit = np.isfinite(clean) & (clean > 0)
+        np.testing.assert_array_equal(d.valid, hit)
+        np.testing.assert_array_equal(d.depth[hit], clean[hit])
+    finally:
+        ad.close()
+
+
+def test_observed_poses_carry_encoder_noise(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
+    X_cmd = task.probe_start_X_WT(obs.action)
+    err = np.linalg.norm(obs.X_WT[0][:3, 3] - X_cmd[:3, 3])
+    assert 1e-7 < err < 5e-4  # tens of µm: encoder offset + white noise through the kinematics
+    steps = np.linalg.norm(np.diff(obs.X_WT[:, :3, 3], axis=0), axis=1)
+    assert np.all(steps < 1e-3)
+
+
+@pytest.mark.slow
+def test_hydroelastic_world_probes_and_inserts():
+    ad, task = make_adapter(physics={"contact": "hydroelastic"})
+    try:
+        top = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+        assert top.stop_reason == StopReason.FORCE_THRESHOLD
+        assert abs(top.X_WT[-1, 2, 3] - task.hole_z) < 5e-4
+        pocket = ad.probe(action_at(task, [0.0, 0.0, 0.0]))
+        assert pocket.stop_reason == StopReason.MAX_DISPLACEMENT
+        assert ad.insert(np.asarray(HOLE)).success
+        assert not ad.insert(np.asarray(HOLE) + [0.0, 0.005, 0.0]).success
     finally:
         ad.close()

@@ -371,6 +371,9 @@ class IiwaWorld:
                                   "previous segment diverged: rebuild the adapter")
             err.log = log
             raise err
+        if getattr(self, "_resync", False):  # a failed AdvanceTo leaves the simulator stale
+            self.simulator.Initialize()
+            self._resync = False
         X0 = self.X_WT_true()
         t_start = self.root.get_time()
         self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
@@ -401,6 +404,7 @@ class IiwaWorld:
             self.simulator.AdvanceTo(t_start + duration)
         except RuntimeError as e:
             log.failure = f"Drake failed: {e}"
+            self._resync = True
         finally:
             self.simulator.clear_monitor()
         if log.failure:
