@@ -272,3 +272,34 @@ def test_episode_yaml_is_bc_ig_on_rectangle_teeth():
     assert (cfg.estimator.kind, cfg.policy.kind, cfg.scenario.geometry.kind) == ("smc", "info_gain", "rectangle_teeth")
     assert (cfg.budget.probes, cfg.estimator.num_particles, cfg.seed, cfg.vision.frames) == (2, 300, 4, 1)
     assert cfg.scenario.hole_pose == [0.55, 0.001, 0.2]
+
+
+def test_ctrl_c_stops_promptly_keeps_finished_and_stops_workers(tmp_path):
+    sw = sweep_dict(name="sigint")
+    sw["base"]["scenario"]["world"] = {"kind": "fake_world", "sleep_s": 0.3}
+    cfg = tmp_path / "sweep.yaml"
+    cfg.write_text(yaml.safe_dump(sw))
+    out = tmp_path / "out"
+    res = out / "results.jsonl"
+    cmd = [sys.executable, "-c", "from bctoolkit.cli import app; app()", "ablate", str(cfg), "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        t0 = time.time()
+        while time.time() - t0 < 120 and not (res.is_file() and read_records(res)):
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "run the same command again to resume" in err
+    recs = read_records(res)
+    assert 1 <= len(recs) < 16 and all(r["status"] == "ok" for r in recs)
+    workers = {r["pid"] for r in recs}
+    t0 = time.time()
+    while any(_alive(p) for p in workers) and time.time() - t0 < 10:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers)

@@ -307,9 +307,10 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
         bar = tqdm(total=n_total, initial=n_skip, desc=sweep.name, unit="ep", dynamic_ncols=True,
                    file=sys.stderr, smoothing=0.1)
         bar.set_postfix(failed=0, skipped=n_skip)
+    results = ex.map_unordered(run_job, todo)
     with store:
         try:
-            for job, res in ex.map_unordered(run_job, todo):
+            for job, res in results:
                 if isinstance(res, BaseException):
                     rec = _meta(job)
                     rec.update(status="error", error=f"{type(res).__name__}: {res}",
@@ -332,6 +333,9 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
                 if on_record is not None:
                     on_record(rec)
         finally:
+            close = getattr(results, "close", None)
+            if close is not None:  # stop the executor now (Ctrl-C, a failing callback)
+                close()
             if bar is not None:
                 bar.close()
     return counts
@@ -369,7 +373,13 @@ def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None 
         ex_cfg["workers" if ex_cfg.get("kind") == "local" else "num_cpus"] = int(workers)
     sweep.executor = ex_cfg
     out = Path(out_dir) if out_dir is not None else Path("runs") / sweep.name
-    counts = run_sweep(sweep, out, base_dir)
+    try:
+        counts = run_sweep(sweep, out, base_dir)
+    except KeyboardInterrupt:
+        n = len(ResultsStore(out).finished_keys(include_failed=True))
+        typer.echo(f"\ninterrupted: {n} episodes are stored in {out / 'results.jsonl'}; "
+                   f"run the same command again to resume", err=True)
+        raise typer.Exit(130) from None
     typer.echo(f"{sweep.name}: {counts['ok']} episodes run, {counts['skipped']} already done, "
                f"{counts['failed']} failed, {counts['total']} in the sweep; results in {out / 'results.jsonl'}")
     from bctoolkit.experiments import report

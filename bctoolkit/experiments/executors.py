@@ -53,8 +53,25 @@ def _watch_parent(ppid: int, period_s: float = 1.0) -> None:
 
 
 def _worker_init(ppid: int, env: dict[str, str]) -> None:
+    import signal
+
     os.environ.update(env)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _watch_parent(ppid)
+
+
+def _terminate(pool) -> None:
+    """Stop a pool now: cancel queued jobs and terminate its workers (in-flight jobs are lost,
+    which the results store tolerates)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+    for p in procs:
+        p.join(timeout=5)
 
 
 @register("executor", "local")
@@ -123,8 +140,10 @@ class LocalExecutor(Executor):
                                      f"({crashes[i]} times)")
                 except Exception as e:  # noqa: BLE001
                     res = e
-                finally:
-                    pool.shutdown(wait=False, cancel_futures=True)
+                except BaseException:
+                    _terminate(pool)
+                    raise
+                pool.shutdown(wait=False, cancel_futures=True)
                 yield jobs[i], res
                 continue
             n = min(self.workers, len(pending))
@@ -161,8 +180,10 @@ class LocalExecutor(Executor):
                         futs.clear()
                         break
                     top_up()
-            finally:
-                pool.shutdown(wait=not broken, cancel_futures=True)
+            except BaseException:  # Ctrl-C, or the consumer stopped iterating
+                _terminate(pool)
+                raise
+            pool.shutdown(wait=not broken, cancel_futures=True)
 
 
 @register("executor", "ray")
