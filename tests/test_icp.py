@@ -157,3 +157,30 @@ def test_config_rejects_unknown_keys():
     with pytest.raises(ConfigError, match="unknown key"):
         validate(RansacICPEstimator.Config, {"kind": "ransac_icp", "sigmaa": [1, 1, 1]})
     assert issubclass(RansacICPEstimator.Config, PluginConfig)
+
+
+def test_table_levelling_removes_a_camera_tilt_and_height_error(task):
+    """The scan is taken from a camera pitched by 0.6° and 2 mm higher than the pose the
+    estimator is told (X_WC nominal): levelling on the table plane recovers the tilt and the
+    offset, and registration stays within 1°, fitting far better than the unlevelled cloud."""
+    from bctoolkit.core.observations import DepthObservation
+    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
+
+    pose = TRUE_POSES[0]
+    X_nom = task.observe_X_WC()
+    a = math.radians(0.6)
+    R_err = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    X_true = X_nom.copy()
+    X_true[:3, :3] = R_err @ X_nom[:3, :3]
+    X_true[2, 3] -= 0.002  # the camera is really 2 mm lower: the scene looks 2 mm higher
+    scan = raycast_depth(task, pose, X_true)
+    obs = DepthObservation(scan.depth, scan.intrinsics, X_nom, scan.valid)  # told the nominal pose
+    reg = PlanarRegistration(RegistrationConfig(), task)
+    res = reg.register(obs, task.bounds)
+    assert res.table["aligned"] and res.table["tilt"] == pytest.approx(a, abs=math.radians(0.02))
+    assert res.table["offset"] > 0.001
+    assert yaw_distance(res.pose[2], pose[2]) < math.radians(1.0)
+    assert np.linalg.norm(res.pose[:2] - pose[:2]) < 3e-3
+    raw = PlanarRegistration(RegistrationConfig(table_align=False), task).register(obs, task.bounds)
+    assert raw.table == {"aligned": False}
+    assert res.inlier_fraction > 0.9 and res.cost < 0.1 * raw.cost

@@ -1,8 +1,9 @@
 """Vision-only geometric baselines: ``ransac_icp`` and ``kiss_icp``, plus the shared planar
 registration used as the vision measurement of the UKF and GTSAM baselines.
 
-Both estimators turn each depth frame into world points (``depth_to_points``), keep the points
-of the hole block (above the table, inside the prior support grown by the block's footprint),
+Both estimators turn each depth frame into world points (``depth_to_points``), level them on
+the observed table plane (``align_to_table``: removes camera roll/pitch/height errors that a
+fixed-z planar registration cannot absorb), keep the points of the hole block (above the table, inside the prior support grown by the block's footprint),
 and register them to the nominal model surface (``geometry.sample_hole_surface``, in O) to get
 the planar pose x = (x, y, θ) of O in W. The block stands on the table, so only (x, y, θ) are
 free: height, roll and pitch are known.
@@ -44,7 +45,7 @@ from bctoolkit.core.pose import compose, from_se3, rotz, wrap_yaw
 from bctoolkit.core.registry import register
 
 __all__ = ["RegistrationConfig", "PlanarRegistration", "RegistrationResult", "ModelCloud",
-           "planar_icp", "segment_block_points", "raycast_depth", "RansacICPEstimator",
+           "planar_icp", "segment_block_points", "align_to_table", "raycast_depth", "RansacICPEstimator",
            "KissICPEstimator"]
 
 
@@ -67,6 +68,9 @@ class RegistrationConfig(StrictModel):
     max_correspondence: float = Field(0.008, gt=0, description="m, initial correspondence gate")
     min_correspondence: float = Field(0.002, gt=0, description="m, final correspondence gate")
     huber: float = Field(0.001, gt=0, description="m, Huber threshold on point-to-plane residuals")
+    table_align: bool = Field(True, description="level the cloud on the observed table plane (z = 0) before registering")
+    table_window: float = Field(0.01, gt=0, description="m: points with |z| below this seed the table-plane fit")
+    table_inlier: float = Field(0.0015, gt=0, description="m: table-plane inlier band of the robust refit")
     fpfh_voxel: float = Field(0.003, gt=0, description="m, voxel size for FPFH (fpfh_ransac)")
     ransac_iterations: int = Field(100000, ge=100, description="fpfh_ransac: RANSAC iterations")
 
@@ -115,6 +119,40 @@ def segment_block_points(p_W: np.ndarray, task, bounds: PoseBounds | None, radiu
         lo, hi = bounds.lo[:2] - r, bounds.hi[:2] + r
         keep &= np.all((p_W[:, :2] >= lo) & (p_W[:, :2] <= hi), axis=1)
     return p_W[keep]
+
+
+def align_to_table(p_W: np.ndarray, cfg: RegistrationConfig) -> tuple[np.ndarray, dict]:
+    """Level world points on the observed table plane: fit n·p = d robustly to the points near
+    z = 0, then rotate about the table points' centroid c so n → e_z and shift the plane to
+    z = 0. This removes a camera roll/pitch and height (hand-eye / depth offset) error that a
+    planar registration with fixed z, roll and pitch cannot absorb. The table (z = 0) is part
+    of the nominal task model. Returns (points, {"tilt": rad, "offset": m, "n_table": int})."""
+    near = p_W[np.abs(p_W[:, 2]) < cfg.table_window]
+    if len(near) < 50:
+        return p_W, {"tilt": 0.0, "offset": 0.0, "n_table": int(len(near)), "aligned": False}
+    sel = near
+    for _ in range(3):
+        c = sel.mean(axis=0)
+        n = np.linalg.svd(sel - c, full_matrices=False)[2][2]
+        n = n if n[2] > 0 else -n
+        keep = np.abs((near - c) @ n) < cfg.table_inlier
+        if keep.sum() < 50:
+            break
+        sel = near[keep]
+    c = sel.mean(axis=0)
+    n = np.linalg.svd(sel - c, full_matrices=False)[2][2]
+    n = n if n[2] > 0 else -n
+    axis = np.cross(n, [0.0, 0.0, 1.0])
+    s_, c_ = np.linalg.norm(axis), float(n[2])
+    if s_ < 1e-12:
+        R = np.eye(3)
+    else:
+        k = axis / s_
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        R = np.eye(3) + s_ * K + (1 - c_) * K @ K  # Rodrigues: R n = e_z
+    out = (p_W - c) @ R.T + np.array([c[0], c[1], 0.0])
+    return out, {"tilt": float(np.arctan2(s_, c_)), "offset": float(c[2]), "n_table": int(len(sel)),
+                 "aligned": True}
 
 
 def _subsample(p: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -194,11 +232,15 @@ class RegistrationResult:
     inlier_fraction: float
     n_points: int
     method: str
+    table: dict | None = None  # the table-plane levelling applied to the frame, if any
 
     def diagnostics(self) -> dict:
-        return {"registered": self.ok, "pose": [float(v) for v in self.pose], "cost": float(self.cost),
-                "inlier_fraction": float(self.inlier_fraction), "n_points": int(self.n_points),
-                "method": self.method}
+        d = {"registered": self.ok, "pose": [float(v) for v in self.pose], "cost": float(self.cost),
+             "inlier_fraction": float(self.inlier_fraction), "n_points": int(self.n_points),
+             "method": self.method}
+        if self.table is not None:
+            d["table"] = self.table
+        return d
 
 
 class PlanarRegistration:
@@ -210,14 +252,18 @@ class PlanarRegistration:
         self.model = ModelCloud.from_geometry(task.geometry, cfg.model_points,
                                               np.random.default_rng(cfg.model_seed))
         self._rng = np.random.default_rng(cfg.model_seed + 1)
+        self.last_table: dict = {"aligned": False}
 
     def scene_points(self, obs: DepthObservation, bounds: PoseBounds | None) -> np.ndarray:
         from bctoolkit.sim.render.pointcloud import depth_to_points
 
         if not isinstance(obs, DepthObservation):
             raise ObservationError(f"registration: expected a DepthObservation, got {type(obs).__name__}")
-        return segment_block_points(depth_to_points(obs, "W"), self.task, bounds, self.model.radius,
-                                    self.cfg)
+        p_W = depth_to_points(obs, "W")
+        self.last_table = {"aligned": False}
+        if self.cfg.table_align:
+            p_W, self.last_table = align_to_table(p_W, self.cfg)
+        return segment_block_points(p_W, self.task, bounds, self.model.radius, self.cfg)
 
     def starts(self, p_W: np.ndarray, bounds: PoseBounds | None) -> np.ndarray:
         """Planar multi-start: yaws over the prior's yaw range; translation putting the model's
@@ -264,7 +310,9 @@ class PlanarRegistration:
 
     def register(self, obs: DepthObservation, bounds: PoseBounds | None,
                  init: np.ndarray | None = None) -> RegistrationResult:
-        return self.register_points(self.scene_points(obs, bounds), bounds, init)
+        res = self.register_points(self.scene_points(obs, bounds), bounds, init)
+        return RegistrationResult(res.ok, res.pose, res.cost, res.inlier_fraction, res.n_points,
+                                  res.method, dict(self.last_table))
 
     # --- FPFH + RANSAC (open3d), projected to the plane
     def _fpfh_ransac(self, p_W: np.ndarray) -> np.ndarray:
