@@ -275,8 +275,8 @@ def test_observed_poses_carry_encoder_noise(world):
 
 
 @pytest.mark.slow
-def test_hydroelastic_world_probes_and_inserts():
-    ad, task = make_adapter(physics={"contact": "hydroelastic"})
+def test_point_contact_world_probes_and_inserts():
+    ad, task = make_adapter(physics={"contact": "point"})
     try:
         top = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
         assert top.stop_reason == StopReason.FORCE_THRESHOLD
@@ -287,3 +287,20 @@ def test_hydroelastic_world_probes_and_inserts():
         assert not ad.insert(np.asarray(HOLE) + [0.0, 0.005, 0.0]).success
     finally:
         ad.close()
+
+
+def test_top_face_contact_wrench_points_at_mid_overlap(world):
+    """The F/T wrench of a flat landing has its centre of pressure inside the overlap of the
+    peg's bottom face and the top face (hydroelastic pressure field), not at a corner."""
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+    w = obs.wrench_S[-1]
+    R_TS, p_TS = obs.X_TS[:3, :3], obs.X_TS[:3, 3]
+    f_T = -(R_TS @ w[:3])  # force of the block on the peg, in T
+    tau_T = -(R_TS @ w[3:]) + np.cross(p_TS, f_T)  # moment about the tip centre
+    # contact on the bottom face z_T = 0: tau = p x f with p = (x, y, 0) -> x = -tau_y / f_z
+    x_c, y_c = -tau_T[1] / f_T[2], tau_T[0] / f_T[2]
+    # the peg (x_T ∈ [-15, 15] mm) sits at x_O = 28 mm; the top face spans x_O ∈ [15.5, 40] mm
+    # (pocket + clearance to block edge), i.e. the overlap is x_T ∈ [-12.5, 12] mm
+    assert -12.5e-3 < x_c < 12e-3 and abs(x_c + 0.25e-3) < 4e-3
+    assert abs(y_c) < 4e-3

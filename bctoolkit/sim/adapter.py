@@ -16,12 +16,14 @@ the arm has settled). The returned series runs from the start of the descent (t 
 stop sample inclusive, one sample per plant step (2 ms); the stop height is the last row of
 ``X_WT``. Then the arm retracts (kinematically) to the start pose.
 
-What a probe gives (default world, measured on rectangle_teeth, 12 random top-face probes):
-the stop height is 5-40 µm (mean 23 µm) below the first-contact height: one sample of F/T
-latency (Drake's reaction output reports the last step's forces) at 20 mm/s plus contact
-compliance. The stop sample is the first-contact impact: |f| jumps from ~0 to 25-80 N within
-one 2 ms sample, with a lateral part of 10-20 % of f_z (the arm's Cartesian inertia couples
-the vertical impact into sliding). A probe over the pocket descends ``max_displacement``
+What a probe gives (default hydroelastic world, rectangle_teeth, 12 random top-face
+probes): the stop height is 11-46 µm (mean 29 µm) below the first-contact height: one
+sample of F/T latency (Drake's reaction output reports the last step's forces) at 20 mm/s
+plus contact compliance. The stop sample is the first-contact impact: |f| jumps from ~0 to
+6-60 N within one 2 ms sample, with a lateral part of ≲ 20 % of f_z (the arm's Cartesian
+inertia couples the vertical impact into sliding). Its wrench localises the contact at the
+centre of pressure of the patch (e.g. mid-overlap for a flat landing on the top face, within
+~0.5 mm with ``extract_evidence``). A probe over the pocket descends ``max_displacement``
 (±0.05 mm) unless it meets the pocket floor; off the block it ends by max displacement (the
 table is 0.04 m below the top face, out of reach of the default 0.02 m dip).
 """

@@ -23,8 +23,11 @@ class PhysicsConfig(StrictModel):
     combined in series), standing for the series compliance of contact, F/T flexure and arm
     structure that a rigid-joint model lacks; Hunt-Crossley dissipation 20 s/m. Both differ
     from the forward models' defaults (bctoolkit/sim/contact: 2e5 N/m, 0.5 s/m, μ 0.3).
-    ``contact``: ``point`` (convex pieces of the block and the peg; several touching pieces
-    add up, FIELD-NOTES) or ``hydroelastic`` (rigid block mesh, compliant convex peg pieces).
+    ``contact``: ``hydroelastic`` (default: rigid block mesh against compliant convex peg
+    pieces; pressure is distributed over the contact patch, so the F/T centre of pressure of
+    a flat landing lies mid-overlap, as on a real part) or ``point`` (convex pieces of block
+    and peg, one point per touching pair: a flat landing reads as a corner contact and
+    several touching pieces add stiffness, FIELD-NOTES; ~1.5x faster).
     """
 
     time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step")
@@ -32,7 +35,7 @@ class PhysicsConfig(StrictModel):
     contact_stiffness: float = Field(3.0e5, gt=0, description="effective point-contact stiffness, N/m")
     dissipation: float = Field(20.0, ge=0, description="Hunt-Crossley dissipation, s/m")
     hydroelastic_modulus: float = Field(5.0e7, gt=0, description="Pa, compliant peg (hydroelastic only)")
-    contact: str = Field("point", pattern="^(point|hydroelastic)$")
+    contact: str = Field("hydroelastic", pattern="^(point|hydroelastic)$")
     joint_damping: float = Field(0.5, ge=0, description="viscous joint damping, N·m·s/rad (SDF value)")
     rotor_inertia: list[float] = Field(
         default_factory=lambda: [3e-5, 3e-5, 2e-5, 2e-5, 1e-5, 6e-6, 6e-6],
