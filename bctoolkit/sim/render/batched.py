@@ -91,21 +91,19 @@ _FRAG_SCORE = """
 #version 330
 in float v_z;
 flat in ivec2 v_tile;
-uniform sampler2D u_obs;   // observed window depth [m], 0 = missing (R32F)
+uniform sampler2D u_ob;    // RG32F: r = observed window depth [m] (0 = missing), g = background score
 uniform float u_A;         // log((1 - p_out) / (2 b))
 uniform float u_inv_b;     // 1 / b
-uniform sampler2D u_bg;    // score of the background (no block) at each pixel (R32F)
 uniform float u_c;         // log(p_out) + c_out
 out float f_score;
 void main() {
-    ivec2 uv = ivec2(gl_FragCoord.xy) - v_tile;
-    float o = texelFetch(u_obs, uv, 0).r;
+    vec2 ob = texelFetch(u_ob, ivec2(gl_FragCoord.xy) - v_tile, 0).rg;  // one fetch: the costly part
     float s = u_c;
-    if (o > 0.0) {
-        float t = u_A - abs(o - v_z) * u_inv_b - u_c;
+    if (ob.x > 0.0) {
+        float t = u_A - abs(ob.x - v_z) * u_inv_b - u_c;
         s = u_c + max(t, 0.0) + log(1.0 + exp(-abs(t)));
     }
-    f_score = s - texelFetch(u_bg, uv, 0).r;  // relative to the background's score
+    f_score = s - ob.y;  // relative to the background's score
 }
 """
 
@@ -327,20 +325,15 @@ class BatchedRenderer(DepthRendererBase):
         bg = np.ascontiguousarray(bg_scores, dtype=np.float32)
         if obs.shape != (h, w) or bg.shape != (h, w):
             raise ValueError(f"render_scores: obs_window and bg_scores must be {(h, w)}, got {obs.shape}, {bg.shape}")
-        if self._obs_tex is None or self._obs_tex[0].size != (w, h):
+        if self._obs_tex is None or self._obs_tex.size != (w, h):
             if self._obs_tex is not None:
-                for tex in self._obs_tex:
-                    tex.release()
-            self._obs_tex = tuple(self.ctx.texture((w, h), 1, dtype="f4") for _ in range(2))
-            for tex in self._obs_tex:
-                tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
-        self._obs_tex[0].write(obs.tobytes())
-        self._obs_tex[1].write(bg.tobytes())
-        self._obs_tex[0].use(location=0)
-        self._obs_tex[1].use(location=1)
+                self._obs_tex.release()
+            self._obs_tex = self.ctx.texture((w, h), 2, dtype="f4")
+            self._obs_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
+        self._obs_tex.write(np.stack([obs, bg], axis=-1).tobytes())
+        self._obs_tex.use(location=0)
         p = self.prog_score
-        p["u_obs"].value = 0
-        p["u_bg"].value = 1
+        p["u_ob"].value = 0
         p["u_A"].value = float(A)
         p["u_inv_b"].value = float(inv_b)
         p["u_c"].value = float(c)
