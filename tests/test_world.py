@@ -260,6 +260,17 @@ def test_ideal_world_has_exact_sensors():
         hit = np.isfinite(clean) & (clean > 0)
         np.testing.assert_array_equal(d.valid, hit)
         np.testing.assert_array_equal(d.depth[hit], clean[hit])
+        # known answer: the table plane z_W = 0 seen from a pose with the block out of view,
+        # pixel centres at integer (u, v) as in CameraIntrinsics
+        w = ad.world
+        w.teleport(to_se3(np.array([0.45, 0.15, 0.3]), 0.12))
+        depth, X, K = w.render_depth(), w.X_WC_true(), task.intrinsics
+        v, u = np.mgrid[0:K.height, 0:K.width]
+        ray_W = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(u.shape)], -1) @ X[:3, :3].T
+        z_plane = -X[2, 3] / ray_W[..., 2]
+        table = np.isfinite(depth) & (np.abs(depth - z_plane) < 0.01)  # (not the peg tip)
+        assert table.mean() > 0.8
+        np.testing.assert_allclose(depth[table], z_plane[table], atol=2e-6)
     finally:
         ad.close()
 

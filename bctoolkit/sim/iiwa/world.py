@@ -252,7 +252,9 @@ class IiwaWorld:
         self.q_lo = plant.GetPositionLowerLimits()
         self.q_hi = plant.GetPositionUpperLimits()
         K = self.intrinsics
-        core = RenderCameraCore("vtk", CameraInfo(K.width, K.height, K.fx, K.fy, K.cx, K.cy),
+        # CameraIntrinsics puts pixel centres at integers (OpenCV); RenderEngineVtk samples
+        # CameraInfo's pixel (u, v) at u + 0.5 (measured in bctoolkit/sim/render/vtk.py)
+        core = RenderCameraCore("vtk", CameraInfo(K.width, K.height, K.fx, K.fy, K.cx + 0.5, K.cy + 0.5),
                                 ClippingRange(hw.camera_near, hw.camera_far), RigidTransform())
         self.depth_camera = DepthRenderCamera(core, DepthRange(hw.camera_near * 1.01, hw.camera_far * 0.99))
         self._RigidTransform, self._RotationMatrix = RigidTransform, RotationMatrix
