@@ -64,7 +64,7 @@ def test_contact_factor_jacobian_matches_numerical_derivative(task):
 def test_contact_factors_recover_synthetic_pose(task):
     rng = np.random.default_rng(2)
     true = np.array([0.548, -0.006, -1.2])
-    est = _fg(task)
+    est = _fg(task, max_contact_points=32)
     est._x = true + np.array([0.002, -0.0015, 0.03])  # initial value near the truth
     d = est.update(contact_evidence(task, true, 25, rng))
     assert d["measurement"] == "contact" and d["n_points"] == 25 and not d["under_constrained"]
@@ -81,7 +81,7 @@ def test_vision_then_contact_fusion(task, solver):
 
     rng = np.random.default_rng(3)
     true = np.array([0.556, -0.004, 0.7])
-    est = _fg(task, solver=solver)
+    est = _fg(task, solver=solver, max_contact_points=32)
     d = est.update(raycast_depth(task, true))
     assert d["registered"] and d["solver"] == solver
     e = est.estimate()

@@ -80,7 +80,7 @@ def test_pose_measurement_across_the_yaw_wrap(task):
 def test_contact_updates_reduce_covariance_and_error(task):
     rng = np.random.default_rng(4)
     true = np.array([0.553, -0.003, 0.4])
-    est = _ukf(task)
+    est = _ukf(task, max_contact_points=32)
     est.set_state(true + np.array([0.0015, -0.001, 0.02]), np.diag([2e-3**2, 2e-3**2, 0.03**2]))
     P_before = est.belief().cov
     err_before = np.linalg.norm(est.estimate()[:2] - true[:2])
@@ -159,7 +159,7 @@ def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
     bad = ContactEvidence(good.points_W + np.array([0.0, 0.0, 0.01]), good.scores, True,
                           good.stop_z, good.X_WT_traj)  # 10 mm above the surface
     for gate, expect_gated in ((0.999, True), (None, False)):
-        est = _ukf(task, gate_probability=gate, process_noise=[0.0, 0.0, 0.0])
+        est = _ukf(task, gate_probability=gate, process_noise=[0.0, 0.0, 0.0], max_contact_points=32)
         est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
         x0, P0 = est.estimate(), est.belief().cov
         d = est.update(bad)
@@ -169,6 +169,6 @@ def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
             np.testing.assert_array_equal(est.belief().cov, P0)
         else:
             assert not np.allclose(est.estimate(), x0)
-    est = _ukf(task, gate_probability=0.999)
+    est = _ukf(task, gate_probability=0.999, max_contact_points=32)
     est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
     assert "gated" not in est.update(good)

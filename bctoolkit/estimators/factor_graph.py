@@ -7,7 +7,9 @@ One ``Pose2`` variable X_WO (planar). Factors:
   baseline's ``PlanarRegistration``) with a robust (Huber) diagonal noise model;
 - per F/T-localised contact point o^f_j of the shared contact evidence, a ``CustomFactor`` with
   the signed-distance residual e_j(x) = sd(X_OW(x) o^f_j) (the point must lie on the hole
-  surface), σ_j = ``sigma_contact`` / √s_j, optionally robust.
+  surface), σ_j = ``sigma_contact`` / √s_j, optionally robust. The evidence points are
+  alternative candidates of one contact (Eq. 7), so by default only the best one is used
+  (``max_contact_points = 1``).
 
 GTSAM's Pose2 retraction perturbs on the right, x ⊕ ξ = x · Exp(ξ) with ξ = (v_x, v_y, ω) in
 the body frame O, so a point in O moves as q ← Exp(ξ)⁻¹ q and
@@ -89,7 +91,7 @@ class FactorGraphEstimator(Estimator):
         huber_vision: float = Field(1.345, gt=0, description="Huber threshold (whitened) of vision factors")
         sigma_contact: float = Field(0.001, gt=0, description="m, contact signed-distance std")
         huber_contact: float | None = Field(None, gt=0, description="Huber threshold (whitened) of contact factors; null = Gaussian")
-        max_contact_points: int = Field(32, ge=1, description="contact points used per probe (highest scores)")
+        max_contact_points: int = Field(1, ge=1, description="evidence points used per probe, highest scores first (they are alternative candidates of one contact: 1 = the best)")
         bounds_prior: bool = Field(True, description="add the moment-matched prior support as a weak prior factor")
         max_iterations: int = Field(50, ge=1, description="LM iterations")
         rank_tol: float = Field(1e-9, gt=0, description="relative eigenvalue below which a direction is unconstrained")

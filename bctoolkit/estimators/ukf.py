@@ -17,7 +17,9 @@ Measurements (same observation stream as the SMC):
   only locally informative (it needs a prior already near the truth).
 - contact probe: the F/T-localised contact points o^f_j of the shared contact evidence
   (``extract_evidence``) must lie on the hole surface: sd(X_OW(x) o^f_j) = 0 with
-  σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). A no-contact probe carries no point
+  σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). The evidence points are
+  alternative candidates of one contact (Eq. 7), not simultaneous contacts, so by default only
+  the best-scoring one is used (``max_contact_points = 1``). A no-contact probe carries no point
   and is skipped (reported in the diagnostics).
 
 Optionally (``gate_probability``) a measurement whose normalised innovation squared exceeds
@@ -124,7 +126,7 @@ class ManifoldUKF(Estimator):
         sigma_sdf: float = Field(0.002, gt=0, description="m, depth-point signed-distance std (vision=sdf)")
         sdf_points: int = Field(50, ge=1, description="depth points per frame (vision=sdf)")
         sigma_contact: float = Field(0.001, gt=0, description="m, contact-point signed-distance std")
-        max_contact_points: int = Field(32, ge=1, description="contact points used per probe (highest scores)")
+        max_contact_points: int = Field(1, ge=1, description="evidence points used per probe, highest scores first (they are alternative candidates of one contact: 1 = the best)")
         process_noise: list[float] = Field(default_factory=lambda: [1e-5, 1e-5, 1e-4],
                                            min_length=3, max_length=3,
                                            description="per-update process std (m, m, rad) of the static model")
