@@ -22,6 +22,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 import time
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,6 +102,7 @@ class IiwaWorld:
         self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length)
         self.X_TS = X_TS_of(self.peg_length)
         self._tmp = Path(tempfile.mkdtemp(prefix="bctoolkit_world_"))
+        self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._tmp), True)
         try:
             self._build()
         except Exception:
@@ -262,7 +264,7 @@ class IiwaWorld:
         self.simulator.Initialize()
 
     def close(self):
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        self._cleanup()
 
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: np.ndarray) -> np.ndarray:
