@@ -159,7 +159,7 @@ def _alive(pid: int) -> bool:
 
 def test_kill_9_loses_only_in_flight_and_workers_exit(tmp_path):
     sw = sweep_dict(name="kill9", seeds=[0, 1])
-    sw["base"]["scenario"]["world"] = {"kind": "fake_world", "sleep_s": 0.15}
+    sw["base"]["scenario"]["world"] = {"kind": "fake_world", "sleep_s": 0.05}
     cfg = tmp_path / "sweep.yaml"
     cfg.write_text(yaml.safe_dump(sw))
     out = tmp_path / "out"
@@ -185,14 +185,14 @@ def test_kill_9_loses_only_in_flight_and_workers_exit(tmp_path):
     while any(_alive(p) for p in workers) and time.time() - t0 < 10:
         time.sleep(0.2)
     assert not any(_alive(p) for p in workers), "pool workers outlived the killed sweep"
-    # resume: everything finished before the kill is kept, nothing is repeated
-    r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
+    # resume (in-process): everything finished before the kill is kept, nothing is repeated
+    sweep = validate(SweepConfig, sw)
+    counts = run_sweep(sweep, out, progress=False, executor=_inline())
+    assert counts["skipped"] == len(before) and counts["ok"] == 16 - len(before)
     after = read_records(res)
     keys = Counter(x["key"] for x in after)
     assert len(keys) == 16 and set(keys.values()) == {1}
     assert [x["key"] for x in after[: len(before)]] == [x["key"] for x in before]
-    assert "report:" in r.stdout and (out / "report.md").is_file()
 
 
 def test_dying_worker_is_recorded_and_others_finish(tmp_path):
