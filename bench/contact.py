@@ -11,7 +11,10 @@ Records (bench/results/contact.json, DESIGN.md format):
   and its contact points are within 1 mm (symmetric mean Chamfer) of the F/T evidence extracted
   from the world's probe (both "no contact" counts as 0 mm; a contact/no-contact mismatch
   fails). Extra fields give the error distributions. The default world (point contact, sensor
-  noise) and a hydroelastic world are both reported.
+  noise) and a hydroelastic world are both reported. ``patch_ok``: the same with the contact
+  criterion "the F/T-localised contact lies within 1 mm of the predicted contact patch's
+  convex hull" (what the likelihood's patch mode scores); ``chamfer_mm`` / ``patch_dist_mm``
+  give the distributions.
 
 Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
 """
@@ -33,6 +36,7 @@ from bctoolkit.core.actions import ProbeAction  # noqa: E402
 from bctoolkit.core.config import ScenarioConfig, build  # noqa: E402
 from bctoolkit.core.pose import compose, relative  # noqa: E402
 from bctoolkit.core.task import TaskModel  # noqa: E402
+from bctoolkit.likelihoods.contact import patch_log_likelihood  # noqa: E402
 from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_observation  # noqa: E402
 
 
@@ -120,18 +124,28 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
             z_obs = float(obs.X_WT[-1, 2, 3])
             for m, model in models.items():
                 pred = model.simulate(x, a)
-                pts = pred.points_W[0][pred.mask[0]] if pred.in_contact[0] else np.zeros((0, 3))
+                cop = pred.points_W[0, :1] if pred.in_contact[0] else np.zeros((0, 3))
                 dz = abs(float(pred.stop_z[0]) - z_obs)
-                dc = chamfer(pts, ev.points_W if ev.in_contact else np.zeros((0, 3)))
-                rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0])))
+                obs_pts = ev.points_W if ev.in_contact else np.zeros((0, 3))
+                dc = chamfer(cop, obs_pts)
+                Q = obs_pts[None] if len(obs_pts) else np.zeros((1, 1, 3))
+                # distance of the observed contact to the predicted patch's hull (d² = -ll at σ = 1/√2)
+                dp2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, Q,
+                                            np.ones(Q.shape[:2], bool) & bool(len(obs_pts)),
+                                            np.array([ev.in_contact]), np.sqrt(0.5), 1.0)[0, 0]
+                dp = np.sqrt(dp2) if (ev.in_contact == bool(pred.in_contact[0])) else np.inf
+                rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0]), dp))
         world.close()
     for m, r in rows.items():
         if not r:
             continue
         dz = np.array([v[0] for v in r])
         dc = np.array([v[1] for v in r])
+        dp = np.array([v[4] for v in r])
         ok = (dz <= 5e-4) & (dc <= 1e-3)
+        ok_patch = (dz <= 5e-4) & (dp <= 1e-3)
         fin = dc[np.isfinite(dc)]
+        finp = dp[np.isfinite(dp)]
         params = {"model": m} if world_contact == "point" else {"model": m, "world_contact": world_contact}
         b.record("contact_fidelity", params, float(ok.mean()), "fraction",
                  probes=len(r), stop_ok=float((dz <= 5e-4).mean()), points_ok=float((dc <= 1e-3).mean()),
@@ -141,6 +155,10 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                  chamfer_mm={"median": float(np.median(fin) * 1e3) if len(fin) else None,
                              "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
                              "max": float(fin.max() * 1e3) if len(fin) else None},
+                 patch_ok=float(ok_patch.mean()),
+                 patch_dist_mm={"median": float(np.median(finp) * 1e3) if len(finp) else None,
+                                "p95": float(np.quantile(finp, 0.95) * 1e3) if len(finp) else None,
+                                "max": float(finp.max() * 1e3) if len(finp) else None},
                  world_contact=world_contact)
 
 

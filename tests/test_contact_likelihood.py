@@ -8,7 +8,7 @@ from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
 from bctoolkit.core.observations import ContactEvidence, ContactPrediction
 from bctoolkit.core.pose import compose, to_se3
-from bctoolkit.likelihoods.contact import chamfer_log_likelihood
+from bctoolkit.likelihoods.contact import chamfer_log_likelihood, patch_log_likelihood
 from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_observation
 
 
@@ -40,7 +40,7 @@ def test_chamfer_known_answers_and_empty_set_rules():
 
 
 def test_invalid_hypotheses_get_minus_inf_and_never_nan(task):
-    lik = build("likelihood", {"kind": "contact"}, task)
+    lik = build("likelihood", {"kind": "contact", "mode": "centroid"}, task)
     N = 3
     pred = ContactPrediction(np.array([True, True, False]), np.array([0.04, np.nan, 0.03]),
                              np.zeros((N, 1, 3)), np.array([[True], [True], [False]]),
@@ -51,10 +51,11 @@ def test_invalid_hypotheses_get_minus_inf_and_never_nan(task):
     assert not np.any(np.isnan(ll))
 
 
-def test_contact_likelihood_peaks_near_truth(task):
+@pytest.mark.parametrize("mode", ["patch", "centroid"])
+def test_contact_likelihood_peaks_near_truth(task, mode):
     rng = np.random.default_rng(1)
     m = build("contact_model", {"kind": "quasistatic"}, task)
-    lik = build("likelihood", {"kind": "contact"}, task)
+    lik = build("likelihood", {"kind": "contact", "mode": mode}, task)
     x_true = np.array([[0.553, -0.004, 0.7]])
     H = np.c_[x_true[0, 0] + rng.uniform(-0.006, 0.006, 1500),
               x_true[0, 1] + rng.uniform(-0.006, 0.006, 1500), rng.uniform(-np.pi, np.pi, 1500)]
@@ -82,3 +83,24 @@ def test_evidence_is_cached_per_observation(task):
     ev1 = lik.evidence.get(obs)
     assert lik.evidence.get(obs) is ev1
     np.testing.assert_allclose(ev1.points_W, extract_evidence(obs, task).points_W)
+
+
+def test_patch_mode_known_answers():
+    sigma, d_max = 0.001, 0.01
+    z = 0.04
+    mm = 1e-3
+    # hypothesis 0: a 2 x 2 mm patch (centre of pressure + its 4 corners); 1: no contact
+    P = np.zeros((2, 5, 3))
+    P[0, :, :2] = np.array([[1, 1], [0, 0], [2, 0], [2, 2], [0, 2]]) * mm
+    P[..., 2] = z
+    Pm = np.array([[True] * 5, [False] * 5])
+    sim_c = np.array([True, False])
+    Q = np.array([[[1.5 * mm, 0.2 * mm, z]], [[3 * mm, 1 * mm, z]], [[3 * mm, 3 * mm, z + 0.5 * mm]]])
+    Qm = np.ones((3, 1), bool)
+    ll = patch_log_likelihood(P, Pm, sim_c, Q, Qm, np.ones(3, bool), sigma, d_max)
+    assert ll[0, 0] == 0.0  # inside the patch: no penalty, unlike the centroid rule
+    assert ll[1, 0] == pytest.approx(-(1 * mm) ** 2 / (2 * sigma ** 2))
+    assert ll[2, 0] == pytest.approx(-(2 * mm ** 2 + (0.5 * mm) ** 2) / (2 * sigma ** 2))
+    np.testing.assert_allclose(ll[:, 1], -d_max ** 2 / (2 * sigma ** 2))  # observed, not predicted
+    c = chamfer_log_likelihood(P[:, :1], Pm[:, :1], sim_c, Q, Qm, np.ones(3, bool), sigma, d_max)
+    assert c[0, 0] == pytest.approx(-((0.5 * mm) ** 2 + (0.8 * mm) ** 2) / (2 * sigma ** 2))

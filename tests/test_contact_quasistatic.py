@@ -44,17 +44,21 @@ def test_3mm_off_stops_on_the_rim_with_contact_on_the_rim():
     assert pred.in_contact[0]
     assert pred.stop_z[0] == pytest.approx(task.hole_z)
     p_W = pred.points_W[0][pred.mask[0]]
-    assert p_W.shape == (1, 3)
-    # contact point in O: on the block's top face, in the rim strip between pocket and peg edge
+    assert p_W.shape[0] >= 3  # centre of pressure + patch outline
+    # contact points in O: on the block's top face, in the rim strip between pocket and peg edge
     X_OW = inverse(pose[0])
     c, s = np.cos(X_OW[2]), np.sin(X_OW[2])
-    xy = np.array([c * p_W[0, 0] - s * p_W[0, 1] + X_OW[0], s * p_W[0, 0] + c * p_W[0, 1] + X_OW[1]])
-    p_O = np.array([xy[0], xy[1], p_W[0, 2] - task.hole_z])
-    assert abs(g.signed_distance(p_O[None])[0]) < 1e-6
+    p_O = np.c_[c * p_W[:, 0] - s * p_W[:, 1] + X_OW[0], s * p_W[:, 0] + c * p_W[:, 1] + X_OW[1],
+                p_W[:, 2] - task.hole_z]
+    assert np.all(np.abs(g.signed_distance(p_O)) < 1e-6)
     x_pocket = g.pocket_profile.bounds[2]
     x_peg = g.peg_profile.bounds[2] + 0.003
-    assert x_pocket < p_O[0] < x_peg
-    assert p_O[0] == pytest.approx(0.5 * (x_pocket + x_peg), abs=2e-4)  # centroid of the strip
+    assert np.all((p_O[:, 0] > x_pocket - 1e-9) & (p_O[:, 0] < x_peg + 1e-9))
+    assert p_O[0, 0] == pytest.approx(0.5 * (x_pocket + x_peg), abs=2e-4)  # centroid of the strip
+    # the outline spans the strip: both its x edges and the peg's y extent
+    assert p_O[1:, 0].min() == pytest.approx(x_pocket) and p_O[1:, 0].max() == pytest.approx(x_peg)
+    y_half = g.peg_profile.bounds[3]
+    assert p_O[1:, 1].min() == pytest.approx(-y_half) and p_O[1:, 1].max() == pytest.approx(y_half)
 
 
 def test_shallow_pocket_stops_on_the_floor():
@@ -127,7 +131,7 @@ def test_batched_prediction_matches_brute_force_and_single_calls(task, method):
 def test_patch_points_lie_on_the_top_face(task):
     a = ProbeAction(0.0, 0.0, 0.0)
     pose = hole_under_peg(task, a, (-0.003, 0.001, 0.05))
-    pred = model_for(task, patch_points=True).simulate(pose, a)
+    pred = model_for(task).simulate(pose, a)
     pts = pred.points_W[0][pred.mask[0]]
     assert len(pts) > 3
     np.testing.assert_allclose(pts[:, 2], task.hole_z)
@@ -165,7 +169,21 @@ def test_clip_method_equals_shapely_reference(kind, extra):
     ps = model_for(task, method="shapely").simulate(H, a)
     np.testing.assert_array_equal(pc.in_contact, ps.in_contact)
     np.testing.assert_allclose(pc.stop_z, ps.stop_z, atol=1e-12)
-    np.testing.assert_allclose(pc.points_W, ps.points_W, atol=1e-9)
+    np.testing.assert_allclose(pc.points_W[:, 0], ps.points_W[:, 0], atol=1e-9)  # centres of pressure
+    np.testing.assert_array_equal(pc.mask, ps.mask)
+    # the patch outlines: the same extreme values along the model's directions (in O)
+    from bctoolkit.sim.contact.quasistatic import support_directions
+
+    u = support_directions(16)
+
+    def h(pred):
+        X = inverse(H)
+        c, s = np.cos(X[:, 2])[:, None], np.sin(X[:, 2])[:, None]
+        p = pred.points_W[..., :2]
+        pO = np.stack([c * p[..., 0] - s * p[..., 1] + X[:, 0:1], s * p[..., 0] + c * p[..., 1] + X[:, 1:2]], -1)
+        return np.where(pred.mask[..., None], pO @ u.T, -1.0).max(1)
+
+    np.testing.assert_allclose(h(pc), h(ps), atol=1e-9)
     assert pc.in_contact.any() and (~pc.in_contact).any()
 
 

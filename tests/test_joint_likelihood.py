@@ -77,14 +77,15 @@ def test_depth_term_is_used_when_the_probe_has_a_depth_image(task, model):
         registry._unregister("likelihood", "_test_fake_depth")
 
 
-def test_distinguishes_the_180_degree_flip_of_a_toothed_profile(task, model):
+@pytest.mark.parametrize("mode", ["patch", "centroid"])
+def test_distinguishes_the_180_degree_flip_of_a_toothed_profile(task, model, mode):
     """Depth of the block's top alone cannot tell the flipped pocket (the footprint is
     symmetric); a probe that would enter the true pocket hits the top face under the flip."""
     g = task.geometry
     assert not any(abs(s - np.pi) < 1e-6 for s in g.symmetry)  # the pocket is not C2
     flip = compose(X_TRUE[0], [0.0, 0.0, np.pi])[None]
-    joint = build("likelihood", {"kind": "joint"}, task)
-    contact = build("likelihood", {"kind": "contact"}, task)
+    joint = build("likelihood", {"kind": "joint", "contact_mode": mode}, task)
+    contact = build("likelihood", {"kind": "contact", "mode": mode}, task)
     rng = np.random.default_rng(4)
     H = np.r_[X_TRUE, flip]
     total_j, total_c = np.zeros(2), np.zeros(2)
@@ -96,9 +97,10 @@ def test_distinguishes_the_180_degree_flip_of_a_toothed_profile(task, model):
     assert total_c[0] - total_c[1] > 5.0
 
 
-def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task):
+@pytest.mark.parametrize("mode", ["patch", "centroid"])
+def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task, mode):
     rng = np.random.default_rng(7)
-    joint = build("likelihood", {"kind": "joint"}, task)
+    joint = build("likelihood", {"kind": "joint", "contact_mode": mode}, task)
     a = ProbeAction(0.003, -0.002, 0.2)
     K = 24
     P = np.c_[0.55 + rng.uniform(-0.006, 0.006, K), rng.uniform(-0.006, 0.006, K), rng.uniform(-np.pi, np.pi, K)]

@@ -227,13 +227,12 @@ def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence
 
 
 def evidence_from_prediction(pred: ContactPrediction, i: int, X_TC: np.ndarray | None = None) -> ContactEvidence:
-    """The noise-free evidence hypothesis i of a prediction would produce (its own predicted
-    contact points, stop height and trajectory): the synthetic observation of Alg. 1."""
+    """The noise-free evidence hypothesis i of a prediction would produce (its predicted centre
+    of pressure, point 0, its stop height and trajectory): the synthetic observation of Alg. 1."""
     if pred.X_WT_traj is None:
         raise ObservationError("evidence_from_prediction: the prediction has no X_WT_traj")
-    m = pred.mask[i]
-    in_c = bool(pred.in_contact[i] and m.any())
-    pts = pred.points_W[i][m] if in_c else np.zeros((0, 3))
+    in_c = bool(pred.in_contact[i] and pred.mask[i, 0])
+    pts = pred.points_W[i, :1] if in_c else np.zeros((0, 3))  # point 0: the centre of pressure
     X = pred.X_WT_traj[i]
     X_WC = None if X_TC is None else X @ X_TC
     return ContactEvidence(pts, np.ones(len(pts)), in_c, float(pred.stop_z[i]), X, X_WC)

@@ -18,6 +18,8 @@ the vision phase.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field
 
@@ -49,6 +51,8 @@ class JointLikelihood(Likelihood):
         w_depth: float = Field(1.0, ge=0)
         w_trajectory: float = Field(1.0, ge=0)
         sigma_c: float = Field(2e-3, gt=0, description="σ_c [m] of Eq. 5")
+        contact_mode: Literal["patch", "centroid"] = Field("patch", description="see the contact likelihood")
+        sigma_cop: float | None = Field(0.005, gt=0, description="patch mode: σ [m] of the centre-of-pressure term")
         d_max: float = Field(0.01, gt=0, description="m, truncation / empty-set cost of Eq. 5")
         sigma_t: float = Field(1e-3, gt=0, description="σ_t [m] of Eq. 10")
         sigma_R: float = Field(0.02, gt=0, description="σ_R [rad] of Eq. 10")
@@ -62,7 +66,9 @@ class JointLikelihood(Likelihood):
         self.model = build("contact_model", cfg.contact_model, task)
         self.contact = ContactLikelihood(
             ContactLikelihood.Config(contact_model=cfg.contact_model, evidence=cfg.evidence,
-                                     sigma_c=cfg.sigma_c, d_max=cfg.d_max), task, model=self.model)
+                                     sigma_c=cfg.sigma_c, d_max=cfg.d_max, mode=cfg.contact_mode,
+                                     sigma_cop=cfg.sigma_cop),
+            task, model=self.model)
         self.trajectory = TrajectoryLikelihood(
             TrajectoryLikelihood.Config(contact_model=cfg.contact_model, evidence=cfg.evidence,
                                         sigma_t=cfg.sigma_t, sigma_R=cfg.sigma_R,
@@ -78,13 +84,14 @@ class JointLikelihood(Likelihood):
             self._depth = build("likelihood", self.cfg.depth, self.task)
         return self._depth
 
-    def score(self, pred: ContactPrediction, ev: ContactEvidence) -> np.ndarray:
-        """Contact + trajectory terms of a prediction against one evidence (N,)."""
+    def score(self, pred: ContactPrediction, ev: ContactEvidence, poses=None) -> np.ndarray:
+        """Contact + trajectory terms of a prediction for hypotheses ``poses`` against one
+        evidence (N,)."""
         cfg = self.cfg
         ll = np.where(pred.valid, 0.0, -np.inf)
         terms = {}
         if cfg.use_contact and cfg.w_contact > 0:
-            terms["contact"] = self.contact.score(pred, ev)
+            terms["contact"] = self.contact.score(pred, ev, poses)
             ll = ll + cfg.w_contact * terms["contact"]
         if cfg.use_trajectory and cfg.w_trajectory > 0:
             terms["trajectory"] = self.trajectory.score(pred, ev)
@@ -96,7 +103,7 @@ class JointLikelihood(Likelihood):
         poses = as_poses(poses)
         action = _action(obs, action)
         ev = self.evidence.get(obs)
-        ll = self.score(self.model.simulate(poses, action), ev)
+        ll = self.score(self.model.simulate(poses, action), ev, poses)
         depth_obs = getattr(obs, "depth", None)
         if self.cfg.use_depth and self.cfg.w_depth > 0 and depth_obs is not None:
             ld = np.asarray(self.depth.log_likelihood(poses, depth_obs), dtype=np.float64)
@@ -114,7 +121,7 @@ class JointLikelihood(Likelihood):
         K = len(pred)
         ll = np.where(pred.valid[None, :], 0.0, -np.inf) * np.ones((K, 1))
         if cfg.use_contact and cfg.w_contact > 0:
-            ll = ll + cfg.w_contact * self.contact.pairwise(pred)
+            ll = ll + cfg.w_contact * self.contact.pairwise(pred, poses)
         if cfg.use_trajectory and cfg.w_trajectory > 0:
             ll = ll + cfg.w_trajectory * self.trajectory.pairwise(pred)
         ll[~pred.valid, :] = -np.inf

@@ -13,7 +13,9 @@ Guarded descent: the z set-point moves down at ``speed`` until ``max_displacemen
 stops when the contact force on the peg exceeds ``force_threshold`` (the task's nominal value)
 or after the set-point has reached the bottom and ``settle`` seconds passed. The predicted
 contact point is the normal-force-weighted centroid of the contact points at the stop (the
-centre of pressure that F/T localisation recovers). A hypothesis whose simulation raises or
+centre of pressure that F/T localisation recovers), point 0 of the prediction; points 1..U
+outline the contact patch (contact points / contact-surface vertices extreme along U
+directions), as in the quasistatic model. A hypothesis whose simulation raises or
 exceeds ``timeout`` seconds of wall time gets ``valid=False``; it never aborts the batch.
 
 All physical parameters (stiffness, friction, gains, step) are this model's own config, not the
@@ -64,6 +66,8 @@ class DrakeContactModel(ContactModel):
         settle: float = Field(0.05, ge=0, description="s after the set-point reaches the bottom")
         timeout: float = Field(2.0, gt=0, description="s of wall time per hypothesis before valid=False")
         traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
+        patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch after the "
+                                  "centre of pressure (as the quasistatic model)")
         workers: int = Field(0, ge=0, description="processes (0/1: in-process)")
 
     def __init__(self, cfg: Config, task):
@@ -197,8 +201,21 @@ class DrakeContactModel(ContactModel):
                 break
             if time.perf_counter() - wall0 > cfg.timeout:
                 raise TimeoutError("drake dip exceeded its wall-clock timeout")
-        p_O = self._centre_of_pressure(s["cres"].Eval(pctx)) if contact else None
-        return contact, float(traj[-1][2]), p_O, np.asarray(traj)
+        p_O, patch = None, None
+        if contact:
+            cr = s["cres"].Eval(pctx)
+            p_O, patch = self._centre_of_pressure(cr), self._patch_points(cr)
+        return contact, float(traj[-1][2]), p_O, np.asarray(traj), patch
+
+    @staticmethod
+    def _patch_points(cr) -> np.ndarray:
+        """All contact points (point pairs) and contact-surface vertices (hydroelastic), (m, 3) in O."""
+        pts = [np.asarray(cr.point_pair_contact_info(k).contact_point()) for k in range(cr.num_point_pair_contacts())]
+        for k in range(cr.num_hydroelastic_contacts()):
+            surf = cr.hydroelastic_contact_info(k).contact_surface()
+            mesh = surf.poly_mesh_W() if surf.is_triangle() is False else surf.tri_mesh_W()
+            pts += [np.asarray(mesh.vertex(i)) for i in range(mesh.num_vertices())]
+        return np.asarray(pts).reshape(-1, 3)
 
     @staticmethod
     def _centre_of_pressure(cr) -> np.ndarray | None:
@@ -239,6 +256,7 @@ class DrakeContactModel(ContactModel):
     # ------------------------------------------------------------------ batch
     def simulate(self, poses, action: ProbeAction) -> ContactPrediction:
         from bctoolkit.likelihoods.contact_evidence import resample_descent
+        from bctoolkit.sim.contact.quasistatic import extreme_points
 
         poses = as_poses(poses)
         N = poses.shape[0]
@@ -254,8 +272,9 @@ class DrakeContactModel(ContactModel):
         hole_z = task.hole_z
         in_c = np.zeros(N, bool)
         stop_z = np.zeros(N)
-        pts = np.zeros((N, 1, 3))
-        mask = np.zeros((N, 1), bool)
+        U = cfg.patch_points
+        pts = np.zeros((N, 1 + U, 3))
+        mask = np.zeros((N, 1 + U), bool)
         valid = np.ones(N, bool)
         K = cfg.traj_samples
         X_traj = np.tile(np.eye(4), (N, K, 1, 1))
@@ -263,13 +282,19 @@ class DrakeContactModel(ContactModel):
             if isinstance(r, BaseException):
                 valid[i] = False
                 continue
-            contact, z_O, p_O, q = r
+            contact, z_O, p_O, q, patch = r
             X_WO = to_se3(poses[i], hole_z)
             stop_z[i] = hole_z + z_O
             if contact and p_O is not None:
                 in_c[i] = True
                 mask[i, 0] = True
                 pts[i, 0] = X_WO[:3, :3] @ p_O + X_WO[:3, 3]
+                if U and patch is not None and len(patch):
+                    ext, ok = extreme_points(patch[None, :, :2], np.ones((1, len(patch)), bool), U)
+                    z_p = np.full(U, float(np.mean(patch[:, 2])))
+                    P_O = np.c_[ext[0], z_p]
+                    pts[i, 1:] = P_O @ X_WO[:3, :3].T + X_WO[:3, 3]
+                    mask[i, 1:] = ok[0]
             X_OTq = to_se3(q[:, [0, 1, 3]], 0.0)
             X_OTq[:, 2, 3] = q[:, 2]
             X_traj[i] = resample_descent(X_WO @ X_OTq, task.max_displacement, K)

@@ -19,8 +19,9 @@ Predicted contact evidence: a rigid flat-on-flat contact has an indeterminate pr
 model predicts the **centre of pressure under uniform pressure**, the centroid of the contact
 patch P_O ∩ B (the rim strip when the peg straddles the pocket edge, the whole footprint on the
 floor or table), which is what F/T localisation (Eq. 6-7) recovers from a resultant wrench. On
-a chamfer the contact is the footprint vertex highest on the chamfer. ``patch_points`` adds the
-patch's vertices (masked, padded) for a fuller Chamfer set.
+a chamfer the contact is the footprint vertex highest on the chamfer. Point 0 of each
+hypothesis is that centre of pressure; points 1..U (``patch_points``) outline the contact
+patch (its points extreme along U directions), which the likelihood's patch mode uses.
 
 Forward-model parameters (``penetration``, tolerances) are this model's own; probe settings
 (approach height, max displacement) are the task's nominal ones.
@@ -70,7 +71,7 @@ def _halfplanes(V: np.ndarray):
 
 
 def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray,
-                       same_direction_inside: bool) -> np.ndarray:
+                       same_direction_inside: bool, endpoints: bool = False):
     """Boundary integrals of the parts of segments A→B (N|1, E, 2) inside convex polygons given
     by half-planes n (N|1, H, 2), c (N|1, H) (Cyrus-Beck clipping), summed over the segments:
     (N, 3) = [∮ ½(x dy - y dx), ∮ ½x² dy, -∮ ½y² dx] (area and first moments by Green).
@@ -105,18 +106,32 @@ def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarra
     area = 0.5 * (P[..., 0] * Q[..., 1] - Q[..., 0] * P[..., 1])
     mx = (Q[..., 1] - P[..., 1]) * (P[..., 0] ** 2 + P[..., 0] * Q[..., 0] + Q[..., 0] ** 2) / 6.0
     my = -(Q[..., 0] - P[..., 0]) * (P[..., 1] ** 2 + P[..., 1] * Q[..., 1] + Q[..., 1] ** 2) / 6.0
-    return np.stack([area.sum(-1), mx.sum(-1), my.sum(-1)], axis=-1)
+    I = np.stack([area.sum(-1), mx.sum(-1), my.sum(-1)], axis=-1)
+    if endpoints:  # the clipped segments' ends (N, 2E, 2) and where a segment survived
+        ok = t1 > t0 + 1e-12
+        shape = np.broadcast_shapes(P.shape, (I.shape[0],) + P.shape[1:])
+        pts = np.concatenate([np.broadcast_to(P, shape), np.broadcast_to(Q, shape)], axis=1)
+        return I, pts, np.concatenate([ok, ok], axis=1)
+    return I
 
 
 class _Pieces:
     """Convex CCW pieces with their edges and half-planes, stacked for broadcasting."""
 
-    def __init__(self, pieces: list):
+    def __init__(self, pieces: list, outline=None):
         self.V = [np.asarray(v, float) for v in pieces]
         self.Vn = [np.roll(v, -1, axis=0) for v in self.V]
         hp = [_halfplanes(v) for v in self.V]
         self.n = [h[0] for h in hp]
         self.c = [h[1] for h in hp]
+        if outline is not None:  # which edges lie on the outline (not internal partition edges)
+            import shapely
+
+            ring = outline.boundary
+            self.on_outline = [shapely.distance(shapely.points(0.5 * (V + Vn)), ring) < 1e-9
+                               for V, Vn in zip(self.V, self.Vn)]
+        else:
+            self.on_outline = [np.ones(len(V), bool) for V in self.V]
 
     def to_frame(self, X: np.ndarray) -> list:
         """Pieces expressed in N frames whose planar poses in this frame are X (N, 3):
@@ -153,6 +168,70 @@ def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
     return acc
 
 
+def _inside_any(pts: np.ndarray, pieces: list) -> np.ndarray:
+    """(N, M) points strictly inside any of the per-hypothesis convex pieces (A, B, n, c)."""
+    inside = np.zeros(pts.shape[:2], bool)
+    for _, _, n, c in pieces:
+        f = pts[..., 0, None] * n[:, None, :, 0] + pts[..., 1, None] * n[:, None, :, 1] - c[:, None, :]
+        inside |= np.all(f < -1e-12 * np.hypot(n[:, None, :, 0], n[:, None, :, 1]), axis=-1)
+    return inside
+
+
+def _segments_distance(q: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(...,) distance of points q (..., 2) to the closest of the segments A→B (E, 2)."""
+    D = B - A
+    w = q[..., None, :] - A
+    t = np.clip(np.sum(w * D, -1) / np.maximum(np.sum(D * D, -1), 1e-30), 0.0, 1.0)
+    return np.sqrt(np.min(np.sum((w - t[..., None] * D) ** 2, -1), axis=-1))
+
+
+def support_directions(U: int) -> np.ndarray:
+    """U unit directions (U, 2), evenly spread, offset by 0.1 rad so that axis-aligned edges do
+    not tie."""
+    ang = 0.1 + np.arange(U) * (2 * np.pi / U)
+    return np.stack([np.cos(ang), np.sin(ang)], 1)
+
+
+def extreme_points(pts: np.ndarray, mask: np.ndarray, U: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each hypothesis, the points of ``pts`` (N, C, 2) [mask (N, C)] extreme along U
+    evenly spread directions: (N, U, 2) and a (N, U) mask (False where no point exists). Their
+    convex hull approximates (from inside) the hull of the point set."""
+    u = support_directions(U)
+    sc = np.where(mask[..., None], pts @ u.T, -np.inf)  # (N, C, U)
+    j = np.argmax(sc, axis=1)  # (N, U)
+    ext = np.take_along_axis(pts, j[..., None], axis=1)
+    return ext, np.isfinite(np.take_along_axis(sc, j[:, None, :], axis=1)[:, 0, :])
+
+
+def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_outline: list):
+    """Integrals of P ∩ F and P ∩ top (each (N, 3), as :func:`overlap_integrals`) and the
+    vertices of P ∩ (F \\ top) as candidate points (N, C, 2) with a mask: ends of P's edges
+    inside F but not inside the pocket, ends of F's edges inside P, ends of the pocket
+    pieces' edges inside P; the last (flagged in the returned (C,) array) must still be checked
+    to lie on the pocket's outline (a piece edge may be partly internal)."""
+    N = F_moving[0][0].shape[0]
+    I_F, I_top = np.zeros((N, 3)), np.zeros((N, 3))
+    pts, oks, outl = [], [], []
+    for Pa, Pb, nP, cP in P_fixed:
+        for Ca, Cb, nC, cC in F_moving:
+            I1, p1, k1 = _clipped_integrals(Pa, Pb, nC, cC, True, endpoints=True)
+            I2, p2, k2 = _clipped_integrals(Ca, Cb, nP, cP, False, endpoints=True)
+            I_F += I1 + I2
+            pts += [p1, p2]
+            oks += [k1 & ~_inside_any(p1, top_moving), k2]
+            outl += [np.zeros(k1.shape[1], bool), np.zeros(k2.shape[1], bool)]
+        for (Ca, Cb, nC, cC), on in zip(top_moving, top_outline):
+            I_top += _clipped_integrals(Pa, Pb, nC, cC, True)
+            I2, p2, k2 = _clipped_integrals(Ca, Cb, nP, cP, False, endpoints=True)
+            I_top += I2
+            k2 = k2 & np.concatenate([on, on])[None, :]
+            pts.append(p2)
+            oks.append(k2)
+            outl.append(np.ones(k2.shape[1], bool))
+    return (I_F, I_top, np.concatenate(pts, axis=1), np.concatenate(oks, axis=1),
+            np.concatenate(outl))
+
+
 @register("contact_model", "quasistatic")
 class QuasiStaticContactModel(ContactModel):
     """Geometric guarded dip: vertical descent of the extruded peg onto the block's height field."""
@@ -161,8 +240,8 @@ class QuasiStaticContactModel(ContactModel):
         kind: str = "quasistatic"
         penetration: float = Field(0.0, ge=0, description="m the stop is below first contact (model compliance)")
         area_tol: float = Field(1e-8, gt=0, description="m²; smaller overlaps do not count as contact")
-        patch_points: bool = Field(False, description="also return the contact patch's vertices")
-        max_patch_points: int = Field(32, ge=1, description="padding size M-1 for patch vertices")
+        patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch "
+                                  "(extreme along U directions) after the centre of pressure; 0: none")
         traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
         method: Literal["auto", "clip", "shapely"] = Field(
             "auto", description="clip: vectorised convex-piece clipping (Green's theorem), fast for "
@@ -196,7 +275,9 @@ class QuasiStaticContactModel(ContactModel):
         ccw = lambda poly: [np.asarray(v, float) for v in convex_partition(shapely.geometry.polygon.orient(poly, 1.0))]  # noqa: E731
         self._P_pieces = _Pieces(ccw(self._peg))  # in T
         self._F_pieces = _Pieces(ccw(g.block_footprint))  # in O
-        self._top_pieces = _Pieces(ccw(top))  # pocket at the top face (grown by the chamfer)
+        self._top_pieces = _Pieces(ccw(top), top)  # pocket at the top face (grown by the chamfer)
+        ring = np.asarray(top.exterior.coords, float)[:, :2]
+        self._top_ring = (ring[:-1], ring[1:])
         self._pocket_pieces = self._top_pieces if c == 0 else _Pieces(ccw(g.pocket_profile))
         E = sum(len(p) for p in self._P_pieces.V)
         H = sum(len(p) for p in self._F_pieces.V + self._top_pieces.V
@@ -231,10 +312,24 @@ class QuasiStaticContactModel(ContactModel):
         peg_c = self._peg_centroid
         cop_O = np.stack([cT * peg_c[0] - sT * peg_c[1] + X_OT[:, 0],
                           sT * peg_c[0] + cT * peg_c[1] + X_OT[:, 1]], axis=1)  # floor / table patch
+        U = cfg.patch_points
+        patch_O = np.zeros((N, U, 2))
+        patch_ok = np.zeros((N, U), bool)
         if self.method == "clip":
             P_fixed = self._P_pieces.fixed()
-            I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))
-            I_top = overlap_integrals(P_fixed, self._top_pieces.to_frame(X_OT))
+            top_moving = self._top_pieces.to_frame(X_OT)
+            if U:
+                I_F, I_top, cand_T, cand_ok, outl = overlap_with_outline(
+                    P_fixed, self._F_pieces.to_frame(X_OT), top_moving, self._top_pieces.on_outline)
+                cand_O = np.stack([cT[:, None] * cand_T[..., 0] - sT[:, None] * cand_T[..., 1] + X_OT[:, 0:1],
+                                   sT[:, None] * cand_T[..., 0] + cT[:, None] * cand_T[..., 1] + X_OT[:, 1:2]], -1)
+                if np.any(outl):
+                    chk = cand_O[:, outl]
+                    cand_ok[:, outl] &= _segments_distance(chk, *self._top_ring) < 1e-9
+                patch_O, patch_ok = extreme_points(cand_O, cand_ok, U)
+            else:
+                I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))
+                I_top = overlap_integrals(P_fixed, top_moving)
             I_B = I_F - I_top  # peg ∩ top face
             a_top = I_B[:, 0]
             on_top = a_top > cfg.area_tol
@@ -250,6 +345,16 @@ class QuasiStaticContactModel(ContactModel):
             on_top = a_top > cfg.area_tol
             cop_top = None
             a_pocket_all = None
+            if U:
+                xy, idx = shapely.get_coordinates(inter, return_index=True)
+                cnt = np.bincount(idx, minlength=N)
+                C = max(1, int(cnt.max()) if len(cnt) else 1)
+                cand = np.zeros((N, C, 2))
+                ok = np.zeros((N, C), bool)
+                pos = np.arange(len(idx)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+                cand[idx, pos] = xy
+                ok[idx, pos] = True
+                patch_O, patch_ok = extreme_points(cand, ok, U)
 
         h = np.full(N, -float(g.block_height))  # table
         rest = ~on_top
@@ -286,21 +391,22 @@ class QuasiStaticContactModel(ContactModel):
         stop_z = np.where(in_contact, z_contact - cfg.penetration, z_low)
         stop_z = np.maximum(stop_z, z_low)
 
-        M = 1 + (cfg.max_patch_points if cfg.patch_points else 0)
+        M = 1 + U
         pts_O = np.zeros((N, M, 3))
         mask = np.zeros((N, M), dtype=bool)
         pts_O[:, 0, :2] = cop_O
-        pts_O[:, 0, 2] = h
+        pts_O[:, :, 2] = h[:, None]
         mask[:, 0] = in_contact
-        if cfg.patch_points and np.any(on_top & in_contact):
-            if inter is None:
-                if pegs is None:
-                    pegs = shapely.polygons(self.footprints_O(poses, action))
-                inter = shapely.intersection(pegs, self._B)
-            for i in np.flatnonzero(on_top & in_contact):
-                xy = shapely.get_coordinates(inter[i])[: cfg.max_patch_points]
-                pts_O[i, 1:1 + len(xy), :2] = xy
-                mask[i, 1:1 + len(xy)] = True
+        if U:
+            # top face: the patch outline; floor / table: the whole footprint; chamfer: the point
+            on_floor = in_contact & ~on_top & (h <= -float(g.pocket_depth) + 1e-12)
+            if np.any(on_floor):
+                ring = self.footprints_O(poses[on_floor], action)[:, :-1]
+                ext, ok = extreme_points(ring, np.ones(ring.shape[:2], bool), U)
+                patch_O[on_floor], patch_ok[on_floor] = ext, ok
+            keep = in_contact & (on_top | on_floor)
+            pts_O[:, 1:, :2] = patch_O
+            mask[:, 1:] = patch_ok & keep[:, None]
         # O -> W
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         pts_W = np.empty_like(pts_O)
