@@ -303,3 +303,12 @@ def test_ctrl_c_stops_promptly_keeps_finished_and_stops_workers(tmp_path):
     while any(_alive(p) for p in workers) and time.time() - t0 < 10:
         time.sleep(0.1)
     assert not any(_alive(p) for p in workers)
+
+
+def test_sweep_runs_scenario_major(tmp_path):
+    seen = []
+    run_sweep(_sweep(), tmp_path, progress=False, executor=_inline(), on_record=lambda r: seen.append(r))
+    jobs = {j["key"]: j for j in expand(_sweep(), ".", None)}
+    order = [(r["seed"], r["pose_index"], jobs[r["key"]]["geometry_index"], r["method"]) for r in seen]
+    assert order == sorted(order, key=lambda t: (t[0], t[1], t[2], ["FAKE-C", "FAKE-V"].index(t[3])))
+    assert [r["method"] for r in seen[:2]] == ["FAKE-C", "FAKE-V"]

@@ -212,7 +212,7 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
     for method, variant in sweep.variants.items():
         v = copy.deepcopy(variant)
         vision_only = bool(v.pop("vision_only", False))
-        for g in geoms:
+        for gi, g in enumerate(geoms):
             gspec = {"kind": g} if isinstance(g, str) else dict(g)
             # validate once per (variant, geometry); poses and seeds only change two leaves
             data = _merge(base, v)
@@ -236,7 +236,7 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
                         ep_dir = str(Path(out_dir) / "episodes" /
                                      f"{_safe(method)}_{_safe(gname)}_p{pi:02d}_s{seed}_{key[:8]}")
                     jobs.append({
-                        "key": key, "method": method, "geometry": gname, "pose_index": pi,
+                        "key": key, "method": method, "geometry": gname, "geometry_index": gi, "pose_index": pi,
                         "seed": int(seed), "vision_only": vision_only, "config": resolved,
                         "episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
                         "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
@@ -296,7 +296,14 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
     (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
     store = ResultsStore(out)
     done = store.finished_keys(include_failed=not sweep.retry_failed)
-    todo = [j for j in jobs if j["key"] not in done]
+    # scenario-major order (seed, pose, geometry, then method): a sweep stopped early holds
+    # complete method comparisons on the scenarios it reached
+    methods = list(sweep.variants)
+    seeds = list(sweep.seeds)
+    order = sorted(range(len(jobs)), key=lambda i: (seeds.index(jobs[i]["seed"]), jobs[i]["pose_index"],
+                                                    jobs[i]["geometry_index"],
+                                                    methods.index(jobs[i]["method"])))
+    todo = [jobs[i] for i in order if jobs[i]["key"] not in done]
     n_total, n_skip = len(jobs), len(jobs) - len(todo)
     ex = executor if executor is not None else build("executor", sweep.executor)
     counts = {"total": n_total, "skipped": n_skip, "ok": 0, "failed": 0}
