@@ -150,8 +150,8 @@ def test_fpfh_ransac_variant_runs_and_returns_planar_pose(task):
 
 
 def test_config_rejects_unknown_keys():
-    from bctoolkit.core.errors import ConfigError
     from bctoolkit.core.config import validate
+    from bctoolkit.core.errors import ConfigError
     from bctoolkit.estimators.icp import RansacICPEstimator
 
     with pytest.raises(ConfigError, match="unknown key"):

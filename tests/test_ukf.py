@@ -144,7 +144,7 @@ def test_frames_at_yaw_pi_fuse_without_2pi_jumps(task):
 
     true = np.array([0.551, 0.002, math.pi - 0.004])
     est = _ukf(task)
-    for k in range(3):
+    for _ in range(3):
         d = est.update(raycast_depth(task, true))
         assert d["registered"]
         assert yaw_distance(est.estimate()[2], true[2]) < math.radians(1.0)
