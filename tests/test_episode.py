@@ -98,3 +98,18 @@ def test_cli_run_with_overrides(tmp_path):
     # a typo in a key is a readable error, exit 1, no traceback
     r = CliRunner().invoke(app, ["run", str(cfg), "--set", "budget.probez=1", "--out", str(out)])
     assert r.exit_code == 1 and "probez" in r.output and "Traceback" not in r.output
+
+
+def test_diagnose_likelihood_at_truth(tmp_path):
+    from bctoolkit.experiments.diagnose import likelihood_at_truth
+
+    run_episode(_cfg(), tmp_path, figures=False, record=True)
+    assert (tmp_path / "recording.h5").is_file()
+    good = likelihood_at_truth(tmp_path, n=500, depth_cfg={"kind": "fake_reading"},
+                               contact_cfg={"kind": "fake_reading"})
+    assert [r["type"] for r in good] == ["depth", "depth", "probe", "probe", "probe"]
+    assert all(r["frac_above_truth"] < 0.05 for r in good)
+    # a model that contradicts the world ranks the truth near the bottom on every probe
+    bad = likelihood_at_truth(tmp_path, n=500, depth_cfg={"kind": "fake_reading"},
+                              contact_cfg={"kind": "fake_reading", "flip": True})
+    assert all(r["frac_above_truth"] > 0.5 for r in bad if r["type"] == "probe")

@@ -182,6 +182,28 @@ class FakeFirst(Policy):
         return candidates[int(rng.integers(len(candidates)))]
 
 
+@register("likelihood", "fake_reading")
+class FakeReadingLikelihood:
+    """Fake likelihood: Gaussian on the fake world's encoded readings (depth or probe)."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_reading"] = "fake_reading"
+        flip: bool = False  # a deliberately wrong model (reads θ + π)
+
+    def __init__(self, cfg, task):
+        self.cfg = cfg
+
+    def log_likelihood(self, poses, obs, action=None):
+        p = np.asarray(poses, dtype=np.float64)
+        z = obs.depth[0, :3] - 1.0 if isinstance(obs, DepthObservation) else obs.wrench_S[0, :3]
+        th = z[2] + (np.pi if self.cfg.flip else 0.0)
+        if isinstance(obs, DepthObservation):
+            dth = np.abs(wrap_yaw(2 * (p[:, 2] - th))) / 2
+        else:
+            dth = np.abs(wrap_yaw(p[:, 2] - th))
+        return -0.5 * (((p[:, 0] - z[0]) / 0.002) ** 2 + ((p[:, 1] - z[1]) / 0.002) ** 2 + (dth / 0.2) ** 2)
+
+
 def fake_episode(**over) -> dict:
     """An episode config dict on the fakes."""
     d = {"seed": 0, "scenario": {"geometry": {"kind": "fake_square"}, "world": {"kind": "fake_world"},
