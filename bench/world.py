@@ -108,7 +108,8 @@ def main():
             t = median_time(ins, repeats=max(2, reps // 2))
             b.record("world_insert", {"contact": contact, "pose": pose_name}, t, "s",
                      baseline="world_probe_off_block", baseline_value=times["off_block"],
-                     success=bool(res["r"].success), sim_s=float(res["r"].duration))
+                     success=bool(res["r"].success), sim_s=float(res["r"].duration),
+                     wall_per_sim_s=t / max(float(res["r"].duration), 1e-9))
         t_depth = median_time(ad.observe_depth, repeats=reps)
         b.record("world_depth", {"contact": contact, "size": "64x64"}, t_depth, "s")
         ad.close()

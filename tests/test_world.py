@@ -315,3 +315,21 @@ def test_top_face_contact_wrench_points_at_mid_overlap(world):
     # (pocket + clearance to block edge), i.e. the overlap is x_T ∈ [-12.5, 12] mm
     assert -12.5e-3 < x_c < 12e-3 and abs(x_c + 0.25e-3) < 4e-3
     assert abs(y_c) < 4e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["rectangle", "ellipse", "ellipse_teeth", "arch"])
+def test_every_geometry_pocket_probe_and_symmetric_insertions(kind):
+    sc = validate(ScenarioConfig, {"geometry": {"kind": kind}, "hole_pose": HOLE,
+                                   "world": {"kind": "drake_iiwa"}})
+    task = TaskModel.from_config(sc)
+    ad = build("adapter", sc.world, sc, task, np.random.default_rng(0))
+    try:
+        assert ad.probe(action_at(task, [0.0, 0.0, 0.0])).stop_reason == StopReason.MAX_DISPLACEMENT
+        assert ad.probe(action_at(task, [0.03, 0.0, 0.0])).stop_reason == StopReason.FORCE_THRESHOLD
+        for s in task.geometry.symmetry:  # the peg fits at every symmetric yaw
+            assert ad.insert(np.asarray(HOLE) + [0.0, 0.0, s]).success
+        if len(task.geometry.symmetry) == 1:
+            assert not ad.insert(np.asarray(HOLE) + [0.0, 0.0, np.pi]).success
+    finally:
+        ad.close()
