@@ -80,6 +80,20 @@ def test_batched_agrees_with_vtk(task, table):
         assert 0.05 < np.mean(a > 0) < 0.95
 
 
+def test_agreement_non_square_off_centre_camera(task):
+    """fx != fy, off-centre principal point, W != H: catches axis or half-pixel mix-ups."""
+    K = CameraIntrinsics(40, 30, 45.0, 47.0, 18.3, 16.1)
+    rb = build("renderer", {"kind": "batched"}, task)
+    rv = build("renderer", {"kind": "vtk"}, task)
+    for r in (rb, rv):
+        r.set_camera(K, task.observe_X_WC())
+    P = random_poses(task, 12, seed=8)
+    a, v = rb.render(P), rv.render(P)
+    assert a.shape == (12, 30, 40)
+    assert np.mean(np.abs(a - v) < 1e-3) >= 0.99
+    np.testing.assert_allclose(rb.render(P + [1.0, 0, 0])[0], table_depth(K, task.observe_X_WC()), atol=1e-5)
+
+
 def test_known_depths_looking_down(task, batched, vtk):
     """Straight-down camera 0.15 m over the pocket axis: the centre pixel sees the pocket floor
     (0.15 + pocket_depth); a corner sees the block top (0.15) or the table (0.15 + height)."""

@@ -52,7 +52,6 @@ uniform vec2 u_size;    // tile width, height [px]
 uniform int u_cols;
 uniform int u_rows;
 uniform vec2 u_nf;      // near, far [m]
-uniform int u_first;    // instance index of tile 0 in this chunk (instances are chunk-relative)
 out float v_z;
 flat out ivec2 v_tile;
 out float gl_ClipDistance[4];
@@ -210,7 +209,7 @@ class BatchedRenderer(DepthRendererBase):
         return h, w, cols, rows
 
     def _ensure_fbo(self, fb_w: int, fb_h: int) -> None:
-        key = (fb_w, fb_h)
+        """Grow (never shrink) the R32F colour + 24-bit depth framebuffer to fb_w x fb_h."""
         if self._fbo_key is not None and self._fbo_key[0] >= fb_w and self._fbo_key[1] >= fb_h:
             return
         if self._fbo is not None:
@@ -225,7 +224,6 @@ class BatchedRenderer(DepthRendererBase):
         self._fbo_attach = (color, depth)
         self._fbo = ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
         self._fbo_key = (W, H)
-        del key
 
     def _on_camera(self) -> None:
         with self._current():
@@ -250,7 +248,8 @@ class BatchedRenderer(DepthRendererBase):
 
     # ------------------------------------------------------------------ drawing
     def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float):
-        """Yield (start, n, framebuffer array (rows*h, cols*w) float32) per chunk."""
+        """Draw the hypotheses chunk by chunk; yield (start, n, framebuffer (rows*h, cols*w)
+        float32, rows, cols) per chunk, tile i of the chunk at (row, col) = divmod(i, cols)."""
         h, w, cols_max, rows_max = self._layout()
         per_chunk = cols_max * rows_max
         X = self.X_CO(poses)[:, :3, :].astype(np.float32)  # rows of X_CO, (N, 3, 4)
