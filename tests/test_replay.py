@@ -83,6 +83,18 @@ def test_replay_refuses_unrecorded_actions(recorded):
         rp.insert(np.zeros(3))
 
 
+def test_replay_refuses_a_different_task(recorded):
+    path, sc, task, *_ = recorded
+    other = sc.model_copy(update={"probe": sc.probe.model_copy(update={"force_threshold": 3.0})})
+    with pytest.raises(ConfigError, match="probe"):
+        build("adapter", {"kind": "replay", "path": str(path)}, other, task, np.random.default_rng(0))
+    build("adapter", {"kind": "replay", "path": str(path), "check_scenario": False}, other, task,
+          np.random.default_rng(0))
+    # the true pose and the world section are not part of the task
+    same = sc.model_copy(update={"hole_pose": None})
+    build("adapter", {"kind": "replay", "path": str(path)}, same, task, np.random.default_rng(0))
+
+
 def test_replay_of_a_missing_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         read_recording(tmp_path / "nope.h5")

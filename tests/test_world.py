@@ -173,6 +173,8 @@ def test_depth_sees_the_pocket(world):
     assert abs(np.median(p_O[in_pocket, 2]) + g.pocket_depth) < 3e-3
     assert abs(np.median(p_O[on_top, 2])) < 3e-3  # top face at z_O = 0 (hand-eye error ≲ mm)
     assert not np.all(obs.valid)  # dropouts exist
+    # the peg tip is in view at the top edge with the default camera mount (render_peg: true)
+    assert np.any(z[v < 8] < 0.1) and not np.any(z[v > 16] < 0.1)
 
 
 # ----------------------------------------------------------------------------- errors

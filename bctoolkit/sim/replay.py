@@ -190,6 +190,8 @@ class ReplayConfig(PluginConfig):
     path: str = Field(..., description="HDF5 recording (see bctoolkit.sim.replay)")
     atol: float = Field(1e-9, ge=0, description="action/pose match tolerance")
     cycle_depth: bool = Field(False, description="restart the depth frames when they run out")
+    check_scenario: bool = Field(True, description="refuse a scenario whose task (geometry, "
+                                 "bounds, camera, probe) differs from the recorded one")
 
 
 @register("adapter", "replay")
@@ -206,6 +208,8 @@ class ReplayAdapter(RobotAdapter):
         self.depths = [p for k, p in rec["events"] if k == "depth"]
         self.probes = [p for k, p in rec["events"] if k == "probe"]
         self.inserts = [p for k, p in rec["events"] if k == "insert"]
+        if cfg.check_scenario and scenario is not None and self.attrs.get("scenario_yaml"):
+            _check_same_task(self.attrs["scenario_yaml"], scenario, cfg.path)
         self._next_depth = 0
         self._used_probes: set[int] = set()
         self._used_inserts: set[int] = set()
@@ -251,6 +255,25 @@ class ReplayAdapter(RobotAdapter):
         if self._gt is None:
             raise NotAvailableError("replay: the recording holds no ground truth")
         return np.asarray(self._gt, dtype=np.float64).copy()
+
+
+TASK_KEYS = ("geometry", "bounds", "camera", "probe")
+
+
+def _check_same_task(recorded_yaml: str, scenario, path) -> None:
+    """The estimator's task must be the one the recording was made with (the world section
+    and the true hole pose may differ: they are not part of what the estimator knows)."""
+    import yaml
+
+    rec = yaml.safe_load(recorded_yaml) or {}
+    now = yaml.safe_load(_scenario_yaml(scenario)) or {}
+    diff = [k for k in TASK_KEYS if k in rec and rec[k] != now.get(k)]
+    if diff:
+        raise ConfigError(
+            f"replay.path: {path} was recorded with a different scenario.{'/'.join(diff)} "
+            f"(recorded: {{{', '.join(f'{k}: {rec[k]}' for k in diff)}}}); use the recorded "
+            f"scenario (its YAML is in the file's 'scenario_yaml' attribute) or set "
+            f"replay.check_scenario=false")
 
 
 def _close_action(a: np.ndarray, b: np.ndarray, atol: float) -> bool:

@@ -79,3 +79,5 @@ class HardwareConfig(StrictModel):
     camera_near: float = Field(0.02, gt=0, description="m, render clipping")
     camera_far: float = Field(2.0, gt=0, description="m, render clipping")
     table_size: float = Field(1.6, gt=0, description="m")
+    render_peg: bool = Field(True, description="the peg is visible to the wrist camera (with the "
+                             "default mount its tip shows in the top image rows)")

@@ -199,8 +199,9 @@ class IiwaWorld:
             plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}", peg_props)
         peg_obj = self._tmp / "peg.obj"
         g.peg_obj(str(peg_obj))
-        plant.RegisterVisualGeometry(peg, RigidTransform(), Mesh(str(peg_obj)), "peg_visual",
-                                     [0.75, 0.75, 0.78, 1.0])
+        if hw.render_peg:
+            plant.RegisterVisualGeometry(peg, RigidTransform(), Mesh(str(peg_obj)), "peg_visual",
+                                         [0.75, 0.75, 0.78, 1.0])
 
         # table and the hole block, anchored to the world at the TRUE pose
         world = plant.world_body()
