@@ -26,6 +26,10 @@
   computed in the fragment shader and only per-hypothesis sums return to NumPy.
 - The renderer is built once and its camera set only when the observation's camera (intrinsics,
   X_WC) changes; the per-observation arrays are cached for the last observation.
+- **Fallback.** Where no EGL/OpenGL 3.3 driver exists, the batched renderer raises
+  :class:`~bctoolkit.core.errors.NotAvailableError`; set ``renderer: vtk`` (same results,
+  about 10x slower at 64x64). llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default:
+  all cores; on an oversubscribed machine ``LP_NUM_THREADS=0`` can be faster in wall time).
 """
 
 from __future__ import annotations
