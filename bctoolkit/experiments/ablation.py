@@ -105,6 +105,7 @@ class ReportConfig(StrictModel):
     example_geometry: str | None = None
     insert_target: float = 0.9
     reduction_target: float = 0.3
+    belief_steps: list[int] | None = Field(None, description="measurement indices of the belief-over-depth figure (default: after vision, last)")
 
 
 class SweepConfig(StrictModel):

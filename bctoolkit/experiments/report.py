@@ -40,7 +40,7 @@ METRICS = {"add_s": ("add_s_m", 1e3), "pos": ("pos_err_m", 1e3), "ori": ("rot_er
            "ori_sym": ("rot_err_sym_rad", 180 / math.pi)}
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
                   "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
-                  "insert_target": 0.9, "reduction_target": 0.3}
+                  "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None}
 
 
 # ----------------------------------------------------------------------------- loading
@@ -379,9 +379,10 @@ def project_to_image(points_W, K, X_WC):
     return np.c_[u, v], z
 
 
-def plot_belief_depth(fig, particles, title=""):
+def plot_belief_depth(fig, particles, title="", steps=None):
     """The particle belief over the depth image: positions of the top-K particles projected at
-    the block-top height, shaded by weight, after the vision phase and at the end."""
+    the block-top height, shaded by weight; at measurement indices ``steps`` (default: after
+    the vision phase and the last step; negative indices count from the end)."""
     depth = particles.get("vision_depth")
     if depth is None or depth.ndim != 2:
         return False
@@ -392,9 +393,14 @@ def plot_belief_depth(fig, particles, title=""):
     poses = particles.get("particles_poses")
     W = particles.get("particles_w")
     gt = particles["gt"]
-    steps = [("after vision (step %d)" % step_v, step_v)]
-    if poses is not None and poses.shape[0] - 1 != step_v:
-        steps.append(("final (step %d)" % (poses.shape[0] - 1), poses.shape[0] - 1))
+    S = poses.shape[0] if poses is not None else step_v + 1
+    if steps:
+        idx = sorted({(int(k) % S) for k in steps})
+        steps = [(("after vision " if k == step_v else "") + f"(step {k})", k) for k in idx]
+    else:
+        steps = [("after vision (step %d)" % step_v, step_v)]
+        if S - 1 != step_v:
+            steps.append(("final (step %d)" % (S - 1), S - 1))
     axs = fig.subplots(1, len(steps), squeeze=False)[0]
     valid = particles.get("vision_valid")
     img = np.where(valid, depth, np.nan) if valid is not None else depth
@@ -406,18 +412,28 @@ def plot_belief_depth(fig, particles, title=""):
             ok = np.all(np.isfinite(p), axis=1) & np.isfinite(w)
             uv, z = project_to_image(np.c_[p[ok, :2], np.full(ok.sum(), hz)], K, X_WC)
             ww = w[ok] / w[ok].max() if ok.any() and w[ok].max() > 0 else w[ok]
-            ax.scatter(uv[:, 0], uv[:, 1], s=8 + 40 * ww, c=ww, cmap="autumn_r", alpha=0.8, linewidths=0)
-            # heading ticks (3 mm) for orientation modes
+            # heading arrows (3 mm) coloured by yaw: orientation modes show as colours
             tip = np.c_[p[ok, :2] + 0.003 * np.c_[np.cos(p[ok, 2]), np.sin(p[ok, 2])], np.full(ok.sum(), hz)]
             uv2, _ = project_to_image(tip, K, X_WC)
-            for a, b in zip(uv, uv2):
-                ax.plot([a[0], b[0]], [a[1], b[1]], color="w", lw=0.4, alpha=0.6)
+            sc = ax.scatter(uv[:, 0], uv[:, 1], s=6 + 30 * ww, c=np.degrees(p[ok, 2]), cmap="twilight",
+                            vmin=-180, vmax=180, alpha=0.9, linewidths=0.3, edgecolors="k")
+            ax.quiver(uv[:, 0], uv[:, 1], uv2[:, 0] - uv[:, 0], uv2[:, 1] - uv[:, 1], np.degrees(p[ok, 2]),
+                      cmap="twilight", clim=(-180, 180), angles="xy", scale_units="xy", scale=1, width=0.004)
         g_uv, _ = project_to_image(np.array([[gt[0], gt[1], hz]]), K, X_WC)
-        ax.plot(g_uv[0, 0], g_uv[0, 1], "c+", ms=12, mew=2, label="ground truth")
+        g_tip, _ = project_to_image(np.array([[gt[0] + 0.003 * np.cos(gt[2]), gt[1] + 0.003 * np.sin(gt[2]), hz]]), K, X_WC)
+        ax.annotate("", xy=g_tip[0], xytext=g_uv[0], arrowprops={"arrowstyle": "->", "color": "r", "lw": 2})
+        ax.plot(g_uv[0, 0], g_uv[0, 1], "r+", ms=12, mew=2, label="ground truth (arrow: yaw)")
         ax.set_title(name, fontsize=9)
-        ax.set_xlim(-0.5, depth.shape[1] - 0.5)
-        ax.set_ylim(depth.shape[0] - 0.5, -0.5)
+        # zoom on the belief (with the truth), at least 24 px wide, inside the image
+        pts = np.vstack([uv, g_uv]) if poses is not None else g_uv
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        c = 0.5 * (pts.min(0) + pts.max(0))
+        half = max(12.0, 0.5 * float(np.max(pts.max(0) - pts.min(0))) + 6.0)
+        ax.set_xlim(max(-0.5, c[0] - half), min(depth.shape[1] - 0.5, c[0] + half))
+        ax.set_ylim(min(depth.shape[0] - 0.5, c[1] + half), max(-0.5, c[1] - half))
         ax.legend(loc="lower right", fontsize=7)
+    if poses is not None:
+        fig.colorbar(sc, ax=list(axs), shrink=0.8, label="particle yaw (°); size: weight")
     fig.suptitle(title or "particle belief over the depth image", fontsize=10)
     return True
 
@@ -473,7 +489,8 @@ def _figures(data, rows) -> list[tuple[str, str]]:
         made.append(("fig4_convergence.png", f"Fig. 4-style pose convergence, {ex['method']} on {ex['geometry']}"))
         if parts is not None and parts.get("vision_depth") is not None:
             fig = plt.figure(figsize=(9, 4.2))
-            if plot_belief_depth(fig, parts, f"{ex['method']} on {ex['geometry']}: particle belief over the depth image"):
+            if plot_belief_depth(fig, parts, f"{ex['method']} on {ex['geometry']}: particle belief over the depth image",
+                                 steps=rep.get("belief_steps")):
                 fig.savefig(d / "belief_depth.png", dpi=120)
                 made.append(("belief_depth.png", "Particle belief (top particles, heading ticks) over the last vision-phase depth image"))
             plt.close(fig)
