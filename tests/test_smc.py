@@ -42,6 +42,7 @@ class GaussVM:
 
 
 def make(cls=SMCEstimator, lik=None, joint=None, seed=0, **cfg):
+    cfg.setdefault("beta_depth", 1.0)  # the synthetic likelihoods are already in nats
     est = cls(cls.Config(**cfg), None, depth_likelihood=lik, joint_likelihood=joint)
     est.reset(BOUNDS, np.random.default_rng(seed))
     return est
@@ -156,7 +157,7 @@ def test_gaussian_recursion_known_variance():
     s, sk = 0.002, 0.001
     lik = GaussVM(mu=(0.0, 0.0), s=s, kappa=0.0)
     wide = PoseBounds(np.array([-0.02, -0.02, -np.pi]), np.array([0.02, 0.02, np.pi]))
-    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, kernel_sigma=[sk, sk, 0.1]),
+    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, beta_depth=1.0, kernel_sigma=[sk, sk, 0.1]),
                       None, depth_likelihood=lik)
     est.reset(wide, np.random.default_rng(5))
     v = s**2
@@ -351,6 +352,19 @@ def test_contact_phase_uses_joint_likelihood_action_and_particle_count():
     assert n == 200 and act == a and isinstance(obs, ContactObservation)
     assert len(est.belief()) == 200
     assert {"propose", "likelihood", "resample", "mh"} <= set(d["timings"])
+
+
+def test_likelihood_scale_beta():
+    """b_0, α = 1: log w = β L exactly (uniform proposal = prior); β_contact for probes."""
+    lik = GaussVM(s=0.004)
+    for beta in (1.0, 2.5):
+        est = make(PFEstimator, lik, num_particles=500, resample_when="ess", ess_threshold=0.0,
+                   beta_depth=beta, beta_contact=3.0)
+        est.update(DEPTH)
+        b = est.belief()
+        ref = beta * lik.log_likelihood(b.poses, None)
+        assert np.allclose(b.log_w - b.log_w.max(), ref - ref.max())
+    assert SMCEstimator.Config().beta_depth == 32.0 and SMCEstimator.Config().beta_contact == 1.0
 
 
 def test_point_estimate_map_and_mean():

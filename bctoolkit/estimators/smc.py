@@ -10,14 +10,30 @@ One update k, for a depth image (vision phase, k ≤ γ) or a probe (contact pha
    prior p_{k-1} is p_0 for the first update and afterwards the kernel-smoothed previous belief
    b̂_{k-1}(x) = Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j)) restricted to the support X (the paper writes
    log p_0, which is the first step's prior; with b̂_{k-1} the recursion is Eq. 2 and α = 0
-   makes the correction vanish). ``weight_correction = False`` is the paper's uncorrected
+   makes the correction vanish; the smoothing adds the kernel variance once per step, see
+   tests/test_smc.py::test_gaussian_recursion_known_variance). ``weight_correction = False`` is the paper's uncorrected
    variant: log w = L (still 0 outside the support).
 3. Resample (``systematic`` by default) every step or when ESS/N < ``ess_threshold``.
 4. Vision phase: random-walk MH rejuvenation (Eq. 14-15), ``mh_sweeps`` sweeps with Gaussian
    steps ``mh_step`` (delayed acceptance: the prior ratio is tested before the likelihood is
-   evaluated, which is exact and saves renders), targeting the step's posterior L + log p_{k-1} (``mh_target =
-   "posterior"``) or Eq. 15 literally, L + log p_0 (``"likelihood"``). MH never changes the
+   evaluated, which is exact and saves renders), targeting the step's posterior
+   L + log p_{k-1} (``mh_target = "posterior"``) or Eq. 15 literally, L + log p_0 (``"likelihood"``). MH never changes the
    weights. Contact phase: no MH by default (``mh_sweeps_contact``).
+
+Defaults that differ from the paper as written (set ``beta_depth: 1, mh_jump_prob: 0`` for
+the literal algorithm):
+
+- ``beta_depth = 32``: the depth score of Eq. 3 is a per-pixel *mean*; on the default 64×64
+  camera a 1 mm shift costs only ~0.12 nats, so with β = 1 the vision posterior stays nearly
+  the prior (ESS ≈ 0.9 N after a frame; estimates 3-4 mm off, yaw arbitrary). β = 32 makes 1 mm
+  ≈ 4.8 nats. Chosen from a sweep over β ∈ {1, 8, 32, 128} (N = 1000, 3 frames, rendered at
+  three bench poses, not the experiment scenarios): β = 128 collapsed onto a wrong yaw mode at
+  one of them, β = 8 kept 0.07-0.28 of the mass at the true mode, β = 32 kept 0.17-0.79.
+- ``mh_jump_prob = 0.2``: besides the random walk of Eq. 14, an MH proposal adds a yaw jump
+  of ±π/2 or π (a symmetric move, still exact MH) with this probability, so the vision
+  posterior keeps the near-symmetric yaw modes that contact probing then separates (Fig. 5's
+  0°/90°/180° clusters); with random-walk moves only, the first SIR step from the uniform
+  (ESS ≈ 1) commits to one mode.
 
 Degenerate weights (every log w is -inf or NaN) never crash: the update re-explores from π
 with α = 1 (the uniform over X, prior p_0), warns and records ``degenerate`` in the
@@ -85,7 +101,7 @@ class _BaseConfig(PluginConfig):
     ess_threshold: float = Field(0.5, ge=0, le=1, description="resample when ESS/N < this (resample_when=ess)")
     weight_correction: bool = Field(True, description="log p - log π correction of Eq. 13/16; False: the paper's uncorrected variant")
     point_estimate: Literal["mean", "map"] = "mean"
-    beta_depth: float = Field(1.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written)")
+    beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written; see the module docstring)")
     beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
     joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
@@ -112,7 +128,7 @@ class SMCConfig(_BaseConfig):
     mh_step: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
                                  description="std of the MH random walk (m, m, rad)")
     mh_target: Literal["posterior", "likelihood"] = "posterior"
-    mh_jump_prob: float = Field(0.0, ge=0, le=1, description="probability of a yaw mode jump per MH proposal (0: Eq. 14 only)")
+    mh_jump_prob: float = Field(0.2, ge=0, le=1, description="probability of a yaw mode jump per MH proposal (0: Eq. 14 only)")
     mh_yaw_jumps: list[float] = Field(default_factory=lambda: [np.pi / 2, np.pi, -np.pi / 2],
                                       description="yaw jumps [rad], closed under negation")
 
