@@ -3,7 +3,7 @@
 The runner is the only code that sees ground truth (``adapter.ground_truth()``), and only to
 score the estimates. The flow reads like the paper's protocol:
 
-1. build the task model, the world adapter, the estimator and the policy from the config;
+1. build the task model, the estimator and the policy, then the world adapter, from the config;
    separate random streams for world, estimator and policy (``SeedSequence(seed).spawn``);
 2. ``estimator.reset(bounds, rng)`` (measurement index 0, the prior);
 3. vision phase: γ = ``vision.frames`` depth frames, robot still;
@@ -211,14 +211,15 @@ def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record
 
     t0 = time.perf_counter()
     task = TaskModel.from_config(cfg.scenario)
+    # estimator and policy first: one that refuses to run here fails before the world is built
+    estimator = build("estimator", cfg.estimator, task)
+    policy = build("policy", cfg.policy, task)
+    policy.bind(estimator)
     adapter = build("adapter", cfg.scenario.world, cfg.scenario, task, rngs["world"])
     recorder = None
     try:
         if record and out is not None:
             adapter, recorder = _open_recorder(adapter, out / "recording.h5", cfg)
-        estimator = build("estimator", cfg.estimator, task)
-        policy = build("policy", cfg.policy, task)
-        policy.bind(estimator)
         gt = np.asarray(adapter.ground_truth(), dtype=np.float64).reshape(3)
         scorer = Scorer(task.geometry, task.hole_z, rngs["metrics"])
         sym_order = max(1, len(scorer.symmetry))
