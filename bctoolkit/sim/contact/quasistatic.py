@@ -119,7 +119,23 @@ class _Pieces:
     """Convex CCW pieces with their edges and half-planes, stacked for broadcasting."""
 
     def __init__(self, pieces: list, outline=None):
-        self.V = [np.asarray(v, float) for v in pieces]
+        pieces = [np.asarray(v, float) for v in pieces]
+        if outline is not None:  # split piece edges at outline vertices lying on them
+            ring = np.asarray(outline.exterior.coords, float)[:-1, :2]
+            split = []
+            for V in pieces:
+                out = []
+                for a, b in zip(V, np.roll(V, -1, axis=0)):
+                    out.append(a)
+                    d = b - a
+                    L2 = d @ d
+                    t = (ring - a) @ d / L2
+                    off = np.abs((ring[:, 0] - a[0]) * d[1] - (ring[:, 1] - a[1]) * d[0]) / np.sqrt(L2)
+                    on = (t > 1e-9) & (t < 1 - 1e-9) & (off < 1e-12)
+                    out.extend(a + np.sort(t[on])[:, None] * d)
+                split.append(np.asarray(out))
+            pieces = split
+        self.V = pieces
         self.Vn = [np.roll(v, -1, axis=0) for v in self.V]
         hp = [_halfplanes(v) for v in self.V]
         self.n = [h[0] for h in hp]
@@ -177,14 +193,6 @@ def _inside_any(pts: np.ndarray, pieces: list) -> np.ndarray:
     return inside
 
 
-def _segments_distance(q: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """(...,) distance of points q (..., 2) to the closest of the segments A→B (E, 2)."""
-    D = B - A
-    w = q[..., None, :] - A
-    t = np.clip(np.sum(w * D, -1) / np.maximum(np.sum(D * D, -1), 1e-30), 0.0, 1.0)
-    return np.sqrt(np.min(np.sum((w - t[..., None] * D) ** 2, -1), axis=-1))
-
-
 def support_directions(U: int) -> np.ndarray:
     """U unit directions (U, 2), evenly spread, offset by 0.1 rad so that axis-aligned edges do
     not tie."""
@@ -207,11 +215,11 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
     """Integrals of P ∩ F and P ∩ top (each (N, 3), as :func:`overlap_integrals`) and the
     vertices of P ∩ (F \\ top) as candidate points (N, C, 2) with a mask: ends of P's edges
     inside F but not inside the pocket, ends of F's edges inside P, ends of the pocket
-    pieces' edges inside P; the last (flagged in the returned (C,) array) must still be checked
-    to lie on the pocket's outline (a piece edge may be partly internal)."""
+    outline's edges inside P (the pieces' edges are split at the outline's vertices, so an edge
+    is either on the outline or internal)."""
     N = F_moving[0][0].shape[0]
     I_F, I_top = np.zeros((N, 3)), np.zeros((N, 3))
-    pts, oks, outl = [], [], []
+    pts, oks = [], []
     for Pa, Pb, nP, cP in P_fixed:
         for Ca, Cb, nC, cC in F_moving:
             I1, p1, k1 = _clipped_integrals(Pa, Pb, nC, cC, True, endpoints=True)
@@ -219,17 +227,13 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
             I_F += I1 + I2
             pts += [p1, p2]
             oks += [k1 & ~_inside_any(p1, top_moving), k2]
-            outl += [np.zeros(k1.shape[1], bool), np.zeros(k2.shape[1], bool)]
         for (Ca, Cb, nC, cC), on in zip(top_moving, top_outline):
             I_top += _clipped_integrals(Pa, Pb, nC, cC, True)
             I2, p2, k2 = _clipped_integrals(Ca, Cb, nP, cP, False, endpoints=True)
             I_top += I2
-            k2 = k2 & np.concatenate([on, on])[None, :]
-            pts.append(p2)
-            oks.append(k2)
-            outl.append(np.ones(k2.shape[1], bool))
-    return (I_F, I_top, np.concatenate(pts, axis=1), np.concatenate(oks, axis=1),
-            np.concatenate(outl))
+            pts.append(p2[:, np.concatenate([on, on])])
+            oks.append(k2[:, np.concatenate([on, on])])
+    return I_F, I_top, np.concatenate(pts, axis=1), np.concatenate(oks, axis=1)
 
 
 @register("contact_model", "quasistatic")
@@ -276,8 +280,6 @@ class QuasiStaticContactModel(ContactModel):
         self._P_pieces = _Pieces(ccw(self._peg))  # in T
         self._F_pieces = _Pieces(ccw(g.block_footprint))  # in O
         self._top_pieces = _Pieces(ccw(top), top)  # pocket at the top face (grown by the chamfer)
-        ring = np.asarray(top.exterior.coords, float)[:, :2]
-        self._top_ring = (ring[:-1], ring[1:])
         self._pocket_pieces = self._top_pieces if c == 0 else _Pieces(ccw(g.pocket_profile))
         E = sum(len(p) for p in self._P_pieces.V)
         H = sum(len(p) for p in self._F_pieces.V + self._top_pieces.V
@@ -319,13 +321,10 @@ class QuasiStaticContactModel(ContactModel):
             P_fixed = self._P_pieces.fixed()
             top_moving = self._top_pieces.to_frame(X_OT)
             if U:
-                I_F, I_top, cand_T, cand_ok, outl = overlap_with_outline(
+                I_F, I_top, cand_T, cand_ok = overlap_with_outline(
                     P_fixed, self._F_pieces.to_frame(X_OT), top_moving, self._top_pieces.on_outline)
                 cand_O = np.stack([cT[:, None] * cand_T[..., 0] - sT[:, None] * cand_T[..., 1] + X_OT[:, 0:1],
                                    sT[:, None] * cand_T[..., 0] + cT[:, None] * cand_T[..., 1] + X_OT[:, 1:2]], -1)
-                if np.any(outl):
-                    chk = cand_O[:, outl]
-                    cand_ok[:, outl] &= _segments_distance(chk, *self._top_ring) < 1e-9
                 patch_O, patch_ok = extreme_points(cand_O, cand_ok, U)
             else:
                 I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))

@@ -1,0 +1,60 @@
+"""Contact models vs the Drake iiwa world: stop heights within 0.5 mm, F/T-localised contacts
+within 1 mm of the predicted contact patch (the full distribution is in bench/contact.py)."""
+
+import numpy as np
+import pytest
+
+from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.config import ScenarioConfig, build
+from bctoolkit.core.pose import compose, relative
+from bctoolkit.core.task import TaskModel
+from bctoolkit.likelihoods.contact import patch_log_likelihood
+from bctoolkit.likelihoods.contact_evidence import extract_evidence
+
+
+def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 0.4)):
+    sc = ScenarioConfig(hole_pose=list(hole))
+    task = TaskModel.from_config(sc)
+    world = build("adapter", sc.world, sc, task, np.random.default_rng(seed))
+    try:
+        x = world.ground_truth()[None]
+        ms = {m: build("contact_model", {"kind": m}, task) for m in models}
+        a_true = relative(task.reference, x[0])
+        rows = []
+        for off in offsets:
+            a = ProbeAction.from_array(compose(a_true, np.asarray(off, float)))
+            obs = world.probe(a)
+            ev = extract_evidence(obs, task)
+            for m, model in ms.items():
+                pred = model.simulate(x, a)
+                dz = abs(float(pred.stop_z[0]) - float(obs.X_WT[-1, 2, 3]))
+                if ev.in_contact and pred.in_contact[0]:
+                    d2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, ev.points_W[None],
+                                               np.ones((1, len(ev.points_W)), bool), np.array([True]),
+                                               np.sqrt(0.5), 1.0)[0, 0]
+                    dp = float(np.sqrt(d2))
+                else:
+                    dp = 0.0 if ev.in_contact == pred.in_contact[0] else np.inf
+                rows.append((m, dz, dp, ev.in_contact))
+        return rows
+    finally:
+        world.close()
+
+
+def test_quasistatic_matches_the_world_on_pocket_rim_and_top_probes():
+    rows = world_probes([(0.0, 0.0, 0.0), (0.003, 0.0, 0.0), (-0.002, 0.004, 0.3)])
+    assert [r[3] for r in rows] == [False, True, True]
+    for m, dz, dp, _ in rows:
+        assert dz < 5e-4, (m, dz)
+        assert dp < 1e-3, (m, dp)
+
+
+@pytest.mark.slow
+def test_fidelity_on_random_probes_both_models():
+    rng = np.random.default_rng(5)
+    offs = [(0, 0, 0)] + [tuple(np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)]) for _ in range(15)]
+    rows = world_probes(offs, models=("quasistatic", "drake"), seed=3)
+    for m in ("quasistatic", "drake"):
+        r = [v for v in rows if v[0] == m]
+        ok = np.mean([(dz < 5e-4) and (dp < 1e-3) for _, dz, dp, _ in r])
+        assert ok >= 0.9, (m, ok)
