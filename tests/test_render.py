@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import shapely
 
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import build
@@ -190,8 +191,7 @@ def test_depth_to_points_of_a_render(task, batched):
     assert on_table.sum() > 100 and on_top.sum() > 100
     # the top-face points lie inside the block's footprint around the pose
     p_O = (p_W[on_top] - [pose[0], pose[1], task.hole_z]) @ to_se3(pose)[:3, :3]
-    assert np.all(task.geometry.block_footprint.buffer(1e-4).contains(
-        __import__("shapely").points(p_O[:, :2])))
+    assert np.all(task.geometry.block_footprint.buffer(1e-4).contains(shapely.points(p_O[:, :2])))
 
 
 def test_errors(task, batched):
