@@ -334,11 +334,13 @@ class IiwaWorld:
 
     # ------------------------------------------------------------------ state
     def set_positions(self, q: np.ndarray) -> None:
-        """Kinematic reset: arm at q at rest; the controller holds the current tool pose."""
+        """Kinematic reset: arm at q at rest; the controller holds the current tool pose and
+        its nullspace term the posture q."""
         self.plant.SetPositions(self.plant_ctx, self.arm, q)
         self.plant.SetVelocities(self.plant_ctx, self.arm, np.zeros(self.plant.num_velocities()))
         X = self.X_WT_true()
         self.controller.set_plan(X, X[:3, 3], 1.0, self.root.get_time())
+        self.controller.q_nom = np.asarray(q, dtype=float).copy()  # nullspace holds this posture
 
     def teleport(self, X_WT: np.ndarray) -> np.ndarray:
         """Move (kinematically) to the tool pose X_WT; returns q."""
