@@ -57,9 +57,9 @@ def throughput(b: Bench, task, Ns, quick: bool):
     dr.simulate(hypotheses(task, a, 4, rng), a)  # build + warm-up
     for N in Ns:
         H = hypotheses(task, a, N, rng)
-        t_q = median_time(lambda: qs.simulate(H, a), repeats=5, warmup=1)
+        t_q = median_time(lambda H=H: qs.simulate(H, a), repeats=5, warmup=1)
         reps = 1 if (N >= 1024 or quick) else 3
-        t_d = median_time(lambda: dr.simulate(H, a), repeats=reps, warmup=0)
+        t_d = median_time(lambda H=H: dr.simulate(H, a), repeats=reps, warmup=0)
         v_q, v_d = N / t_q, N / t_d
         b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s")
         b.record("contact_model", {"model": "quasistatic", "N": N}, v_q, "hypotheses/s",
@@ -73,7 +73,7 @@ def throughput(b: Bench, task, Ns, quick: bool):
         from bctoolkit.likelihoods.contact_evidence import EvidenceConfig
 
         cfg = EvidenceConfig(n_candidates=n)
-        t_e = median_time(lambda: extract_evidence(obs, task, cfg), repeats=9, warmup=1)
+        t_e = median_time(lambda cfg=cfg: extract_evidence(obs, task, cfg), repeats=9, warmup=1)
         b.record("contact_evidence", {"n_candidates": n, "samples": 500}, 1.0 / t_e, "evidence/s",
                  seconds=t_e)
     J = build("likelihood", {"kind": "joint"}, task)

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 import shapely
+from test_contact_evidence import make_task
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
 from bctoolkit.core.pose import compose, inverse
-from test_contact_evidence import make_task
 
 
 @pytest.fixture(scope="module")

@@ -78,18 +78,20 @@ class DrakeContactModel(ContactModel):
 
     # ------------------------------------------------------------------ build (once)
     def _build(self):
-        from pydrake.geometry import Convex, HalfSpace, ProximityProperties
         from pydrake.geometry import (
             AddCompliantHydroelasticProperties,
             AddContactMaterial,
             AddRigidHydroelasticProperties,
+            Convex,
+            HalfSpace,
+            ProximityProperties,
         )
         from pydrake.math import RigidTransform
         from pydrake.multibody.plant import (
             AddMultibodyPlantSceneGraph,
+            ApplyMultibodyPlantConfig,
             CoulombFriction,
             MultibodyPlantConfig,
-            ApplyMultibodyPlantConfig,
         )
         from pydrake.multibody.tree import (
             PdControllerGains,
