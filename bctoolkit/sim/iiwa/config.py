@@ -36,7 +36,7 @@ class PhysicsConfig(StrictModel):
     dissipation: float = Field(20.0, ge=0, description="Hunt-Crossley dissipation, s/m")
     hydroelastic_modulus: float = Field(5.0e7, gt=0, description="Pa, compliant peg (hydroelastic only)")
     contact: str = Field("hydroelastic", pattern="^(point|hydroelastic)$")
-    joint_damping: float = Field(0.5, ge=0, description="viscous joint damping, N·m·s/rad (SDF value)")
+    joint_damping: float = Field(0.5, ge=0, description="viscous joint damping, N·m·s/rad (replaces the SDF value)")
     rotor_inertia: list[float] = Field(
         default_factory=lambda: [3e-5, 3e-5, 2e-5, 2e-5, 1e-5, 6e-6, 6e-6],
         description="motor rotor inertia per joint, kg·m² (reflected = rotor · gear²)")

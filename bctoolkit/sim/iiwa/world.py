@@ -169,6 +169,8 @@ class IiwaWorld:
             scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
         arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+        for i in range(1, 8):
+            plant.GetJointByName(f"iiwa_joint_{i}", arm).set_default_damping(ph.joint_damping)
 
         # F/T sensor body: frame at the mount face (= flange F), S at its tool-side face
         ms, rs, hs = hw.sensor_mass, hw.sensor_radius, hw.sensor_height
