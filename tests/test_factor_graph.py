@@ -147,3 +147,18 @@ def test_raw_probes_through_shared_contact_evidence(task, kind):
         logdet = new
     e = est.estimate()
     assert np.linalg.norm(e[:2] - true[:2]) < 3e-3 and yaw_distance(e[2], true[2]) < math.radians(3.0)
+
+
+def test_robust_vision_factors_bound_an_outlier_registration(task):
+    """Three consistent registrations and one 20 mm / 0.5 rad outlier: with the Huber vision
+    noise the outlier's pull is under a fifth of the Gaussian one (the plain mean of the four
+    would be 5 mm / 0.125 rad away)."""
+    good = np.array([0.552, -0.002, 0.3])
+    est = _fg(task, bounds_prior=False)
+    for dx in (-2e-4, 0.0, 2e-4):
+        est.add_vision_factor(good + np.array([dx, 0.0, 0.0]))
+    est.add_vision_factor(good + np.array([0.02, 0.0, 0.5]))
+    d = est.solve()
+    assert not d["under_constrained"]
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - good[:2]) < 0.2 * 0.005 and yaw_distance(e[2], good[2]) < 0.2 * 0.125

@@ -172,3 +172,27 @@ def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
     est = _ukf(task, gate_probability=0.999, max_contact_points=32)
     est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
     assert "gated" not in est.update(good)
+
+
+def test_manifold_hooks_are_inverse_and_wrap():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from bctoolkit.estimators.ukf import pose_mean, residual_pose, state_add
+
+    fin = st.floats(-1.0, 1.0)
+    ang = st.floats(-math.pi, math.pi)
+
+    @settings(max_examples=200, deadline=None, derandomize=True)
+    @given(fin, fin, ang, fin, fin, st.floats(-3.1, 3.1))
+    def check(x, y, th, dx, dy, dth):
+        a = np.array([x, y, th])
+        d = np.array([dx, dy, dth])
+        b = state_add(a, d)
+        assert -math.pi < b[2] <= math.pi
+        np.testing.assert_allclose(residual_pose(b, a), d, atol=1e-9)
+        # symmetric sigma set about a: the tangent-space mean is a itself, even across ±π
+        S = np.array([a, state_add(a, d), state_add(a, -d)])
+        np.testing.assert_allclose(residual_pose(pose_mean(S, np.array([-1.0, 1.0, 1.0])), a), 0, atol=1e-9)
+
+    check()
