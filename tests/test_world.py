@@ -335,3 +335,20 @@ def test_every_geometry_pocket_probe_and_symmetric_insertions(kind):
             assert not ad.insert(np.asarray(HOLE) + [0.0, 0.0, np.pi]).success
     finally:
         ad.close()
+
+
+def test_probe_ground_truth_contacts(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+    tr = ad.last_probe_truth
+    assert abs(tr["X_WT"][2, 3] - obs.X_WT[-1, 2, 3]) < 3e-4  # observed vs true stop height
+    pts, fs = tr["contact_points_W"], tr["contact_forces_W"]
+    assert len(pts) >= 1
+    assert np.all(np.abs(pts[:, 2] - task.hole_z) < 5e-4)  # on the top face
+    assert fs[:, 2].sum() > 0  # the block pushes the peg up
+    # the true contact force balances the sensor's (tared) force on the peg, within the
+    # peg's inertia at the impact: f_contact ≈ -R_WS f_S
+    R_WS = (tr["X_WT"] @ obs.X_TS)[:3, :3]
+    np.testing.assert_allclose(fs.sum(axis=0)[2], -(R_WS @ obs.wrench_S[-1, :3])[2], rtol=0.15)
+    off = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
+    assert off.stop_reason == StopReason.MAX_DISPLACEMENT and len(ad.last_probe_truth["contact_points_W"]) == 0

@@ -108,6 +108,9 @@ class DrakeIiwaAdapter(RobotAdapter):
                                cfg.controller, cfg.hardware, cfg.wall_clock_limit)
         self.X_TS = self.world.X_TS
         self.dt = cfg.physics.time_step
+        #: TRUE state at the last probe's stop (experiment runner / benches only): X_WT, and
+        #: the contacts on the peg (contact_points_W (K, 3), contact_forces_W (K, 3), W)
+        self.last_probe_truth: dict | None = None
         self.recorder = None
         if cfg.record:
             from bctoolkit.sim.replay import Recorder
@@ -198,13 +201,16 @@ class DrakeIiwaAdapter(RobotAdapter):
             self._recover(f"probe({action})", e, X0)
             raise
         reason = log.stop or StopReason.MAX_DISPLACEMENT.value
+        pts, fs = w.contact_truth()
+        self.last_probe_truth = {"X_WT": w.X_WT_true(), "contact_points_W": pts,
+                                 "contact_forces_W": fs}
         X_WT = np.asarray(rows_X)
         depth = self._depth_now(w.root.get_time()) if self.cfg.depth_at_probe_end else None
         obs = ContactObservation(np.asarray(rows_t), np.asarray(rows_w), X_WT, StopReason(reason),
                                  action, X_WT @ task.X_TC, self.X_TS, depth)
         w.set_positions(w.solve_ik(X0, w.q()))  # retract to the start pose
         if self.recorder is not None:
-            self.recorder.add_probe(obs)
+            self.recorder.add_probe(obs, truth=self.last_probe_truth)
         return obs
 
     def insert(self, pose):

@@ -14,7 +14,10 @@ Schema (``schema = "bctoolkit.recording"``, ``schema_version = 1``)::
       type "probe":   action (3,) f8 (dx, dy, dθ); t (T,) f8 [s from the start of the dip];
                       wrench_S (T, 6) f8 [f; τ] on the tool in S [N, N·m]; X_WT (T, 4, 4) f8;
                       X_WC (T, 4, 4) f8 (optional); X_TS (4, 4) f8; attrs stop_reason;
-                      optional subgroup depth/ laid out as a "depth" event
+                      optional subgroup depth/ laid out as a "depth" event; optional
+                      subgroup truth/ (ground truth, never replayed): X_WT (4, 4) true tool
+                      pose at the stop, contact_points_W (K, 3), contact_forces_W (K, 3) [N]
+                      the true contacts on the peg
       type "insert":  pose (3,) f8 commanded planar pose; attrs success, final_depth [m],
                       max_lateral_force [N], max_force [N], duration [s], reason
       type "error":   attrs what, message (a failed action; the events before it are intact)
@@ -97,7 +100,7 @@ class Recorder:
         self._write_depth(self._new("depth"), obs)
         self.f.flush()
 
-    def add_probe(self, obs) -> None:
+    def add_probe(self, obs, truth: dict | None = None) -> None:
         g = self._new("probe")
         g.create_dataset("action", data=obs.action.as_array())
         g.create_dataset("t", data=np.asarray(obs.t, dtype=np.float64))
@@ -109,6 +112,10 @@ class Recorder:
         g.attrs["stop_reason"] = obs.stop_reason.value
         if obs.depth is not None:
             self._write_depth(g.create_group("depth"), obs.depth)
+        if truth is not None:
+            tg = g.create_group("truth")
+            for k, val in truth.items():
+                tg.create_dataset(k, data=np.asarray(val, dtype=np.float64))
         self.f.flush()
 
     def add_insert(self, pose, result) -> None:

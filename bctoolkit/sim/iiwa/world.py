@@ -355,6 +355,29 @@ class IiwaWorld:
         F = self.plant.get_reaction_forces_output_port().Eval(self.plant_ctx)[self.weld_index]
         return np.concatenate([F.translational(), F.rotational()])
 
+    def contact_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """TRUE contacts on the peg now: (points (K, 3), forces (K, 3)) in W [m, N], the
+        force of the block/table on the peg at each point (hydroelastic: the contact
+        surface's centroid; point contact: the contact point). Ground truth for benches."""
+        pl, ctx = self.plant, self.plant_ctx
+        cr = pl.get_contact_results_output_port().Eval(ctx)
+        insp = self.scene_graph.model_inspector()
+        peg = self.T.body().index()
+        pts, fs = [], []
+        for i in range(cr.num_hydroelastic_contacts()):
+            info = cr.hydroelastic_contact_info(i)
+            surf = info.contact_surface()
+            body_M = pl.GetBodyFromFrameId(insp.GetFrameId(surf.id_M())).index()
+            f = info.F_Ac_W().translational()
+            pts.append(np.asarray(surf.centroid()))
+            fs.append(f if body_M == peg else -f)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            f = info.contact_force()  # on body B
+            pts.append(np.asarray(info.contact_point()))
+            fs.append(f if info.bodyB_index() == peg else -f)
+        return np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
+
     def X_WC_true(self) -> np.ndarray:
         return self.X_WT_true() @ self.X_TC_true
 
