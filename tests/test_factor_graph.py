@@ -162,3 +162,12 @@ def test_robust_vision_factors_bound_an_outlier_registration(task):
     assert not d["under_constrained"]
     e = est.estimate()
     assert np.linalg.norm(e[:2] - good[:2]) < 0.2 * 0.005 and yaw_distance(e[2], good[2]) < 0.2 * 0.125
+
+
+def test_marginal_covariance_is_rotated_to_world_axes(task):
+    """A single registration factor with body-frame σ = (1 mm, 3 mm, 0.02 rad) at yaw π/2: in
+    world axes the x variance is (3 mm)² and the y variance (1 mm)²."""
+    est = _fg(task, bounds_prior=False, sigma_vision=[0.001, 0.003, 0.02], huber_vision=100.0)
+    est.add_vision_factor(np.array([0.55, 0.0, math.pi / 2]))
+    est.solve()
+    np.testing.assert_allclose(np.diag(est.belief().cov), [0.003**2, 0.001**2, 0.02**2], rtol=1e-6)
