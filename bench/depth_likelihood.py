@@ -12,7 +12,7 @@ Records (bench/results/depth_likelihood.json):
 - every throughput record carries ``evals_per_cpu_s`` (per second of process CPU time, all
   threads) and ``loadavg_1min``: the machine is shared, so wall-clock rates move with others' load.
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
-  1 mm (256 random prior poses at 64x64), with the hit-mask mismatch fraction.
+  1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def timed(fn, cpu: list | None = None) -> float:
 def main(quick: bool = False) -> None:
     bench = Bench("depth_likelihood")
     rng = np.random.default_rng(0)
-    repeats = 3 if quick else 5
+    repeats = 3 if quick else 7
     Ns = (256, 1024) if quick else (256, 1024, 4096)
     for res in (64, 128):
         task = make_task(res)
@@ -113,16 +113,19 @@ def main(quick: bool = False) -> None:
             print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
                   f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
 
-    # agreement of the two renderers on random prior poses
-    task = make_task(64)
-    P = task.bounds.sample(256, np.random.default_rng(1))
-    a = build("renderer", {"kind": "batched"}, task).render(P)
-    v = build("renderer", {"kind": "vtk"}, task).render(P)
-    both = (a > 0) & (v > 0)
-    frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
-    mism = float(np.mean((a > 0) != (v > 0)))
-    bench.record("depth_render_agreement", {"N": 256, "H": 64, "W": 64, "tol_m": 1e-3}, frac, "fraction",
-                 mask_mismatch_fraction=mism, median_abs_error_m=float(np.median(np.abs(a - v)[both])))
+    # agreement of the two renderers on random prior poses, every built-in geometry
+    for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):
+        task = make_task(64, g)
+        n = 256 if g == "rectangle_teeth" else 64
+        P = task.bounds.sample(n, np.random.default_rng(1))
+        a = build("renderer", {"kind": "batched"}, task).render(P)
+        v = build("renderer", {"kind": "vtk"}, task).render(P)
+        both = (a > 0) & (v > 0)
+        frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
+        mism = float(np.mean((a > 0) != (v > 0)))
+        bench.record("depth_render_agreement", {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3},
+                     frac, "fraction", mask_mismatch_fraction=mism,
+                     median_abs_error_m=float(np.median(np.abs(a - v)[both])))
     bench.write()
 
 
