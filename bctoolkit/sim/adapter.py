@@ -223,7 +223,11 @@ class DrakeIiwaAdapter(RobotAdapter):
         hz_true = float(self.X_WO[2, 3])
         X0 = to_se3(x, self.task.hole_z + ic.approach_height)
         self._teleport(X0, f"insert({x.tolist()})")
-        self._settle_and_tare()
+        try:
+            self._settle_and_tare()
+        except SimulationError as e:
+            self._recover(f"insert({x.tolist()})", e, X0)
+            raise
         w_rest = w.true_wrench()
         target = ic.depth_fraction * g.pocket_depth
         R_WS = (w.X_WT_true() @ self.X_TS)[:3, :3]
