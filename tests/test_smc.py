@@ -354,6 +354,20 @@ def test_contact_phase_uses_joint_likelihood_action_and_particle_count():
     assert {"propose", "likelihood", "resample", "mh"} <= set(d["timings"])
 
 
+def test_resample_when_ess_below_threshold_and_scheme_choice():
+    lik = GaussVM(s=0.002)
+    for thr, want in ((0.0, False), (1.0, True)):
+        est = make(PFEstimator, lik, num_particles=1000, resample_when="ess", ess_threshold=thr,
+                   resampling="residual")
+        d = est.update(DEPTH)
+        assert d["resampled"] is want and d["ess_pre_resample"] < 1000
+        assert (d["ess"] == pytest.approx(1000)) is want
+    est = make(PFEstimator, lik, num_particles=1000)  # default: always, systematic
+    d = est.update(DEPTH)
+    assert d["resampled"] and np.allclose(est.belief().log_w, 0.0)
+    assert d["unique_particles"] < 1000  # duplicates after resampling a peaked set
+
+
 def test_likelihood_scale_beta():
     """b_0, α = 1: log w = β L exactly (uniform proposal = prior); β_contact for probes."""
     lik = GaussVM(s=0.004)
