@@ -139,16 +139,37 @@ def test_cli_report(tmp_path):
     assert "report.md" in r.output and (tmp_path / "headline.json").is_file()
 
 
+def _jobs(methods=tuple(ADD_S)):
+    return [{"key": f"{g}-{m}-{i}", "method": m, "geometry": g, "geometry_index": gi, "pose_index": i, "seed": 0}
+            for gi, g in enumerate(GEOMS) for m in methods for i in range(3)]
+
+
 def test_report_counts_only_the_current_sweeps_keys(tmp_path):
     write_fixture(tmp_path)
-    sw = yaml.safe_load((tmp_path / "sweep.yaml").read_text())
-    keep = [f"{g}-{m}-{i}" for g in GEOMS for m in ADD_S for i in range(3) if not (m == "BC-IG" and i == 2)]
-    sw["resolved"]["keys"] = keep
-    sw["resolved"]["num_jobs"] = len(keep)
-    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sw))
+    jobs = [j for j in _jobs() if not (j["method"] == "BC-IG" and j["pose_index"] == 2)]
+    (tmp_path / "jobs.json").write_text(json.dumps(jobs))
     write_report(tmp_path, figures=False)
     with open(tmp_path / "table1.csv") as f:
         rows = list(csv.DictReader(f))
     ig = next(x for x in rows if x["geometry"] == "rect" and x["method"] == "BC-IG")
     assert int(ig["n"]) == 2 and float(ig["add_s_mm_mean"]) == pytest.approx(3.5)
     assert "records of other sweep configurations" in (tmp_path / "report.md").read_text()
+
+
+def test_report_compares_methods_on_complete_scenarios_only(tmp_path):
+    write_fixture(tmp_path)
+    jobs = _jobs()
+    jobs.append({"key": "arch-NEW-1", "method": "NEW", "geometry": "arch", "geometry_index": 1,
+                 "pose_index": 1, "seed": 0})  # not finished yet: scenario (arch, 1, 0) incomplete
+    (tmp_path / "jobs.json").write_text(json.dumps(jobs))
+    write_report(tmp_path, figures=False)
+    with open(tmp_path / "table1.csv") as f:
+        rows = list(csv.DictReader(f))
+    n = {(x["geometry"], x["method"]): int(x["n"]) for x in rows}
+    assert all(v == 2 for (g, _), v in n.items() if g == "arch") and n[("rect", "BC-IG")] == 3
+    arch_ig = next(x for x in rows if x["geometry"] == "arch" and x["method"] == "BC-IG")
+    assert float(arch_ig["add_s_mm_mean"]) == pytest.approx(4.0)  # episodes 0 and 2: 3 and 5 mm
+    assert "1 scenarios (geometry, pose, seed) that not every method has finished" in (tmp_path / "report.md").read_text()
+    write_report(tmp_path, figures=False, complete_only=False)
+    with open(tmp_path / "table1.csv") as f:
+        assert all(int(x["n"]) == 3 for x in csv.DictReader(f))

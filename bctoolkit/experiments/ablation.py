@@ -58,6 +58,7 @@ __all__ = ["SweepConfig", "Job", "expand", "run_sweep", "cli_ablate", "load_swee
            "run_job", "SWEEP_FILE"]
 
 SWEEP_FILE = "sweep.yaml"
+JOBS_FILE = "jobs.json"
 STEP_KEYS = ("index", "phase", "frame", "probe", "add_s_m", "add_m", "pos_err_m", "rot_err_rad",
              "rot_err_sym_rad", "in_contact", "action", "update_s", "select_s")
 
@@ -295,6 +296,10 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
     import_plugin_modules(sweep.plugin_modules, base_dir)
     jobs = expand(sweep, base_dir, out)
     (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
+    # the jobs of this sweep (the report counts only these, by complete scenario)
+    tmp = out / (JOBS_FILE + ".tmp")
+    tmp.write_text(json.dumps([_meta(j) | {"geometry_index": j["geometry_index"]} for j in jobs]))
+    tmp.replace(out / JOBS_FILE)
     store = ResultsStore(out)
     done = store.finished_keys(include_failed=not sweep.retry_failed)
     # scenario-major order (seed, pose, geometry, then method): a sweep stopped early holds
@@ -358,7 +363,6 @@ def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
         "methods": list(sweep.variants),
         "vision_only": [m for m, v in sweep.variants.items() if v.get("vision_only")],
         "num_jobs": len(jobs),
-        "keys": [j["key"] for j in jobs],  # the report counts only these records
     }
     return to_jsonable(d)
 

@@ -44,8 +44,10 @@ DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "
 
 
 # ----------------------------------------------------------------------------- loading
-def load(directory: str | Path) -> dict:
-    """Records (latest per key), split into ok / failed, plus the sweep description."""
+def load(directory: str | Path, complete_only: bool = True) -> dict:
+    """Records (latest per key), split into ok / failed, plus the sweep description. With the
+    sweep's ``jobs.json``: only this sweep's records, and (``complete_only``) only scenarios
+    that every method has finished."""
     d = Path(directory)
     path = d / RESULTS_FILE
     if not path.is_file():
@@ -56,12 +58,22 @@ def load(directory: str | Path) -> dict:
         sweep = yaml.safe_load((d / "sweep.yaml").read_text()) or {}
     rep = dict(DEFAULT_REPORT)
     rep.update(sweep.get("report") or {})
-    keys = (sweep.get("resolved") or {}).get("keys")
-    n_other = 0
-    if keys:
-        keep = set(keys)
+    n_other = n_incomplete = 0
+    jobs = json.loads((d / "jobs.json").read_text()) if (d / "jobs.json").is_file() else None
+    if jobs is not None:
+        keep = {j["key"] for j in jobs}
         n_other = sum(1 for r in recs if r["key"] not in keep)
         recs = [r for r in recs if r["key"] in keep]
+        if complete_only:
+            # a scenario (geometry, pose, seed) counts once every method has a record for it,
+            # so that methods are compared on the same scenarios
+            have = {r["key"] for r in recs}
+            scen = defaultdict(list)
+            for j in jobs:
+                scen[(j.get("geometry_index", j["geometry"]), j["pose_index"], j["seed"])].append(j["key"])
+            done = {k for ks in scen.values() if all(k in have for k in ks) for k in ks}
+            n_incomplete = sum(1 for ks in scen.values() if any(k in have for k in ks) and not all(k in have for k in ks))
+            recs = [r for r in recs if r["key"] in done]
     methods = list((sweep.get("resolved") or {}).get("methods") or [])
     geoms: list[str] = []
     for r in recs:
@@ -71,8 +83,8 @@ def load(directory: str | Path) -> dict:
             geoms.append(r.get("geometry"))
     return {"dir": d, "ok": [r for r in recs if r.get("status") == "ok"],
             "failed": [r for r in recs if r.get("status") != "ok"], "sweep": sweep, "report": rep,
-            "methods": methods, "geometries": geoms, "n_other": n_other,
-            "n_jobs": (sweep.get("resolved") or {}).get("num_jobs")}
+            "methods": methods, "geometries": geoms, "n_other": n_other, "n_incomplete": n_incomplete,
+            "n_jobs": len(jobs) if jobs is not None else None}
 
 
 def _group(recs):
@@ -214,7 +226,9 @@ def _markdown(data, rows, head, figs) -> str:
           + f"; methods {', '.join(map(str, data['methods']))}; "
           f"geometries {', '.join(map(str, data['geometries']))}."
           + (f" {data['n_other']} records of other sweep configurations in the same results file are not counted."
-             if data.get("n_other") else ""), ""]
+             if data.get("n_other") else "")
+          + (f" {data['n_incomplete']} scenarios (geometry, pose, seed) that not every method has finished yet are "
+             f"left out, so that all methods are compared on the same scenarios." if data.get("n_incomplete") else ""), ""]
     if sw:
         ep = (sw.get("episode") or {})
         L += [f"Budgets (sweep overrides of the base episode): `{json.dumps(ep)}`.", ""]
@@ -588,9 +602,9 @@ def _figures(data, rows) -> list[tuple[str, str]]:
 
 
 # ----------------------------------------------------------------------------- entry points
-def write_report(directory: str | Path, figures: bool = True) -> Path:
+def write_report(directory: str | Path, figures: bool = True, complete_only: bool = True) -> Path:
     """Write report.md, table1.csv, headline.json and the figures; returns report.md's path."""
-    data = load(directory)
+    data = load(directory, complete_only)
     d = data["dir"]
     rows = table1(data)
     with open(d / "table1.csv", "w", newline="") as f:
