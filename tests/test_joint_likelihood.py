@@ -34,14 +34,18 @@ def test_terms_switch_and_weight(task, model):
               rng.uniform(-np.pi, np.pi, 50)]
     c = build("likelihood", {"kind": "contact"}, task).log_likelihood(H, obs)
     t = build("likelihood", {"kind": "trajectory"}, task).log_likelihood(H, obs)
-    j = build("likelihood", {"kind": "joint"}, task).log_likelihood(H, obs)
+    j = build("likelihood", {"kind": "joint", "p_out": 0.0}, task).log_likelihood(H, obs)
     np.testing.assert_allclose(j, c + t)
-    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5}, task)
+    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5, "p_out": 0.0}, task)
     np.testing.assert_allclose(jw.log_likelihood(H, obs), 2 * c + 0.5 * t)
-    jc = build("likelihood", {"kind": "joint", "use_trajectory": False}, task)
+    jc = build("likelihood", {"kind": "joint", "use_trajectory": False, "p_out": 0.0}, task)
     np.testing.assert_allclose(jc.log_likelihood(H, obs), c)
-    jt = build("likelihood", {"kind": "joint", "use_contact": False}, task)
+    jt = build("likelihood", {"kind": "joint", "use_contact": False, "p_out": 0.0}, task)
     np.testing.assert_allclose(jt.log_likelihood(H, obs), t)
+    # the probe-level outlier mixture: log((1 - p) e^L + p e^c_out), bounded below
+    jr = build("likelihood", {"kind": "joint", "p_out": 0.02, "c_out": -15.0}, task).log_likelihood(H, obs)
+    np.testing.assert_allclose(jr, np.logaddexp(np.log(0.98) + c + t, np.log(0.02) - 15.0))
+    assert np.all(jr >= np.log(0.02) - 15.0)
 
 
 class _FakeDepth(Likelihood):
@@ -107,7 +111,9 @@ def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task, mo
     P[:3] = compose(task.probe_tool_pose(a), np.array([[0, 0, 0], [0.0002, 0, 0.001], [-0.003, 0, 0]]))
     W = joint.pairwise_log_likelihood(P, a)
     assert W.shape == (K, K) and not np.any(np.isnan(W))
-    np.testing.assert_allclose(np.diag(W), 0.0, atol=1e-9)  # each hypothesis explains itself
+    p, c_out = joint.cfg.p_out, joint.cfg.c_out
+    best = np.logaddexp(np.log1p(-p), np.log(p) + c_out)  # each hypothesis explains itself: L = 0
+    np.testing.assert_allclose(np.diag(W), best, atol=1e-9)
     pred = joint.model.simulate(P, a)
     assert pred.in_contact.any() and (~pred.in_contact).any()
     for i in range(K):

@@ -2,7 +2,12 @@
 
     L_joint = w_c · L_contact(o^f | x, a) + w_d · L_depth(o^d | x) + w_t · L_traj(τ^cam | x, a)
 
-Each term can be switched off (``use_*``) or reweighted (``w_*``) for ablations. The contact
+Each term can be switched off (``use_*``) or reweighted (``w_*``) for ablations. The contact +
+trajectory part is wrapped in a probe-level outlier mixture, log((1 - p_out) e^L + p_out e^c_out)
+(as the depth likelihood's pixel outliers): a probe the forward model cannot explain (the world's
+peg slipping into the pocket past a 0.1 mm corner overlap, positioning error) then costs at most
+~ -log p_out - c_out instead of the ~150 nats of a 10 mm stop-height mismatch. ``p_out = 0``
+gives Eq. 9 exactly. The contact
 model is simulated **once** per (hypotheses, action) and feeds both the contact and the
 trajectory term. The depth term is the ``depth`` likelihood plugin (built lazily from
 ``depth``), used when the contact observation carries a depth image (``obs.depth``).
@@ -57,6 +62,10 @@ class JointLikelihood(Likelihood):
         sigma_t: float = Field(1e-3, gt=0, description="σ_t [m] of Eq. 10")
         sigma_R: float = Field(0.02, gt=0, description="σ_R [rad] of Eq. 10")
         use_camera: bool = Field(True, description="trajectory on camera poses when observed")
+        p_out: float = Field(0.01, ge=0, lt=1, description="probability that a probe is an outlier "
+                             "the forward model cannot explain (near-edge slips, positioning error)")
+        c_out: float = Field(-20.0, description="log-likelihood of the contact + trajectory terms "
+                             "under the outlier model")
         depth: dict = Field(default_factory=lambda: {"kind": "depth"},
                             description="config of the depth likelihood plugin (Eq. 3-4)")
 
@@ -97,7 +106,17 @@ class JointLikelihood(Likelihood):
             terms["trajectory"] = self.trajectory.score(pred, ev)
             ll = ll + cfg.w_trajectory * terms["trajectory"]
         self.last_terms = terms
-        return ll
+        return self._robust(ll)
+
+    def _robust(self, ll: np.ndarray) -> np.ndarray:
+        """Probe-level outlier mixture log((1 - p_out) e^ll + p_out e^c_out); -inf (failed
+        simulation) stays -inf."""
+        p = self.cfg.p_out
+        if p <= 0:
+            return ll
+        with np.errstate(divide="ignore"):
+            mixed = np.logaddexp(np.log1p(-p) + ll, np.log(p) + self.cfg.c_out)
+        return np.where(np.isneginf(ll), -np.inf, mixed)
 
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)
@@ -124,5 +143,6 @@ class JointLikelihood(Likelihood):
             ll = ll + cfg.w_contact * self.contact.pairwise(pred, poses)
         if cfg.use_trajectory and cfg.w_trajectory > 0:
             ll = ll + cfg.w_trajectory * self.trajectory.pairwise(pred)
+        ll = self._robust(ll)
         ll[~pred.valid, :] = -np.inf
         return ll
