@@ -5,7 +5,7 @@ Records (bench/results/world.json, DESIGN.md format), medians after a warm-up:
   ``world_build`` {contact} s: building the adapter (plant, scene graph, VTK renderer,
   controller, simulator); baseline ``plant_only``: parsing the iiwa SDF into a finalized plant,
   measured in the same run.
-- ``world_probe`` {contact, outcome} s of wall time per guarded probe (IK move, 20 ms settle +
+- ``world_probe`` {contact (hydroelastic: the default world), outcome} s of wall time per guarded probe (IK move, 20 ms settle +
   tare, the dip, retract), outcome top_face (force stop) / pocket (max displacement); baseline
   ``off_block``: the same probe in free space (no contact), same run. Extra: ``sim_s`` (the
   simulated seconds of the dip) and ``wall_per_sim_s``.
@@ -55,64 +55,68 @@ def plant_only():
     p.Finalize()
 
 
+def bench_world(b: Bench, contact: str, reps: int) -> None:
+    sc, task = make(contact)
+    t_plant = median_time(plant_only, repeats=reps)
+    holder = {}
+
+    def build_adapter():
+        if "ad" in holder:
+            holder["ad"].close()
+        holder["ad"] = build("adapter", sc.world, sc, task, np.random.default_rng(0))
+
+    t0 = time.perf_counter()
+    build_adapter()
+    t_cold = time.perf_counter() - t0
+    b.record("world_build_first", {"contact": contact}, t_cold, "s", baseline="plant_only",
+             baseline_value=t_plant)
+    t_build = median_time(build_adapter, repeats=max(2, reps // 2), warmup=0)
+    b.record("world_build", {"contact": contact}, t_build, "s", baseline="plant_only",
+             baseline_value=t_plant)
+    ad = holder["ad"]
+
+    def act(offset_O):
+        return ProbeAction.from_array(relative(task.reference, compose(HOLE, np.asarray(offset_O, float))))
+
+    actions = {"top_face": act([0.028, 0.0, 0.0]), "pocket": act([0.0, 0.0, 0.0]),
+               "off_block": act([0.09, 0.0, 0.0])}
+    times, sims = {}, {}
+    for name in ("off_block", "top_face", "pocket"):
+        last = {}
+
+        def run(a=actions[name], last=last):
+            last["obs"] = ad.probe(a)
+
+        times[name] = median_time(run, repeats=reps)
+        sims[name] = float(last["obs"].t[-1])
+    for name in ("top_face", "pocket", "off_block"):
+        b.record("world_probe", {"contact": contact, "outcome": name}, times[name], "s",
+                 baseline="off_block", baseline_value=times["off_block"], sim_s=sims[name],
+                 wall_per_sim_s=times[name] / max(sims[name], 1e-9))
+    for pose_name, pose in (("true", HOLE), ("5mm_off", HOLE + [0.005, 0, 0])):
+        res = {}
+
+        def ins(pose=pose, res=res):
+            res["r"] = ad.insert(pose)
+
+        t = median_time(ins, repeats=max(2, reps // 2))
+        b.record("world_insert", {"contact": contact, "pose": pose_name}, t, "s",
+                 baseline="world_probe_off_block", baseline_value=times["off_block"],
+                 success=bool(res["r"].success), sim_s=float(res["r"].duration),
+                 wall_per_sim_s=t / max(float(res["r"].duration), 1e-9))
+    t_depth = median_time(ad.observe_depth, repeats=reps)
+    b.record("world_depth", {"contact": contact, "size": "64x64"}, t_depth, "s")
+    ad.close()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     reps = 2 if args.quick else 5
     b = Bench("world")
-    for contact in (["point"] if args.quick else ["point", "hydroelastic"]):
-        sc, task = make(contact)
-        t_plant = median_time(plant_only, repeats=reps)
-        holder = {}
-
-        def build_adapter(sc=sc, task=task):
-            if "ad" in holder:
-                holder["ad"].close()
-            holder["ad"] = build("adapter", sc.world, sc, task, np.random.default_rng(0))
-
-        t0 = time.perf_counter()
-        build_adapter()
-        t_cold = time.perf_counter() - t0
-        b.record("world_build_first", {"contact": contact}, t_cold, "s", baseline="plant_only",
-                 baseline_value=t_plant)
-        t_build = median_time(build_adapter, repeats=max(2, reps // 2), warmup=0)
-        b.record("world_build", {"contact": contact}, t_build, "s", baseline="plant_only",
-                 baseline_value=t_plant)
-        ad = holder["ad"]
-
-        def act(offset_O):
-            return ProbeAction.from_array(relative(task.reference, compose(HOLE, np.asarray(offset_O, float))))
-
-        actions = {"top_face": act([0.028, 0.0, 0.0]), "pocket": act([0.0, 0.0, 0.0]),
-                   "off_block": act([0.09, 0.0, 0.0])}
-        times, sims = {}, {}
-        for name in ("off_block", "top_face", "pocket"):  # interleave-free but same warm world
-            last = {}
-
-            def run(a=actions[name], last=last):
-                last["obs"] = ad.probe(a)
-
-            times[name] = median_time(run, repeats=reps)
-            sims[name] = float(last["obs"].t[-1])
-        for name in ("top_face", "pocket", "off_block"):
-            b.record("world_probe", {"contact": contact, "outcome": name}, times[name], "s",
-                     baseline="off_block", baseline_value=times["off_block"], sim_s=sims[name],
-                     wall_per_sim_s=times[name] / max(sims[name], 1e-9))
-        for pose_name, pose in (("true", HOLE), ("5mm_off", HOLE + [0.005, 0, 0])):
-            res = {}
-
-            def ins(pose=pose, res=res):
-                res["r"] = ad.insert(pose)
-
-            t = median_time(ins, repeats=max(2, reps // 2))
-            b.record("world_insert", {"contact": contact, "pose": pose_name}, t, "s",
-                     baseline="world_probe_off_block", baseline_value=times["off_block"],
-                     success=bool(res["r"].success), sim_s=float(res["r"].duration),
-                     wall_per_sim_s=t / max(float(res["r"].duration), 1e-9))
-        t_depth = median_time(ad.observe_depth, repeats=reps)
-        b.record("world_depth", {"contact": contact, "size": "64x64"}, t_depth, "s")
-        ad.close()
+    for contact in (["hydroelastic"] if args.quick else ["hydroelastic", "point"]):
+        bench_world(b, contact, reps)
     b.write()
 
 
