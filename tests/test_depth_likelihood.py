@@ -89,6 +89,18 @@ def test_maximal_at_true_pose_and_decreasing_with_offset(task, obs, lik):
     assert lik.log_likelihood(R, obs).max() < L[0]
 
 
+def test_localises_on_a_noisy_observation(task, obs, lik):
+    """1 mm Laplace noise and 5% dropouts: the best of 2000 hypotheses within ±6 mm, ±10°
+    of the truth lies within 1.5 mm and 3° of it."""
+    rng = np.random.default_rng(9)
+    d = obs.depth + rng.laplace(0.0, 1e-3, obs.depth.shape)
+    d[rng.random(d.shape) < 0.05] = np.nan
+    noisy = DepthObservation.from_raw(d, obs.intrinsics, obs.X_WC)
+    P = TRUE + rng.uniform([-0.006, -0.006, -0.17], [0.006, 0.006, 0.17], (2000, 3))
+    best = P[np.argmax(lik.log_likelihood(P, noisy))]
+    assert np.hypot(*(best[:2] - TRUE[:2])) < 1.5e-3 and abs(best[2] - TRUE[2]) < np.radians(3), best - TRUE
+
+
 def test_symmetric_under_the_symmetry_group():
     """rectangle: symmetry {0, π}: the rotated hypothesis renders the same solid."""
     t = make_task("rectangle")
