@@ -113,3 +113,23 @@ def test_diagnose_likelihood_at_truth(tmp_path):
     bad = likelihood_at_truth(tmp_path, n=500, depth_cfg={"kind": "fake_reading"},
                               contact_cfg={"kind": "fake_reading", "flip": True})
     assert all(r["frac_above_truth"] > 0.5 for r in bad if r["type"] == "probe")
+
+
+@pytest.mark.parametrize("kind", ["fake_square", "ellipse", "rectangle_teeth"])
+def test_add_s_is_zero_for_symmetric_flips(kind):
+    from bctoolkit.core.config import build
+    from bctoolkit.experiments.episode import Scorer
+
+    g = build("geometry", {"kind": kind})
+    sc = Scorer(g, g.block_height, np.random.default_rng(0))
+    gt = np.array([0.55, 0.01, 0.3])
+    assert len(sc.points) == 1024 // len(sc.symmetry) * len(sc.symmetry)
+    flips = np.array([gt + [0, 0, s] for s in sc.symmetry])
+    e = sc.errors(flips, gt)
+    np.testing.assert_allclose(e["add_s_m"], 0.0, atol=1e-9)
+    np.testing.assert_allclose(e["rot_err_sym_rad"], 0.0, atol=1e-6)
+    # a real error is not hidden: 1 mm off gives ADD-S within (0, 1 mm]
+    e1 = sc.one(gt + [0.001, 0, 0], gt)
+    assert 0 < e1["add_s_m"] <= 0.001 + 1e-12 and e1["add_m"] == pytest.approx(0.001)
+    if len(sc.symmetry) == 1:  # no symmetry: a half turn is a large ADD-S
+        assert sc.one(gt + [0, 0, np.pi], gt)["add_s_m"] > 0.001

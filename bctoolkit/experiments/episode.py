@@ -42,7 +42,7 @@ __all__ = ["EpisodeResult", "run_episode", "cli_run", "seed_streams", "ADD_S_THR
            "SUMMARY_KEYS"]
 
 ADD_S_THRESHOLD_M = 0.002  # "probes to ADD-S <= 2 mm" (paper Fig. 6)
-MODEL_POINTS = 512  # model points for ADD/ADD-S
+MODEL_POINTS = 1024  # model points for ADD/ADD-S (closed under the symmetry group)
 SUMMARY_KEYS = ("add_s_m", "pos_err_m", "rot_err_rad", "rot_err_sym_rad", "inserted",
                 "num_probes", "probes_to_add_s_2mm", "wall_s", "estimator", "policy",
                 "geometry", "seed")
@@ -75,9 +75,22 @@ class Scorer:
         self.pe = importlib.import_module("bctoolkit.metrics.pose_errors")
         self.geometry = geometry
         self.hole_z = float(hole_z)
-        self.points = np.asarray(geometry.model_points(n_points, rng), dtype=np.float64)
-        self.points_coarse = self.points[::4]  # every 4th (an unbiased subset): per-particle errors
-        self.symmetry = np.asarray(getattr(geometry, "symmetry", [0.0]), dtype=np.float64)
+        self.symmetry = np.asarray(getattr(geometry, "symmetry", [0.0]), dtype=np.float64).reshape(-1)
+        if self.symmetry.size == 0:
+            self.symmetry = np.zeros(1)
+        # The model M, closed under the object's symmetry group: a pose that differs from the
+        # truth by a symmetry maps M exactly onto itself, so its ADD-S is 0 and not the
+        # nearest-neighbour spacing of a random sample (mm for a few hundred points).
+        S = len(self.symmetry)
+        base = np.asarray(geometry.model_points(max(1, n_points // S), rng), dtype=np.float64)
+        self.points = self._close(base)
+        self.points_coarse = self._close(base[::4])  # per-particle errors (figures)
+
+    def _close(self, P: np.ndarray) -> np.ndarray:
+        c, s = np.cos(self.symmetry), np.sin(self.symmetry)
+        R = np.zeros((len(self.symmetry), 3, 3))
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+        return np.einsum("sij,mj->smi", R, P).reshape(-1, 3)
 
     def errors(self, est, gt, coarse: bool = False) -> dict[str, np.ndarray]:
         """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad];
