@@ -183,6 +183,26 @@ def test_auto_roi_equals_full_image_on_a_tight_prior():
     assert np.max(np.abs(a - f)) < 2 * 10 / 64**2 and np.median(np.abs(a - f)) < 1e-5
 
 
+def test_pixel_stride_scores_the_exact_subgrid():
+    """stride 2 on a 96x96 image == stride 1 on the pixel subgrid u = 2u', v = 2v' (exact
+    per-pixel scores), and approximates the full-resolution mean."""
+    t = make_task(w=96, h=96)
+    o = observe(t, TRUE)
+    P = np.vstack([TRUE, t.bounds.sample(15, np.random.default_rng(7))])
+    L2 = build("likelihood", {"kind": "depth", "pixel_stride": 2, "roi": "none"}, t)
+    s2 = L2.log_likelihood(P, o)
+    K = o.intrinsics
+    Ks = CameraIntrinsics(48, 48, K.fx / 2, K.fy / 2, K.cx / 2, K.cy / 2)
+    sub = DepthObservation(o.depth[0::2, 0::2], Ks, o.X_WC)
+    s1 = build("likelihood", {"kind": "depth", "roi": "none"}, t).log_likelihood(P, sub)
+    np.testing.assert_allclose(s2, s1, atol=1e-6)
+    full = build("likelihood", {"kind": "depth"}, t).log_likelihood(P, o)
+    assert np.argmax(s2) == 0
+    np.testing.assert_allclose(s2, full, atol=0.05 * (full.max() - full.min()))
+    Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2, "reduce": "sum"}, t)
+    np.testing.assert_allclose(Ls.log_likelihood(P, o), s2 * 96 * 96, rtol=1e-5, atol=1e-3)
+
+
 def test_camera_and_observation_caching(task, obs, lik):
     P = task.bounds.sample(8, np.random.default_rng(4))
     a = lik.log_likelihood(P, obs)

@@ -26,6 +26,10 @@
   computed in the fragment shader and only per-hypothesis sums return to NumPy.
 - The renderer is built once and its camera set only when the observation's camera (intrinsics,
   X_WC) changes; the per-observation arrays are cached for the last observation.
+- **pixel_stride k > 1 (approximation, off by default).** Eq. 3 is evaluated on the pixel
+  subgrid u = k u' + (k-1)//2 (v alike): the renderer samples exactly those pixel centres
+  (intrinsics fx/k, (cx - (k-1)//2)/k), so each scored pixel is exact and the mean over the
+  subgrid estimates the full mean (``sum`` is rescaled by HW / #subgrid pixels).
 - **Fallback.** Where no EGL/OpenGL 3.3 driver exists, the batched renderer raises
   :class:`~bctoolkit.core.errors.NotAvailableError`; set ``renderer: vtk`` (same results,
   about 10x slower at 64x64). llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default:
@@ -100,6 +104,8 @@ class DepthLikelihood(Likelihood):
         roi_margin: float = Field(0.01, ge=0, description="m added to the prior support for the auto ROI")
         fused: bool = Field(True, description="score in the renderer's pass when it supports it (batched)")
         chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
+        pixel_stride: int = Field(1, ge=1, le=16, description="score every k-th pixel in u and v "
+                                  "(1: exact Eq. 3; k > 1: ~k² faster approximation, see module doc)")
 
         @model_validator(mode="after")
         def _finite(self):
@@ -115,6 +121,27 @@ class DepthLikelihood(Likelihood):
         self._camera_key = None
         self._obs_key = None
         self._obs_cache = None
+        self._view_cache = None
+
+    def _view(self, obs: DepthObservation) -> DepthObservation:
+        """The observation on the scored pixel subgrid (itself when pixel_stride == 1)."""
+        k = self.cfg.pixel_stride
+        if k == 1:
+            return obs
+        hit = self._view_cache
+        if hit is not None and hit[0]() is obs:
+            return hit[1]
+        import weakref
+
+        from bctoolkit.core.observations import CameraIntrinsics
+
+        K, off = obs.intrinsics, (k - 1) // 2
+        depth, valid = obs.depth[off::k, off::k], obs.valid[off::k, off::k]
+        Ks = CameraIntrinsics(depth.shape[1], depth.shape[0], K.fx / k, K.fy / k,
+                              (K.cx - off) / k, (K.cy - off) / k)
+        view = DepthObservation(depth, Ks, obs.X_WC, valid, obs.t)
+        self._view_cache = (weakref.ref(obs), view)
+        return view
 
     # ------------------------------------------------------------------ caching
     def _set_camera(self, obs: DepthObservation) -> None:
@@ -173,6 +200,8 @@ class DepthLikelihood(Likelihood):
             raise ObservationError(
                 f"depth likelihood obs: expected a DepthObservation, got {type(obs).__name__}")
         poses = as_poses(poses, "depth likelihood poses")
+        full = obs.intrinsics.width * obs.intrinsics.height
+        obs = self._view(obs)
         self._set_camera(obs)
         window, bg_scores, outside = self._prepare(obs)
         cfg = self.cfg
@@ -190,6 +219,9 @@ class DepthLikelihood(Likelihood):
                 r = self.renderer.render(P)
                 out[s:s + len(P)] = depth_log_likelihood(window, r, cfg.b, cfg.p_out, cfg.c_out, "sum")
         out += outside
+        scored = obs.intrinsics.width * obs.intrinsics.height
         if cfg.reduce == "mean":
-            out /= obs.intrinsics.width * obs.intrinsics.height
+            out /= scored
+        elif scored != full:
+            out *= full / scored
         return out
