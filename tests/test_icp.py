@@ -184,3 +184,13 @@ def test_table_levelling_removes_a_camera_tilt_and_height_error(task):
     raw = PlanarRegistration(RegistrationConfig(table_align=False), task).register(obs, task.bounds)
     assert raw.table == {"aligned": False}
     assert res.inlier_fraction > 0.9 and res.cost < 0.1 * raw.cost
+
+
+def test_distinct_best_keeps_one_pose_per_mode():
+    from bctoolkit.estimators.icp import _distinct_best
+
+    poses = np.array([[0.55, 0.0, 0.3], [0.5501, 0.0, 0.31], [0.55, 0.0, 0.3 - math.pi],
+                      [0.5502, 0.0, 0.29], [0.56, 0.0, 0.3], [0.55, 0.0, math.pi - 0.01]])
+    cost = np.array([1.0, 0.9, 1.1, 0.95, 3.0, 2.0])
+    best = _distinct_best(poses, cost, 3)
+    np.testing.assert_array_equal(best, poses[[1, 2, 5]])  # mode at 0.3 once, then the flip, then ±π

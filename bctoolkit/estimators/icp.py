@@ -12,7 +12,8 @@ Registration methods (``RegistrationConfig.method``):
 
 - ``planar_multistart``: a yaw sweep over the prior support (``yaw_starts`` starts, initial
   translation from the scene's top-face centroid), then 3-DoF point-to-plane ICP from every
-  start at once (vectorised over starts), keeping the start with the lowest truncated cost.
+  start at once (vectorised over starts) on a scene subset; the ``refine_top`` best distinct
+  modes are refined on all points and the lowest truncated cost wins.
   Reliable on single views of flat-faced parts (FIELD-NOTES).
 - ``fpfh_ransac``: open3d FPFH features + RANSAC global registration (6-DoF), then open3d
   point-to-plane ICP, projected to the planar pose and polished by the 3-DoF ICP. FPFH is
@@ -63,7 +64,7 @@ class RegistrationConfig(StrictModel):
     yaw_starts: int = Field(24, ge=1, description="planar multi-start: yaw starts over the prior support")
     coarse_points: int = Field(300, ge=10, description="scene points of the coarse multi-start stage")
     coarse_iterations: int = Field(12, ge=1, description="ICP iterations of the coarse stage (all starts)")
-    refine_top: int = Field(3, ge=1, description="best coarse starts refined with all scene points")
+    refine_top: int = Field(4, ge=1, description="best distinct coarse modes refined with all scene points")
     iterations: int = Field(30, ge=1, description="ICP Gauss-Newton iterations of the refinement")
     max_correspondence: float = Field(0.008, gt=0, description="m, initial correspondence gate")
     min_correspondence: float = Field(0.002, gt=0, description="m, final correspondence gate")
@@ -153,6 +154,20 @@ def align_to_table(p_W: np.ndarray, cfg: RegistrationConfig) -> tuple[np.ndarray
     out = (p_W - c) @ R.T + np.array([c[0], c[1], 0.0])
     return out, {"tilt": float(np.arctan2(s_, c_)), "offset": float(c[2]), "n_table": int(len(sel)),
                  "aligned": True}
+
+
+def _distinct_best(poses: np.ndarray, cost: np.ndarray, k: int, d_xy: float = 0.002,
+                   d_yaw: float = math.radians(5.0)) -> np.ndarray:
+    """The k lowest-cost poses that are pairwise distinct (> d_xy [m] or > d_yaw [rad] apart):
+    starts that converged to the same mode count once, so near-symmetric modes all survive."""
+    keep: list[int] = []
+    for i in np.argsort(cost, kind="stable"):
+        if all(np.linalg.norm(poses[i, :2] - poses[j, :2]) > d_xy
+               or abs(wrap_yaw(poses[i, 2] - poses[j, 2])) > d_yaw for j in keep):
+            keep.append(int(i))
+            if len(keep) == k:
+                break
+    return poses[keep]
 
 
 def _subsample(p: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -301,7 +316,7 @@ class PlanarRegistration:
                                             cfg.coarse_iterations, cfg.max_correspondence,
                                             max(cfg.min_correspondence, 0.5 * cfg.max_correspondence),
                                             cfg.huber)
-            poses0 = poses_c[np.argsort(cost_c, kind="stable")[: cfg.refine_top]]
+            poses0 = _distinct_best(poses_c, cost_c, cfg.refine_top)
         poses, cost, inl = planar_icp(p_W, self.model, poses0, self.task.hole_z,
                                       iterations or cfg.iterations, cfg.max_correspondence,
                                       cfg.min_correspondence, cfg.huber)
