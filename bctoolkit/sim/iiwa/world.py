@@ -383,6 +383,11 @@ class IiwaWorld:
 
     def render_depth(self) -> np.ndarray:
         """Clean depth image (H, W) [m] from the TRUE camera pose; inf/0 = no return."""
+        if not self.has_renderer:
+            from bctoolkit.core.errors import NotAvailableError
+
+            raise NotAvailableError("IiwaWorld.render_depth: built with renderer=False; build "
+                                    "the world with renderer=True for depth images")
         qo = self.scene_graph.get_query_output_port().Eval(self.sg_ctx)
         img = qo.RenderDepthImage(self.depth_camera, self.scene_graph.world_frame_id(),
                                   self._RigidTransform(self.X_WC_true()))
