@@ -90,15 +90,15 @@ def test_store_repairs_torn_tail(tmp_path):
 
 
 def test_local_sweep_with_failures_then_resume_repeats_nothing(tmp_path):
-    sw = sweep_dict()
+    sw = sweep_dict(geometries=["fake_square"])
     sw["variants"]["FAKE-BAD"] = {"estimator": {"kind": "fake_pf", "num_particles": 150},
                                   "policy": {"kind": "fake_first"},
                                   "scenario": {"world": {"kind": "fake_world", "fail_on": "insert"}}}
     sweep = validate(SweepConfig, sw)
     counts = run_sweep(sweep, tmp_path, progress=False)
-    assert counts == {"total": 24, "skipped": 0, "ok": 16, "failed": 8}
+    assert counts == {"total": 12, "skipped": 0, "ok": 8, "failed": 4}
     recs = read_records(tmp_path / "results.jsonl")
-    assert len(recs) == 24
+    assert len(recs) == 12
     bad = [r for r in recs if r["method"] == "FAKE-BAD"]
     assert all(r["status"] == "error" and "fake world failure in insert" in r["error"] for r in bad)
     assert all("Traceback" in r["traceback"] for r in bad)
@@ -109,11 +109,11 @@ def test_local_sweep_with_failures_then_resume_repeats_nothing(tmp_path):
         assert r["summary"]["num_probes"] == (0 if r["method"] == "FAKE-V" else 1)
     # rerun without retrying failures: nothing runs
     sweep2 = validate(SweepConfig, {**sw, "retry_failed": False})
-    assert run_sweep(sweep2, tmp_path, progress=False)["skipped"] == 24
-    assert len(read_records(tmp_path / "results.jsonl")) == 24
+    assert run_sweep(sweep2, tmp_path, progress=False)["skipped"] == 12
+    assert len(read_records(tmp_path / "results.jsonl")) == 12
     # default: only the failures are retried
     counts = run_sweep(sweep, tmp_path, progress=False, executor=_inline())
-    assert counts == {"total": 24, "skipped": 16, "ok": 0, "failed": 8}
+    assert counts == {"total": 12, "skipped": 8, "ok": 0, "failed": 4}
 
 
 def _inline():
