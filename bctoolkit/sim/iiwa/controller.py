@@ -58,6 +58,7 @@ def make_impedance_controller(plant, tool_frame, K_trans, K_rot, zeta, k_null, q
             self.vel = np.zeros(3)
             self.t0 = 0.0
             self.t_end = 0.0
+            self._zero3 = np.zeros(3)
             self.D = None
             self.Minv_Lam = None
             self.state_port = self.DeclareVectorInputPort("state", BasicVector(nq + nv))
@@ -76,8 +77,9 @@ def make_impedance_controller(plant, tool_frame, K_trans, K_rot, zeta, k_null, q
             self.D = None  # task-space inertia refreshed at the first sample
 
         def desired(self, t: float):
-            s = np.clip(t - self.t0, 0.0, self.t_end)
-            return self.p_start + self.vel * s, (self.vel if 0.0 < t - self.t0 < self.t_end else np.zeros(3))
+            dt = t - self.t0
+            s = min(max(dt, 0.0), self.t_end)
+            return self.p_start + self.vel * s, (self.vel if 0.0 < dt < self.t_end else self._zero3)
 
         def _refresh_inertia(self, q):
             """Λ, D and the nullspace projector at posture q (held over one segment: the arm
