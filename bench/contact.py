@@ -6,6 +6,9 @@ Records (bench/results/contact.json, DESIGN.md format):
   3 (N = 64, 256) or a single timed run (N = 1024, ~20 s) after a warm-up.
 - ``contact_evidence`` {n_candidates} evidence/s of ``extract_evidence`` on a synthetic probe.
 - ``joint_likelihood`` {contact_model: quasistatic, N} evals/s (simulate + contact + trajectory).
+- ``contact_localisation`` {world_contact} mm: median distance of the F/T evidence's top point
+  to the world's true contact centre (force-weighted mean of its contact points /
+  hydroelastic surface centroids at the stop; ``adapter.last_probe_truth``).
 - ``contact_fidelity`` {model[, world_contact]}: fraction of Drake iiwa world probes where the
   model, at the world's true hole pose, stops within 0.5 mm of the world's observed stop height
   and its contact points are within 1 mm (symmetric mean Chamfer) of the F/T evidence extracted
@@ -99,6 +102,8 @@ def chamfer(P, Q) -> float:
 def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
     rng = np.random.default_rng(123)
     rows = {"quasistatic": [], "drake": []}
+    vs_true = {"quasistatic": [], "drake": []}  # (model CoP vs true CoP, true CoP vs patch hull)
+    loc = []  # F/T localisation error vs the world's true centre of pressure
     for k in range(n_poses):
         sc = ScenarioConfig(world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
         task = TaskModel.from_config(sc)
@@ -122,6 +127,13 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                 continue
             ev = extract_evidence(obs, task)
             z_obs = float(obs.X_WT[-1, 2, 3])
+            truth = getattr(world, "last_probe_truth", None) or {}
+            tp, tf = truth.get("contact_points_W"), truth.get("contact_forces_W")
+            cop_true = None
+            if tp is not None and len(tp) and ev.in_contact:
+                wts = np.linalg.norm(tf, axis=1) + 1e-12
+                cop_true = (tp * wts[:, None]).sum(0) / wts.sum()
+                loc.append(float(np.linalg.norm(ev.points_W[0] - cop_true)))
             for m, model in models.items():
                 pred = model.simulate(x, a)
                 cop = pred.points_W[0, :1] if pred.in_contact[0] else np.zeros((0, 3))
@@ -135,6 +147,11 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                                             np.array([ev.in_contact]), np.sqrt(0.5), 1.0)[0, 0]
                 dp = np.sqrt(dp2) if (ev.in_contact == bool(pred.in_contact[0])) else np.inf
                 rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0]), dp))
+                if cop_true is not None and pred.in_contact[0]:
+                    d_true = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact,
+                                                   cop_true[None, None], np.ones((1, 1), bool),
+                                                   np.array([True]), np.sqrt(0.5), 1.0)[0, 0]
+                    vs_true[m].append((float(np.linalg.norm(cop[0] - cop_true)), float(np.sqrt(d_true))))
         world.close()
     for m, r in rows.items():
         if not r:
@@ -156,10 +173,22 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                              "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
                              "max": float(fin.max() * 1e3) if len(fin) else None},
                  patch_ok=float(ok_patch.mean()),
+                 vs_world_truth=None if not vs_true[m] else {
+                     "cop_err_mm_median": float(np.median([v[0] for v in vs_true[m]]) * 1e3),
+                     "true_cop_to_patch_mm_p95": float(np.quantile([v[1] for v in vs_true[m]], 0.95) * 1e3),
+                     "n": len(vs_true[m])},
                  patch_dist_mm={"median": float(np.median(finp) * 1e3) if len(finp) else None,
                                 "p95": float(np.quantile(finp, 0.95) * 1e3) if len(finp) else None,
                                 "max": float(finp.max() * 1e3) if len(finp) else None},
                  world_contact=world_contact)
+    _loc_record(b, loc, world_contact)
+
+
+def _loc_record(b: Bench, loc: list, world_contact: str):
+    if loc:
+        e = np.asarray(loc)
+        b.record("contact_localisation", {"world_contact": world_contact}, float(np.median(e) * 1e3), "mm",
+                 p95_mm=float(np.quantile(e, 0.95) * 1e3), within_1mm=float(np.mean(e <= 1e-3)), probes=len(e))
 
 
 def main():
