@@ -7,6 +7,7 @@ Records (bench/results/depth_likelihood.json):
   and the ratio. The VTK path renders one image at a time, so its rate does not depend on N:
   it is timed on min(N, 128) hypotheses, interleaved with the batched repeats.
 - ``depth_likelihood_numpy`` the batched renderer with the NumPy scorer (``fused: false``).
+- ``depth_likelihood_stride2`` (N = 1024): the optional ``pixel_stride: 2`` approximation.
 - ``depth_likelihood_peak_memory`` {N, H, W} in MiB: tracemalloc peak of one batched call
   (host arrays) plus ``fbo_MiB``, the framebuffer (colour + depth) the GL driver holds.
 - every throughput record carries ``evals_per_cpu_s`` (per second of process CPU time, all
@@ -110,6 +111,12 @@ def main(quick: bool = False) -> None:
             fbo = Lb.renderer._fbo_key
             bench.record("depth_likelihood_peak_memory", params, peak, "MiB",
                          fbo_MiB=(fbo[0] * fbo[1] * 8 / 2**20) if fbo else None)
+            if N == 1024:  # the optional approximation: every 2nd pixel in u and v
+                Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2}, task)
+                Ls.log_likelihood(P, obs)
+                vs = N / float(np.median([timed(lambda: Ls.log_likelihood(P, obs)) for _ in range(repeats)]))
+                bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs, "evals/s",
+                             baseline="vtk", baseline_value=vv, loadavg_1min=load)
             print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
                   f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
 
