@@ -184,12 +184,13 @@ def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
     return acc
 
 
-def _inside_any(pts: np.ndarray, pieces: list) -> np.ndarray:
-    """(N, M) points strictly inside any of the per-hypothesis convex pieces (A, B, n, c)."""
+def _inside_any(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarray:
+    """(N, M) points (strictly) inside any of the per-hypothesis convex pieces (A, B, n, c)."""
     inside = np.zeros(pts.shape[:2], bool)
+    tol = -1e-12 if strict else 1e-12
     for _, _, n, c in pieces:
         f = pts[..., 0, None] * n[:, None, :, 0] + pts[..., 1, None] * n[:, None, :, 1] - c[:, None, :]
-        inside |= np.all(f < -1e-12 * np.hypot(n[:, None, :, 0], n[:, None, :, 1]), axis=-1)
+        inside |= np.all(f < tol * np.hypot(n[:, None, :, 0], n[:, None, :, 1]), axis=-1)
     return inside
 
 
@@ -220,8 +221,16 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
     N = F_moving[0][0].shape[0]
     I_F, I_top = np.zeros((N, 3)), np.zeros((N, 3))
     pts, oks = [], []
+    # fast path: the whole peg inside the (convex) footprint for every hypothesis, the usual case
+    inside_F = all(np.all(_inside_any(np.broadcast_to(Pa, (N,) + Pa.shape[1:]), F_moving, strict=False))
+                   for Pa, _, _, _ in P_fixed) and len(F_moving) == 1
     for Pa, Pb, nP, cP in P_fixed:
-        for Ca, Cb, nC, cC in F_moving:
+        if inside_F:
+            I_F += _clipped_integrals(Pa, Pb, np.zeros((1, 1, 2)), np.ones((1, 1)), True)  # no clipping
+            p1 = np.broadcast_to(Pa, (N,) + Pa.shape[1:])
+            pts.append(p1)
+            oks.append(~_inside_any(p1, top_moving))
+        for Ca, Cb, nC, cC in ([] if inside_F else F_moving):
             I1, p1, k1 = _clipped_integrals(Pa, Pb, nC, cC, True, endpoints=True)
             I2, p2, k2 = _clipped_integrals(Ca, Cb, nP, cP, False, endpoints=True)
             I_F += I1 + I2
