@@ -253,6 +253,32 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
 
 
 # ----------------------------------------------------------------------------- worker side
+_CODE_VERSION: str | None = None
+
+
+def code_version() -> str:
+    """``git describe``-like id of the bctoolkit source this process runs (``<hash>[-dirty]``,
+    dirty = uncommitted changes under bctoolkit/), or the package version outside a checkout."""
+    global _CODE_VERSION
+    if _CODE_VERSION is None and os.environ.get("BCTOOLKIT_CODE_VERSION"):
+        _CODE_VERSION = os.environ["BCTOOLKIT_CODE_VERSION"]  # e.g. a `git archive` snapshot's commit
+    if _CODE_VERSION is None:
+        import subprocess
+
+        import bctoolkit
+
+        root = Path(bctoolkit.__file__).resolve().parent.parent
+        try:
+            h = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+            dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "bctoolkit"],
+                                   capture_output=True, timeout=10).returncode != 0
+            _CODE_VERSION = (h + ("-dirty" if dirty else "")) if h else getattr(bctoolkit, "__version__", "?")
+        except Exception:  # noqa: BLE001 - no git: the package version
+            _CODE_VERSION = str(getattr(bctoolkit, "__version__", "?"))
+    return _CODE_VERSION
+
+
 def _meta(job: dict) -> dict:
     return {k: job[k] for k in ("key", "method", "geometry", "pose_index", "seed", "vision_only")}
 
@@ -261,7 +287,8 @@ def run_job(job: dict) -> dict:
     """Run one episode job (in a worker); never raises: failures become error records."""
     t0 = time.perf_counter()
     rec = _meta(job)
-    rec.update(host=socket.gethostname(), pid=os.getpid(), episode_dir=job.get("episode_dir"))
+    rec.update(host=socket.gethostname(), pid=os.getpid(), episode_dir=job.get("episode_dir"),
+               code=code_version())
     try:
         import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
         from bctoolkit.experiments.episode import run_episode

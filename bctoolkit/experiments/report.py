@@ -229,6 +229,12 @@ def _markdown(data, rows, head, figs) -> str:
              if data.get("n_other") else "")
           + (f" {data['n_incomplete']} scenarios (geometry, pose, seed) that not every method has finished yet are "
              f"left out, so that all methods are compared on the same scenarios." if data.get("n_incomplete") else ""), ""]
+    codes = defaultdict(int)
+    for r in data["ok"] + data["failed"]:
+        codes[r.get("code", "unknown")] += 1
+    if codes:
+        L += ["Code: " + ", ".join(f"`{c}` ({n} episodes)" for c, n in sorted(codes.items(), key=lambda kv: -kv[1]))
+              + " (git commit of bctoolkit each episode ran on; `-dirty`: with uncommitted changes).", ""]
     if sw:
         ep = (sw.get("episode") or {})
         L += [f"Budgets (sweep overrides of the base episode): `{json.dumps(ep)}`.", ""]
