@@ -160,10 +160,15 @@ def test_paths_agree_fused_numpy_roi_vtk(task, obs):
     P = np.vstack([TRUE, task.bounds.sample(40, np.random.default_rng(3))])
     ref = build("likelihood", {"kind": "depth", "fused": False, "roi": "none"}, task).log_likelihood(P, obs)
     one_px = 10.0 / (48 * 48)  # a pixel flipping on a silhouette changes the mean by < 10 / HW
-    for cfg in ({}, {"fused": False}, {"roi": "none"}, {"chunk_pixels": 4096}):
+    for cfg in ({}, {"fused": False}, {"roi": "none"}, {"chunk_pixels": 4096},
+                {"renderer": {"kind": "batched", "image_load": False}}):
         L = build("likelihood", {"kind": "depth", **cfg}, task).log_likelihood(P, obs)
         assert np.median(np.abs(L - ref)) < 1e-4, cfg
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
+    a = build("likelihood", {"kind": "depth"}, task)
+    b = build("likelihood", {"kind": "depth", "renderer": {"kind": "batched", "image_load": False}}, task)
+    assert a.renderer._image_load and not b.renderer._image_load  # llvmpipe is GL 4.5
+    np.testing.assert_allclose(a.log_likelihood(P, obs), b.log_likelihood(P, obs), atol=1e-6)
     Lv = build("likelihood", {"kind": "depth", "renderer": "vtk"}, task).log_likelihood(P[:10], obs)
     assert np.max(np.abs(Lv - ref[:10])) < 3 * one_px
 

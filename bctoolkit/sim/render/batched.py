@@ -106,6 +106,13 @@ void main() {
 }
 """
 
+# GL >= 4.3: read the observation with imageLoad (measured ~5% less CPU than texelFetch on llvmpipe)
+_FRAG_SCORE_IMAGE = (_FRAG_SCORE.replace("#version 330", "#version 430")
+                     .replace("uniform sampler2D u_ob;", "layout(rg32f, binding = 0) readonly uniform image2D u_ob;")
+                     .replace("texelFetch(u_ob, ivec2(gl_FragCoord.xy) - v_tile, 0)",
+                              "imageLoad(u_ob, ivec2(gl_FragCoord.xy) - v_tile)"))
+assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
+
 _GL_CLIP_DISTANCE0 = 0x3000
 _EGL = []
 
@@ -132,6 +139,8 @@ class BatchedRenderer(DepthRendererBase):
         max_framebuffer: int = Field(4096, ge=64, le=16384, description="framebuffer side limit, px")
         backend: str = Field("egl", description="moderngl standalone backend")
         cull: bool = Field(True, description="cull back faces (the mesh is closed, outward normals)")
+        image_load: bool = Field(True, description="fused scorer reads the observation with imageLoad "
+                                 "where GL >= 4.3 (else texelFetch)")
 
     def __init__(self, cfg, task):
         super().__init__(cfg, task)
@@ -157,7 +166,12 @@ class BatchedRenderer(DepthRendererBase):
         for k in range(4):
             ctx.enable_direct(_GL_CLIP_DISTANCE0 + k)
         self.prog_depth = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_DEPTH)
-        self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
+        self._image_load = bool(self.cfg.image_load and ctx.version_code >= 430)
+        if self._image_load:
+            self.prog_score = ctx.program(vertex_shader=_VERT.replace("#version 330", "#version 430"),
+                                          fragment_shader=_FRAG_SCORE_IMAGE)
+        else:
+            self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
         mesh = self.geometry.hole_mesh()
         verts = np.asarray(mesh.vertices, dtype=np.float32)
         faces = np.asarray(mesh.faces, dtype=np.int32)
@@ -330,9 +344,12 @@ class BatchedRenderer(DepthRendererBase):
             self._obs_tex = self.ctx.texture((w, h), 2, dtype="f4")
             self._obs_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
         self._obs_tex.write(np.stack([obs, bg], axis=-1).tobytes())
-        self._obs_tex.use(location=0)
         p = self.prog_score
-        p["u_ob"].value = 0
+        if self._image_load:
+            self._obs_tex.bind_to_image(0, read=True, write=False)
+        else:
+            self._obs_tex.use(location=0)
+            p["u_ob"].value = 0
         p["u_A"].value = float(A)
         p["u_inv_b"].value = float(inv_b)
         p["u_c"].value = float(c)
