@@ -302,6 +302,85 @@ def test_point_contact_world_probes_and_inserts():
         ad.close()
 
 
+def test_top_face_contact_wrench_locates_the_true_centre_of_pressure(world):
+    """The F/T wrench of a flat landing on the top face puts the centre of pressure where the
+    world's (hydroelastic) contact forces act, inside the overlap of the peg's bottom face and
+    the top face; not at a corner as point contact does."""
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+    w = obs.wrench_S[-1]
+    R_TS, p_TS = obs.X_TS[:3, :3], obs.X_TS[:3, 3]
+    f_T = -(R_TS @ w[:3])  # force of the block on the peg, in T
+    tau_T = -(R_TS @ w[3:]) + np.cross(p_TS, f_T)  # moment about the tip centre
+    # contact on the bottom face z_T = 0: tau = p x f with p = (x, y, 0)
+    x_c, y_c = -tau_T[1] / f_T[2], tau_T[0] / f_T[2]
+    tr = ad.last_probe_truth
+    pts, fs = tr["contact_points_W"], tr["contact_forces_W"]
+    cop_W = (fs[:, 2:3] * pts).sum(axis=0) / fs[:, 2].sum()
+    cop_T = (np.linalg.inv(tr["X_WT"]) @ np.r_[cop_W, 1.0])[:3]
+    np.testing.assert_allclose([x_c, y_c], cop_T[:2], atol=1.5e-3)  # (the peg's inertia)
+    # the peg (x_T ∈ [-15, 15] mm) sits at x_O = 28 mm; the top face spans x_O ∈ [15.5, 40] mm
+    # (pocket + clearance to block edge): the overlap is x_T ∈ [-12.5, 12] mm
+    assert -12.5e-3 < cop_T[0] < 12e-3 and -12.5e-3 < x_c < 12e-3
+    assert abs(cop_T[0]) < 8e-3 and abs(y_c) < 5e-3  # well inside, not at a corner
+
+
+def test_ideal_world_has_exact_sensors():
+    ad, task = make_adapter(ideal=True)
+    try:
+        obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+        np.testing.assert_array_equal(ad.X_TC_true, task.X_TC)
+        # no encoder noise: the observed start pose is the commanded one (IK tolerance)
+        np.testing.assert_allclose(obs.X_WT[0][:3, 3], task.probe_start_X_WT(obs.action)[:3, 3], atol=1e-5)
+        free = obs.wrench_S[: len(obs.t) // 2, :3]
+        # tared and noise-free: only the peg's inertia as the descent starts (m a ≲ 0.3 N)
+        assert np.all(np.abs(free) < 0.3)
+        assert np.all(np.abs(free[len(free) // 2:]) < 0.02)  # steady descent
+        d = ad.observe_depth()
+        clean = ad.world.render_depth()
+        hit = np.isfinite(clean) & (clean > 0)
+        np.testing.assert_array_equal(d.valid, hit)
+        np.testing.assert_array_equal(d.depth[hit], clean[hit])
+        # known answer: the table plane z_W = 0 seen from a pose with the block out of view,
+        # pixel centres at integer (u, v) as in CameraIntrinsics
+        w = ad.world
+        w.teleport(to_se3(np.array([0.45, 0.15, 0.3]), 0.12))
+        depth, X, K = w.render_depth(), w.X_WC_true(), task.intrinsics
+        v, u = np.mgrid[0:K.height, 0:K.width]
+        ray_W = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(u.shape)], -1) @ X[:3, :3].T
+        z_plane = -X[2, 3] / ray_W[..., 2]
+        table = np.isfinite(depth) & (np.abs(depth - z_plane) < 0.01)  # (not the peg tip)
+        assert table.mean() > 0.8
+        np.testing.assert_allclose(depth[table], z_plane[table], atol=2e-6)
+    finally:
+        ad.close()
+
+
+def test_observed_poses_carry_encoder_noise(world):
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
+    X_cmd = task.probe_start_X_WT(obs.action)
+    err = np.linalg.norm(obs.X_WT[0][:3, 3] - X_cmd[:3, 3])
+    assert 1e-7 < err < 5e-4  # tens of µm: encoder offset + white noise through the kinematics
+    steps = np.linalg.norm(np.diff(obs.X_WT[:, :3, 3], axis=0), axis=1)
+    assert np.all(steps < 1e-3)
+
+
+@pytest.mark.slow
+def test_point_contact_world_probes_and_inserts():
+    ad, task = make_adapter(physics={"contact": "point"})
+    try:
+        top = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+        assert top.stop_reason == StopReason.FORCE_THRESHOLD
+        assert abs(top.X_WT[-1, 2, 3] - task.hole_z) < 5e-4
+        pocket = ad.probe(action_at(task, [0.0, 0.0, 0.0]))
+        assert pocket.stop_reason == StopReason.MAX_DISPLACEMENT
+        assert ad.insert(np.asarray(HOLE)).success
+        assert not ad.insert(np.asarray(HOLE) + [0.0, 0.005, 0.0]).success
+    finally:
+        ad.close()
+
+
 def test_top_face_contact_wrench_points_at_mid_overlap(world):
     """The F/T wrench of a flat landing has its centre of pressure inside the overlap of the
     peg's bottom face and the top face (hydroelastic pressure field), not at a corner."""

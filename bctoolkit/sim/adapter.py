@@ -21,9 +21,10 @@ probes): the stop height is 11-46 µm (mean 29 µm) below the first-contact heig
 sample of F/T latency (Drake's reaction output reports the last step's forces) at 20 mm/s
 plus contact compliance. The stop sample is the first-contact impact: |f| jumps from ~0 to
 6-60 N within one 2 ms sample, with a lateral part of ≲ 20 % of f_z (the arm's Cartesian
-inertia couples the vertical impact into sliding). Its wrench localises the contact at the
-centre of pressure of the patch (e.g. mid-overlap for a flat landing on the top face, within
-~0.5 mm with ``extract_evidence``). A probe over the pocket descends ``max_displacement``
+inertia couples the vertical impact into sliding). Its wrench puts the centre of pressure
+within ~1 mm of where the world's contact forces act (``last_probe_truth``); a flat landing
+spreads pressure over the overlap, shifted a few mm by the tilt of the compliant wrist at
+the impact (point contact instead reads it as a corner contact). A probe over the pocket descends ``max_displacement``
 (±0.05 mm) unless it meets the pocket floor; off the block it ends by max displacement (the
 table is 0.04 m below the top face, out of reach of the default 0.02 m dip).
 """

@@ -25,7 +25,7 @@ class PhysicsConfig(StrictModel):
     from the forward models' defaults (bctoolkit/sim/contact: 2e5 N/m, 0.5 s/m, μ 0.3).
     ``contact``: ``hydroelastic`` (default: rigid block mesh against compliant convex peg
     pieces; pressure is distributed over the contact patch, so the F/T centre of pressure of
-    a flat landing lies mid-overlap, as on a real part) or ``point`` (convex pieces of block
+    a flat landing lies inside the overlap, as on a real part) or ``point`` (convex pieces of block
     and peg, one point per touching pair: a flat landing reads as a corner contact and
     several touching pieces add stiffness, FIELD-NOTES; ~1.5x faster).
     """
