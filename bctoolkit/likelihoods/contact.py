@@ -154,7 +154,7 @@ class ContactLikelihood(Likelihood):
     """Chamfer contact likelihood (Eq. 5) between simulated and F/T-localised contact points."""
 
     class Config(PluginConfig):
-        kind: str = "contact"
+        kind: Literal["contact"] = "contact"
         contact_model: Plugin("contact_model") = Field(default_factory=lambda: {"kind": "quasistatic"})
         evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
         sigma_c: float = Field(2e-3, gt=0, description="σ_c [m]: temperature 1/(2σ_c²) of Eq. 5")

@@ -46,7 +46,7 @@ class JointLikelihood(Likelihood):
     """Eq. 9: weighted contact + depth + trajectory log-likelihood of a probe."""
 
     class Config(PluginConfig):
-        kind: str = "joint"
+        kind: Literal["joint"] = "joint"
         contact_model: Plugin("contact_model") = Field(default_factory=lambda: {"kind": "quasistatic"})
         evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
         use_contact: bool = True

@@ -12,6 +12,8 @@ A "no contact" probe is scored here: the simulated dip must also run to the max 
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field
 
@@ -57,7 +59,7 @@ class TrajectoryLikelihood(Likelihood):
     """Translational + geodesic rotational mismatch of camera/tool poses along a probe (Eq. 10-11)."""
 
     class Config(PluginConfig):
-        kind: str = "trajectory"
+        kind: Literal["trajectory"] = "trajectory"
         contact_model: Plugin("contact_model") = Field(default_factory=lambda: {"kind": "quasistatic"})
         evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
         sigma_t: float = Field(1e-3, gt=0, description="σ_t [m]")

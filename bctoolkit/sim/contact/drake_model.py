@@ -45,7 +45,7 @@ class DrakeContactModel(ContactModel):
     """Reduced Drake dip: PD-controlled peg (x, y, z, yaw joints) against the welded block."""
 
     class Config(PluginConfig):
-        kind: str = "drake"
+        kind: Literal["drake"] = "drake"
         time_step: float = Field(2e-3, gt=0, description="s, discrete plant step (SAP, lagged)")
         check_every: int = Field(2, ge=1, description="plant steps between guard checks")
         peg_mass: float = Field(0.2, gt=0, description="kg")

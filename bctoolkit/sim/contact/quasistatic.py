@@ -250,7 +250,7 @@ class QuasiStaticContactModel(ContactModel):
     """Geometric guarded dip: vertical descent of the extruded peg onto the block's height field."""
 
     class Config(PluginConfig):
-        kind: str = "quasistatic"
+        kind: Literal["quasistatic"] = "quasistatic"
         penetration: float = Field(0.0, ge=0, description="m the stop is below first contact (model compliance)")
         area_tol: float = Field(1e-8, gt=0, description="m²; smaller overlaps do not count as contact")
         patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch "
