@@ -13,7 +13,8 @@ Records (bench/results/world.json, DESIGN.md format), medians after a warm-up:
   baseline ``world_probe`` off_block.
 - ``world_depth`` s per depth observation (move + VTK render 64×64 + sensor model).
 
-Targets (issue 4): probe < 0.5 s, build < 5 s. Run: ``python bench/world.py [--quick]``.
+Every record carries ``load_avg_1min`` (the 2-core machine is shared; wall times scale with
+it). Targets (issue 4): probe < 0.5 s, build < 5 s. Run: ``python bench/world.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -53,6 +54,14 @@ def plant_only():
     p = MultibodyPlant(0.002)
     Parser(p).AddModels(str(MODEL_SDF))
     p.Finalize()
+
+
+class LoadBench(Bench):
+    """Adds the 1-minute load average to every record (the machine is shared)."""
+
+    def record(self, *args, **kwargs):
+        kwargs.setdefault("load_avg_1min", round(os.getloadavg()[0], 2))
+        return super().record(*args, **kwargs)
 
 
 def bench_world(b: Bench, contact: str, reps: int) -> None:
@@ -114,7 +123,7 @@ def main():
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     reps = 2 if args.quick else 5
-    b = Bench("world")
+    b = LoadBench("world")
     for contact in (["hydroelastic"] if args.quick else ["hydroelastic", "point"]):
         bench_world(b, contact, reps)
     b.write()
