@@ -8,7 +8,7 @@ from shapely import affinity
 
 from bctoolkit.core import registry
 from bctoolkit.core.config import build, load_yaml
-from bctoolkit.core.errors import GeometryError
+from bctoolkit.core.errors import ConfigError, GeometryError
 from bctoolkit.geometry.convex import pieces_contain
 from bctoolkit.geometry.meshes import mesh_distance
 
@@ -243,7 +243,7 @@ def test_bad_block_parameters_raise():
     with pytest.raises(GeometryError, match="chamfer"):  # collapses the notch edges
         build("geometry", {"kind": "rectangle_teeth", "tooth_height": -0.002, "tooth_width": 0.0015,
                            "chamfer": 0.001})
-    with pytest.raises(Exception, match="extra"):
+    with pytest.raises(ConfigError, match="colour: unknown key"):
         build("geometry", {"kind": "rectangle", "colour": "red"})
 
 
