@@ -1,4 +1,5 @@
-# `make demo`: a small end-to-end sweep (about 5 minutes on 2 free cores) and its report.
+# `make demo`: a small end-to-end sweep and its report (1.5-2 minutes on this 2-core machine
+# under a load average of ~6; well under 10 minutes).
 # BC-IG (SMC + information-gain probing) vs BCv-SMC (the same SMC, vision only) vs Man-UKF
 # on the two visually ambiguous geometries, 3 hole poses, 1 inference seed: 18 episodes.
 #   bctoolkit ablate configs/demo.yaml --out runs/demo    -> runs/demo/report.md
