@@ -22,6 +22,7 @@ import os
 import sys
 import time
 import tracemalloc
+from functools import partial
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -30,9 +31,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from _common import Bench  # noqa: E402
 
+from bctoolkit.core.actions import PoseBounds  # noqa: E402
 from bctoolkit.core.config import CameraConfig, build  # noqa: E402
 from bctoolkit.core.observations import DepthObservation  # noqa: E402
-from bctoolkit.core.actions import PoseBounds  # noqa: E402
 from bctoolkit.core.task import TaskModel, look_at  # noqa: E402
 
 TRUE = np.array([0.553, -0.004, 0.35])
@@ -87,9 +88,9 @@ def main(quick: bool = False) -> None:
             tb, tn, tv, cb, cv = [], [], [], [], []
             load = os.getloadavg()[0]
             for _ in range(repeats):  # interleaved
-                tb.append(timed(lambda: Lb.log_likelihood(P, obs), cb))
-                tv.append(timed(lambda: Lv.log_likelihood(Pv, obs), cv))
-                tn.append(timed(lambda: Ln.log_likelihood(P, obs)))
+                tb.append(timed(partial(Lb.log_likelihood, P, obs), cb))
+                tv.append(timed(partial(Lv.log_likelihood, Pv, obs), cv))
+                tn.append(timed(partial(Ln.log_likelihood, P, obs)))
             vb = N / float(np.median(tb))
             vn = N / float(np.median(tn))
             vv = len(Pv) / float(np.median(tv))
@@ -114,7 +115,7 @@ def main(quick: bool = False) -> None:
             if N == 1024:  # the optional approximation: every 2nd pixel in u and v
                 Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2}, task)
                 Ls.log_likelihood(P, obs)
-                vs = N / float(np.median([timed(lambda: Ls.log_likelihood(P, obs)) for _ in range(repeats)]))
+                vs = N / float(np.median([timed(partial(Ls.log_likelihood, P, obs)) for _ in range(repeats)]))
                 bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs, "evals/s",
                              baseline="vtk", baseline_value=vv, loadavg_1min=load)
             print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "

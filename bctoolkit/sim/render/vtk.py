@@ -51,8 +51,15 @@ class VtkRenderer(DepthRendererBase):
     def __init__(self, cfg, task):
         super().__init__(cfg, task)
         try:
-            from pydrake.geometry import (Box, GeometryId, MakeRenderEngineVtk, Mesh,
-                                          PerceptionProperties, RenderEngineVtkParams, RenderLabel)
+            from pydrake.geometry import (
+                Box,
+                GeometryId,
+                MakeRenderEngineVtk,
+                Mesh,
+                PerceptionProperties,
+                RenderEngineVtkParams,
+                RenderLabel,
+            )
             from pydrake.math import RigidTransform
         except ImportError as e:
             raise NotAvailableError(f"renderer 'vtk' needs pydrake ({e}); pip install drake") from e
