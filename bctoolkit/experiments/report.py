@@ -252,6 +252,19 @@ def _markdown(data, rows, head, figs) -> str:
         if (g, m) not in done:
             L.append(f"| {g} | {m} | 0 | not run: {rs[0].get('error', '?')[:90].replace('|', '/')} | | | | |")
     L.append("")
+    # the paper's layout: methods × geometries, cells ADD-S / pos / ori (means)
+    geoms_ = data["geometries"]
+    by_ = {(r["geometry"], r["method"]): r for r in rows}
+    L += ["### Table I in the paper's layout (means: ADD-S mm / position mm / orientation °)", "",
+          "| method | " + " | ".join(geoms_) + " |", "|---|" + "---|" * len(geoms_)]
+    for m in data["methods"]:
+        if not any((g, m) in by_ for g in geoms_):
+            continue
+        cells = [("–" if (g, m) not in by_ else
+                  f"{_f(by_[(g, m)]['add_s_mm_mean'])} / {_f(by_[(g, m)]['pos_mm_mean'])} / {_f(by_[(g, m)]['ori_deg_mean'], 1)}")
+                 for g in geoms_]
+        L.append(f"| {m} | " + " | ".join(cells) + " |")
+    L.append("")
     # Table II
     L += ["## Table II-style: insertion success (k/n)", ""]
     geoms = data["geometries"]
