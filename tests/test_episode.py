@@ -20,7 +20,7 @@ def _cfg(**over):
 
 
 def test_episode_outputs_and_known_answers(tmp_path):
-    res = run_episode(_cfg(), tmp_path, figures=True)
+    run_episode(_cfg(), tmp_path, figures=True)
     for f in ("resolved_config.yaml", "episode.json", "summary.json", "particles.npz",
               "convergence.png", "belief_depth.png"):
         assert (tmp_path / f).is_file(), f

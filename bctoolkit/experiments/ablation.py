@@ -36,6 +36,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
+
 import numpy as np
 from pydantic import Field, field_validator
 
@@ -54,7 +55,7 @@ from bctoolkit.core.config import (
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.experiments.store import ResultsStore, config_key, to_jsonable
 
-__all__ = ["SweepConfig", "Job", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
+__all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
            "run_job", "SWEEP_FILE"]
 
 SWEEP_FILE = "sweep.yaml"

@@ -27,7 +27,7 @@ import math
 import time
 import traceback
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -459,7 +459,7 @@ def cli_run(config_path, overrides: list[str], out_dir) -> Path:
 
     cfg = load_config(EpisodeConfig, config_path, overrides)
     if out_dir is None:
-        stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+        stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         out_dir = Path("runs") / f"{cfg.name}-{stamp}"
     out = Path(out_dir)
     try:

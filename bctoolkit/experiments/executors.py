@@ -74,6 +74,12 @@ def _terminate(pool) -> None:
         p.join(timeout=5)
 
 
+def _top_up(pool, futs: dict, pending, fn, jobs, limit: int) -> None:
+    while pending and len(futs) < limit:
+        i = pending.popleft()
+        futs[pool.submit(fn, jobs[i])] = i
+
+
 @register("executor", "local")
 class LocalExecutor(Executor):
     """Process pool over the local cores (default executor)."""
@@ -152,12 +158,7 @@ class LocalExecutor(Executor):
             broken = False
             try:
                 # at most 2 jobs per worker queued: a worker death then touches few jobs
-                def top_up():
-                    while pending and len(futs) < 2 * n:
-                        i = pending.popleft()
-                        futs[pool.submit(fn, jobs[i])] = i
-
-                top_up()
+                _top_up(pool, futs, pending, fn, jobs, 2 * n)
                 while futs:
                     done, _ = wait(list(futs), return_when=FIRST_COMPLETED)
                     for fut in done:
@@ -179,7 +180,7 @@ class LocalExecutor(Executor):
                                 suspects.append(i)
                         futs.clear()
                         break
-                    top_up()
+                    _top_up(pool, futs, pending, fn, jobs, 2 * n)
             except BaseException:  # Ctrl-C, or the consumer stopped iterating
                 _terminate(pool)
                 raise

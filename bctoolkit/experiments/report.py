@@ -334,7 +334,7 @@ def _markdown(data, rows, head, figs) -> str:
         ss = per_m.get(m)
         if not ss:
             continue
-        tm = lambda k: _f(np.mean([s.get("timings", {}).get(k, 0.0) for s in ss]), 1)  # noqa: E731
+        tm = lambda k, ss=ss: _f(np.mean([s.get("timings", {}).get(k, 0.0) for s in ss]), 1)  # noqa: E731
         L.append(f"| {m} | {len(ss)} | {_f(np.mean([s['wall_s'] for s in ss]), 1)} | {tm('vision_update_s')} | "
                  f"{tm('select_s')} | {tm('probe_s')} | {tm('contact_update_s')} | {tm('insert_s')} |")
     L.append("")
@@ -431,9 +431,9 @@ def plot_belief_depth(fig, particles, title="", steps=None):
         idx = sorted({(int(k) % S) for k in steps})
         steps = [(("after vision " if k == step_v else "") + f"(step {k})", k) for k in idx]
     else:
-        steps = [("after vision (step %d)" % step_v, step_v)]
+        steps = [(f"after vision (step {step_v})", step_v)]
         if S - 1 != step_v:
-            steps.append(("final (step %d)" % (S - 1), S - 1))
+            steps.append((f"final (step {S - 1})", S - 1))
     axs = fig.subplots(1, len(steps), squeeze=False)[0]
     valid = particles.get("vision_valid")
     img = np.where(valid, depth, np.nan) if valid is not None else depth
