@@ -312,3 +312,16 @@ def test_sweep_runs_scenario_major(tmp_path):
     order = [(r["seed"], r["pose_index"], jobs[r["key"]]["geometry_index"], r["method"]) for r in seen]
     assert order == sorted(order, key=lambda t: (t[0], t[1], t[2], ["FAKE-C", "FAKE-V"].index(t[3])))
     assert [r["method"] for r in seen[:2]] == ["FAKE-C", "FAKE-V"]
+
+
+def test_hung_episode_is_failed_by_the_timeout(tmp_path):
+    sw = sweep_dict(geometries=["fake_square"], seeds=[0], episode_timeout_s=0.5)
+    sw["poses"] = {"count": 1, "seed": 3}
+    sw["variants"] = {"SLOW": {"scenario": {"world": {"kind": "fake_world", "sleep_s": 2.0}}},
+                      "FAST": {"estimator": {"kind": "fake_pf", "num_particles": 100}}}
+    t0 = time.time()
+    counts = run_sweep(validate(SweepConfig, sw), tmp_path, progress=False, executor=_inline())
+    assert time.time() - t0 < 6
+    assert counts["ok"] == 1 and counts["failed"] == 1
+    slow = next(r for r in read_records(tmp_path / "results.jsonl") if r["method"] == "SLOW")
+    assert "EpisodeTimeout" in slow["error"] and "episode_timeout_s" in slow["error"]

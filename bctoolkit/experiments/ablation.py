@@ -126,6 +126,7 @@ class SweepConfig(StrictModel):
     plugin_modules: list[str] = Field(default_factory=list,
                                       description="modules or .py files to import in every worker (user plugins)")
     retry_failed: bool = True
+    episode_timeout_s: float | None = Field(1800.0, gt=0, description="wall-clock limit per episode (a hung episode is failed); null: none")
     protocol: ProtocolConfig = Field(default_factory=ProtocolConfig)
     report: ReportConfig = Field(default_factory=ReportConfig)
 
@@ -243,6 +244,7 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
                         "seed": int(seed), "vision_only": vision_only, "config": resolved,
                         "episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
                         "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
+                        "timeout_s": sweep.episode_timeout_s,
                         "plugin_base": str(base_dir.resolve()),
                     })
     keys = [j["key"] for j in jobs]
@@ -290,6 +292,7 @@ def run_job(job: dict) -> dict:
     rec = _meta(job)
     rec.update(host=socket.gethostname(), pid=os.getpid(), episode_dir=job.get("episode_dir"),
                code=code_version())
+    alarm = _Alarm(job.get("timeout_s"))
     try:
         import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
         from bctoolkit.experiments.episode import run_episode
@@ -304,9 +307,42 @@ def run_job(job: dict) -> dict:
             raise
         rec.update(status="error", error=f"{type(e).__name__}: {e}",
                    traceback="".join(traceback.format_exception(e))[-8000:])
+    finally:
+        alarm.cancel()
     rec["wall_s"] = time.perf_counter() - t0
     rec["finished_at"] = time.time()
     return to_jsonable(rec)
+
+
+class EpisodeTimeout(TimeoutError):
+    """An episode ran past the sweep's ``episode_timeout_s``."""
+
+
+class _Alarm:
+    """SIGALRM-based wall-clock limit in the calling (main) thread; a no-op elsewhere."""
+
+    def __init__(self, seconds):
+        import signal
+        import threading
+
+        self.on = bool(seconds) and hasattr(signal, "SIGALRM") and threading.current_thread() is threading.main_thread()
+        if not self.on:
+            return
+        self.seconds = float(seconds)
+
+        def handler(signum, frame):
+            raise EpisodeTimeout(f"the episode exceeded episode_timeout_s = {self.seconds:g} s")
+
+        self.prev = signal.signal(signal.SIGALRM, handler)
+        signal.setitimer(signal.ITIMER_REAL, self.seconds)
+
+    def cancel(self):
+        if self.on:
+            import signal
+
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, self.prev)
+            self.on = False
 
 
 def _belief_compact(step: dict) -> dict:
