@@ -30,6 +30,19 @@
   subgrid u = k u' + (k-1)//2 (v alike): the renderer samples exactly those pixel centres
   (intrinsics fx/k, (cx - (k-1)//2)/k), so each scored pixel is exact and the mean over the
   subgrid estimates the full mean (``sum`` is rescaled by HW / #subgrid pixels).
+- **Self-occlusion (``self_occlusion: true``, default).** The peg on the tool is in the
+  wrist camera's view (with the default mount its tip shows in the top rows). It is rigidly
+  attached, at the nominal X_CT = X_TC⁻¹ in the camera frame, so its depth image õ_peg (mesh
+  ``geometry.peg_mesh()`` in T, rasterised once per intrinsics by
+  :func:`~bctoolkit.sim.render.base.mesh_depth`) is the same for every hypothesis and every
+  camera pose. It is composited into each hypothesis' rendering by a per-pixel min, õ(x) =
+  min(õ_block+table(x), õ_peg) (exact occlusion; 0 = no return ignored), rather than masking
+  those pixels like missing ones: the peg's pixels then score as inliers (they are seen),
+  and where the peg hides part of the block the hidden part correctly carries no evidence.
+  It is valid for an eye-in-hand camera whose X_WC is the tool's pose ∘ X_TC (all this
+  toolkit's observations). In the fused path the background scores include the peg and the
+  shader discards block fragments behind it; where the peg's silhouette misses the image
+  nothing changes (bit-for-bit the ``false`` path, no extra cost).
 - **Fallback.** Where no EGL/OpenGL 3.3 driver exists, the batched renderer raises
   :class:`~bctoolkit.core.errors.NotAvailableError`; set ``renderer: vtk`` (same results,
   about 10x slower at 64x64). llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default:
@@ -106,6 +119,8 @@ class DepthLikelihood(Likelihood):
         chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
         pixel_stride: int = Field(1, ge=1, le=16, description="score every k-th pixel in u and v "
                                   "(1: exact Eq. 3; k > 1: ~k² faster approximation, see module doc)")
+        self_occlusion: bool = Field(True, description="composite the peg on the tool (nominal X_CT) "
+                                     "into every rendering (per-pixel min); false: block and table only")
 
         @model_validator(mode="after")
         def _finite(self):
@@ -122,6 +137,8 @@ class DepthLikelihood(Likelihood):
         self._obs_key = None
         self._obs_cache = None
         self._view_cache = None
+        self._peg_key = None
+        self._peg_full = None
 
     def _view(self, obs: DepthObservation) -> DepthObservation:
         """The observation on the scored pixel subgrid (itself when pixel_stride == 1)."""
@@ -164,8 +181,30 @@ class DepthLikelihood(Likelihood):
         self._camera_key = key
         self._obs_key = None
 
+    def peg_depth(self, intrinsics) -> np.ndarray | None:
+        """(H, W) float32 depth [m] of the peg on the tool seen by the wrist camera (X_CT =
+        X_TC⁻¹, nominal; 0 = not covered), or None when its silhouette misses the image or
+        ``self_occlusion`` is off. Cached per intrinsics (it does not depend on X_WC)."""
+        if not self.cfg.self_occlusion:
+            return None
+        if self._peg_key != intrinsics:
+            from bctoolkit.sim.render.base import mesh_depth
+
+            verts, faces, _ = self.task.geometry.peg_arrays()
+            rc = self.renderer.cfg
+            d = mesh_depth(verts, faces, np.linalg.inv(self.task.X_TC), intrinsics, rc.near, rc.far)
+            self._peg_full = d if np.any(d > 0) else None
+            self._peg_key = intrinsics
+        return self._peg_full
+
+    @staticmethod
+    def _composite(depth: np.ndarray, peg: np.ndarray) -> np.ndarray:
+        """Per-pixel min of two depth images with 0 = no return (float32)."""
+        return np.where((peg > 0) & ((depth <= 0) | (peg < depth)), peg, depth).astype(np.float32)
+
     def _prepare(self, obs: DepthObservation):
-        """Per-observation arrays: observed window, background scores, outside-ROI sum."""
+        """Per-observation arrays: observed window, background scores, outside-ROI sum, peg
+        depth in the window (None: no self-occlusion)."""
         key = (id(obs), obs.depth.tobytes())
         if key == self._obs_key:
             return self._obs_cache
@@ -176,6 +215,14 @@ class DepthLikelihood(Likelihood):
         o = np.where(obs.valid, obs.depth, 0.0).astype(np.float32)
         window = np.ascontiguousarray(o[v0:v1, u0:u1])
         bg_window = self.renderer.background()
+        peg_full = self.peg_depth(obs.intrinsics)
+        peg_window = None
+        if peg_full is not None:
+            peg_window = np.ascontiguousarray(peg_full[v0:v1, u0:u1])
+            if np.any(peg_window > 0):
+                bg_window = self._composite(bg_window, peg_window)
+            else:
+                peg_window = None
         bg_scores = pixel_log_likelihood(window, bg_window[None], cfg.b, cfg.p_out, cfg.c_out)[0]
         outside = 0.0
         if (u1 - u0, v1 - v0) != (obs.intrinsics.width, obs.intrinsics.height):
@@ -185,11 +232,13 @@ class DepthLikelihood(Likelihood):
             else:
                 bg_full = table_depth(obs.intrinsics, obs.X_WC, rcfg.far)
                 bg_full[bg_full < rcfg.near] = 0.0
+            if peg_full is not None:
+                bg_full = self._composite(bg_full, peg_full)
             s_full = pixel_log_likelihood(o, bg_full[None], cfg.b, cfg.p_out, cfg.c_out)[0]
             mask = np.ones(o.shape, dtype=bool)
             mask[v0:v1, u0:u1] = False
             outside = float(np.sum(s_full[mask], dtype=np.float64))
-        self._obs_cache = (window, bg_scores, outside)
+        self._obs_cache = (window, bg_scores, outside, peg_window)
         self._obs_key = key
         return self._obs_cache
 
@@ -203,7 +252,7 @@ class DepthLikelihood(Likelihood):
         full = obs.intrinsics.width * obs.intrinsics.height
         obs = self._view(obs)
         self._set_camera(obs)
-        window, bg_scores, outside = self._prepare(obs)
+        window, bg_scores, outside, peg = self._prepare(obs)
         cfg = self.cfg
         N = len(poses)
         h, w = self.renderer.shape
@@ -214,9 +263,15 @@ class DepthLikelihood(Likelihood):
         for s in range(0, N, chunk):
             P = poses[s:s + chunk]
             if fused:
-                out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c)
+                if peg is None:
+                    out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c)
+                else:
+                    out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c,
+                                                                    occluder=peg)
             else:
                 r = self.renderer.render(P)
+                if peg is not None:
+                    r = self._composite(r, peg[None])
                 out[s:s + len(P)] = depth_log_likelihood(window, r, cfg.b, cfg.p_out, cfg.c_out, "sum")
         out += outside
         scored = obs.intrinsics.width * obs.intrinsics.height

@@ -22,7 +22,7 @@ from bctoolkit.core.interfaces import Renderer
 from bctoolkit.core.observations import CameraIntrinsics
 from bctoolkit.core.pose import as_poses
 
-__all__ = ["RendererConfig", "DepthRendererBase", "roi_for_bounds", "table_depth"]
+__all__ = ["RendererConfig", "DepthRendererBase", "roi_for_bounds", "table_depth", "mesh_depth"]
 
 
 class RendererConfig(PluginConfig):
@@ -158,3 +158,61 @@ def roi_for_bounds(task, intrinsics: CameraIntrinsics, X_WC: np.ndarray, margin_
     u1 = int(np.clip(np.ceil(u.max()) + margin_px + 1, u0 + 1, intrinsics.width))
     v1 = int(np.clip(np.ceil(v.max()) + margin_px + 1, v0 + 1, intrinsics.height))
     return (u0, v0, u1, v1)
+
+
+def _clip_near(P: np.ndarray, near: float) -> list[np.ndarray]:
+    """Triangle P (3, 3) in C clipped to Z >= near: a list of 0, 1 or 2 triangles."""
+    inside = P[:, 2] >= near
+    if inside.all():
+        return [P]
+    if not inside.any():
+        return []
+    poly = []
+    for i in range(3):
+        a, b = P[i], P[(i + 1) % 3]
+        if a[2] >= near:
+            poly.append(a)
+        if (a[2] >= near) != (b[2] >= near):
+            t = (near - a[2]) / (b[2] - a[2])
+            poly.append(a + t * (b - a))
+    return [np.array([poly[0], poly[k], poly[k + 1]]) for k in range(1, len(poly) - 1)]
+
+
+def mesh_depth(vertices: np.ndarray, faces: np.ndarray, X_CM: np.ndarray, intrinsics: CameraIntrinsics,
+               near: float = 0.0, far: float = np.inf) -> np.ndarray:
+    """Depth image (H, W) float32 [m] of a mesh (vertices (V, 3) in its frame M, faces (F, 3))
+    at ``X_CM`` in the camera frame: the camera-frame z of the nearest triangle at each pixel
+    centre (integer (u, v), as in :class:`CameraIntrinsics`), perspective-correct (1/z is
+    affine in the image), clipped to [near, far]; 0 = no return. A NumPy rasteriser, exact at
+    pixel centres (edges inclusive), vectorised over each triangle's pixel bounding box: meant
+    for a small fixed mesh rendered once per camera (the peg on the tool), not per hypothesis.
+    """
+    K = intrinsics
+    V = np.asarray(vertices, dtype=np.float64) @ X_CM[:3, :3].T + X_CM[:3, 3]
+    out = np.full((K.height, K.width), np.inf)
+    nz = max(float(near), 1e-9)
+    for f in np.asarray(faces, dtype=np.int64):
+        for P in _clip_near(V[f], nz):
+            x = K.fx * P[:, 0] / P[:, 2] + K.cx
+            y = K.fy * P[:, 1] / P[:, 2] + K.cy
+            u0, u1 = max(int(np.ceil(x.min())), 0), min(int(np.floor(x.max())), K.width - 1)
+            v0, v1 = max(int(np.ceil(y.min())), 0), min(int(np.floor(y.max())), K.height - 1)
+            if u0 > u1 or v0 > v1:
+                continue
+            area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+            if abs(area) < 1e-12:
+                continue
+            vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1].astype(np.float64)
+            # barycentric weights of the pixel centre (screen space)
+            w0 = ((x[1] - uu) * (y[2] - vv) - (x[2] - uu) * (y[1] - vv)) / area
+            w1 = ((x[2] - uu) * (y[0] - vv) - (x[0] - uu) * (y[2] - vv)) / area
+            w2 = 1.0 - w0 - w1
+            eps = -1e-9
+            ins = (w0 >= eps) & (w1 >= eps) & (w2 >= eps)
+            if not ins.any():
+                continue
+            z = 1.0 / (w0 / P[0, 2] + w1 / P[1, 2] + w2 / P[2, 2])
+            win = out[v0:v1 + 1, u0:u1 + 1]
+            np.minimum(win, np.where(ins, z, np.inf), out=win)
+    out[(out > far) | ~np.isfinite(out)] = 0.0
+    return out.astype(np.float32)

@@ -113,6 +113,21 @@ _FRAG_SCORE_IMAGE = (_FRAG_SCORE.replace("#version 330", "#version 430")
                               "imageLoad(u_ob, ivec2(gl_FragCoord.xy) - v_tile)"))
 assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
 
+# Fixed occluder (the peg on the tool, the same for every hypothesis): its depth [m] (0 = none)
+# is a second texture; a fragment behind it is discarded, so the pixel keeps the background
+# score, which the caller computed with the occluder composited in (exact per-pixel min).
+_OCC_MAIN = "void main() {\n"
+_OCC_TEST = "    if (occ > 0.0 && occ < v_z) discard;\n"
+_FRAG_SCORE_OCC = (_FRAG_SCORE.replace("uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;")
+                   .replace(_OCC_MAIN, _OCC_MAIN + "    float occ = texelFetch(u_occ, ivec2(gl_FragCoord.xy) - v_tile, 0).r;\n"
+                            + _OCC_TEST))
+_FRAG_SCORE_IMAGE_OCC = (_FRAG_SCORE_IMAGE.replace(
+    "readonly uniform image2D u_ob;",
+    "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;")
+    .replace(_OCC_MAIN, _OCC_MAIN + "    float occ = imageLoad(u_occ, ivec2(gl_FragCoord.xy) - v_tile).r;\n" + _OCC_TEST))
+assert "u_occ" in _FRAG_SCORE_OCC and "discard" in _FRAG_SCORE_OCC
+assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "discard" in _FRAG_SCORE_IMAGE_OCC
+
 _GL_CLIP_DISTANCE0 = 0x3000
 _EGL = []
 
@@ -168,10 +183,13 @@ class BatchedRenderer(DepthRendererBase):
         self.prog_depth = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_DEPTH)
         self._image_load = bool(self.cfg.image_load and ctx.version_code >= 430)
         if self._image_load:
-            self.prog_score = ctx.program(vertex_shader=_VERT.replace("#version 330", "#version 430"),
-                                          fragment_shader=_FRAG_SCORE_IMAGE)
+            v430 = _VERT.replace("#version 330", "#version 430")
+            self.prog_score = ctx.program(vertex_shader=v430, fragment_shader=_FRAG_SCORE_IMAGE)
+            self.prog_score_occ = ctx.program(vertex_shader=v430, fragment_shader=_FRAG_SCORE_IMAGE_OCC)
         else:
             self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
+            self.prog_score_occ = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE_OCC)
+        self._progs = {"depth": self.prog_depth, "score": self.prog_score, "score_occ": self.prog_score_occ}
         mesh = self.geometry.hole_mesh()
         verts = np.asarray(mesh.vertices, dtype=np.float32)
         faces = np.asarray(mesh.faces, dtype=np.int32)
@@ -185,6 +203,7 @@ class BatchedRenderer(DepthRendererBase):
         self._fbo = None
         self._fbo_key = None
         self._obs_tex = None
+        self._occ_tex = None
         if self.intrinsics is not None:
             self._upload_camera()
 
@@ -209,7 +228,7 @@ class BatchedRenderer(DepthRendererBase):
         self._inst = self.ctx.buffer(reserve=cap * 12 * 4, dynamic=True)
         self._inst_cap = cap
         self._vaos = {}
-        for name, prog in (("depth", self.prog_depth), ("score", self.prog_score)):
+        for name, prog in self._progs.items():
             for what, vbo, ibo in (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo)):
                 self._vaos[name, what] = self.ctx.vertex_array(
                     prog, [(vbo, "3f", "in_p"), (self._inst, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2")],
@@ -253,7 +272,7 @@ class BatchedRenderer(DepthRendererBase):
         self._tbo.write(quad.tobytes())
         K = self.render_intrinsics
         h, w = self.shape
-        for prog in (self.prog_depth, self.prog_score):
+        for prog in self._progs.values():
             prog["u_K"].value = (K.fx, K.fy, K.cx + 0.5, K.cy + 0.5)
             prog["u_size"].value = (float(w), float(h))
             prog["u_nf"].value = (self.cfg.near, self.cfg.far)
@@ -268,7 +287,7 @@ class BatchedRenderer(DepthRendererBase):
         per_chunk = cols_max * rows_max
         X = self.X_CO(poses)[:, :3, :].astype(np.float32)  # rows of X_CO, (N, 3, 4)
         N = len(poses)
-        prog = self.prog_depth if mode == "depth" else self.prog_score
+        prog = self._progs[mode]
         ctx = self.ctx
         self._ensure_instances(min(N, per_chunk))
         for start in range(0, N, per_chunk):
@@ -319,7 +338,7 @@ class BatchedRenderer(DepthRendererBase):
             out[start:start + n] = tiles[:n]
 
     def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
-                      A: float, inv_b: float, c: float) -> np.ndarray:
+                      A: float, inv_b: float, c: float, occluder: np.ndarray | None = None) -> np.ndarray:
         """Sum over the window's pixels of the Eq. 4 pixel score, fused into the render pass.
 
         obs_window: (h, w) observed depth of the ROI window [m], 0 where missing; bg_scores:
@@ -327,12 +346,18 @@ class BatchedRenderer(DepthRendererBase):
         fragment lands). A fragment at depth õ scores c + softplus(A - |o - õ|/b - c) where
         o > 0, else the outlier-only c = log(p_out) + c_out. Each tile sums
         bg_score + [hit] (score - bg_score). Returns (N,) float64 sums.
+
+        occluder: optional (h, w) depth [m] (0 = none) of fixed geometry in front of which
+        no block fragment shows (the peg on the tool): block fragments behind it are
+        discarded, so those pixels keep ``bg_scores``, which must then be the scores of the
+        background with the occluder composited in (per-pixel min). ``None`` (or all zero):
+        the plain shader.
         """
         poses = self._check(poses)
         with self._current():
-            return self._render_scores(poses, obs_window, bg_scores, A, inv_b, c)
+            return self._render_scores(poses, obs_window, bg_scores, A, inv_b, c, occluder)
 
-    def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c) -> np.ndarray:
+    def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c, occluder=None) -> np.ndarray:
         h, w = self.shape
         obs = np.ascontiguousarray(obs_window, dtype=np.float32)
         bg = np.ascontiguousarray(bg_scores, dtype=np.float32)
@@ -344,18 +369,36 @@ class BatchedRenderer(DepthRendererBase):
             self._obs_tex = self.ctx.texture((w, h), 2, dtype="f4")
             self._obs_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
         self._obs_tex.write(np.stack([obs, bg], axis=-1).tobytes())
-        p = self.prog_score
+        mode = "score"
+        if occluder is not None:
+            occ = np.ascontiguousarray(occluder, dtype=np.float32)
+            if occ.shape != (h, w):
+                raise ValueError(f"render_scores: occluder must be {(h, w)}, got {occ.shape}")
+            if np.any(occ > 0):
+                mode = "score_occ"
+                if self._occ_tex is None or self._occ_tex.size != (w, h):
+                    if self._occ_tex is not None:
+                        self._occ_tex.release()
+                    self._occ_tex = self.ctx.texture((w, h), 1, dtype="f4")
+                    self._occ_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
+                self._occ_tex.write(occ.tobytes())
+        p = self._progs[mode]
         if self._image_load:
             self._obs_tex.bind_to_image(0, read=True, write=False)
+            if mode == "score_occ":
+                self._occ_tex.bind_to_image(1, read=True, write=False)
         else:
             self._obs_tex.use(location=0)
             p["u_ob"].value = 0
+            if mode == "score_occ":
+                self._occ_tex.use(location=1)
+                p["u_occ"].value = 1
         p["u_A"].value = float(A)
         p["u_inv_b"].value = float(inv_b)
         p["u_c"].value = float(c)
         bg_sum = float(np.sum(bg, dtype=np.float64))
         out = np.empty(len(poses), dtype=np.float64)
-        for start, n, fb, rows, cols in self._draw_chunks(poses, "score", 0.0):
+        for start, n, fb, rows, cols in self._draw_chunks(poses, mode, 0.0):
             # rows of w pixels in float32 (pairwise), then the h rows of each tile in float64
             sums = fb.reshape(rows * h * cols, w).sum(axis=1).reshape(rows, h, cols)
             sums = sums.sum(axis=1, dtype=np.float64).reshape(-1)
