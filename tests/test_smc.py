@@ -444,3 +444,45 @@ def test_builds_likelihood_plugins_from_its_config():
     assert isinstance(est.depth_likelihood, _SYNTH) and est.depth_likelihood.task is task
     assert est.joint_likelihood is not est.depth_likelihood
     assert np.allclose(est.estimate()[:2], 0.001, atol=5e-4)
+
+
+class _GaussX:
+    """Contact likelihood informative in x only: log L = -(x - mu)² / (2 s²)."""
+
+    def __init__(self, mu=0.0, s=0.002):
+        self.mu, self.s, self.calls = mu, s, 0
+
+    def log_likelihood(self, poses, obs, action=None):
+        self.calls += 1
+        return -0.5 * (poses[:, 0] - self.mu) ** 2 / self.s**2
+
+
+@pytest.mark.parametrize("target", ["full", "recursive"])
+def test_contact_target_static_pose_variance(target):
+    """Vision: Gaussian s in xy (v = s²); then k probes informative in x only (s_c). The full
+    target is b̂_γ Π L_i: var y stays s² + σ_K² (smoothed once), var x = 1/(1/(s²+σ_K²) + k/s_c²).
+    The recursion of Eq. 16 re-smooths at every probe: var y grows by σ_K² per probe."""
+    s, sk, sc = 0.002, 0.001, 0.002
+    wide = PoseBounds(np.array([-0.02, -0.02, -np.pi]), np.array([0.02, 0.02, np.pi]))
+    joint = _GaussX(s=sc)
+    est = PFEstimator(PFEstimator.Config(num_particles=6000, alpha=0.0, alpha_contact=0.0, beta_depth=1.0,
+                                         kernel_sigma=[sk, sk, 0.1], kernel_sigma_contact=[sk, sk, 0.1],
+                                         contact_target=target),
+                      None, depth_likelihood=GaussVM(s=s, kappa=0.0), joint_likelihood=joint)
+    est.reset(wide, np.random.default_rng(3))
+    est.update(DEPTH)
+    vx = vy = s**2
+    for k in range(1, 4):
+        est.update(contact_obs())
+        if target == "full":
+            vy_k = s**2 + sk**2
+            vx_k = 1.0 / (1.0 / (s**2 + sk**2) + k / sc**2)
+        else:
+            vy = vy + sk**2
+            vx = 1.0 / (1.0 / (vx + sk**2) + 1.0 / sc**2)
+            vx_k, vy_k = vx, vy
+        cov = est.belief().covariance()
+        assert cov[0, 0] == pytest.approx(vx_k, rel=0.12), (k, cov[0, 0], vx_k)
+        assert cov[1, 1] == pytest.approx(vy_k, rel=0.12), (k, cov[1, 1], vy_k)
+    # full: probe k re-evaluates all k probes on the new draws (1 + 2 + 3 calls)
+    assert joint.calls == (6 if target == "full" else 3)

@@ -35,6 +35,18 @@ the literal algorithm):
   0°/90°/180° clusters); with random-walk moves only, the first SIR step from the uniform
   (ESS ≈ 1) commits to one mode.
 
+- ``contact_target = "full"``: the pose is static, so the contact-phase posterior after probe
+  k is b̂_γ(x) Π_{i≤k} L(o_i | x, a_i), with b̂_γ the vision posterior smoothed by the contact
+  kernel *once*. The recursion of Eq. 16 instead uses the kernel-smoothed previous belief as the
+  prior at every probe, which inflates the belief by the kernel covariance per probe (σ = 0.5 mm
+  per axis: +0.7 mm RMS position in quadrature per probe) so that a probe that only constrains
+  one direction loses what the vision phase knew about the others. Measured on the tuning set
+  (configs/tuning_contact.yaml, pose seed 7, seed 100, N = 1000, 6 probes): the position spread
+  stayed at 1.0-1.3 mm through the probes with ``recursive``; see the default's comment for the
+  ADD-S effect. ``full`` still proposes from π_k (Eq. 12) around the previous particles; the
+  weights are target / π_k, so every earlier probe's likelihood is re-evaluated on the new draws
+  (k contact-model batches at probe k). ``contact_target: recursive`` gives Eq. 16 literally.
+
 Degenerate weights (every log w is -inf or NaN) never crash: the update re-explores from π
 with α = 1 (the uniform over X, prior p_0), warns and records ``degenerate`` in the
 diagnostics; if that is degenerate too the belief becomes the uniform draws with equal weights.
@@ -60,7 +72,8 @@ from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
-from bctoolkit.estimators.proposal import ExploreExploitProposal, kernel_mixture_log_density
+from bctoolkit.estimators.proposal import (ExploreExploitProposal, compress_particles,
+                                           kernel_mixture_log_density)
 
 __all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed",
            "DegenerateWeightsWarning"]
@@ -103,6 +116,10 @@ class _BaseConfig(PluginConfig):
     point_estimate: Literal["mean", "map"] = "mean"
     beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written; see the module docstring)")
     beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
+    contact_target: Literal["recursive", "full"] = Field(
+        "full", description="contact-phase target: 'recursive' (Eq. 16 as written: prior = the kernel-"
+        "smoothed previous belief, which adds the kernel variance once per probe) or 'full' (prior = "
+        "the vision posterior b̂_γ smoothed once, times every probe's likelihood so far; see the module docstring)")
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
     joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
 
@@ -255,6 +272,21 @@ class _Scaled:
         return out if self.beta == 1.0 else self.beta * np.asarray(out, dtype=np.float64)
 
 
+class _Product:
+    """Σ_i β L(o_i | x, a_i) over the probes so far (the full contact-phase target's likelihood);
+    -inf where any term is -inf (NaN/+inf cleaned per term)."""
+
+    def __init__(self, lik, beta: float, probes: list[tuple]):
+        self.lik, self.beta, self.probes = lik, float(beta), probes
+
+    def log_likelihood(self, poses, obs=None, action=None):
+        out = np.zeros(len(poses))
+        for o, a in self.probes:
+            term, _ = _clean(self.lik.log_likelihood(poses, o, a), len(poses), "joint_likelihood")
+            out = out + term
+        return self.beta * out if self.beta != 1.0 else out
+
+
 @register("estimator", "smc")
 class SMCEstimator(Estimator):
     """BayesContact SMC (vision SIR + MH, contact SIR; Eq. 12-16)."""
@@ -274,6 +306,8 @@ class SMCEstimator(Estimator):
         self._log_w: np.ndarray | None = None
         self.k = 0
         self.history: list[dict] = []
+        self._vision_prior: tuple[np.ndarray, np.ndarray] | None = None  # b̂_γ centres, weights
+        self._probes: list[tuple] = []  # (obs, action) of the contact phase so far
 
     # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
     @property
@@ -299,12 +333,14 @@ class SMCEstimator(Estimator):
         self._poses = self._log_w = None
         self.k = 0
         self.history = []
+        self._vision_prior, self._probes = None, []
 
     def set_belief(self, belief: ParticleBelief) -> None:
         """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
         self._require_reset()
         self._poses = np.array(belief.poses, dtype=np.float64)
         self._log_w = np.array(belief.log_w, dtype=np.float64)
+        self._vision_prior, self._probes = None, []
 
     def belief(self) -> ParticleBelief:
         self._require_reset()
@@ -324,20 +360,40 @@ class SMCEstimator(Estimator):
             phase, lik, name = "vision", self.depth_likelihood, "depth_likelihood"
             n, alpha, sigma, beta = cfg.num_particles, cfg.alpha, cfg.kernel_sigma, cfg.beta_depth
             sweeps = getattr(cfg, "mh_sweeps", 0) if self._use_mh else 0
+            self._vision_prior, self._probes = None, []  # a later image restarts the recursion
         elif isinstance(obs, ContactObservation):
             phase, lik, name = "contact", self.joint_likelihood, "joint_likelihood"
             n = cfg.num_particles_contact or cfg.num_particles
             alpha, sigma, beta = cfg.alpha_contact, cfg.kernel_sigma_contact, cfg.beta_contact
             sweeps = getattr(cfg, "mh_sweeps_contact", 0) if self._use_mh else 0
             action = obs.action if action is None else action
+            if cfg.contact_target == "full":
+                return self._contact_full(obs, action, lik, beta, n, alpha, sigma, sweeps)
         else:
             raise ObservationError(
                 f"SMC.update obs: expected a DepthObservation or ContactObservation, got {type(obs).__name__}"
             )
         return self._sir_step(phase, obs, action, _Scaled(lik, beta), name, n, alpha, sigma, sweeps)
 
+    def _contact_full(self, obs, action, lik, beta, n, alpha, sigma, sweeps) -> dict:
+        """Contact update with the full static-pose target b̂_γ(x) Π_{i≤k} β L(o_i | x, a_i)."""
+        if not self._probes and self._poses is not None:  # first probe: freeze b̂_γ
+            W = np.exp(self._log_w - logsumexp(self._log_w))
+            self._vision_prior = compress_particles(self._poses, W / W.sum())
+        self._probes.append((obs, action))
+        bounds, vp = self.bounds, self._vision_prior
+
+        def log_prior_fn(x):
+            lp0 = bounds.log_density(x)
+            if vp is None:
+                return lp0
+            return kernel_mixture_log_density(x, vp[0], vp[1], sigma) + np.where(np.isfinite(lp0), 0.0, -np.inf)
+
+        return self._sir_step("contact", obs, action, _Product(lik, beta, list(self._probes)),
+                              "joint_likelihood", n, alpha, sigma, sweeps, log_prior_fn=log_prior_fn)
+
     # -- one SIR (+ MH) step
-    def _sir_step(self, phase, obs, action, lik, name, n, alpha, sigma, sweeps) -> dict:
+    def _sir_step(self, phase, obs, action, lik, name, n, alpha, sigma, sweeps, log_prior_fn=None) -> dict:
         cfg, rng, bounds = self.cfg, self._rng, self.bounds
         t: dict[str, float] = {}
         prev = None
@@ -357,7 +413,10 @@ class SMCEstimator(Estimator):
         log_L, n_bad = _clean(lik.log_likelihood(draw.poses, obs, action), n, name)
         t["likelihood"] = time.perf_counter() - t0
         log_p0 = bounds.log_density(draw.poses)
-        log_prior = log_p0 if prev is None else draw.log_mix + np.where(np.isfinite(log_p0), 0.0, -np.inf)
+        if log_prior_fn is not None:
+            log_prior = log_prior_fn(draw.poses)
+        else:
+            log_prior = log_p0 if prev is None else draw.log_mix + np.where(np.isfinite(log_p0), 0.0, -np.inf)
         if cfg.weight_correction:
             log_w = log_L + log_prior - draw.log_pi
         else:
@@ -379,6 +438,10 @@ class SMCEstimator(Estimator):
             n_bad += n_bad2
             log_prior = bounds.log_density(poses)
             log_w = log_L.copy()  # log p_0 - log U = 0 on the support
+            if log_prior_fn is not None:  # full contact target: its prior over the uniform draws
+                log_prior = log_prior_fn(poses)
+                log_w = log_L + log_prior - bounds.log_density(poses)
+                log_w = np.where(np.isnan(log_w), -np.inf, log_w)
             if not np.any(np.isfinite(log_w)):
                 msg = (f"SMC {phase} update k={self.k + 1}: re-exploration is degenerate too; "
                        "the belief is reset to uniform draws over the bounds with equal weights")
@@ -404,7 +467,8 @@ class SMCEstimator(Estimator):
         evals: list[int] = []
         t0 = time.perf_counter()
         if sweeps > 0 and degenerate != "reset_to_prior":
-            poses, acc, evals = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps)
+            poses, acc, evals = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps,
+                                         log_prior_fn)
         t["mh"] = time.perf_counter() - t0
 
         self._poses, self._log_w = poses, log_w
@@ -425,11 +489,13 @@ class SMCEstimator(Estimator):
         self.history.append(diag)
         return diag
 
-    def _mh(self, poses, log_L, log_prior, prev, sigma, log_L_of, sweeps):
+    def _mh(self, poses, log_L, log_prior, prev, sigma, log_L_of, sweeps, log_prior_fn=None):
         cfg, bounds = self.cfg, self.bounds
-        posterior = cfg.mh_target == "posterior" and prev is not None
+        posterior = (cfg.mh_target == "posterior" and prev is not None) or log_prior_fn is not None
 
         def log_prior_of(x):
+            if log_prior_fn is not None:
+                return log_prior_fn(x)
             lp0 = bounds.log_density(x)
             if not posterior:
                 return lp0
