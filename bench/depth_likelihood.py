@@ -12,6 +12,11 @@ Records (bench/results/depth_likelihood.json):
   (host arrays) plus ``fbo_MiB``, the framebuffer (colour + depth) the GL driver holds.
 - every throughput record carries ``evals_per_cpu_s`` (per second of process CPU time, all
   threads) and ``loadavg_1min``: the machine is shared, so wall-clock rates move with others' load.
+- ``depth_likelihood_self_occlusion`` {N, H, W, roi}: the default likelihood with the peg on
+  the tool composited (``self_occlusion: true``), baseline the same with ``false``, interleaved.
+  With ``roi: auto`` the peg's silhouette (top rows) misses the block's window: only the
+  per-observation background changes; with ``roi: none`` the occluder shader runs.
+  ``--self-occlusion`` runs only these (bench/results/depth_likelihood_self_occlusion.json).
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
   1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction.
 """
@@ -69,7 +74,41 @@ def timed(fn, cpu: list | None = None) -> float:
     return t
 
 
+def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
+    """Self-occlusion on vs off, same observation and hypotheses, interleaved repeats."""
+    for res in (64, 128):
+        task = make_task(res)
+        obs = noisy_observation(task, rng)
+        for roi in ("auto", "none"):
+            on = build("likelihood", {"kind": "depth", "roi": roi}, task)
+            off = build("likelihood", {"kind": "depth", "roi": roi, "self_occlusion": False}, task)
+            for N in (1024, 4096):
+                P = task.bounds.sample(N, rng)
+                on.log_likelihood(P, obs)
+                off.log_likelihood(P, obs)
+                t_on, t_off = [], []
+                load = os.getloadavg()[0]
+                for _ in range(repeats):
+                    t_on.append(timed(partial(on.log_likelihood, P, obs)))
+                    t_off.append(timed(partial(off.log_likelihood, P, obs)))
+                v_on, v_off = N / float(np.median(t_on)), N / float(np.median(t_off))
+                u0, v0, u1, v1 = on.renderer.roi
+                peg = on.peg_depth(task.intrinsics)
+                in_win = bool(peg is not None and np.any(peg[v0:v1, u0:u1] > 0))
+                bench.record("depth_likelihood_self_occlusion", {"N": N, "H": res, "W": res, "roi": roi},
+                             v_on, "evals/s", baseline="self_occlusion false", baseline_value=v_off,
+                             peg_pixels=int(np.sum(peg > 0)) if peg is not None else 0,
+                             occluder_shader=in_win, loadavg_1min=load)
+                print(f"self-occlusion {res}x{res} roi={roi} N={N}: on {v_on:.0f}/s, off {v_off:.0f}/s, "
+                      f"ratio {v_on / v_off:.3f}, occluder shader {in_win}", flush=True)
+
+
 def main(quick: bool = False) -> None:
+    if "--self-occlusion" in sys.argv:
+        bench = Bench("depth_likelihood_self_occlusion")
+        self_occlusion_records(bench, np.random.default_rng(0), 5 if quick else 9)
+        bench.write()
+        return
     bench = Bench("depth_likelihood")
     rng = np.random.default_rng(0)
     repeats = 3 if quick else 7
@@ -120,6 +159,8 @@ def main(quick: bool = False) -> None:
                              baseline="vtk", baseline_value=vv, loadavg_1min=load)
             print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
                   f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
+
+    self_occlusion_records(bench, rng, repeats)
 
     # agreement of the two renderers on random prior poses, every built-in geometry
     for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):

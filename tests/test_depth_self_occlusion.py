@@ -142,6 +142,9 @@ def test_fused_numpy_and_vtk_paths_agree_with_the_peg(scene, which):
     task, with_peg = scene[0], scene[which]
     P = np.vstack([HOLE, task.bounds.sample(40, np.random.default_rng(3))])
     ref = lik(task, fused=False, roi="none").log_likelihood(P, with_peg)
+    if which == 3:  # some of these blocks reach under the peg: the occluder test matters
+        off = lik(task, fused=False, roi="none", self_occlusion=False).log_likelihood(P, with_peg)
+        assert np.ptp(ref - off) > 5e-5
     H, W = with_peg.depth.shape
     one_px = 10.0 / (H * W)
     for cfg in ({}, {"roi": "none"}, {"chunk_pixels": 4096}, {"renderer": {"kind": "batched", "image_load": False}},

@@ -116,15 +116,22 @@ assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
 # Fixed occluder (the peg on the tool, the same for every hypothesis): its depth [m] (0 = none)
 # is a second texture; a fragment behind it is discarded, so the pixel keeps the background
 # score, which the caller computed with the occluder composited in (exact per-pixel min).
+# Only fragments inside the occluder's pixel bounding box (u_occ_box = u0, v0, u1, v1 of the
+# window, half-open) fetch it: the rest of the tile pays one integer compare.
 _OCC_MAIN = "void main() {\n"
-_OCC_TEST = "    if (occ > 0.0 && occ < v_z) discard;\n"
-_FRAG_SCORE_OCC = (_FRAG_SCORE.replace("uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;")
-                   .replace(_OCC_MAIN, _OCC_MAIN + "    float occ = texelFetch(u_occ, ivec2(gl_FragCoord.xy) - v_tile, 0).r;\n"
-                            + _OCC_TEST))
+_OCC_TEST = """    ivec2 q = ivec2(gl_FragCoord.xy) - v_tile;
+    if (all(greaterThanEqual(q, u_occ_box.xy)) && all(lessThan(q, u_occ_box.zw))) {
+        float occ = FETCH;
+        if (occ > 0.0 && occ < v_z) discard;
+    }
+"""
+_FRAG_SCORE_OCC = (_FRAG_SCORE.replace(
+    "uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;\nuniform ivec4 u_occ_box;")
+    .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "texelFetch(u_occ, q, 0).r")))
 _FRAG_SCORE_IMAGE_OCC = (_FRAG_SCORE_IMAGE.replace(
     "readonly uniform image2D u_ob;",
-    "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;")
-    .replace(_OCC_MAIN, _OCC_MAIN + "    float occ = imageLoad(u_occ, ivec2(gl_FragCoord.xy) - v_tile).r;\n" + _OCC_TEST))
+    "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;\nuniform ivec4 u_occ_box;")
+    .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "imageLoad(u_occ, q).r")))
 assert "u_occ" in _FRAG_SCORE_OCC and "discard" in _FRAG_SCORE_OCC
 assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "discard" in _FRAG_SCORE_IMAGE_OCC
 
@@ -382,6 +389,9 @@ class BatchedRenderer(DepthRendererBase):
                     self._occ_tex = self.ctx.texture((w, h), 1, dtype="f4")
                     self._occ_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
                 self._occ_tex.write(occ.tobytes())
+                rows, cols = np.flatnonzero(occ.any(axis=1)), np.flatnonzero(occ.any(axis=0))
+                self.prog_score_occ["u_occ_box"].value = (int(cols[0]), int(rows[0]),
+                                                          int(cols[-1]) + 1, int(rows[-1]) + 1)
         p = self._progs[mode]
         if self._image_load:
             self._obs_tex.bind_to_image(0, read=True, write=False)
