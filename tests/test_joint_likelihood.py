@@ -27,6 +27,7 @@ X_TRUE = np.array([[0.552, 0.003, -0.4]])
 
 
 def test_terms_switch_and_weight(task, model):
+    """Eq. 9 term by term (the rigid model alone: slip_overhang None)."""
     rng = np.random.default_rng(2)
     a = ProbeAction(0.004, 0.002, -0.4)
     obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a)
@@ -34,16 +35,16 @@ def test_terms_switch_and_weight(task, model):
               rng.uniform(-np.pi, np.pi, 50)]
     c = build("likelihood", {"kind": "contact"}, task).log_likelihood(H, obs)
     t = build("likelihood", {"kind": "trajectory"}, task).log_likelihood(H, obs)
-    j = build("likelihood", {"kind": "joint", "p_out": 0.0}, task).log_likelihood(H, obs)
+    j = build("likelihood", {"kind": "joint", "p_out": 0.0, "slip_overhang": None}, task).log_likelihood(H, obs)
     np.testing.assert_allclose(j, c + t)
-    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5, "p_out": 0.0}, task)
+    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5, "p_out": 0.0, "slip_overhang": None}, task)
     np.testing.assert_allclose(jw.log_likelihood(H, obs), 2 * c + 0.5 * t)
-    jc = build("likelihood", {"kind": "joint", "use_trajectory": False, "p_out": 0.0}, task)
+    jc = build("likelihood", {"kind": "joint", "use_trajectory": False, "p_out": 0.0, "slip_overhang": None}, task)
     np.testing.assert_allclose(jc.log_likelihood(H, obs), c)
-    jt = build("likelihood", {"kind": "joint", "use_contact": False, "p_out": 0.0}, task)
+    jt = build("likelihood", {"kind": "joint", "use_contact": False, "p_out": 0.0, "slip_overhang": None}, task)
     np.testing.assert_allclose(jt.log_likelihood(H, obs), t)
     # the probe-level outlier mixture: log((1 - p) e^L + p e^c_out), bounded below
-    jr = build("likelihood", {"kind": "joint", "p_out": 0.02, "c_out": -15.0}, task).log_likelihood(H, obs)
+    jr = build("likelihood", {"kind": "joint", "p_out": 0.02, "c_out": -15.0, "slip_overhang": None}, task).log_likelihood(H, obs)
     np.testing.assert_allclose(jr, np.logaddexp(np.log(0.98) + c + t, np.log(0.02) - 15.0))
     assert np.all(jr >= np.log(0.02) - 15.0)
 
@@ -119,3 +120,37 @@ def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task, mo
     for i in range(K):
         ev = evidence_from_prediction(pred, i, task.X_TC)
         np.testing.assert_allclose(W[i], joint.log_likelihood(P, ev, a), rtol=1e-10, atol=1e-9)
+
+
+def test_slip_in_alternative_known_answer():
+    """A peg that overhangs the rim by d < d_0 and went in (max displacement): the rigid model
+    gives it the outlier floor, the slip mixture ≈ log σ((d_0 - d)/s) (the slid-in prediction
+    explains the probe exactly). A large overhang is unchanged; rim stops are hardly changed."""
+    import shapely
+    from bctoolkit.policies.base import hypothesis_action
+
+    task = make_task("rectangle")
+    model = build("contact_model", {"kind": "quasistatic"}, task)
+    x = np.array([0.552, 0.003, 0.3])
+    a = hypothesis_action(task, x)  # the peg placed at x
+    clear = float(task.geometry.clearance)
+    R = np.array([[np.cos(x[2]), -np.sin(x[2])], [np.sin(x[2]), np.cos(x[2])]])
+    H = np.array([x + np.r_[R @ [dx, 0.0], 0.0] for dx in (0.0, clear + 1e-4, clear + 3e-3)])
+    # the world's outcome: the peg went in (the prediction at x, which fits the pocket)
+    obs = synthetic_observation(task, model.simulate(x[None], a), 0, a)
+    rigid = build("likelihood", {"kind": "joint", "slip_overhang": None}, task).log_likelihood(H, obs)
+    J = build("likelihood", {"kind": "joint"}, task)
+    mixed = J.log_likelihood(H, obs)
+    pred = model.simulate(H, a)
+    d, alt = model.entry_alternative(H, a, pred)
+    ring = model.footprints_O(H[1:2], a)[0, :-1]
+    d_ref = shapely.distance(shapely.points(ring), task.geometry.pocket_profile).max()
+    assert d[1] == pytest.approx(d_ref) and 5e-5 < d[1] < 2e-4  # overhang ≈ 0.1 mm
+    assert np.isinf(d[0])  # fits: the model already predicts entry, no alternative
+    p = 1.0 / (1.0 + np.exp(-(J.cfg.slip_overhang - d[1]) / J.cfg.slip_width))
+    assert rigid[1] < -15.0  # rigid: stop on the rim vs. a probe that went in -> outlier floor
+    assert mixed[1] == pytest.approx(np.log(p), abs=0.5) and mixed[1] > rigid[1] + 10
+    assert mixed[0] == pytest.approx(rigid[0]) and mixed[2] == pytest.approx(rigid[2], abs=1e-3)
+    # pairwise: column 1 against row 0's (went-in) observation takes the same mixture
+    P = J.pairwise_log_likelihood(H, a)
+    assert P[0, 1] == pytest.approx(mixed[1], abs=1.0) and P[0, 1] > rigid[1] + 10

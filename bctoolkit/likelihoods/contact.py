@@ -197,6 +197,12 @@ class ContactLikelihood(Likelihood):
         ll = self._ll(pred, pred.points_W[:, :1], pred.mask[:, :1], pred.in_contact)
         return np.where(pred.valid[None, :], ll, -np.inf)
 
+    def cross(self, pred_obs: ContactPrediction, pred: ContactPrediction) -> np.ndarray:
+        """(K, K): [i, j] scores ``pred`` of hypothesis j against the noise-free evidence of
+        ``pred_obs`` of hypothesis i (``pairwise`` is ``cross(pred, pred)``)."""
+        ll = self._ll(pred, pred_obs.points_W[:, :1], pred_obs.mask[:, :1], pred_obs.in_contact)
+        return np.where(pred.valid[None, :], ll, -np.inf)
+
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)
         ev = self.evidence.get(obs)

@@ -7,7 +7,19 @@ trajectory part is wrapped in a probe-level outlier mixture, log((1 - p_out) e^L
 (as the depth likelihood's pixel outliers): a probe the forward model cannot explain (the world's
 peg slipping into the pocket past a 0.1 mm corner overlap, positioning error) then costs at most
 ~ -log p_out - c_out instead of the ~150 nats of a 10 mm stop-height mismatch. ``p_out = 0``
-gives Eq. 9 exactly. The contact
+gives Eq. 9 exactly. 
+**Slip-in alternative** (``slip_overhang`` d_0, ``slip_width`` s): the rigid contact model
+predicts a stop on the rim whenever the peg footprint overlaps the top face at all, but the
+compliant world lets a peg that overhangs the rim slightly slide into the pocket. Measured on the
+tuning set (configs/tuning_contact.yaml, pose seed 7, seed 100: 115 probes of BC-IG
+episodes), 14 of the 17 probes that went in (max displacement) were predicted as rim stops at
+the true pose (largest footprint-vertex overhang d = 0.05-0.47 mm), so the truth got the
+outlier floor and hypotheses shifted off it were preferred; stops on the rim occurred from
+d = 0.20 mm. A logistic fit of P(slip | d) to those probes gave d_0 = 0.34 mm, s = 0.08 mm. For
+hypotheses predicted to stop on the top face or chamfer, the contact + trajectory term is
+log((1 - p) e^{L_rigid} + p e^{L_slip}), p = σ((d_0 - d)/s), L_slip scoring the prediction
+had the peg entered (``entry_alternative`` of the contact model; models without it: off).
+``slip_overhang: null`` is the rigid model alone. The contact
 model is simulated **once** per (hypotheses, action) and feeds both the contact and the
 trajectory term. The depth term is the ``depth`` likelihood plugin (built lazily from
 ``depth``), used when the contact observation carries a depth image (``obs.depth``).
@@ -66,6 +78,10 @@ class JointLikelihood(Likelihood):
                              "the forward model cannot explain (near-edge slips, positioning error)")
         c_out: float = Field(-20.0, description="log-likelihood of the contact + trajectory terms "
                              "under the outlier model")
+        slip_overhang: float | None = Field(
+            3.5e-4, gt=0, description="d_0 [m] of the slip-in alternative (see the module docstring); "
+            "None: off (the rigid model alone, Eq. 9 as written)")
+        slip_width: float = Field(8e-5, gt=0, description="m, logistic width of P(slip | overhang d)")
         depth: dict = Field(default_factory=lambda: {"kind": "depth"},
                             description="config of the depth likelihood plugin (Eq. 3-4)")
 
@@ -108,6 +124,36 @@ class JointLikelihood(Likelihood):
         self.last_terms = terms
         return self._robust(ll)
 
+    def _terms(self, pred: ContactPrediction, ev: ContactEvidence, poses=None) -> np.ndarray:
+        """Weighted contact + trajectory terms (N,) before the outlier mixture."""
+        cfg = self.cfg
+        ll = np.where(pred.valid, 0.0, -np.inf)
+        if cfg.use_contact and cfg.w_contact > 0:
+            ll = ll + cfg.w_contact * self.contact.score(pred, ev, poses)
+        if cfg.use_trajectory and cfg.w_trajectory > 0:
+            ll = ll + cfg.w_trajectory * self.trajectory.score(pred, ev)
+        return ll
+
+    def _slip(self, poses, action, pred):
+        """(log p, log(1-p), alt) of the slip-in alternative, or None when off / not offered."""
+        d0 = self.cfg.slip_overhang
+        alt_fn = getattr(self.model, "entry_alternative", None)
+        if d0 is None or alt_fn is None:
+            return None
+        d, alt = alt_fn(poses, action, pred)
+        z = (d0 - d) / self.cfg.slip_width  # -inf where no alternative
+        with np.errstate(over="ignore", divide="ignore"):
+            lp = -np.logaddexp(0.0, -z)  # log σ(z)
+            lq = -np.logaddexp(0.0, z)  # log(1 - σ(z))
+        return lp, lq, alt
+
+    @staticmethod
+    def _mix(ll_rigid, ll_slip, lp, lq):
+        """log((1 - p) e^{ll_rigid} + p e^{ll_slip}) (broadcasting over the last axis: hypotheses)."""
+        with np.errstate(invalid="ignore"):
+            out = np.logaddexp(lq + ll_rigid, lp + ll_slip)
+        return np.where(np.isneginf(lp), ll_rigid, out)
+
     def _robust(self, ll: np.ndarray) -> np.ndarray:
         """Probe-level outlier mixture log((1 - p_out) e^ll + p_out e^c_out); -inf (failed
         simulation) stays -inf."""
@@ -122,7 +168,16 @@ class JointLikelihood(Likelihood):
         poses = as_poses(poses)
         action = _action(obs, action)
         ev = self.evidence.get(obs)
-        ll = self.score(self.model.simulate(poses, action), ev, poses)
+        pred = self.model.simulate(poses, action)
+        slip = self._slip(poses, action, pred)
+        if slip is None:
+            ll = self.score(pred, ev, poses)
+        else:
+            lp, lq, alt = slip
+            rigid = self._terms(pred, ev, poses)
+            self.last_terms = {"rigid": rigid, "slip_log_p": lp}
+            ll = self._mix(rigid, self._terms(alt, ev, poses), lp, lq)
+            ll = self._robust(np.where(pred.valid, ll, -np.inf))
         depth_obs = getattr(obs, "depth", None)
         if self.cfg.use_depth and self.cfg.w_depth > 0 and depth_obs is not None:
             ld = np.asarray(self.depth.log_likelihood(poses, depth_obs), dtype=np.float64)
@@ -143,6 +198,15 @@ class JointLikelihood(Likelihood):
             ll = ll + cfg.w_contact * self.contact.pairwise(pred, poses)
         if cfg.use_trajectory and cfg.w_trajectory > 0:
             ll = ll + cfg.w_trajectory * self.trajectory.pairwise(pred)
+        slip = self._slip(poses, action, pred)
+        if slip is not None:  # hypothesis j may slip in: observations õ_i (rigid) scored against alt_j
+            lp, lq, alt = slip
+            la = np.where(pred.valid[None, :], 0.0, -np.inf) * np.ones((K, 1))
+            if cfg.use_contact and cfg.w_contact > 0:
+                la = la + cfg.w_contact * self.contact.cross(pred, alt)
+            if cfg.use_trajectory and cfg.w_trajectory > 0:
+                la = la + cfg.w_trajectory * self.trajectory.cross(pred, alt)
+            ll = self._mix(ll, la, lp[None, :], lq[None, :])
         ll = self._robust(ll)
         ll[~pred.valid, :] = -np.inf
         return ll

@@ -95,6 +95,16 @@ class TrajectoryLikelihood(Likelihood):
         ll = trajectory_log_likelihood(X, X, self.cfg.sigma_t, self.cfg.sigma_R)
         return np.where(pred.valid[None, :], ll, -np.inf)
 
+    def cross(self, pred_obs: ContactPrediction, pred: ContactPrediction) -> np.ndarray:
+        """(K, K): [i, j] scores ``pred``'s trajectory j against ``pred_obs``'s trajectory i."""
+        Xo, X = pred_obs.X_WT_traj, pred.X_WT_traj
+        if Xo is None or X is None:
+            return np.where(pred.valid[None, :], 0.0, -np.inf) * np.ones((len(pred_obs), 1))
+        if self.cfg.use_camera:
+            Xo, X = Xo @ self.task.X_TC, X @ self.task.X_TC
+        ll = trajectory_log_likelihood(Xo, X, self.cfg.sigma_t, self.cfg.sigma_R)
+        return np.where(pred.valid[None, :], ll, -np.inf)
+
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)
         ev = self.evidence.get(obs)

@@ -307,6 +307,40 @@ class QuasiStaticContactModel(ContactModel):
         y = s[:, None] * V[None, :, 0] + c[:, None] * V[None, :, 1] + X_OT[:, 1:2]
         return np.stack([x, y], axis=-1)
 
+    def entry_alternative(self, poses, action: ProbeAction, pred: ContactPrediction):
+        """The outcome this rigid model rules out but a compliant world shows: a peg that
+        overhangs the rim slightly slides into the pocket. Returns (d (N,), alt): d [m] is the
+        largest distance of a footprint vertex from the pocket profile for hypotheses predicted
+        to stop on the top face or the chamfer (inf elsewhere: no alternative); alt is the
+        prediction had the peg entered the pocket (floor contact at the peg's centroid, or the
+        max displacement). The joint likelihood mixes the two (``slip_overhang``)."""
+        import shapely
+
+        poses = as_poses(poses)
+        N = poses.shape[0]
+        task, g = self.task, self.task.geometry
+        hole_z = task.hole_z
+        z0 = hole_z + task.approach_height
+        z_low = z0 - task.max_displacement
+        top = pred.in_contact & pred.mask[:, 0] & (pred.points_W[:, 0, 2] > hole_z - self._c - 1e-9)
+        d = np.full(N, np.inf)
+        idx = np.flatnonzero(top)
+        if len(idx):
+            ring = self.footprints_O(poses[idx], action)[:, :-1]  # (n, V, 2)
+            dist = shapely.distance(shapely.points(ring.reshape(-1, 2)), self._pocket)
+            d[idx] = dist.reshape(ring.shape[:2]).max(axis=1)
+        p_WT = task.probe_tool_pose(action)
+        z_floor = hole_z - float(g.pocket_depth)
+        in_c = np.full(N, z_floor >= z_low)
+        stop_z = np.maximum(np.where(in_c, z_floor - self.cfg.penetration, z_low), z_low)
+        c, s_ = np.cos(p_WT[2]), np.sin(p_WT[2])
+        pc = self._peg_centroid
+        pts = np.zeros((N, 1, 3))
+        pts[:, 0] = [p_WT[0] + c * pc[0] - s_ * pc[1], p_WT[1] + s_ * pc[0] + c * pc[1], z_floor]
+        alt = ContactPrediction(in_c, stop_z, pts, in_c[:, None].copy(), pred.valid.copy(),
+                                descent_trajectory(p_WT, z0, stop_z, task.max_displacement, self.cfg.traj_samples))
+        return d, alt
+
     def simulate(self, poses, action: ProbeAction) -> ContactPrediction:
         import shapely
 
