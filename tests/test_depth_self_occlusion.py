@@ -149,7 +149,13 @@ def test_fused_numpy_and_vtk_paths_agree_with_the_peg(scene, which):
     one_px = 10.0 / (H * W)
     for cfg in ({}, {"roi": "none"}, {"chunk_pixels": 4096}, {"renderer": {"kind": "batched", "image_load": False}},
                 {"renderer": {"kind": "batched", "table": "gpu"}}):
-        L = lik(task, **cfg).log_likelihood(P, with_peg)
+        Lk = lik(task, **cfg)
+        L = Lk.log_likelihood(P, with_peg)
+        n_occ = Lk.renderer.last_occluded  # hypotheses drawn with the occluder shader
+        if cfg.get("renderer", {}).get("table") == "gpu":
+            assert n_occ == len(P), cfg  # the table is drawn under the peg in every tile
+        elif which == 3:
+            assert n_occ > 0, cfg  # the blocks reach under the peg: the occluder shader ran
         assert np.median(np.abs(L - ref)) < 1e-5, cfg
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
     Lv = lik(task, renderer="vtk").log_likelihood(P[:8], with_peg)

@@ -78,6 +78,11 @@ void main() {
 }
 """
 
+# per-instance flag of the occluder variant: 1 = this hypothesis may reach the occluder
+_VERT_OCC = (_VERT.replace("in vec4 in_X2;", "in vec4 in_X2;\nin float in_occ;\nflat out float v_occ;")
+             .replace("    v_z = Z;", "    v_z = Z;\n    v_occ = in_occ;"))
+assert "v_occ = in_occ" in _VERT_OCC
+
 _FRAG_DEPTH = """
 #version 330
 in float v_z;
@@ -120,17 +125,19 @@ assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
 # window, half-open) fetch it: the rest of the tile pays one integer compare.
 _OCC_MAIN = "void main() {\n"
 _OCC_TEST = """    ivec2 q = ivec2(gl_FragCoord.xy) - v_tile;
-    if (all(greaterThanEqual(q, u_occ_box.xy)) && all(lessThan(q, u_occ_box.zw))) {
+    if (v_occ > 0.5 && all(greaterThanEqual(q, u_occ_box.xy)) && all(lessThan(q, u_occ_box.zw))) {
         float occ = FETCH;
         if (occ > 0.0 && occ < v_z) discard;
     }
 """
 _FRAG_SCORE_OCC = (_FRAG_SCORE.replace(
     "uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;\nuniform ivec4 u_occ_box;")
+    .replace("flat in ivec2 v_tile;", "flat in ivec2 v_tile;\nflat in float v_occ;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "texelFetch(u_occ, q, 0).r")))
 _FRAG_SCORE_IMAGE_OCC = (_FRAG_SCORE_IMAGE.replace(
     "readonly uniform image2D u_ob;",
     "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;\nuniform ivec4 u_occ_box;")
+    .replace("flat in ivec2 v_tile;", "flat in ivec2 v_tile;\nflat in float v_occ;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "imageLoad(u_occ, q).r")))
 assert "u_occ" in _FRAG_SCORE_OCC and "discard" in _FRAG_SCORE_OCC
 assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "discard" in _FRAG_SCORE_IMAGE_OCC
@@ -168,6 +175,7 @@ class BatchedRenderer(DepthRendererBase):
         super().__init__(cfg, task)
         self.ctx = None
         self.context_rebuilds = 0
+        self.last_occluded = 0
         self._build_gl()
 
     def _build_gl(self) -> None:
@@ -192,14 +200,17 @@ class BatchedRenderer(DepthRendererBase):
         if self._image_load:
             v430 = _VERT.replace("#version 330", "#version 430")
             self.prog_score = ctx.program(vertex_shader=v430, fragment_shader=_FRAG_SCORE_IMAGE)
-            self.prog_score_occ = ctx.program(vertex_shader=v430, fragment_shader=_FRAG_SCORE_IMAGE_OCC)
+            self.prog_score_occ = ctx.program(vertex_shader=_VERT_OCC.replace("#version 330", "#version 430"),
+                                              fragment_shader=_FRAG_SCORE_IMAGE_OCC)
         else:
             self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
-            self.prog_score_occ = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE_OCC)
+            self.prog_score_occ = ctx.program(vertex_shader=_VERT_OCC, fragment_shader=_FRAG_SCORE_OCC)
         self._progs = {"depth": self.prog_depth, "score": self.prog_score, "score_occ": self.prog_score_occ}
         mesh = self.geometry.hole_mesh()
         verts = np.asarray(mesh.vertices, dtype=np.float32)
         faces = np.asarray(mesh.faces, dtype=np.int32)
+        # the convex hull's vertices: their image box is the block's (projection keeps convexity)
+        self._hull_vertices = np.asarray(mesh.convex_hull.vertices, dtype=np.float64)
         self._vbo = ctx.buffer(verts.tobytes())
         self._ibo = ctx.buffer(faces.tobytes())
         self._tbo = ctx.buffer(reserve=4 * 3 * 4)  # table quad, set per camera
@@ -233,13 +244,16 @@ class BatchedRenderer(DepthRendererBase):
             return
         cap = max(n, 256)
         self._inst = self.ctx.buffer(reserve=cap * 12 * 4, dynamic=True)
+        self._flag = self.ctx.buffer(reserve=cap * 4, dynamic=True)  # in_occ (occluder variant)
         self._inst_cap = cap
         self._vaos = {}
         for name, prog in self._progs.items():
+            attrs = [(self._inst, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2")]
+            if name == "score_occ":
+                attrs.append((self._flag, "1f/i", "in_occ"))
             for what, vbo, ibo in (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo)):
                 self._vaos[name, what] = self.ctx.vertex_array(
-                    prog, [(vbo, "3f", "in_p"), (self._inst, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2")],
-                    index_buffer=ibo, index_element_size=4)
+                    prog, [(vbo, "3f", "in_p"), *attrs], index_buffer=ibo, index_element_size=4)
 
     def _layout(self):
         h, w = self.shape
@@ -287,7 +301,7 @@ class BatchedRenderer(DepthRendererBase):
                 prog[name].value = tuple(float(x) for x in X_CW[r])
 
     # ------------------------------------------------------------------ drawing
-    def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float):
+    def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float, flags: np.ndarray | None = None):
         """Draw the hypotheses chunk by chunk; yield (start, n, framebuffer (rows*h, cols*w)
         float32, rows, cols) per chunk, tile i of the chunk at (row, col) = divmod(i, cols)."""
         h, w, cols_max, rows_max = self._layout()
@@ -304,6 +318,8 @@ class BatchedRenderer(DepthRendererBase):
             fb_w, fb_h = cols * w, rows * h
             self._ensure_fbo(fb_w, fb_h)
             self._inst.write(np.ascontiguousarray(X[start:start + n]).tobytes())
+            if flags is not None:
+                self._flag.write(np.ascontiguousarray(flags[start:start + n], dtype=np.float32).tobytes())
             prog["u_cols"].value = cols
             prog["u_rows"].value = rows
             fbo = self._fbo
@@ -376,13 +392,14 @@ class BatchedRenderer(DepthRendererBase):
             self._obs_tex = self.ctx.texture((w, h), 2, dtype="f4")
             self._obs_tex.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
         self._obs_tex.write(np.stack([obs, bg], axis=-1).tobytes())
-        mode = "score"
+        reach = np.zeros(len(poses), dtype=bool)  # hypotheses drawn with the occluder shader
         if occluder is not None:
             occ = np.ascontiguousarray(occluder, dtype=np.float32)
             if occ.shape != (h, w):
                 raise ValueError(f"render_scores: occluder must be {(h, w)}, got {occ.shape}")
             if np.any(occ > 0):
-                mode = "score_occ"
+                reach = self._may_reach(poses, occ > 0)
+            if reach.any():
                 if self._occ_tex is None or self._occ_tex.size != (w, h):
                     if self._occ_tex is not None:
                         self._occ_tex.release()
@@ -392,6 +409,16 @@ class BatchedRenderer(DepthRendererBase):
                 rows, cols = np.flatnonzero(occ.any(axis=1)), np.flatnonzero(occ.any(axis=0))
                 self.prog_score_occ["u_occ_box"].value = (int(cols[0]), int(rows[0]),
                                                           int(cols[-1]) + 1, int(rows[-1]) + 1)
+        #: hypotheses of the last call scored by the occluder shader (tests, benches)
+        self.last_occluded = int(reach.sum())
+        mode = "score_occ" if reach.any() else "score"
+        return self._score_pass(poses, mode, A, inv_b, c, reach) + float(np.sum(bg, dtype=np.float64))
+
+    def _score_pass(self, poses, mode, A, inv_b, c, reach) -> np.ndarray:
+        """Per-tile sums of (score - background score) for ``poses`` with program ``mode``
+        (``score_occ``: instance i tests the occluder where ``reach[i]``; the tiles are those
+        of the plain pass, so the rasterisation is identical)."""
+        h, w = self.shape
         p = self._progs[mode]
         if self._image_load:
             self._obs_tex.bind_to_image(0, read=True, write=False)
@@ -406,14 +433,44 @@ class BatchedRenderer(DepthRendererBase):
         p["u_A"].value = float(A)
         p["u_inv_b"].value = float(inv_b)
         p["u_c"].value = float(c)
-        bg_sum = float(np.sum(bg, dtype=np.float64))
         out = np.empty(len(poses), dtype=np.float64)
-        for start, n, fb, rows, cols in self._draw_chunks(poses, mode, 0.0):
+        flags = reach if mode == "score_occ" else None
+        for start, n, fb, rows, cols in self._draw_chunks(poses, mode, 0.0, flags):
             # rows of w pixels in float32 (pairwise), then the h rows of each tile in float64
             sums = fb.reshape(rows * h * cols, w).sum(axis=1).reshape(rows, h, cols)
             sums = sums.sum(axis=1, dtype=np.float64).reshape(-1)
-            out[start:start + n] = sums[:n] + bg_sum
+            out[start:start + n] = sums[:n]
         return out
+
+    def _may_reach(self, poses: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """(N,) bool: whether hypothesis i's block can put a fragment on an occluder pixel
+        (``mask`` (h, w)). Conservative: the image box of the mesh's convex-hull vertices
+        (projection keeps convexity), grown by 1 px, holds an occluder pixel (summed-area
+        table). Where it does not, the discard never fires and the plain shader gives the same
+        sum, so those hypotheses skip the occluder's fetch (and with none, the plain shader runs)."""
+        N = len(poses)
+        if self.cfg.table == "gpu":  # the table quad is drawn in every tile
+            return np.ones(N, dtype=bool)
+        X = self.X_CO(poses)
+        p = np.einsum("nij,kj->nki", X[:, :3, :3], self._hull_vertices) + X[:, None, :3, 3]  # (N, V, 3)
+        Z = p[..., 2]
+        behind = np.any(Z <= self.cfg.near, axis=1)
+        Z = np.where(Z > self.cfg.near, Z, 1.0)
+        K = self.render_intrinsics
+        h, w = mask.shape
+        u = K.fx * p[..., 0] / Z + K.cx
+        v = K.fy * p[..., 1] / Z + K.cy
+        # pixel-centre index ranges [a, b] the box covers (1 px of slack), clipped to the window
+        ua = np.clip(np.floor(u.min(1)) - 1, 0, w).astype(np.int64)
+        ub = np.clip(np.ceil(u.max(1)) + 1, -1, w - 1).astype(np.int64)
+        va = np.clip(np.floor(v.min(1)) - 1, 0, h).astype(np.int64)
+        vb = np.clip(np.ceil(v.max(1)) + 1, -1, h - 1).astype(np.int64)
+        sat = np.zeros((h + 1, w + 1), dtype=np.int64)
+        sat[1:, 1:] = np.cumsum(np.cumsum(mask, axis=0), axis=1)
+        ok = (ua <= ub) & (va <= vb)
+        ub1, vb1 = np.maximum(ub + 1, ua), np.maximum(vb + 1, va)
+        count = sat[vb1, ub1] - sat[va, ub1] - sat[vb1, ua] + sat[va, ua]
+        return behind | (ok & (count > 0))
 
     def close(self) -> None:
         if getattr(self, "ctx", None) is not None:
