@@ -157,7 +157,8 @@ def test_gaussian_recursion_known_variance():
     s, sk = 0.002, 0.001
     lik = GaussVM(mu=(0.0, 0.0), s=s, kappa=0.0)
     wide = PoseBounds(np.array([-0.02, -0.02, -np.pi]), np.array([0.02, 0.02, np.pi]))
-    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, beta_depth=1.0, kernel_sigma=[sk, sk, 0.1]),
+    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, beta_depth=1.0, kernel_sigma=[sk, sk, 0.1],
+                                         point_estimate="mean"),
                       None, depth_likelihood=lik)
     est.reset(wide, np.random.default_rng(5))
     v = s**2
@@ -276,7 +277,7 @@ def test_rejuvenation_does_not_change_weights():
 def test_smc_mh_targets_the_step_posterior():
     """With MH, the estimate stays consistent with the analytic recursion mean."""
     lik = GaussVM(mu=(0.004, -0.003), s=0.002, theta0=-2.0, kappa=3.0)
-    est = make(SMCEstimator, lik, num_particles=1500, mh_sweeps=3, seed=2)
+    est = make(SMCEstimator, lik, num_particles=1500, mh_sweeps=3, seed=2, point_estimate="mean")
     for _ in range(3):
         d = est.update(DEPTH)
     assert d["phase"] == "vision" and d["mh_acceptance_mean"] > 0.1
@@ -486,3 +487,23 @@ def test_contact_target_static_pose_variance(target):
         assert cov[1, 1] == pytest.approx(vy_k, rel=0.12), (k, cov[1, 1], vy_k)
     # full: probe k re-evaluates all k probes on the new draws (1 + 2 + 3 calls)
     assert joint.calls == (6 if target == "full" else 3)
+
+
+def test_mode_mean_picks_the_heavier_yaw_mode():
+    """Two yaw modes 180° apart (60% / 40%) at different xy: the weighted mean lands between them
+    in xy), mode_mean is the mean of the heavier mode; a single narrow mode gives ≈ the mean."""
+    from bctoolkit.estimators.smc import mode_mean_pose
+
+    rng = np.random.default_rng(4)
+    a = np.c_[rng.normal(0.001, 3e-4, (600, 2)), rng.normal(0.1, 0.01, 600)]
+    b = np.c_[rng.normal(0.0, 3e-4, (400, 2)), wrap_yaw(rng.normal(0.1 + np.pi, 0.01, 400))]
+    P = np.r_[b, a]  # the minority first: the result must not depend on the order
+    W = np.full(1000, 1e-3)
+    m = mode_mean_pose(P, W, [1e-3, 1e-3, 0.05], [2e-3, 2e-3, 0.2])
+    assert np.allclose(m[:2], a[:, :2].mean(0), atol=1e-9) and abs(m[2] - a[:, 2].mean()) < 1e-6
+    est = make(SMCEstimator)
+    est.set_belief(ParticleBelief(P, np.log(W)))
+    assert np.allclose(est.estimate(), m)
+    assert abs(ParticleBelief(P, np.log(W)).mean()[0] - 0.001) > 3e-4  # the plain mean is dragged between
+    m1 = mode_mean_pose(a, np.full(600, 1 / 600), [1e-3, 1e-3, 0.05], [2e-3, 2e-3, 0.2])
+    assert np.allclose(m1, ParticleBelief(a, np.zeros(600)).mean(), atol=1e-6)

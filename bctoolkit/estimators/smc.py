@@ -75,7 +75,7 @@ from bctoolkit.estimators import resampling
 from bctoolkit.estimators.proposal import (ExploreExploitProposal, compress_particles,
                                            kernel_mixture_log_density)
 
-__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed",
+__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed", "mode_mean_pose",
            "DegenerateWeightsWarning"]
 
 log = logging.getLogger(__name__)
@@ -113,7 +113,14 @@ class _BaseConfig(PluginConfig):
     resample_when: Literal["always", "ess"] = "always"
     ess_threshold: float = Field(0.5, ge=0, le=1, description="resample when ESS/N < this (resample_when=ess)")
     weight_correction: bool = Field(True, description="log p - log π correction of Eq. 13/16; False: the paper's uncorrected variant")
-    point_estimate: Literal["mean", "map"] = "mean"
+    point_estimate: Literal["mean", "map", "mode_mean"] = Field(
+        "mode_mean", description="mean: weighted mean (circular in θ); map: highest-weight particle; "
+        "mode_mean: weighted mean of the particles within mode_radius of the particle of highest "
+        "kernel density (mode_bandwidth), see mode_mean_pose")
+    mode_bandwidth: list[float] = Field(default_factory=lambda: [1e-3, 1e-3, 0.05],
+                                        description="mode_mean: σ of the density kernel (m, m, rad)")
+    mode_radius: list[float] = Field(default_factory=lambda: [2e-3, 2e-3, 0.2],
+                                     description="mode_mean: |Δx|, |Δy|, |Δθ| of the particles averaged (m, m, rad)")
     beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written; see the module docstring)")
     beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
     contact_target: Literal["recursive", "full"] = Field(
@@ -123,7 +130,7 @@ class _BaseConfig(PluginConfig):
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
     joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
 
-    _s = field_validator("kernel_sigma", "kernel_sigma_contact")(
+    _s = field_validator("kernel_sigma", "kernel_sigma_contact", "mode_bandwidth", "mode_radius")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
     _p = field_validator("depth_likelihood", "joint_likelihood", mode="before")(
         classmethod(lambda cls, v: _plugin_dict(v)))
@@ -272,6 +279,30 @@ class _Scaled:
         return out if self.beta == 1.0 else self.beta * np.asarray(out, dtype=np.float64)
 
 
+def mode_mean_pose(poses, W, bandwidth, radius, max_candidates: int = 128) -> np.ndarray:
+    """Weighted mean (3,) of the particles near the belief's main mode: the mode is the
+    particle of highest kernel density Σ_j W_j K(x_i | x_j) (Gaussian, σ = bandwidth, yaw
+    wrapped) among ``max_candidates`` particles selected systematically by weight; the mean (circular in θ) is over particles with |Δx|, |Δy|, |Δθ| <= radius
+    from it. For a unimodal belief this is ≈ the weighted mean; for a multimodal one (the yaw
+    modes the vision phase leaves) it is not dragged between the modes."""
+    from bctoolkit.core.pose import weighted_mean_pose
+
+    C, Wc = compress_particles(poses, W)
+    # candidates: a systematic weighted selection (equally spaced quantiles of the cumulative weight)
+    u = (np.arange(min(max_candidates, len(C))) + 0.5) / min(max_candidates, len(C))
+    cand = C[np.unique(np.minimum(np.searchsorted(np.cumsum(Wc) / Wc.sum(), u), len(C) - 1))]
+    bw = np.asarray(bandwidth, dtype=np.float64)
+    d = cand[:, None, :] - C[None, :, :]
+    d[..., 2] = wrap_yaw(d[..., 2])
+    dens = np.exp(-0.5 * np.sum((d / bw) ** 2, axis=-1)) @ Wc
+    c = cand[int(np.argmax(dens))]
+    P = np.asarray(poses, dtype=np.float64)
+    dd = np.abs(P - c)
+    dd[:, 2] = np.abs(wrap_yaw(P[:, 2] - c[2]))
+    near = np.all(dd <= np.asarray(radius, dtype=np.float64), axis=1) & (np.asarray(W) > 0)
+    return weighted_mean_pose(P[near], np.asarray(W)[near])
+
+
 class _Product:
     """Σ_i β L(o_i | x, a_i) over the probes so far (the full contact-phase target's likelihood);
     -inf where any term is -inf (NaN/+inf cleaned per term)."""
@@ -351,7 +382,12 @@ class SMCEstimator(Estimator):
 
     def estimate(self) -> np.ndarray:
         b = self.belief()
-        return b.map() if self.cfg.point_estimate == "map" else b.mean()
+        if self.cfg.point_estimate == "map":
+            return b.map()
+        if self.cfg.point_estimate == "mode_mean":
+            W = np.exp(b.log_w - logsumexp(b.log_w))
+            return mode_mean_pose(b.poses, W / W.sum(), self.cfg.mode_bandwidth, self.cfg.mode_radius)
+        return b.mean()
 
     def update(self, obs, action: ProbeAction | None = None) -> dict:
         self._require_reset()
