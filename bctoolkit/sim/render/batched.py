@@ -78,10 +78,11 @@ void main() {
 }
 """
 
-# per-instance flag of the occluder variant: 1 = this hypothesis may reach the occluder
-_VERT_OCC = (_VERT.replace("in vec4 in_X2;", "in vec4 in_X2;\nin float in_occ;\nflat out float v_occ;")
-             .replace("    v_z = Z;", "    v_z = Z;\n    v_occ = in_occ;"))
-assert "v_occ = in_occ" in _VERT_OCC
+# occluder variant: instance k is drawn into tile in_tile (its place in the plain pass), so
+# its rasterisation is bit-identical to the plain pass's
+_VERT_OCC = (_VERT.replace("in vec4 in_X2;", "in vec4 in_X2;\nin float in_tile;")
+             .replace("int i = gl_InstanceID;", "int i = int(in_tile + 0.5);"))
+assert "int(in_tile" in _VERT_OCC
 
 _FRAG_DEPTH = """
 #version 330
@@ -119,28 +120,28 @@ _FRAG_SCORE_IMAGE = (_FRAG_SCORE.replace("#version 330", "#version 430")
 assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
 
 # Fixed occluder (the peg on the tool, the same for every hypothesis): its depth [m] (0 = none)
-# is a second texture; a fragment behind it is discarded, so the pixel keeps the background
-# score, which the caller computed with the occluder composited in (exact per-pixel min).
+# is a second texture; a fragment behind it scores 0 relative to the background, i.e. the
+# background's score, which the caller computed with the occluder composited in (exact
+# per-pixel min: the depth test keeps the nearest fragment, and if that one is behind the
+# occluder all are). No ``discard``: it would cost llvmpipe its early depth test.
 # Only fragments inside the occluder's pixel bounding box (u_occ_box = u0, v0, u1, v1 of the
 # window, half-open) fetch it: the rest of the tile pays one integer compare.
 _OCC_MAIN = "void main() {\n"
 _OCC_TEST = """    ivec2 q = ivec2(gl_FragCoord.xy) - v_tile;
-    if (v_occ > 0.5 && all(greaterThanEqual(q, u_occ_box.xy)) && all(lessThan(q, u_occ_box.zw))) {
+    if (all(greaterThanEqual(q, u_occ_box.xy)) && all(lessThan(q, u_occ_box.zw))) {
         float occ = FETCH;
-        if (occ > 0.0 && occ < v_z) discard;
+        if (occ > 0.0 && occ < v_z) { f_score = 0.0; return; }  // = the background's (peg's) score
     }
 """
 _FRAG_SCORE_OCC = (_FRAG_SCORE.replace(
     "uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;\nuniform ivec4 u_occ_box;")
-    .replace("flat in ivec2 v_tile;", "flat in ivec2 v_tile;\nflat in float v_occ;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "texelFetch(u_occ, q, 0).r")))
 _FRAG_SCORE_IMAGE_OCC = (_FRAG_SCORE_IMAGE.replace(
     "readonly uniform image2D u_ob;",
     "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;\nuniform ivec4 u_occ_box;")
-    .replace("flat in ivec2 v_tile;", "flat in ivec2 v_tile;\nflat in float v_occ;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "imageLoad(u_occ, q).r")))
-assert "u_occ" in _FRAG_SCORE_OCC and "discard" in _FRAG_SCORE_OCC
-assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "discard" in _FRAG_SCORE_IMAGE_OCC
+assert "u_occ" in _FRAG_SCORE_OCC and "return;" in _FRAG_SCORE_OCC
+assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "return;" in _FRAG_SCORE_IMAGE_OCC
 
 _GL_CLIP_DISTANCE0 = 0x3000
 _EGL = []
@@ -244,13 +245,16 @@ class BatchedRenderer(DepthRendererBase):
             return
         cap = max(n, 256)
         self._inst = self.ctx.buffer(reserve=cap * 12 * 4, dynamic=True)
-        self._flag = self.ctx.buffer(reserve=cap * 4, dynamic=True)  # in_occ (occluder variant)
+        # occluder pass: the reaching hypotheses' X rows and their tiles
+        self._inst_occ = self.ctx.buffer(reserve=cap * 12 * 4, dynamic=True)
+        self._tile_occ = self.ctx.buffer(reserve=cap * 4, dynamic=True)
         self._inst_cap = cap
         self._vaos = {}
         for name, prog in self._progs.items():
             attrs = [(self._inst, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2")]
             if name == "score_occ":
-                attrs.append((self._flag, "1f/i", "in_occ"))
+                attrs = [(self._inst_occ, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2"),
+                         (self._tile_occ, "1f/i", "in_tile")]
             for what, vbo, ibo in (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo)):
                 self._vaos[name, what] = self.ctx.vertex_array(
                     prog, [(vbo, "3f", "in_p"), *attrs], index_buffer=ibo, index_element_size=4)
@@ -317,9 +321,13 @@ class BatchedRenderer(DepthRendererBase):
             rows = -(-n // cols)
             fb_w, fb_h = cols * w, rows * h
             self._ensure_fbo(fb_w, fb_h)
-            self._inst.write(np.ascontiguousarray(X[start:start + n]).tobytes())
-            if flags is not None:
-                self._flag.write(np.ascontiguousarray(flags[start:start + n], dtype=np.float32).tobytes())
+            Xc = X[start:start + n]
+            occ_k = None
+            if flags is not None:  # plain pass without the reaching hypotheses (zero: no geometry)
+                occ_k = np.flatnonzero(flags[start:start + n])
+                Xc = Xc.copy()
+                Xc[occ_k] = 0.0
+            self._inst.write(np.ascontiguousarray(Xc).tobytes())
             prog["u_cols"].value = cols
             prog["u_rows"].value = rows
             fbo = self._fbo
@@ -336,7 +344,18 @@ class BatchedRenderer(DepthRendererBase):
                 ctx.disable(self._mgl.CULL_FACE)
             prog["u_table"].value = 0
             self._vaos[mode, "block"].render(self._mgl.TRIANGLES, instances=n)
-            if self.cfg.table == "gpu":
+            if occ_k is not None and len(occ_k):  # the reaching ones, in their own tiles
+                po = self.prog_score_occ
+                po["u_cols"].value = cols
+                po["u_rows"].value = rows
+                po["u_table"].value = 0
+                self._inst_occ.write(np.ascontiguousarray(X[start + occ_k]).tobytes())
+                self._tile_occ.write(occ_k.astype(np.float32).tobytes())
+                self._vaos["score_occ", "block"].render(self._mgl.TRIANGLES, instances=len(occ_k))
+                if self.cfg.table == "gpu":  # every hypothesis is flagged then (see _may_reach)
+                    po["u_table"].value = 1
+                    self._vaos["score_occ", "table"].render(self._mgl.TRIANGLES, instances=len(occ_k))
+            if self.cfg.table == "gpu" and occ_k is None:
                 prog["u_table"].value = 1
                 self._vaos[mode, "table"].render(self._mgl.TRIANGLES, instances=n)
             raw = fbo.read(viewport=vp, components=1, dtype="f4")
@@ -372,7 +391,7 @@ class BatchedRenderer(DepthRendererBase):
 
         occluder: optional (h, w) depth [m] (0 = none) of fixed geometry in front of which
         no block fragment shows (the peg on the tool): block fragments behind it are
-        discarded, so those pixels keep ``bg_scores``, which must then be the scores of the
+        scored as the background, so those pixels keep ``bg_scores``, which must then be the scores of the
         background with the occluder composited in (per-pixel min). ``None`` (or all zero):
         the plain shader.
         """
@@ -411,31 +430,34 @@ class BatchedRenderer(DepthRendererBase):
                                                           int(cols[-1]) + 1, int(rows[-1]) + 1)
         #: hypotheses of the last call scored by the occluder shader (tests, benches)
         self.last_occluded = int(reach.sum())
-        mode = "score_occ" if reach.any() else "score"
-        return self._score_pass(poses, mode, A, inv_b, c, reach) + float(np.sum(bg, dtype=np.float64))
+        return self._score_pass(poses, reach, A, inv_b, c) + float(np.sum(bg, dtype=np.float64))
 
-    def _score_pass(self, poses, mode, A, inv_b, c, reach) -> np.ndarray:
-        """Per-tile sums of (score - background score) for ``poses`` with program ``mode``
-        (``score_occ``: instance i tests the occluder where ``reach[i]``; the tiles are those
-        of the plain pass, so the rasterisation is identical)."""
+    def _score_pass(self, poses, reach, A, inv_b, c) -> np.ndarray:
+        """Per-tile sums of (score - background score) for ``poses``: the plain shader, and
+        the hypotheses with ``reach[i]`` by the occluder shader in their own tiles (a second
+        draw into the same framebuffer, so the rasterisation is that of the plain pass)."""
         h, w = self.shape
-        p = self._progs[mode]
+        occ = bool(reach.any())
+        progs = (self.prog_score, self.prog_score_occ) if occ else (self.prog_score,)
         if self._image_load:
             self._obs_tex.bind_to_image(0, read=True, write=False)
-            if mode == "score_occ":
+            if occ:
                 self._occ_tex.bind_to_image(1, read=True, write=False)
         else:
             self._obs_tex.use(location=0)
-            p["u_ob"].value = 0
-            if mode == "score_occ":
+            if occ:
                 self._occ_tex.use(location=1)
-                p["u_occ"].value = 1
-        p["u_A"].value = float(A)
-        p["u_inv_b"].value = float(inv_b)
-        p["u_c"].value = float(c)
+        for p in progs:
+            if not self._image_load:
+                p["u_ob"].value = 0
+            p["u_A"].value = float(A)
+            p["u_inv_b"].value = float(inv_b)
+            p["u_c"].value = float(c)
+        if occ and not self._image_load:
+            self.prog_score_occ["u_occ"].value = 1
         out = np.empty(len(poses), dtype=np.float64)
-        flags = reach if mode == "score_occ" else None
-        for start, n, fb, rows, cols in self._draw_chunks(poses, mode, 0.0, flags):
+        flags = reach if occ else None
+        for start, n, fb, rows, cols in self._draw_chunks(poses, "score", 0.0, flags):
             # rows of w pixels in float32 (pairwise), then the h rows of each tile in float64
             sums = fb.reshape(rows * h * cols, w).sum(axis=1).reshape(rows, h, cols)
             sums = sums.sum(axis=1, dtype=np.float64).reshape(-1)
@@ -444,33 +466,30 @@ class BatchedRenderer(DepthRendererBase):
 
     def _may_reach(self, poses: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(N,) bool: whether hypothesis i's block can put a fragment on an occluder pixel
-        (``mask`` (h, w)). Conservative: the image box of the mesh's convex-hull vertices
-        (projection keeps convexity), grown by 1 px, holds an occluder pixel (summed-area
-        table). Where it does not, the discard never fires and the plain shader gives the same
+        (``mask`` (h, w)). Conservative: no separating direction (of 16) between the image of
+        the mesh's convex-hull vertices (projection keeps convexity) and the occluder's pixel
+        centres. Where one exists, the occluder test never fires and the plain shader gives the same
         sum, so those hypotheses skip the occluder's fetch (and with none, the plain shader runs)."""
         N = len(poses)
         if self.cfg.table == "gpu":  # the table quad is drawn in every tile
             return np.ones(N, dtype=bool)
         X = self.X_CO(poses)
-        p = np.einsum("nij,kj->nki", X[:, :3, :3], self._hull_vertices) + X[:, None, :3, 3]  # (N, V, 3)
+        p = self._hull_vertices[None] @ X[:, :3, :3].transpose(0, 2, 1) + X[:, None, :3, 3]  # (N, V, 3)
         Z = p[..., 2]
         behind = np.any(Z <= self.cfg.near, axis=1)
         Z = np.where(Z > self.cfg.near, Z, 1.0)
         K = self.render_intrinsics
-        h, w = mask.shape
-        u = K.fx * p[..., 0] / Z + K.cx
-        v = K.fy * p[..., 1] / Z + K.cy
-        # pixel-centre index ranges [a, b] the box covers (1 px of slack), clipped to the window
-        ua = np.clip(np.floor(u.min(1)) - 1, 0, w).astype(np.int64)
-        ub = np.clip(np.ceil(u.max(1)) + 1, -1, w - 1).astype(np.int64)
-        va = np.clip(np.floor(v.min(1)) - 1, 0, h).astype(np.int64)
-        vb = np.clip(np.ceil(v.max(1)) + 1, -1, h - 1).astype(np.int64)
-        sat = np.zeros((h + 1, w + 1), dtype=np.int64)
-        sat[1:, 1:] = np.cumsum(np.cumsum(mask, axis=0), axis=1)
-        ok = (ua <= ub) & (va <= vb)
-        ub1, vb1 = np.maximum(ub + 1, ua), np.maximum(vb + 1, va)
-        count = sat[vb1, ub1] - sat[va, ub1] - sat[vb1, ua] + sat[va, ua]
-        return behind | (ok & (count > 0))
+        uv = np.stack([K.fx * p[..., 0] / Z + K.cx, K.fy * p[..., 1] / Z + K.cy], axis=-1)  # (N, V, 2)
+        # separating-axis test along 16 directions: the block's image lies in the convex hull
+        # of its projected hull vertices, so if its extent along d misses the occluder's pixel
+        # centres' extent (0.5 px of slack), no block fragment lands on an occluder pixel
+        a = np.arange(16) * (np.pi / 16)
+        D = np.stack([np.cos(a), np.sin(a)], axis=1)  # (16, 2)
+        v, u = np.nonzero(mask)
+        q = np.stack([u, v], axis=1).astype(np.float64) @ D.T  # (M, 16)
+        b = uv @ D.T  # (N, V, 16)
+        apart = (b.max(axis=1) < q.min(axis=0) - 0.5) | (b.min(axis=1) > q.max(axis=0) + 0.5)
+        return behind | ~np.any(apart, axis=1)
 
     def close(self) -> None:
         if getattr(self, "ctx", None) is not None:
