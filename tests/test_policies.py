@@ -237,3 +237,18 @@ def test_policies_accept_a_gaussian_belief_and_an_estimator_without_joint():
     a = MAPPolicy(MAPPolicy.Config(), t).select(g, cands, np.random.default_rng(0))
     assert np.allclose(compose(REF, a.as_array()), g.mean())
     assert isinstance(ThompsonPolicy(ThompsonPolicy.Config(), t).select(g, cands, np.random.default_rng(0)), ProbeAction)
+
+
+def test_map_and_top_k_merge_resampled_duplicates():
+    """After resampling all weights are equal: the MAP is the state with the most copies (not
+    particle 0) and the top-K are unique states with their summed mass."""
+    from bctoolkit.core.belief import ParticleBelief
+    from bctoolkit.policies.base import particles_of, point_of
+
+    a, b, c = [0.001, 0.0, 0.1], [0.002, 0.001, -0.2], [-0.001, 0.0, 0.3]
+    P = np.array([a] + [b] * 6 + [c] * 3, dtype=float)  # particle 0 is a singleton
+    bel = ParticleBelief(P, np.zeros(len(P)))
+    assert np.allclose(point_of(bel, "map"), b)
+    top = particles_of(bel, 2, None)
+    assert len(top) == 2 and np.allclose(top.poses, [b, c])
+    assert np.allclose(np.exp(top.log_w - np.logaddexp.reduce(top.log_w)), [6 / 9, 3 / 9])

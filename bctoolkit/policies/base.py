@@ -20,6 +20,7 @@ from bctoolkit.core.interfaces import Policy
 from bctoolkit.core.pose import compose, relative
 
 __all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action", "point_of",
+           "merged_particles",
            "particles_of",
            "candidate_actions", "symmetry_order", "is_concentrated"]
 
@@ -48,18 +49,41 @@ class PolicyConfig(PluginConfig):
     stop: StopConfig = Field(default_factory=StopConfig)
 
 
+def merged_particles(belief) -> tuple[np.ndarray, np.ndarray]:
+    """Unique particles (C, 3) and their summed normalised weights (C,), heaviest first.
+
+    After resampling every particle has the same weight and a state's mass is its number of
+    copies, so the highest-*weight* particle (``ParticleBelief.map``) is just particle 0 (a
+    random draw) and ``top_k`` the first k slots (possibly k copies of one state). Merging
+    duplicates gives the belief's actual top states."""
+    from bctoolkit.estimators.proposal import compress_particles
+
+    lw = np.asarray(belief.log_w, dtype=np.float64)
+    W = np.exp(lw - np.max(lw))
+    C, Wc = compress_particles(np.asarray(belief.poses, dtype=np.float64), W / W.sum())
+    order = np.argsort(-Wc, kind="stable")
+    return C[order], Wc[order]
+
+
 def point_of(belief, which: str = "map") -> np.ndarray:
-    """The MAP particle (``which="map"``, particle beliefs) or the mean; a Gaussian belief's
-    MAP is its mean."""
+    """The MAP state (``which="map"``, particle beliefs: the unique particle with the most
+    mass, duplicates merged) or the mean; a Gaussian belief's MAP is its mean."""
+    if which == "map" and hasattr(belief, "log_w") and hasattr(belief, "poses"):
+        return merged_particles(belief)[0][0].copy()
     if which == "map" and hasattr(belief, "map"):
         return np.asarray(belief.map(), dtype=np.float64)
     return np.asarray(belief.mean(), dtype=np.float64)
 
 
 def particles_of(belief, k: int, rng) -> "ParticleBelief":
-    """The top-k particles (renormalised) of a particle belief, or k draws of another belief."""
+    """The top-k unique particles (duplicates merged, renormalised) of a particle belief, or k
+    draws of another belief."""
     from bctoolkit.core.belief import ParticleBelief
 
+    if hasattr(belief, "log_w") and hasattr(belief, "poses"):
+        C, Wc = merged_particles(belief)
+        C, Wc = C[:int(k)], Wc[:int(k)]
+        return ParticleBelief(C, np.log(Wc))
     if hasattr(belief, "top_k"):
         return belief.top_k(k)
     return ParticleBelief.uniform(belief.sample(k, rng))
@@ -80,7 +104,7 @@ def candidate_actions(belief, task, cfg: CandidateConfig | None = None) -> list[
     offs = np.stack([dx.ravel(), dy.ravel(), dt.ravel()], axis=1)
     targets = compose(np.broadcast_to(c, offs.shape), offs)
     if cfg.top_particles and hasattr(belief, "top_k"):
-        targets = np.concatenate([targets, belief.top_k(cfg.top_particles).poses])
+        targets = np.concatenate([targets, particles_of(belief, cfg.top_particles, None).poses])
     acts = relative(np.broadcast_to(ref, targets.shape), targets)
     if len(acts) == 0:
         raise ConfigError("policy.candidates: the candidate set is empty; give dxy and dtheta at least one value")
