@@ -14,8 +14,9 @@ Records (bench/results/depth_likelihood.json):
   threads) and ``loadavg_1min``: the machine is shared, so wall-clock rates move with others' load.
 - ``depth_likelihood_self_occlusion`` {N, H, W, roi}: the default likelihood with the peg on
   the tool composited (``self_occlusion: true``), baseline the same with ``false``, interleaved.
-  With ``roi: auto`` the peg's silhouette (top rows) misses the block's window: only the
-  per-observation background changes; with ``roi: none`` the occluder shader runs.
+  ``occluded_fraction``: the hypotheses whose block may reach the peg's pixels (separating-axis
+  test), drawn by the occluder shader; the rest, and every hypothesis when the fraction is 0,
+  take the plain shader.
   ``--self-occlusion`` runs only these (bench/results/depth_likelihood_self_occlusion.json).
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
   1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction.
@@ -94,13 +95,15 @@ def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
                 v_on, v_off = N / float(np.median(t_on)), N / float(np.median(t_off))
                 u0, v0, u1, v1 = on.renderer.roi
                 peg = on.peg_depth(task.intrinsics)
-                in_win = bool(peg is not None and np.any(peg[v0:v1, u0:u1] > 0))
+                win = peg[v0:v1, u0:u1] > 0 if peg is not None else None
+                # hypotheses whose block may reach the peg's pixels: drawn by the occluder shader
+                frac = float(np.mean(on.renderer._may_reach(P, win))) if win is not None and win.any() else 0.0
                 bench.record("depth_likelihood_self_occlusion", {"N": N, "H": res, "W": res, "roi": roi},
                              v_on, "evals/s", baseline="self_occlusion false", baseline_value=v_off,
                              peg_pixels=int(np.sum(peg > 0)) if peg is not None else 0,
-                             occluder_shader=in_win, loadavg_1min=load)
+                             occluded_fraction=frac, loadavg_1min=load)
                 print(f"self-occlusion {res}x{res} roi={roi} N={N}: on {v_on:.0f}/s, off {v_off:.0f}/s, "
-                      f"ratio {v_on / v_off:.3f}, occluder shader {in_win}", flush=True)
+                      f"ratio {v_on / v_off:.3f}, occluded fraction {frac:.2f}", flush=True)
 
 
 def main(quick: bool = False) -> None:
