@@ -40,9 +40,11 @@
   those pixels like missing ones: the peg's pixels then score as inliers (they are seen),
   and where the peg hides part of the block the hidden part correctly carries no evidence.
   It is valid for an eye-in-hand camera whose X_WC is the tool's pose ∘ X_TC (all this
-  toolkit's observations). In the fused path the background scores include the peg and the
-  shader discards block fragments behind it; where the peg's silhouette misses the image
-  nothing changes (bit-for-bit the ``false`` path, no extra cost).
+  toolkit's observations). In the fused path the background scores include the peg; only
+  hypotheses whose block image may reach the peg's pixels (a conservative separating-axis
+  test) are drawn by a shader that scores fragments behind the peg as background, in their
+  own tiles (same rasterisation). Where the peg's silhouette misses the image (or the ROI)
+  nothing changes: bit-for-bit the ``false`` path, no extra cost.
 - **Fallback.** Where no EGL/OpenGL 3.3 driver exists, the batched renderer raises
   :class:`~bctoolkit.core.errors.NotAvailableError`; set ``renderer: vtk`` (same results,
   about 10x slower at 64x64). llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default:
