@@ -466,7 +466,7 @@ class BatchedRenderer(DepthRendererBase):
 
     def _may_reach(self, poses: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(N,) bool: whether hypothesis i's block can put a fragment on an occluder pixel
-        (``mask`` (h, w)). Conservative: no separating direction (of 16) between the image of
+        (``mask`` (h, w)). Conservative: no separating direction (of 32) between the image of
         the mesh's convex-hull vertices (projection keeps convexity) and the occluder's pixel
         centres. Where one exists, the occluder test never fires and the plain shader gives the same
         sum, so those hypotheses skip the occluder's fetch (and with none, the plain shader runs)."""
@@ -480,14 +480,14 @@ class BatchedRenderer(DepthRendererBase):
         Z = np.where(Z > self.cfg.near, Z, 1.0)
         K = self.render_intrinsics
         uv = np.stack([K.fx * p[..., 0] / Z + K.cx, K.fy * p[..., 1] / Z + K.cy], axis=-1)  # (N, V, 2)
-        # separating-axis test along 16 directions: the block's image lies in the convex hull
+        # separating-axis test along 32 directions: the block's image lies in the convex hull
         # of its projected hull vertices, so if its extent along d misses the occluder's pixel
         # centres' extent (0.5 px of slack), no block fragment lands on an occluder pixel
-        a = np.arange(16) * (np.pi / 16)
-        D = np.stack([np.cos(a), np.sin(a)], axis=1)  # (16, 2)
+        a = np.arange(32) * (np.pi / 32)
+        D = np.stack([np.cos(a), np.sin(a)], axis=1)  # (32, 2)
         v, u = np.nonzero(mask)
-        q = np.stack([u, v], axis=1).astype(np.float64) @ D.T  # (M, 16)
-        b = uv @ D.T  # (N, V, 16)
+        q = np.stack([u, v], axis=1).astype(np.float64) @ D.T  # (M, 32)
+        b = uv @ D.T  # (N, V, 32)
         apart = (b.max(axis=1) < q.min(axis=0) - 0.5) | (b.min(axis=1) > q.max(axis=0) + 0.5)
         return behind | ~np.any(apart, axis=1)
 
