@@ -35,6 +35,10 @@ the literal algorithm):
   0°/90°/180° clusters); with random-walk moves only, the first SIR step from the uniform
   (ESS ≈ 1) commits to one mode.
 
+- ``point_estimate = "mode_mean"`` (``mean`` is the paper's weighted mean): the vision
+  posterior often keeps a second yaw mode (near-symmetric pockets), and the weighted mean is
+  dragged between the modes. Measured on the tuning sweep (16 paired BC-IG episodes, same
+  beliefs): mean ADD-S after vision 2.51 -> 2.03 mm, after probing 0.76 -> 0.67 mm.
 - ``contact_target = "full"``: the pose is static, so the contact-phase posterior after probe
   k is b̂_γ(x) Π_{i≤k} L(o_i | x, a_i), with b̂_γ the vision posterior smoothed by the contact
   kernel *once*. The recursion of Eq. 16 instead uses the kernel-smoothed previous belief as the

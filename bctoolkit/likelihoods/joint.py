@@ -19,7 +19,10 @@ d = 0.20 mm. A logistic fit of P(slip | d) to those probes gave d_0 = 0.34 mm, s
 hypotheses predicted to stop on the top face or chamfer, the contact + trajectory term is
 log((1 - p) e^{L_rigid} + p e^{L_slip}), p = σ((d_0 - d)/s), L_slip scoring the prediction
 had the peg entered (``entry_alternative`` of the contact model; models without it: off).
-``slip_overhang: null`` is the rigid model alone. The contact
+``slip_overhang: null`` is the rigid model alone. Episode effect (same tuning sweep, 16 paired
+BC-IG episodes, contact_target full, mean estimate): mean final ADD-S over the geometries
+1.00 mm without, 0.76 mm with (after vision 2.51 mm); after the fit the truth got the floor on
+2 of the 115 recorded probes instead of 16. The contact
 model is simulated **once** per (hypotheses, action) and feeds both the contact and the
 trajectory term. The depth term is the ``depth`` likelihood plugin (built lazily from
 ``depth``), used when the contact observation carries a depth image (``obs.depth``).
