@@ -38,16 +38,21 @@ the literal algorithm):
 - ``point_estimate = "mode_mean"`` (``mean`` is the paper's weighted mean): the vision
   posterior often keeps a second yaw mode (near-symmetric pockets), and the weighted mean is
   dragged between the modes. Measured on the tuning sweep (16 paired BC-IG episodes, same
-  beliefs): mean ADD-S after vision 2.51 -> 2.03 mm, after probing 0.76 -> 0.67 mm.
-- ``contact_target = "full"``: the pose is static, so the contact-phase posterior after probe
+  beliefs, contact_target full): mean ADD-S after vision 2.51 -> 2.03 mm, after probing
+  0.76 -> 0.67 mm; with the recursive contact phase (19 paired) after vision 2.55 -> 2.12 mm.
+- ``contact_target = "full"`` (an option; the default is the paper's recursion): the pose is static, so the contact-phase posterior after probe
   k is b̂_γ(x) Π_{i≤k} L(o_i | x, a_i), with b̂_γ the vision posterior smoothed by the contact
   kernel *once*. The recursion of Eq. 16 instead uses the kernel-smoothed previous belief as the
   prior at every probe, which inflates the belief by the kernel covariance per probe (σ = 0.5 mm
   per axis: +0.7 mm RMS position in quadrature per probe) so that a probe that only constrains
   one direction loses what the vision phase knew about the others. Measured on the tuning set
   (configs/tuning_contact.yaml, pose seed 7, seed 100, N = 1000, 6 probes): the position spread
-  stayed at 1.0-1.3 mm through the probes with ``recursive``; see the default's comment for the
-  ADD-S effect. ``full`` still proposes from π_k (Eq. 12) around the previous particles; the
+  stayed at 1.0-1.3 mm through the probes with ``recursive``. But the ADD-S effect measured
+  neutral on the tuning sweep (poses 0-4, seeds 100-101, BC-IG): mean final ADD-S over the
+  geometries 1.53 (recursive) vs 1.52 mm (full), insertions 39 vs 33 of 50, with the rigid
+  contact model; with the slip-in alternative and mode_mean (19 paired episodes) 0.80 vs
+  0.81 mm, 16 vs 17 of 19; "full" costs ~12% more wall time. So ``recursive`` stays the
+  default. ``full`` still proposes from π_k (Eq. 12) around the previous particles; the
   weights are target / π_k, so every earlier probe's likelihood is re-evaluated on the new draws
   (k contact-model batches at probe k). ``contact_target: recursive`` gives Eq. 16 literally.
 
@@ -127,8 +132,10 @@ class _BaseConfig(PluginConfig):
                                      description="mode_mean: |Δx|, |Δy|, |Δθ| of the particles averaged (m, m, rad)")
     beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written; see the module docstring)")
     beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
+    # recursive (the paper's Eq. 16) stays the default: on the tuning sweep "full" measured
+    # neutral (module docstring: 50 paired episodes 1.53 vs 1.52 mm, 19 with slip-in 0.80 vs 0.81 mm).
     contact_target: Literal["recursive", "full"] = Field(
-        "full", description="contact-phase target: 'recursive' (Eq. 16 as written: prior = the kernel-"
+        "recursive", description="contact-phase target: 'recursive' (Eq. 16 as written: prior = the kernel-"
         "smoothed previous belief, which adds the kernel variance once per probe) or 'full' (prior = "
         "the vision posterior b̂_γ smoothed once, times every probe's likelihood so far; see the module docstring)")
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
