@@ -190,8 +190,9 @@ class JointLikelihood(Likelihood):
 
     def pairwise_log_likelihood(self, poses, action: ProbeAction) -> np.ndarray:
         """(K, K): [i, j] = joint log-likelihood (contact + trajectory terms, with their weights)
-        of hypothesis j given the observation simulated from hypothesis i; each hypothesis is
-        simulated once. Rows of hypotheses whose simulation failed are -inf."""
+        of hypothesis j given the observation simulated from hypothesis i (its rigid-model
+        prediction); hypothesis j's slip-in alternative enters as in :meth:`log_likelihood`;
+        each hypothesis is simulated once. Rows of hypotheses whose simulation failed are -inf."""
         poses = as_poses(poses)
         pred = self.model.simulate(poses, action)
         cfg = self.cfg
