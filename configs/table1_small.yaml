@@ -37,3 +37,5 @@ report:
   others: [GTSAM, ICP, KISS-ICP]
   map_variant: BC-MAP
   example_geometry: ellipse_teeth
+  # the vision phase alone already reaches the paper's 2 mm here: Fig. 6 uses 1 mm
+  probes_threshold_mm: 1.0

@@ -173,3 +173,13 @@ def test_report_compares_methods_on_complete_scenarios_only(tmp_path):
     write_report(tmp_path, figures=False, complete_only=False)
     with open(tmp_path / "table1.csv") as f:
         assert all(int(x["n"]) == 3 for x in csv.DictReader(f))
+
+
+def test_probes_to_threshold_from_steps():
+    from bctoolkit.experiments.report import probes_to
+
+    rec = {"steps": _steps(3.0, 2)}  # prior 20 mm, vision 4.5 mm, probes 4.5 then 3 mm
+    assert probes_to(rec, 5.0) == 0
+    assert probes_to(rec, 3.0) == 2
+    assert probes_to(rec, 2.0) is None
+    assert probes_to({"steps": _steps(3.0, 0)}, 3.0) == 0

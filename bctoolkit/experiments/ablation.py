@@ -107,6 +107,7 @@ class ReportConfig(StrictModel):
     example_geometry: str | None = None
     insert_target: float = 0.9
     reduction_target: float = 0.3
+    probes_threshold_mm: float = Field(2.0, gt=0, description="ADD-S threshold of the probes-to-threshold figure (paper: 2 mm)")
     belief_steps: list[int] | None = Field(None, description="measurement indices of the belief-over-depth figure (default: after vision, last)")
 
 

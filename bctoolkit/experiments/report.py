@@ -40,7 +40,8 @@ METRICS = {"add_s": ("add_s_m", 1e3), "pos": ("pos_err_m", 1e3), "ori": ("rot_er
            "ori_sym": ("rot_err_sym_rad", 180 / math.pi)}
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
                   "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
-                  "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None}
+                  "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None,
+                  "probes_threshold_mm": 2.0}
 
 
 # ----------------------------------------------------------------------------- loading
@@ -85,6 +86,18 @@ def load(directory: str | Path, complete_only: bool = True) -> dict:
             "failed": [r for r in recs if r.get("status") != "ok"], "sweep": sweep, "report": rep,
             "methods": methods, "geometries": geoms, "n_other": n_other, "n_incomplete": n_incomplete,
             "n_jobs": len(jobs) if jobs is not None else None}
+
+
+def probes_to(rec: dict, thr_mm: float):
+    """Contact probes an episode took until its ADD-S first fell to ``thr_mm`` or below
+    (0: already after the vision phase); None if never. From the recorded steps."""
+    for st in rec.get("steps") or []:
+        if st.get("phase") == "prior":
+            continue
+        v = st.get("add_s_m")
+        if v is not None and v * 1e3 <= thr_mm:
+            return int(st.get("probe", 0)) if st.get("phase") == "contact" else 0
+    return None
 
 
 def _group(recs):
@@ -314,15 +327,21 @@ def _markdown(data, rows, head, figs) -> str:
     L.append(f"- {rep['ours']} inserts in ≥ {100 * ins['target']:.0f}% of episodes: {word(ins['met'])}"
              + ("" if ins["value"] is None else f" ({ins['k']}/{ins['n']} = {100 * ins['value']:.0f}%)"))
     L.append("")
-    # probes to 2 mm
-    L += ["## Probes to ADD-S ≤ 2 mm (contact methods; mean over episodes that reached it)", "",
-          "| geometry | method | mean probes | reached | never |", "|---|---|---|---|---|"]
+    # probes to an ADD-S threshold (the paper's 2 mm, and the report's own if different)
+    thrs = sorted({2.0, float(rep.get("probes_threshold_mm") or 2.0)}, reverse=True)
+    L += ["## Probes to ADD-S ≤ threshold (contact methods; mean over episodes that reached it; "
+          "0 = reached after the vision phase)", "",
+          "| geometry | method | " + " | ".join(f"≤ {t:g} mm: mean probes (reached/never)" for t in thrs) + " |",
+          "|---|---|" + "---|" * len(thrs)]
     for (g, m), rs in _group(data["ok"]).items():
         if all(r["summary"].get("num_probes", 0) == 0 for r in rs):
             continue
-        v = [r["summary"].get("probes_to_add_s_2mm") for r in rs]
-        reached = [x for x in v if x is not None]
-        L.append(f"| {g} | {m} | {_f(np.mean(reached) if reached else None, 1)} | {len(reached)} | {len(v) - len(reached)} |")
+        cells = []
+        for t in thrs:
+            v = [probes_to(r, t) for r in rs]
+            reached = [x for x in v if x is not None]
+            cells.append(f"{_f(np.mean(reached) if reached else None, 1)} ({len(reached)}/{len(v) - len(reached)})")
+        L.append(f"| {g} | {m} | " + " | ".join(cells) + " |")
     L.append("")
     # timing
     L += ["## Wall time per episode (s, mean)", "", "| method | episodes | wall | vision update | select | probe | contact update | insert |",
@@ -580,14 +599,15 @@ def _figures(data, rows) -> list[tuple[str, str]]:
                        if any(r["method"] == m and r["summary"].get("num_probes", 0) > 0 for r in data["ok"])]
     ins_methods = [m for m in data["methods"] if any(r["method"] == m for r in rows)]
     if data["ok"] and ins_methods:
+        thr = float(rep.get("probes_threshold_mm") or 2.0)
         geoms = data["geometries"]
-        fig, axes = plt.subplots(2, 1, figsize=(max(6, 1.6 * len(geoms) * max(1, len(ins_methods)) / 2), 6.5))
+        fig, axes = plt.subplots(2, 1, figsize=(min(14.0, max(7.0, 2.4 * len(geoms))), 6.5))
         x = np.arange(len(geoms))
         wd = 0.8 / max(1, len(contact_methods))
         for mi, m in enumerate(contact_methods):
             vals, nev = [], []
             for g in geoms:
-                v = [r["summary"].get("probes_to_add_s_2mm") for r in data["ok"] if r["method"] == m and r["geometry"] == g]
+                v = [probes_to(r, thr) for r in data["ok"] if r["method"] == m and r["geometry"] == g]
                 reached = [t for t in v if t is not None]
                 vals.append(np.mean(reached) if reached else np.nan)
                 nev.append(len(v) - len(reached))
@@ -598,7 +618,7 @@ def _figures(data, rows) -> list[tuple[str, str]]:
                     axes[0].annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center", va="bottom", fontsize=7)
         top = max([r["summary"].get("num_probes", 0) for r in data["ok"]] or [1])
         axes[0].set_ylim(0, max(1, top) + 0.5)
-        axes[0].set_ylabel("probes to ADD-S ≤ 2 mm")
+        axes[0].set_ylabel(f"probes to ADD-S ≤ {thr:g} mm")
         axes[0].set_xticks(x, geoms)
         axes[0].legend(fontsize=7)
         axes[0].grid(alpha=0.3, axis="y")
@@ -616,7 +636,7 @@ def _figures(data, rows) -> list[tuple[str, str]]:
         fig.tight_layout()
         fig.savefig(d / "fig6_probes_insertion.png", dpi=120)
         plt.close(fig)
-        made.append(("fig6_probes_insertion.png", "Fig. 6-style probes to ADD-S ≤ 2 mm (✗: episodes that never reached it) and insertion successes"))
+        made.append(("fig6_probes_insertion.png", f"Fig. 6-style probes to ADD-S ≤ {thr:g} mm (✗: episodes that never reached it) and insertion successes"))
     return made
 
 
