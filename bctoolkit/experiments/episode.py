@@ -84,7 +84,7 @@ class Scorer:
         S = len(self.symmetry)
         base = np.asarray(geometry.model_points(max(1, n_points // S), rng), dtype=np.float64)
         self.points = self._close(base)
-        self.points_coarse = self._close(base[::4])  # per-particle errors (figures)
+        self.points_coarse = self._close(base[::4])  # a cheaper subset, on request
 
     def _close(self, P: np.ndarray) -> np.ndarray:
         c, s = np.cos(self.symmetry), np.sin(self.symmetry)
@@ -94,7 +94,7 @@ class Scorer:
 
     def errors(self, est, gt, coarse: bool = False) -> dict[str, np.ndarray]:
         """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad];
-        ``coarse`` uses a quarter of the model points (per-particle errors for figures)."""
+        ``coarse`` uses a quarter of the model points (cheaper, with a higher sampling floor)."""
         P = self.points_coarse if coarse else self.points
         pe = self.pe
         est = np.atleast_2d(np.asarray(est, dtype=np.float64))
@@ -410,7 +410,7 @@ class _ParticleLog:
         top = belief.top_k(self.k)
         # weights of the kept particles within the full belief
         W = np.exp(top.log_w - np.max(belief.log_w)) / np.sum(np.exp(belief.log_w - np.max(belief.log_w)))
-        e = self.scorer.errors(top.poses, self.gt, coarse=True)
+        e = self.scorer.errors(top.poses, self.gt)  # same model points as the estimate's
         self.rows.append({"poses": top.poses, "w": W, **e})
 
     def mark_vision(self, obs, task: TaskModel) -> None:

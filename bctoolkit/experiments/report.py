@@ -387,7 +387,34 @@ def _load_particles(rec) -> dict | None:
     if not p.is_file():
         return None
     with np.load(p) as z:
-        return {k: z[k] for k in z.files}
+        out = {k: z[k] for k in z.files}
+    _rescore_particles(out, Path(d))
+    return out
+
+
+def _rescore_particles(parts: dict, episode_dir: Path) -> None:
+    """Recompute the per-particle errors with the episode's own model points (the ones its
+    estimate was scored with: same geometry, same metrics stream), so particles and estimate
+    share one ADD-S sampling floor (older runs scored particles on a coarser subset)."""
+    cfg_path = episode_dir / "resolved_config.yaml"
+    if "particles_poses" not in parts or not cfg_path.is_file():
+        return
+    try:
+        from bctoolkit.core.config import EpisodeConfig, build, validate
+        from bctoolkit.experiments.episode import Scorer, seed_streams
+
+        cfg = validate(EpisodeConfig, yaml.safe_load(cfg_path.read_text()))
+        g = build("geometry", cfg.scenario.geometry)
+        sc = Scorer(g, g.block_height, seed_streams(cfg.seed)["metrics"])
+        P, gt = parts["particles_poses"], parts["gt"]
+        for i in range(P.shape[0]):
+            ok = np.all(np.isfinite(P[i]), axis=1)
+            if ok.any():
+                e = sc.errors(P[i][ok], gt)
+                for k, v in e.items():
+                    parts["particles_" + k][i, ok] = v
+    except Exception:  # noqa: BLE001 - keep the stored errors
+        return
 
 
 def _curve(steps, key, scale):
