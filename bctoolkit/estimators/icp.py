@@ -30,6 +30,7 @@ the configured covariance. Contact observations are ignored (``uses_contact = Fa
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from dataclasses import dataclass
 from typing import Literal
 
@@ -440,8 +441,9 @@ class _PointEstimator(Estimator):
             self._pose = res.pose.copy()
         return res.diagnostics()
 
+    @abstractmethod
     def _register(self, p_W: np.ndarray) -> RegistrationResult:
-        raise NotImplementedError
+        """Register world-frame depth points against the model (each subclass's method)."""
 
 
 _SIGMA_DOC = "point-estimate std (x [m], y [m], θ [rad]) reported as the belief covariance"

@@ -10,6 +10,7 @@ pocket).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from functools import cached_property
 from typing import Literal
 
@@ -61,7 +62,7 @@ class GeometryConfig(PluginConfig):
 MIN_WALL = 1e-3  # m: thinnest block wall around the pocket
 
 
-class ProfileGeometry:
+class ProfileGeometry(ABC):
     """A peg/hole pair from a planar peg profile (see the module docstring for frames)."""
 
     Config = GeometryConfig
@@ -108,8 +109,9 @@ class ProfileGeometry:
         self.symmetry: np.ndarray = symmetry_angles(self.symmetry_order)
 
     # -- profile ------------------------------------------------------------------------
-    def make_profile(self, cfg) -> Polygon:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def make_profile(self, cfg) -> Polygon:
+        """The peg profile (shapely Polygon in T's xy, m) of this family."""
 
     def _symmetry_order(self, cfg) -> int:
         if cfg.symmetry_order is not None:
