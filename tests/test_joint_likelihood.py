@@ -127,6 +127,7 @@ def test_slip_in_alternative_known_answer():
     gives it the outlier floor, the slip mixture ≈ log σ((d_0 - d)/s) (the slid-in prediction
     explains the probe exactly). A large overhang is unchanged; rim stops are hardly changed."""
     import shapely
+
     from bctoolkit.policies.base import hypothesis_action
 
     task = make_task("rectangle")

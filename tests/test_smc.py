@@ -10,13 +10,27 @@ from bctoolkit.core.actions import PoseBounds, ProbeAction
 from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
-from bctoolkit.core.observations import CameraIntrinsics, ContactObservation, DepthObservation, StopReason
+from bctoolkit.core.observations import (
+    CameraIntrinsics,
+    ContactObservation,
+    DepthObservation,
+    StopReason,
+)
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
-from bctoolkit.estimators.proposal import (ExploreExploitProposal, kernel_log_density,
-                                           kernel_mixture_log_density, wrapped_normal_log_density)
-from bctoolkit.estimators.smc import (DegenerateWeightsWarning, PFEstimator, SMCEstimator, mh_rejuvenate,
-                                     mh_rejuvenate_delayed)
+from bctoolkit.estimators.proposal import (
+    ExploreExploitProposal,
+    kernel_log_density,
+    kernel_mixture_log_density,
+    wrapped_normal_log_density,
+)
+from bctoolkit.estimators.smc import (
+    DegenerateWeightsWarning,
+    PFEstimator,
+    SMCEstimator,
+    mh_rejuvenate,
+    mh_rejuvenate_delayed,
+)
 
 BOUNDS = PoseBounds(np.array([-0.01, -0.01, -np.pi]), np.array([0.01, 0.01, np.pi]))
 INTR = CameraIntrinsics.from_fov(4, 4, 0.6)

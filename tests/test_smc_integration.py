@@ -10,7 +10,6 @@ from bctoolkit.core.observations import DepthObservation
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.task import TaskModel
 from bctoolkit.likelihoods.contact_evidence import synthetic_observation
-from bctoolkit.policies.base import CandidateConfig
 
 X_TRUE = np.array([0.546, 0.005, -1.1])
 

@@ -81,8 +81,11 @@ from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
-from bctoolkit.estimators.proposal import (ExploreExploitProposal, compress_particles,
-                                           kernel_mixture_log_density)
+from bctoolkit.estimators.proposal import (
+    ExploreExploitProposal,
+    compress_particles,
+    kernel_mixture_log_density,
+)
 
 __all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed", "mode_mean_pose",
            "DegenerateWeightsWarning"]

@@ -7,7 +7,7 @@ trajectory part is wrapped in a probe-level outlier mixture, log((1 - p_out) e^L
 (as the depth likelihood's pixel outliers): a probe the forward model cannot explain (the world's
 peg slipping into the pocket past a 0.1 mm corner overlap, positioning error) then costs at most
 ~ -log p_out - c_out instead of the ~150 nats of a 10 mm stop-height mismatch. ``p_out = 0``
-gives Eq. 9 exactly. 
+gives Eq. 9 exactly.
 **Slip-in alternative** (``slip_overhang`` d_0, ``slip_width`` s): the rigid contact model
 predicts a stop on the rim whenever the peg footprint overlaps the top face at all, but the
 compliant world lets a peg that overhangs the rim slightly slide into the pocket. Measured on the

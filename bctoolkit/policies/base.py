@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
+from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import PluginConfig, StrictModel
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Policy
@@ -75,7 +76,7 @@ def point_of(belief, which: str = "map") -> np.ndarray:
     return np.asarray(belief.mean(), dtype=np.float64)
 
 
-def particles_of(belief, k: int, rng) -> "ParticleBelief":
+def particles_of(belief, k: int, rng) -> ParticleBelief:
     """The top-k unique particles (duplicates merged, renormalised) of a particle belief, or k
     draws of another belief."""
     from bctoolkit.core.belief import ParticleBelief
