@@ -13,11 +13,15 @@ Records (bench/results/contact.json, DESIGN.md format):
   model, at the world's true hole pose, stops within 0.5 mm of the world's observed stop height
   and its contact points are within 1 mm (symmetric mean Chamfer) of the F/T evidence extracted
   from the world's probe (both "no contact" counts as 0 mm; a contact/no-contact mismatch
-  fails). Extra fields give the error distributions. The default world (point contact, sensor
-  noise) and a hydroelastic world are both reported. ``patch_ok``: the same with the contact
+  fails). Extra fields give the error distributions. The point-contact world and the default
+  hydroelastic world (``physics.contact``) are both reported. ``patch_ok``: the same with the contact
   criterion "the F/T-localised contact lies within 1 mm of the predicted contact patch's
   convex hull" (what the likelihood's patch mode scores); ``chamfer_mm`` / ``patch_dist_mm``
   give the distributions.
+- ``contact_fidelity_world_truth`` {model, world_contact}: the issue's criterion against the
+  world's *own* contacts rather than the noisy F/T evidence: stop height within 0.5 mm of the
+  world's and the predicted centre of pressure within 1 mm of the world's true contact-force
+  centre (contact / no-contact must agree; both no-contact passes).
 
 Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
 """
@@ -103,6 +107,9 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
     rng = np.random.default_rng(123)
     rows = {"quasistatic": [], "drake": []}
     vs_true = {"quasistatic": [], "drake": []}  # (model CoP vs true CoP, true CoP vs patch hull)
+    # against the world's own contacts (not the F/T-localised evidence): (dz, d_cop or 0/inf)
+    rows_true = {"quasistatic": [], "drake": []}
+    world_in_contact = []
     loc = []  # F/T localisation error vs the world's true centre of pressure
     for k in range(n_poses):
         sc = ScenarioConfig(world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
@@ -134,6 +141,7 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                 wts = np.linalg.norm(tf, axis=1) + 1e-12
                 cop_true = (tp * wts[:, None]).sum(0) / wts.sum()
                 loc.append(float(np.linalg.norm(ev.points_W[0] - cop_true)))
+            true_contact = tp is not None and len(tp) > 0
             for m, model in models.items():
                 pred = model.simulate(x, a)
                 cop = pred.points_W[0, :1] if pred.in_contact[0] else np.zeros((0, 3))
@@ -147,6 +155,15 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                                             np.array([ev.in_contact]), np.sqrt(0.5), 1.0)[0, 0]
                 dp = np.sqrt(dp2) if (ev.in_contact == bool(pred.in_contact[0])) else np.inf
                 rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0]), dp))
+                if tp is not None:
+                    if bool(pred.in_contact[0]) != true_contact:
+                        d_w = np.inf
+                    elif true_contact:
+                        wts = np.linalg.norm(tf, axis=1) + 1e-12
+                        d_w = float(np.linalg.norm(cop[0] - (tp * wts[:, None]).sum(0) / wts.sum()))
+                    else:
+                        d_w = 0.0
+                    rows_true[m].append((dz, d_w))
                 if cop_true is not None and pred.in_contact[0]:
                     d_true = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact,
                                                    cop_true[None, None], np.ones((1, 1), bool),
@@ -181,6 +198,19 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
                                 "p95": float(np.quantile(finp, 0.95) * 1e3) if len(finp) else None,
                                 "max": float(finp.max() * 1e3) if len(finp) else None},
                  world_contact=world_contact)
+    for m, r in rows_true.items():
+        if not r:
+            continue
+        dz = np.array([v[0] for v in r])
+        dw = np.array([v[1] for v in r])
+        fin = dw[np.isfinite(dw) & (dw > 0)]
+        b.record("contact_fidelity_world_truth", {"model": m, "world_contact": world_contact},
+                 float(((dz <= 5e-4) & (dw <= 1e-3)).mean()), "fraction", probes=len(r),
+                 note="stop height within 0.5 mm of the world's and predicted centre of pressure within "
+                      "1 mm of the world's true contact-force centre (contact/no-contact must agree)",
+                 cop_err_mm={"median": float(np.median(fin) * 1e3) if len(fin) else None,
+                             "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
+                             "max": float(fin.max() * 1e3) if len(fin) else None})
     _loc_record(b, loc, world_contact)
 
 
