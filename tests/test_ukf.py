@@ -196,3 +196,17 @@ def test_manifold_hooks_are_inverse_and_wrap():
         np.testing.assert_allclose(residual_pose(pose_mean(S, np.array([-1.0, 1.0, 1.0])), a), 0, atol=1e-9)
 
     check()
+
+
+@pytest.mark.parametrize("field, bad", [("sigma_vision", [0.002, float("nan"), 0.03]),
+                                        ("sigma_vision", [0.0, 0.002, 0.03]),
+                                        ("process_noise", [1e-5, -1e-5, 1e-4])])
+def test_std_lists_validated(field, bad):
+    from bctoolkit.core.config import build
+    from bctoolkit.core.errors import ConfigError
+
+    for kind in ("manifold_ukf", "gtsam"):
+        if kind == "gtsam" and field == "process_noise":
+            continue
+        with pytest.raises(ConfigError, match=field):
+            build("estimator", {"kind": kind, field: bad}, None)

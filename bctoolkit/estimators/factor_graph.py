@@ -41,7 +41,7 @@ from bctoolkit.core.observations import ContactEvidence, ContactObservation, Dep
 from bctoolkit.core.pose import rotz, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig
-from bctoolkit.estimators.ukf import contact_evidence_of, points_in_O
+from bctoolkit.estimators.ukf import _Pos, contact_evidence_of, points_in_O
 
 __all__ = ["FactorGraphEstimator", "signed_distance_and_jacobian", "contact_factor"]
 
@@ -85,7 +85,7 @@ class FactorGraphEstimator(Estimator):
         kind: Literal["gtsam"] = "gtsam"
         solver: Literal["lm", "isam2"] = "lm"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
-        sigma_vision: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+        sigma_vision: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
                                           min_length=3, max_length=3,
                                           description="registration-factor std (m, m, rad), body frame")
         huber_vision: float = Field(1.345, gt=0, description="Huber threshold (whitened) of vision factors")

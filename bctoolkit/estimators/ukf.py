@@ -32,7 +32,7 @@ as a ``GaussianBelief``.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
@@ -48,6 +48,10 @@ from bctoolkit.core.registry import register
 from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig
 
 __all__ = ["ManifoldUKF", "contact_evidence_of", "points_in_O", "residual_pose", "pose_mean"]
+
+#: list entries of std fields: finite and positive (σ) or non-negative (process noise)
+_Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+_NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 # ----------------------------------------------------------------------------- manifold hooks
@@ -120,14 +124,14 @@ class ManifoldUKF(Estimator):
         kind: Literal["manifold_ukf"] = "manifold_ukf"
         vision: Literal["pose", "sdf"] = "pose"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
-        sigma_vision: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+        sigma_vision: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
                                           min_length=3, max_length=3,
                                           description="pose-measurement std (m, m, rad)")
         sigma_sdf: float = Field(0.002, gt=0, description="m, depth-point signed-distance std (vision=sdf)")
         sdf_points: int = Field(50, ge=1, description="depth points per frame (vision=sdf)")
         sigma_contact: float = Field(0.001, gt=0, description="m, contact-point signed-distance std")
         max_contact_points: int = Field(1, ge=1, description="evidence points used per probe, highest scores first (they are alternative candidates of one contact: 1 = the best)")
-        process_noise: list[float] = Field(default_factory=lambda: [1e-5, 1e-5, 1e-4],
+        process_noise: list[_NonNeg] = Field(default_factory=lambda: [1e-5, 1e-5, 1e-4],
                                            min_length=3, max_length=3,
                                            description="per-update process std (m, m, rad) of the static model")
         gate_probability: float | None = Field(None, gt=0, lt=1, description="reject a measurement whose NIS exceeds the χ²(dim z) quantile; null = no gate")
