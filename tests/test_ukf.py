@@ -210,3 +210,12 @@ def test_std_lists_validated(field, bad):
             continue
         with pytest.raises(ConfigError, match=field):
             build("estimator", {"kind": kind, field: bad}, None)
+
+
+@pytest.mark.parametrize("kind", ["ransac_icp", "kiss_icp", "foundationpose"])
+def test_point_estimator_sigma_validated(kind):
+    from bctoolkit.core.config import build
+    from bctoolkit.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="sigma"):
+        build("estimator", {"kind": kind, "sigma": [0.002, float("inf"), 0.03]}, None)

@@ -40,8 +40,8 @@ from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, DepthObservation
 from bctoolkit.core.pose import rotz, wrap_yaw
 from bctoolkit.core.registry import register
-from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig
-from bctoolkit.estimators.ukf import _Pos, contact_evidence_of, points_in_O
+from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, _Pos
+from bctoolkit.estimators.ukf import contact_evidence_of, points_in_O
 
 __all__ = ["FactorGraphEstimator", "signed_distance_and_jacobian", "contact_factor"]
 

@@ -41,6 +41,7 @@ from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import from_se3
 from bctoolkit.core.registry import register
+from bctoolkit.estimators.icp import _Pos
 
 __all__ = ["FoundationPoseEstimator", "load_foundationpose"]
 
@@ -84,7 +85,7 @@ class FoundationPoseEstimator(Estimator):
         repo_path: str | None = Field(None, description="path of a FoundationPose checkout (with weights)")
         iterations: int = Field(5, ge=1, description="FoundationPose register() refinement iterations")
         model_points: int = Field(4000, ge=100, description="model surface samples passed to FoundationPose")
-        sigma: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+        sigma: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
                                    min_length=3, max_length=3,
                                    description="point-estimate std (m, m, rad) of the belief")
 

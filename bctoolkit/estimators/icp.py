@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
@@ -447,6 +447,9 @@ class _PointEstimator(Estimator):
 
 
 _SIGMA_DOC = "point-estimate std (x [m], y [m], θ [rad]) reported as the belief covariance"
+#: list entries of std fields: finite and positive (σ) or non-negative (process noise)
+_Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+_NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 @register("estimator", "ransac_icp")
@@ -456,7 +459,7 @@ class RansacICPEstimator(_PointEstimator):
     class Config(PluginConfig):
         kind: Literal["ransac_icp"] = "ransac_icp"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
-        sigma: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+        sigma: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
                                    min_length=3, max_length=3, description=_SIGMA_DOC)
 
     def _register(self, p_W):
@@ -470,7 +473,7 @@ class KissICPEstimator(_PointEstimator):
     class Config(PluginConfig):
         kind: Literal["kiss_icp"] = "kiss_icp"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
-        sigma: list[float] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+        sigma: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
                                    min_length=3, max_length=3, description=_SIGMA_DOC)
         initial_guess: Literal["multistart", "center"] = "multistart"
         coarse_iterations: int = Field(10, ge=1, description="ICP iterations of the global multi-start guess")

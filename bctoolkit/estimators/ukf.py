@@ -32,7 +32,7 @@ as a ``GaussianBelief``.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -45,13 +45,9 @@ from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, DepthObservation
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
-from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig
+from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, _NonNeg, _Pos
 
 __all__ = ["ManifoldUKF", "contact_evidence_of", "points_in_O", "residual_pose", "pose_mean"]
-
-#: list entries of std fields: finite and positive (σ) or non-negative (process noise)
-_Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-_NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 # ----------------------------------------------------------------------------- manifold hooks
