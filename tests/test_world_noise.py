@@ -128,3 +128,15 @@ def test_rotation_from_rotvec_known_answer():
     R = rotation_from_rotvec([0, 0, np.pi / 2])
     np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=1e-12)
     np.testing.assert_array_equal(rotation_from_rotvec(np.zeros(3)), np.eye(3))
+
+
+@pytest.mark.parametrize("kw", [{"sigma_force": [0.02, float("nan"), 0.05]},
+                                {"sigma_torque": [0.001, -0.001, 0.001]},
+                                {"sigma_force": [0.02, 0.05]}])
+def test_ft_noise_sigmas_validated(kw):
+    from pydantic import ValidationError
+
+    from bctoolkit.sim.noise import FTNoiseConfig
+
+    with pytest.raises(ValidationError, match=next(iter(kw))):
+        FTNoiseConfig(**kw)

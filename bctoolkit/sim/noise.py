@@ -15,10 +15,14 @@ default cites the datasheet or paper it comes from. All randomness comes from an
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.config import StrictModel
+
+_NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 __all__ = ["DepthNoiseConfig", "apply_depth_noise", "depth_sigma", "FTNoiseConfig",
            "FTSensorModel", "EncoderNoiseConfig", "HandEyeErrorConfig", "sample_hand_eye_error",
@@ -118,10 +122,10 @@ class FTNoiseConfig(StrictModel):
     """
 
     enabled: bool = True
-    sigma_force: list[float] = Field(default_factory=lambda: [0.025, 0.025, 0.05],
-                                     description="white noise σ per force axis, N")
-    sigma_torque: list[float] = Field(default_factory=lambda: [0.00125, 0.00125, 0.00125],
-                                      description="white noise σ per torque axis, N·m")
+    sigma_force: list[_NonNeg] = Field(default_factory=lambda: [0.025, 0.025, 0.05], min_length=3,
+                                       max_length=3, description="white noise σ per force axis, N")
+    sigma_torque: list[_NonNeg] = Field(default_factory=lambda: [0.00125, 0.00125, 0.00125], min_length=3,
+                                        max_length=3, description="white noise σ per torque axis, N·m")
     bias_walk_force: float = Field(0.02, ge=0, description="bias random walk, N/√s")
     bias_walk_torque: float = Field(0.001, ge=0, description="bias random walk, N·m/√s")
     initial_bias_force: float = Field(1.0, ge=0, description="σ of the untared offset, N")
