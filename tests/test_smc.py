@@ -521,3 +521,12 @@ def test_mode_mean_picks_the_heavier_yaw_mode():
     assert abs(ParticleBelief(P, np.log(W)).mean()[0] - 0.001) > 3e-4  # the plain mean is dragged between
     m1 = mode_mean_pose(a, np.full(600, 1 / 600), [1e-3, 1e-3, 0.05], [2e-3, 2e-3, 0.2])
     assert np.allclose(m1, ParticleBelief(a, np.zeros(600)).mean(), atol=1e-6)
+
+
+def test_proposal_log_density_without_belief_is_the_uniform():
+    # b_0 case: sample() draws from U whatever α is; log_density must agree
+    prop = ExploreExploitProposal(BOUNDS, [2e-3, 2e-3, 0.4], alpha=0.3)
+    d = prop.sample(50, np.random.default_rng(0))
+    lp, lm = prop.log_density(d.poses)
+    assert np.allclose(lp, d.log_pi) and np.allclose(lp, BOUNDS.log_density(d.poses))
+    assert np.all(np.isneginf(lm))

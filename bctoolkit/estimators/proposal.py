@@ -153,13 +153,14 @@ class ExploreExploitProposal:
         return self.bounds.log_density(x)
 
     def log_density(self, x, centres=None, W=None) -> tuple[np.ndarray, np.ndarray]:
-        """(log π_k(x), log Σ_j W_j K(x | c_j)) for x (n, 3)."""
+        """(log π_k(x), log Σ_j W_j K(x | c_j)) for x (n, 3). With no previous belief
+        (``centres`` None) π_k is the uniform U whatever α is, as in :meth:`sample`."""
         x = np.atleast_2d(np.asarray(x, dtype=np.float64))
         log_u = self.log_uniform(x)
-        if centres is None or self.alpha >= 1.0:
-            log_mix = (np.full(len(x), -np.inf) if centres is None
-                       else kernel_mixture_log_density(x, centres, W, self.sigma))
-            return log_u + (0.0 if self.alpha >= 1.0 else np.log(self.alpha)), log_mix
+        if centres is None:
+            return log_u, np.full(len(x), -np.inf)
+        if self.alpha >= 1.0:
+            return log_u, kernel_mixture_log_density(x, centres, W, self.sigma)
         log_mix = kernel_mixture_log_density(x, centres, W, self.sigma)
         with np.errstate(divide="ignore"):
             la, lb = np.log(self.alpha), np.log1p(-self.alpha)
