@@ -252,3 +252,10 @@ def test_map_and_top_k_merge_resampled_duplicates():
     top = particles_of(bel, 2, None)
     assert len(top) == 2 and np.allclose(top.poses, [b, c])
     assert np.allclose(np.exp(top.log_w - np.logaddexp.reduce(top.log_w)), [6 / 9, 3 / 9])
+
+
+def test_candidate_offsets_must_be_finite():
+    from bctoolkit.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="dxy"):
+        build("policy", {"kind": "map", "candidates": {"dxy": [0.0, float("nan")]}}, None)

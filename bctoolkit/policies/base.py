@@ -8,7 +8,7 @@ at the hole pose hypothesis x (same planar position and yaw).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
@@ -26,14 +26,17 @@ __all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypo
            "candidate_actions", "symmetry_order", "is_concentrated"]
 
 
+_Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
 class CandidateConfig(StrictModel):
     """A_dip: a grid of offsets (Δx, Δy in the centre's frame, Δθ) around a belief centre,
     plus optionally the probe-the-hypothesis actions of the top particles."""
 
     center: Literal["map", "mean", "reference"] = Field("map", description="grid centre: MAP or mean particle, or X_WR")
-    dxy: list[float] = Field(default_factory=lambda: [-0.004, -0.002, 0.0, 0.002, 0.004],
-                             description="offsets along the centre's x and y axes, m (grid = dxy × dxy)")
-    dtheta: list[float] = Field(default_factory=lambda: [0.0], description="yaw offsets, rad")
+    dxy: list[_Finite] = Field(default_factory=lambda: [-0.004, -0.002, 0.0, 0.002, 0.004],
+                               description="offsets along the centre's x and y axes, m (grid = dxy × dxy)")
+    dtheta: list[_Finite] = Field(default_factory=lambda: [0.0], description="yaw offsets, rad")
     top_particles: int = Field(0, ge=0, description="also add a = relative(X_WR, x_i) for the top-k particles")
 
 
