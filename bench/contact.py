@@ -109,7 +109,6 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
     vs_true = {"quasistatic": [], "drake": []}  # (model CoP vs true CoP, true CoP vs patch hull)
     # against the world's own contacts (not the F/T-localised evidence): (dz, d_cop or 0/inf)
     rows_true = {"quasistatic": [], "drake": []}
-    world_in_contact = []
     loc = []  # F/T localisation error vs the world's true centre of pressure
     for k in range(n_poses):
         sc = ScenarioConfig(world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
