@@ -219,3 +219,20 @@ def test_point_estimator_sigma_validated(kind):
 
     with pytest.raises(ConfigError, match="sigma"):
         build("estimator", {"kind": kind, "sigma": [0.002, float("inf"), 0.03]}, None)
+
+
+def test_reset_makes_registration_independent_of_process_history(task):
+    """The scene-point subsampling stream comes from the episode's generator on reset, so the
+    same seed gives the same update whatever the estimator ran before."""
+    from bctoolkit.estimators.icp import raycast_depth
+
+    obs = raycast_depth(task, np.array([0.556, -0.004, 0.7]))
+    used = _ukf(task)
+    used.update(obs)  # consumes some of the registration's random stream
+    used.reset(task.bounds, np.random.default_rng(11))
+    used.update(obs)
+    fresh = _ukf(task)
+    fresh.reset(task.bounds, np.random.default_rng(11))
+    fresh.update(obs)
+    np.testing.assert_array_equal(used.estimate(), fresh.estimate())
+    np.testing.assert_array_equal(used.belief().cov, fresh.belief().cov)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bctoolkit.core.errors import ObservationError
-from bctoolkit.core.pose import as_poses, circular_mean, weighted_mean_pose, wrap_yaw
+from bctoolkit.core.pose import as_poses, weighted_mean_pose, wrap_yaw
 
 __all__ = ["ParticleBelief", "GaussianBelief", "normalise_log_weights"]
 
@@ -188,5 +188,3 @@ def circular_spread(theta, w=None) -> float:
     R = np.abs(np.sum(w * np.exp(1j * theta)))
     return float(np.sqrt(max(-2.0 * np.log(max(R, 1e-300)), 0.0)))
 
-
-_ = circular_mean  # re-exported for convenience

@@ -114,6 +114,7 @@ class FactorGraphEstimator(Estimator):
         import gtsam
 
         self._bounds = bounds
+        self.reg.reseed(rng)
         self._prior_var = (bounds.hi - bounds.lo) ** 2 / 12.0
         self._x = bounds.center.copy()
         self._cov = np.diag(self._prior_var)

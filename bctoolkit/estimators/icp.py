@@ -268,6 +268,11 @@ class PlanarRegistration:
         self.model = ModelCloud.from_geometry(task.geometry, cfg.model_points,
                                               np.random.default_rng(cfg.model_seed))
         self._rng = np.random.default_rng(cfg.model_seed + 1)
+
+    def reseed(self, rng: np.random.Generator) -> None:
+        """Draw the scene-point subsampling stream from the episode's generator (call on reset),
+        so a registration does not depend on what the process ran before."""
+        self._rng = np.random.default_rng(rng.integers(2**63))
         self.last_table: dict = {"aligned": False}
 
     def scene_points(self, obs: DepthObservation, bounds: PoseBounds | None) -> np.ndarray:
@@ -410,7 +415,7 @@ class _PointEstimator(Estimator):
         self._bounds = bounds
         self._points = []
         self._pose = None
-        self.reg._rng = np.random.default_rng(rng.integers(2**63))
+        self.reg.reseed(rng)
 
     def _cov(self) -> np.ndarray:
         s = self.cfg.sigma

@@ -162,6 +162,7 @@ class ManifoldUKF(Estimator):
         """Moment-matched uniform prior: mean = support centre, var = width² / 12 per axis."""
         self._bounds = bounds
         self._rng = rng
+        self.reg.reseed(rng)
         self.set_state(bounds.center, np.diag((bounds.hi - bounds.lo) ** 2 / 12.0))
 
     def set_state(self, x, P) -> None:
