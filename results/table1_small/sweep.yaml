@@ -109,8 +109,8 @@ report:
   example_geometry: ellipse_teeth
   insert_target: 0.9
   reduction_target: 0.3
-  belief_steps: null
   probes_threshold_mm: 1.0
+  belief_steps: null
 resolved:
   table_poses:
   - - 0.542294
