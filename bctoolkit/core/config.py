@@ -37,7 +37,7 @@ from bctoolkit.core import registry
 from bctoolkit.core.errors import ConfigError, UnknownPluginError
 
 __all__ = [
-    "PluginConfig", "Plugin", "build", "plugin_class", "load_yaml", "parse_overrides",
+    "PluginConfig", "Plugin", "build", "merge_layers", "plugin_class", "load_yaml", "parse_overrides",
     "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
     "format_validation_error",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
@@ -146,13 +146,16 @@ def parse_overrides(items: list[str] | tuple[str, ...] | None) -> list[tuple[lis
     return out
 
 
-def _merge(base: Any, over: Any) -> Any:
+def merge_layers(base: Any, over: Any) -> Any:
+    """Deep-merge config layer ``over`` onto ``base`` (the rule of defaults -> file -> --set):
+    mappings merge key by key, anything else is replaced; a mapping whose ``kind`` names
+    another plugin replaces the section whole (the old plugin's fields do not apply)."""
     if isinstance(base, dict) and isinstance(over, dict):
         if "kind" in over and base.get("kind") not in (None, over["kind"]):
             return copy.deepcopy(over)  # another plugin: the old plugin's fields do not apply
         out = dict(base)
         for k, v in over.items():
-            out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
+            out[k] = merge_layers(base.get(k), v) if k in base else copy.deepcopy(v)
         return out
     return copy.deepcopy(over)
 
@@ -175,7 +178,7 @@ def apply_overrides(data: dict, overrides: list[tuple[list[str], Any]]) -> dict:
         last = path[-1]
         if last == "kind" and isinstance(node.get("kind"), str) and node["kind"] != value:
             node.clear()
-        node[last] = _merge(node.get(last), value) if last in node else value
+        node[last] = merge_layers(node.get(last), value) if last in node else value
     return data
 
 
@@ -217,9 +220,9 @@ def load_config(model: type[M], path: str | Path | None = None,
     except (ValidationError, ConfigError, registry.PluginLoadError):
         data = {}
     if base:
-        data = _merge(data, base)
+        data = merge_layers(data, base)
     if path is not None:
-        data = _merge(data, load_yaml(path))
+        data = merge_layers(data, load_yaml(path))
     data = apply_overrides(data, parse_overrides(overrides))
     return validate(model, data)
 

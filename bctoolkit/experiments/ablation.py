@@ -44,11 +44,11 @@ from bctoolkit.core.config import (
     EpisodeConfig,
     Plugin,
     StrictModel,
-    _merge,
     apply_overrides,
     build,
     dump_yaml,
     load_yaml,
+    merge_layers,
     parse_overrides,
     validate,
 )
@@ -168,7 +168,7 @@ def _base_episode(sweep: SweepConfig, base_dir: Path) -> dict:
         data = load_yaml(p if p.is_absolute() else base_dir / p)
     else:
         data = copy.deepcopy(base)
-    return _merge(data, sweep.episode) if sweep.episode else data
+    return merge_layers(data, sweep.episode) if sweep.episode else data
 
 
 def sample_poses(center, half_xy: float, half_theta: float, count: int, seed: int) -> np.ndarray:
@@ -220,11 +220,11 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
         for gi, g in enumerate(geoms):
             gspec = {"kind": g} if isinstance(g, str) else dict(g)
             # validate once per (variant, geometry); poses and seeds only change two leaves
-            data = _merge(base, v)
-            data = _merge(data, {"seed": int(sweep.seeds[0]), "name": method,
+            data = merge_layers(base, v)
+            data = merge_layers(data, {"seed": int(sweep.seeds[0]), "name": method,
                                  "scenario": {"geometry": gspec, "hole_pose": [float(x) for x in poses[0]]}})
             if vision_only:
-                data = _merge(data, {"budget": {"probes": 0}})
+                data = merge_layers(data, {"budget": {"probes": 0}})
             try:
                 template = json.dumps(validate(EpisodeConfig, data).model_dump(mode="json"))
             except ConfigError as e:
