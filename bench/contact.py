@@ -103,72 +103,87 @@ def chamfer(P, Q) -> float:
     return 0.5 * (d.min(1).mean() + d.min(0).mean())
 
 
-def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
+def _dist(x: np.ndarray) -> dict:
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x) & (x > 0)]
+    if not len(x):
+        return {"median": None, "p95": None, "max": None}
+    return {"median": float(np.median(x) * 1e3), "p95": float(np.quantile(x, 0.95) * 1e3),
+            "max": float(x.max() * 1e3)}
+
+
+FIDELITY_GEOMETRIES = ("rectangle", "ellipse", "rectangle_teeth", "ellipse_teeth", "arch")
+
+
+def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: str):
+    """Probes on the Drake iiwa world (``n_poses`` true hole poses per geometry, ``n_probes``
+    per pose: every 5th aligned with the pocket, the others ±5 mm, ±0.3 rad off it); both
+    models simulate each probe at the world's TRUE hole pose. The probe set (seed 123) is fixed
+    and shares nothing with the tuning set (pose seed 7) or the table (pose seed 2026)."""
+    from bctoolkit.metrics.contact import probe_fidelity
+
     rng = np.random.default_rng(123)
-    rows = {"quasistatic": [], "drake": []}
-    vs_true = {"quasistatic": [], "drake": []}  # (model CoP vs true CoP, true CoP vs patch hull)
-    # against the world's own contacts (not the F/T-localised evidence): (dz, d_cop or 0/inf)
-    rows_true = {"quasistatic": [], "drake": []}
+    names = ("quasistatic", "drake")
+    rows = {m: [] for m in names}  # vs the F/T-localised evidence: (dz, chamfer, ev contact, model contact, d_patch)
+    truth = {m: [] for m in names}  # vs the world's own contacts: (geometry, ProbeFidelity)
+    misses = {m: [] for m in names}
     loc = []  # F/T localisation error vs the world's true centre of pressure
-    for k in range(n_poses):
-        sc = ScenarioConfig(world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
-        task = TaskModel.from_config(sc)
-        x_true = task.bounds.sample(1, rng)[0]
-        sc = ScenarioConfig(hole_pose=x_true.tolist(),
-                            world={"kind": "drake_iiwa", "physics": {"contact": world_contact}})
-        world = build("adapter", sc.world, sc, task, np.random.default_rng(1000 + k))
-        x = world.ground_truth()[None]
-        models = {m: build("contact_model", {"kind": m}, task) for m in rows}
-        a_true = relative(task.reference, x[0])
-        for j in range(n_probes):
-            if j % 5 == 0:
-                off = np.array([0.0, 0.0, 0.0])  # aligned: into the pocket
-            else:
-                off = np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)]
-            a = ProbeAction.from_array(compose(a_true, off))
-            try:
-                obs = world.probe(a)
-            except Exception as e:  # a world failure is reported, not counted
-                print(f"world probe failed: {e}")
-                continue
-            ev = extract_evidence(obs, task)
-            z_obs = float(obs.X_WT[-1, 2, 3])
-            truth = getattr(world, "last_probe_truth", None) or {}
-            tp, tf = truth.get("contact_points_W"), truth.get("contact_forces_W")
-            cop_true = None
-            if tp is not None and len(tp) and ev.in_contact:
-                wts = np.linalg.norm(tf, axis=1) + 1e-12
-                cop_true = (tp * wts[:, None]).sum(0) / wts.sum()
-                loc.append(float(np.linalg.norm(ev.points_W[0] - cop_true)))
-            true_contact = tp is not None and len(tp) > 0
-            for m, model in models.items():
-                pred = model.simulate(x, a)
-                cop = pred.points_W[0, :1] if pred.in_contact[0] else np.zeros((0, 3))
-                dz = abs(float(pred.stop_z[0]) - z_obs)
-                obs_pts = ev.points_W if ev.in_contact else np.zeros((0, 3))
-                dc = chamfer(cop, obs_pts)
-                Q = obs_pts[None] if len(obs_pts) else np.zeros((1, 1, 3))
-                # distance of the observed contact to the predicted patch's hull (d² = -ll at σ = 1/√2)
-                dp2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, Q,
-                                            np.ones(Q.shape[:2], bool) & bool(len(obs_pts)),
-                                            np.array([ev.in_contact]), np.sqrt(0.5), 1.0)[0, 0]
-                dp = np.sqrt(dp2) if (ev.in_contact == bool(pred.in_contact[0])) else np.inf
-                rows[m].append((dz, dc, bool(ev.in_contact), bool(pred.in_contact[0]), dp))
-                if tp is not None:
-                    if bool(pred.in_contact[0]) != true_contact:
-                        d_w = np.inf
-                    elif true_contact:
-                        wts = np.linalg.norm(tf, axis=1) + 1e-12
-                        d_w = float(np.linalg.norm(cop[0] - (tp * wts[:, None]).sum(0) / wts.sum()))
-                    else:
-                        d_w = 0.0
-                    rows_true[m].append((dz, d_w))
-                if cop_true is not None and pred.in_contact[0]:
-                    d_true = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact,
-                                                   cop_true[None, None], np.ones((1, 1), bool),
-                                                   np.array([True]), np.sqrt(0.5), 1.0)[0, 0]
-                    vs_true[m].append((float(np.linalg.norm(cop[0] - cop_true)), float(np.sqrt(d_true))))
-        world.close()
+    for kind in geometries:
+        for k in range(n_poses):
+            world_cfg = {"kind": "drake_iiwa", "physics": {"contact": world_contact}}
+            sc = ScenarioConfig(geometry={"kind": kind}, world=world_cfg)
+            task = TaskModel.from_config(sc)
+            x_true = task.bounds.sample(1, rng)[0]
+            sc = ScenarioConfig(geometry={"kind": kind}, hole_pose=x_true.tolist(), world=world_cfg)
+            world = build("adapter", sc.world, sc, task, np.random.default_rng(1000 + k))
+            x = world.ground_truth()[None]
+            models = {m: build("contact_model", {"kind": m}, task) for m in names}
+            a_true = relative(task.reference, x[0])
+            for j in range(n_probes):
+                if j % 5 == 0:
+                    off = np.array([0.0, 0.0, 0.0])  # aligned: into the pocket
+                else:
+                    off = np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)]
+                a = ProbeAction.from_array(compose(a_true, off))
+                try:
+                    obs = world.probe(a)
+                except Exception as e:  # a world failure is reported, not counted
+                    print(f"world probe failed: {e}")
+                    continue
+                ev = extract_evidence(obs, task)
+                z_obs = float(obs.X_WT[-1, 2, 3])
+                tr = world.last_probe_truth or {}
+                cop = tr.get("contact_cop_W")
+                cop_true = cop[0] if cop is not None and len(cop) else None
+                if cop_true is not None and ev.in_contact:
+                    loc.append(float(np.linalg.norm(ev.points_W[0] - cop_true)))
+                for m, model in models.items():
+                    pred = model.simulate(x, a)
+                    pc = bool(pred.in_contact[0])
+                    cop_m = pred.points_W[0, :1] if pc else np.zeros((0, 3))
+                    dz = abs(float(pred.stop_z[0]) - z_obs)
+                    obs_pts = ev.points_W if ev.in_contact else np.zeros((0, 3))
+                    dc = chamfer(cop_m, obs_pts)
+                    Q = obs_pts[None] if len(obs_pts) else np.zeros((1, 1, 3))
+                    # distance of the observed contact to the predicted patch's hull (d² = -ll at σ = 1/√2)
+                    dp2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, Q,
+                                                np.ones(Q.shape[:2], bool) & bool(len(obs_pts)),
+                                                np.array([ev.in_contact]), np.sqrt(0.5), 1.0)[0, 0]
+                    dp = np.sqrt(dp2) if (ev.in_contact == pc) else np.inf
+                    rows[m].append((dz, dc, bool(ev.in_contact), pc, dp))
+                    # the world's contact is its guard's verdict (force threshold vs max displacement)
+                    pf = probe_fidelity(z_obs, obs.in_contact, cop_true, float(pred.stop_z[0]), pc,
+                                        pred.points_W[0], pred.mask[0])
+                    truth[m].append((kind, pf))
+                    if not pf.ok():
+                        misses[m].append({"geometry": kind, "pose": k, "probe": j,
+                                          "offset": [round(float(v), 6) for v in off],
+                                          "dz_mm": round(pf.dz * 1e3, 3), "cop_err_mm": round(pf.d_cop * 1e3, 3),
+                                          "patch_dist_mm": round(pf.d_patch * 1e3, 3),
+                                          "world_contact": pf.world_contact, "model_contact": pf.model_contact,
+                                          "z_world_mm": round((z_obs - task.hole_z) * 1e3, 3),
+                                          "z_model_mm": round((float(pred.stop_z[0]) - task.hole_z) * 1e3, 3)})
+            world.close()
     for m, r in rows.items():
         if not r:
             continue
@@ -176,40 +191,37 @@ def fidelity(b: Bench, n_poses: int, n_probes: int, world_contact: str):
         dc = np.array([v[1] for v in r])
         dp = np.array([v[4] for v in r])
         ok = (dz <= 5e-4) & (dc <= 1e-3)
-        ok_patch = (dz <= 5e-4) & (dp <= 1e-3)
-        fin = dc[np.isfinite(dc)]
-        finp = dp[np.isfinite(dp)]
         params = {"model": m} if world_contact == "point" else {"model": m, "world_contact": world_contact}
         b.record("contact_fidelity", params, float(ok.mean()), "fraction",
                  probes=len(r), stop_ok=float((dz <= 5e-4).mean()), points_ok=float((dc <= 1e-3).mean()),
                  contact_agree=float(np.mean([v[2] == v[3] for v in r])),
-                 stop_err_mm={"median": float(np.median(dz) * 1e3), "p95": float(np.quantile(dz, 0.95) * 1e3),
-                              "max": float(dz.max() * 1e3)},
-                 chamfer_mm={"median": float(np.median(fin) * 1e3) if len(fin) else None,
-                             "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
-                             "max": float(fin.max() * 1e3) if len(fin) else None},
-                 patch_ok=float(ok_patch.mean()),
-                 vs_world_truth=None if not vs_true[m] else {
-                     "cop_err_mm_median": float(np.median([v[0] for v in vs_true[m]]) * 1e3),
-                     "true_cop_to_patch_mm_p95": float(np.quantile([v[1] for v in vs_true[m]], 0.95) * 1e3),
-                     "n": len(vs_true[m])},
-                 patch_dist_mm={"median": float(np.median(finp) * 1e3) if len(finp) else None,
-                                "p95": float(np.quantile(finp, 0.95) * 1e3) if len(finp) else None,
-                                "max": float(finp.max() * 1e3) if len(finp) else None},
+                 stop_err_mm=_dist(dz), chamfer_mm=_dist(dc),
+                 patch_ok=float(((dz <= 5e-4) & (dp <= 1e-3)).mean()), patch_dist_mm=_dist(dp),
                  world_contact=world_contact)
-    for m, r in rows_true.items():
+    for m, r in truth.items():
         if not r:
             continue
-        dz = np.array([v[0] for v in r])
-        dw = np.array([v[1] for v in r])
-        fin = dw[np.isfinite(dw) & (dw > 0)]
+        pf = [v[1] for v in r]
+        per_geom = {}
+        for kind in geometries:
+            sel = [p for g, p in r if g == kind]
+            if sel:
+                per_geom[kind] = {"probes": len(sel), "ok": float(np.mean([p.ok() for p in sel])),
+                                  "patch_ok": float(np.mean([p.ok(patch=True) for p in sel]))}
         b.record("contact_fidelity_world_truth", {"model": m, "world_contact": world_contact},
-                 float(((dz <= 5e-4) & (dw <= 1e-3)).mean()), "fraction", probes=len(r),
+                 float(np.mean([p.ok() for p in pf])), "fraction", probes=len(pf),
                  note="stop height within 0.5 mm of the world's and predicted centre of pressure within "
-                      "1 mm of the world's true contact-force centre (contact/no-contact must agree)",
-                 cop_err_mm={"median": float(np.median(fin) * 1e3) if len(fin) else None,
-                             "p95": float(np.quantile(fin, 0.95) * 1e3) if len(fin) else None,
-                             "max": float(fin.max() * 1e3) if len(fin) else None})
+                      "1 mm of the world's true one (from its resultant contact wrench); the world's "
+                      "contact is its guard's verdict (a max-displacement stop is 'no contact', as an "
+                      "observation); contact / no-contact must agree, both no-contact passes",
+                 stop_ok=float(np.mean([p.dz <= 5e-4 for p in pf])),
+                 contact_agree=float(np.mean([p.world_contact == p.model_contact for p in pf])),
+                 patch_ok=float(np.mean([p.ok(patch=True) for p in pf])),
+                 patch_note="the same with 'the true centre of pressure lies within 1 mm of the predicted "
+                            "patch's convex hull' (what the likelihood's default patch mode scores)",
+                 stop_err_mm=_dist([p.dz for p in pf]), cop_err_mm=_dist([p.d_cop for p in pf]),
+                 patch_dist_mm=_dist([p.d_patch for p in pf]), per_geometry=per_geom, misses=misses[m],
+                 geometries=list(geometries), poses_per_geometry=n_poses, probes_per_pose=n_probes)
     _loc_record(b, loc, world_contact)
 
 
@@ -232,10 +244,11 @@ def main():
         task = TaskModel.from_config(ScenarioConfig())  # rectangle_teeth, default probe settings
         throughput(b, task, (64, 256) if args.quick else (64, 256, 1024), args.quick)
     if not args.no_fidelity:
-        n_poses, n_probes = (1, 5) if args.quick else (3, 12)
+        geoms, n_poses, n_probes = ((("rectangle_teeth",), 1, 5) if args.quick
+                                    else (FIDELITY_GEOMETRIES, 2, 8))
         for wc in ("point", "hydroelastic"):
             try:
-                fidelity(b, n_poses, n_probes, wc)
+                fidelity(b, geoms, n_poses, n_probes, wc)
             except ImportError as e:
                 print(f"fidelity skipped: the world is not available ({e})")
     b.write()

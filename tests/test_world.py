@@ -316,9 +316,14 @@ def test_top_face_contact_wrench_locates_the_true_centre_of_pressure(world):
     x_c, y_c = -tau_T[1] / f_T[2], tau_T[0] / f_T[2]
     tr = ad.last_probe_truth
     pts, fs = tr["contact_points_W"], tr["contact_forces_W"]
-    cop_W = (fs[:, 2:3] * pts).sum(axis=0) / fs[:, 2].sum()
+    cop_W = (fs[:, 2:3] * pts).sum(axis=0) / fs[:, 2].sum()  # force-weighted patch centroids
     cop_T = (np.linalg.inv(tr["X_WT"]) @ np.r_[cop_W, 1.0])[:3]
     np.testing.assert_allclose([x_c, y_c], cop_T[:2], atol=1.5e-3)  # (the peg's inertia)
+    # the exact centre of pressure (resultant wrench incl. each patch's moment)
+    assert tr["contact_cop_W"].shape == (1, 3)
+    exact_T = (np.linalg.inv(tr["X_WT"]) @ np.r_[tr["contact_cop_W"][0], 1.0])[:3]
+    assert abs(exact_T[2]) < 5e-4  # on the bottom face
+    np.testing.assert_allclose([x_c, y_c], exact_T[:2], atol=1.0e-3)
     # the peg (x_T ∈ [-15, 15] mm) sits at x_O = 28 mm; the top face spans x_O ∈ [15.5, 40] mm
     # (pocket + clearance to block edge): the overlap is x_T ∈ [-12.5, 12] mm
     assert -12.5e-3 < cop_T[0] < 12e-3 and -12.5e-3 < x_c < 12e-3
@@ -358,3 +363,4 @@ def test_probe_ground_truth_contacts(world):
     np.testing.assert_allclose(fs.sum(axis=0)[2], -(R_WS @ obs.wrench_S[-1, :3])[2], rtol=0.15)
     off = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
     assert off.stop_reason == StopReason.MAX_DISPLACEMENT and len(ad.last_probe_truth["contact_points_W"]) == 0
+    assert ad.last_probe_truth["contact_cop_W"].shape == (0, 3)

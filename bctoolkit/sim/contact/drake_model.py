@@ -239,12 +239,11 @@ class DrakeContactModel(ContactModel):
             w.append(np.linalg.norm(fk))
         if not pts or np.linalg.norm(f) < 1e-9:
             return None
+        from bctoolkit.metrics.contact import centre_of_pressure
+
         w = np.asarray(w) + 1e-12
-        z_c = float((np.asarray(pts)[:, 2] * w).sum() / w.sum())
-        r0 = np.cross(f, M) / (f @ f)
-        if abs(f[2]) < 1e-6 * np.linalg.norm(f):  # lateral force: keep the closest point
-            return r0 + ((np.asarray(pts) * w[:, None]).sum(0) / w.sum() - r0) @ f / (f @ f) * f
-        return r0 + (z_c - r0[2]) / f[2] * f
+        p_mean = (np.asarray(pts) * w[:, None]).sum(0) / w.sum()
+        return centre_of_pressure(f, M, float(p_mean[2]), p_mean)
 
     def _dip_all(self, X_OT: np.ndarray) -> list:
         out = []

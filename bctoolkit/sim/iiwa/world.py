@@ -378,6 +378,32 @@ class IiwaWorld:
             fs.append(f if info.bodyB_index() == peg else -f)
         return np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
 
+    def contact_wrench_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """TRUE resultant contact wrench on the peg now: force f_W (3,) [N] and moment M_W (3,)
+        [N·m] about W's origin, including each hydroelastic patch's own moment (its pressure
+        distribution), so that :func:`bctoolkit.metrics.contact.centre_of_pressure` gives the
+        exact centre of pressure (not the area centroids of the patches)."""
+        pl, ctx = self.plant, self.plant_ctx
+        cr = pl.get_contact_results_output_port().Eval(ctx)
+        insp = self.scene_graph.model_inspector()
+        peg = self.T.body().index()
+        f, M = np.zeros(3), np.zeros(3)
+        for i in range(cr.num_hydroelastic_contacts()):
+            info = cr.hydroelastic_contact_info(i)
+            surf = info.contact_surface()
+            sign = 1.0 if pl.GetBodyFromFrameId(insp.GetFrameId(surf.id_M())).index() == peg else -1.0
+            F = info.F_Ac_W()  # on M, about the surface centroid
+            fk, c = sign * np.asarray(F.translational()), np.asarray(surf.centroid())
+            f += fk
+            M += np.cross(c, fk) + sign * np.asarray(F.rotational())
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            sign = 1.0 if info.bodyB_index() == peg else -1.0
+            fk = sign * np.asarray(info.contact_force())
+            f += fk
+            M += np.cross(np.asarray(info.contact_point()), fk)
+        return f, M
+
     def X_WC_true(self) -> np.ndarray:
         return self.X_WT_true() @ self.X_TC_true
 
