@@ -7,21 +7,28 @@ Records (bench/results/contact.json, DESIGN.md format):
 - ``contact_evidence`` {n_candidates} evidence/s of ``extract_evidence`` on a synthetic probe.
 - ``joint_likelihood`` {contact_model: quasistatic, N} evals/s (simulate + contact + trajectory).
 - ``contact_localisation`` {world_contact} mm: median distance of the F/T evidence's top point
-  to the world's true contact centre (force-weighted mean of its contact points /
-  hydroelastic surface centroids at the stop; ``adapter.last_probe_truth``).
+  to the world's true centre of pressure (from its resultant contact wrench,
+  ``adapter.last_probe_truth["contact_cop_W"]``).
 - ``contact_fidelity`` {model[, world_contact]}: fraction of Drake iiwa world probes where the
   model, at the world's true hole pose, stops within 0.5 mm of the world's observed stop height
-  and its contact points are within 1 mm (symmetric mean Chamfer) of the F/T evidence extracted
-  from the world's probe (both "no contact" counts as 0 mm; a contact/no-contact mismatch
-  fails). Extra fields give the error distributions. The point-contact world and the default
-  hydroelastic world (``physics.contact``) are both reported. ``patch_ok``: the same with the contact
-  criterion "the F/T-localised contact lies within 1 mm of the predicted contact patch's
-  convex hull" (what the likelihood's patch mode scores); ``chamfer_mm`` / ``patch_dist_mm``
-  give the distributions.
+  and its predicted centre of pressure is within 1 mm of the F/T evidence extracted from the
+  world's probe (both "no contact" counts as 0 mm; a contact/no-contact mismatch fails).
+  ``patch_ok``: the same with "the F/T-localised contact lies within 1 mm of the predicted
+  contact patch's convex hull" (what the likelihood's patch mode scores).
 - ``contact_fidelity_world_truth`` {model, world_contact}: the issue's criterion against the
-  world's *own* contacts rather than the noisy F/T evidence: stop height within 0.5 mm of the
-  world's and the predicted centre of pressure within 1 mm of the world's true contact-force
-  centre (contact / no-contact must agree; both no-contact passes).
+  world's *own* contacts: stop height within 0.5 mm and contact points within 1 mm, the
+  symmetric mean Chamfer of the convex hulls of the predicted contact points and of the world's
+  contact-surface vertices (``contact_region_W``), each sampled by area
+  (:func:`bctoolkit.metrics.contact.hull_chamfer`). The world's contact is its guard's verdict
+  (force threshold vs max displacement), as in the observation. Also: ``cop_ok`` (predicted vs
+  true centre of pressure within 1 mm), ``patch_ok`` (true centre of pressure within 1 mm of
+  the predicted patch hull), the error distributions, per-geometry fractions and every failing
+  probe (``misses``).
+
+Probe set: the five table geometries × 4 true hole poses × 8 probes (every 5th aligned with the
+pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the tuning set (pose
+seed 7) and the table (pose seed 2026). Both the point-contact and the default hydroelastic
+world are run.
 
 Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
 """
@@ -155,6 +162,7 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
                 tr = world.last_probe_truth or {}
                 cop = tr.get("contact_cop_W")
                 cop_true = cop[0] if cop is not None and len(cop) else None
+                region = tr.get("contact_region_W")
                 if cop_true is not None and ev.in_contact:
                     loc.append(float(np.linalg.norm(ev.points_W[0] - cop_true)))
                 for m, model in models.items():
@@ -173,13 +181,14 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
                     rows[m].append((dz, dc, bool(ev.in_contact), pc, dp))
                     # the world's contact is its guard's verdict (force threshold vs max displacement)
                     pf = probe_fidelity(z_obs, obs.in_contact, cop_true, float(pred.stop_z[0]), pc,
-                                        pred.points_W[0], pred.mask[0])
+                                        pred.points_W[0], pred.mask[0], region)
                     truth[m].append((kind, pf))
-                    if not pf.ok():
+                    if not (pf.ok() and pf.ok(criterion="region")):
                         misses[m].append({"geometry": kind, "pose": k, "probe": j,
                                           "offset": [round(float(v), 6) for v in off],
                                           "dz_mm": round(pf.dz * 1e3, 3), "cop_err_mm": round(pf.d_cop * 1e3, 3),
                                           "patch_dist_mm": round(pf.d_patch * 1e3, 3),
+                                          "region_chamfer_mm": round(pf.d_region * 1e3, 3),
                                           "world_contact": pf.world_contact, "model_contact": pf.model_contact,
                                           "z_world_mm": round((z_obs - task.hole_z) * 1e3, 3),
                                           "z_model_mm": round((float(pred.stop_z[0]) - task.hole_z) * 1e3, 3)})
@@ -202,25 +211,32 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
         if not r:
             continue
         pf = [v[1] for v in r]
+        crit = ("region", "cop", "patch")
         per_geom = {}
         for kind in geometries:
             sel = [p for g, p in r if g == kind]
             if sel:
-                per_geom[kind] = {"probes": len(sel), "ok": float(np.mean([p.ok() for p in sel])),
-                                  "patch_ok": float(np.mean([p.ok(patch=True) for p in sel]))}
+                per_geom[kind] = {"probes": len(sel)} | {
+                    f"{c}_ok": float(np.mean([p.ok(criterion=c) for p in sel])) for c in crit}
         b.record("contact_fidelity_world_truth", {"model": m, "world_contact": world_contact},
-                 float(np.mean([p.ok() for p in pf])), "fraction", probes=len(pf),
-                 note="stop height within 0.5 mm of the world's and predicted centre of pressure within "
-                      "1 mm of the world's true one (from its resultant contact wrench); the world's "
-                      "contact is its guard's verdict (a max-displacement stop is 'no contact', as an "
-                      "observation); contact / no-contact must agree, both no-contact passes",
-                 stop_ok=float(np.mean([p.dz <= 5e-4 for p in pf])),
-                 contact_agree=float(np.mean([p.world_contact == p.model_contact for p in pf])),
-                 patch_ok=float(np.mean([p.ok(patch=True) for p in pf])),
+                 float(np.mean([p.ok(criterion="region") for p in pf])), "fraction", probes=len(pf),
+                 note="the issue's criterion against the world's own contacts: stop height within 0.5 mm "
+                      "of the world's and contact points within 1 mm (symmetric mean Chamfer of the convex "
+                      "hulls of the predicted contact points and of the world's contact-surface vertices, "
+                      "each sampled by area); the world's contact is its guard's verdict (a "
+                      "max-displacement stop is 'no contact', as the observation says); contact / "
+                      "no-contact must agree, both no-contact passes",
+                 cop_ok=float(np.mean([p.ok(criterion="cop") for p in pf])),
+                 cop_note="the same with 'predicted centre of pressure within 1 mm of the world's true one "
+                          "(from its resultant contact wrench)'",
+                 patch_ok=float(np.mean([p.ok(criterion="patch") for p in pf])),
                  patch_note="the same with 'the true centre of pressure lies within 1 mm of the predicted "
                             "patch's convex hull' (what the likelihood's default patch mode scores)",
-                 stop_err_mm=_dist([p.dz for p in pf]), cop_err_mm=_dist([p.d_cop for p in pf]),
-                 patch_dist_mm=_dist([p.d_patch for p in pf]), per_geometry=per_geom, misses=misses[m],
+                 stop_ok=float(np.mean([p.dz <= 5e-4 for p in pf])),
+                 contact_agree=float(np.mean([p.world_contact == p.model_contact for p in pf])),
+                 stop_err_mm=_dist([p.dz for p in pf]), region_chamfer_mm=_dist([p.d_region for p in pf]),
+                 cop_err_mm=_dist([p.d_cop for p in pf]), patch_dist_mm=_dist([p.d_patch for p in pf]),
+                 per_geometry=per_geom, misses=misses[m],
                  geometries=list(geometries), poses_per_geometry=n_poses, probes_per_pose=n_probes)
     _loc_record(b, loc, world_contact)
 
@@ -245,7 +261,7 @@ def main():
         throughput(b, task, (64, 256) if args.quick else (64, 256, 1024), args.quick)
     if not args.no_fidelity:
         geoms, n_poses, n_probes = ((("rectangle_teeth",), 1, 5) if args.quick
-                                    else (FIDELITY_GEOMETRIES, 2, 8))
+                                    else (FIDELITY_GEOMETRIES, 4, 8))
         for wc in ("point", "hydroelastic"):
             try:
                 fidelity(b, geoms, n_poses, n_probes, wc)

@@ -48,7 +48,8 @@ def test_schema_and_events_on_disk(recorded):
         assert "drake_iiwa" in f.attrs["scenario_yaml"]
         types = [f["events"][k].attrs["type"] for k in sorted(f["events"])]
         probe = f["events"]["000002"]
-        assert set(probe["truth"]) == {"X_WT", "contact_points_W", "contact_forces_W", "contact_cop_W"}
+        assert set(probe["truth"]) == {"X_WT", "contact_points_W", "contact_forces_W", "contact_cop_W",
+                                      "contact_region_W"}
         assert f.attrs["n_events"] == len(types)
         np.testing.assert_array_equal(f["ground_truth"][()], HOLE)
     assert types == ["depth", "depth", "probe", "probe", "error", "insert"]

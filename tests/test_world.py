@@ -357,6 +357,10 @@ def test_probe_ground_truth_contacts(world):
     assert len(pts) >= 1
     assert np.all(np.abs(pts[:, 2] - task.hole_z) < 5e-4)  # on the top face
     assert fs[:, 2].sum() > 0  # the block pushes the peg up
+    region = tr["contact_region_W"]  # contact-surface vertices: on the top face, around the CoP
+    assert len(region) >= 3 and np.all(np.abs(region[:, 2] - task.hole_z) < 5e-4)
+    lo, hi = region[:, :2].min(0), region[:, :2].max(0)
+    assert np.all(lo - 1e-4 <= tr["contact_cop_W"][0, :2]) and np.all(tr["contact_cop_W"][0, :2] <= hi + 1e-4)
     # the true contact force balances the sensor's (tared) force on the peg, within the
     # peg's inertia at the impact: f_contact ≈ -R_WS f_S
     R_WS = (tr["X_WT"] @ obs.X_TS)[:3, :3]
@@ -364,3 +368,4 @@ def test_probe_ground_truth_contacts(world):
     off = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
     assert off.stop_reason == StopReason.MAX_DISPLACEMENT and len(ad.last_probe_truth["contact_points_W"]) == 0
     assert ad.last_probe_truth["contact_cop_W"].shape == (0, 3)
+    assert ad.last_probe_truth["contact_region_W"].shape == (0, 3)

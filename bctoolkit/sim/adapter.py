@@ -112,7 +112,8 @@ class DrakeIiwaAdapter(RobotAdapter):
         #: TRUE state at the last probe's stop (experiment runner / benches only): X_WT, and
         #: the contacts on the peg (contact_points_W (K, 3), contact_forces_W (K, 3), W) and
         #: their exact centre of pressure from the resultant wrench (contact_cop_W (1, 3), or
-        #: (0, 3) without contact)
+        #: (0, 3) without contact) and region (contact_region_W (K, 3): contact-surface
+        #: vertices, or the contact points of point contact)
         self.last_probe_truth: dict | None = None
         self.recorder = None
         if cfg.record:
@@ -214,7 +215,8 @@ class DrakeIiwaAdapter(RobotAdapter):
             cop = centre_of_pressure(f_c, M_c, float(p_mean[2]), p_mean)
         self.last_probe_truth = {"X_WT": w.X_WT_true(), "contact_points_W": pts,
                                  "contact_forces_W": fs,
-                                 "contact_cop_W": np.zeros((0, 3)) if cop is None else cop[None]}
+                                 "contact_cop_W": np.zeros((0, 3)) if cop is None else cop[None],
+                                 "contact_region_W": w.contact_surface_truth()}
         X_WT = np.asarray(rows_X)
         depth = self._depth_now(w.root.get_time()) if self.cfg.depth_at_probe_end else None
         obs = ContactObservation(np.asarray(rows_t), np.asarray(rows_w), X_WT, StopReason(reason),

@@ -18,7 +18,7 @@ Schema (``schema = "bctoolkit.recording"``, ``schema_version = 1``)::
                       subgroup truth/ (ground truth, never replayed): X_WT (4, 4) true tool
                       pose at the stop, contact_points_W (K, 3), contact_forces_W (K, 3) [N]
                       the true contacts on the peg, contact_cop_W (1|0, 3) their centre
-                      of pressure
+                      of pressure, contact_region_W (K, 3) the contact-surface vertices
       type "insert":  pose (3,) f8 commanded planar pose; attrs success, final_depth [m],
                       max_lateral_force [N], max_force [N], duration [s], reason
       type "error":   attrs what, message (a failed action; the events before it are intact)

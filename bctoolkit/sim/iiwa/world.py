@@ -378,6 +378,26 @@ class IiwaWorld:
             fs.append(f if info.bodyB_index() == peg else -f)
         return np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
 
+    def contact_surface_truth(self, min_force: float = 1e-6) -> np.ndarray:
+        """TRUE contact region on the peg now, (K, 3) in W [m]: the vertices of every
+        hydroelastic contact surface carrying more than ``min_force`` [N], and the point-contact
+        points (point contact has no surface). Ground truth for benches."""
+        pl, ctx = self.plant, self.plant_ctx
+        cr = pl.get_contact_results_output_port().Eval(ctx)
+        pts = []
+        for i in range(cr.num_hydroelastic_contacts()):
+            info = cr.hydroelastic_contact_info(i)
+            if np.linalg.norm(info.F_Ac_W().translational()) <= min_force:
+                continue
+            surf = info.contact_surface()
+            mesh = surf.tri_mesh_W() if surf.is_triangle() else surf.poly_mesh_W()
+            pts += [np.asarray(mesh.vertex(j)) for j in range(mesh.num_vertices())]
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            if np.linalg.norm(info.contact_force()) > min_force:
+                pts.append(np.asarray(info.contact_point()))
+        return np.reshape(pts, (-1, 3))
+
     def contact_wrench_truth(self) -> tuple[np.ndarray, np.ndarray]:
         """TRUE resultant contact wrench on the peg now: force f_W (3,) [N] and moment M_W (3,)
         [N·m] about W's origin, including each hydroelastic patch's own moment (its pressure
