@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from bctoolkit.metrics.contact import centre_of_pressure, distance_to_hull, hull_chamfer, probe_fidelity
+from bctoolkit.metrics.contact import (
+    centre_of_pressure,
+    distance_to_hull,
+    hull_chamfer,
+    probe_fidelity,
+)
 
 
 def wrench(points, forces):
