@@ -41,6 +41,35 @@ def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 
         world.close()
 
 
+def test_world_truth_criterion_on_pocket_rim_and_top_probes():
+    """The bench's criterion against the world's own contacts (stop height, guard verdict,
+    centre of pressure and contact region) on a pocket, a rim-strip and a top-face probe."""
+    from bctoolkit.metrics.contact import probe_fidelity
+
+    sc = ScenarioConfig(hole_pose=[0.552, -0.003, 0.4])
+    task = TaskModel.from_config(sc)
+    world = build("adapter", sc.world, sc, task, np.random.default_rng(0))
+    try:
+        x = world.ground_truth()[None]
+        qs = build("contact_model", {"kind": "quasistatic"}, task)
+        a_true = relative(task.reference, x[0])
+        seen = []
+        for off in [(0.0, 0.0, 0.0), (0.003, 0.0, 0.0), (-0.002, 0.004, 0.3)]:
+            a = ProbeAction.from_array(compose(a_true, np.asarray(off, float)))
+            obs = world.probe(a)
+            tr = world.last_probe_truth
+            pred = qs.simulate(x, a)
+            cop = tr["contact_cop_W"][0] if len(tr["contact_cop_W"]) else None
+            pf = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop, float(pred.stop_z[0]),
+                                bool(pred.in_contact[0]), pred.points_W[0], pred.mask[0],
+                                tr["contact_region_W"])
+            seen.append(pf.world_contact)
+            assert pf.ok(criterion="patch") and pf.ok(criterion="region"), (off, pf)
+        assert seen == [False, True, True]
+    finally:
+        world.close()
+
+
 def test_quasistatic_matches_the_world_on_pocket_rim_and_top_probes():
     rows = world_probes([(0.0, 0.0, 0.0), (0.003, 0.0, 0.0), (-0.002, 0.004, 0.3)])
     assert [r[3] for r in rows] == [False, True, True]
