@@ -165,13 +165,21 @@ def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
         d = est.update(bad)
         assert d.get("gated", False) is expect_gated
         if expect_gated:
-            np.testing.assert_array_equal(est.estimate(), x0)
-            np.testing.assert_array_equal(est.belief().cov, P0)
+            np.testing.assert_allclose(est.estimate(), x0, atol=1e-12)  # Q = 0: predict is the identity
+            np.testing.assert_allclose(est.belief().cov, P0, rtol=1e-9, atol=1e-15)
         else:
             assert not np.allclose(est.estimate(), x0)
     est = _ukf(task, gate_probability=0.999, max_contact_points=32)
     est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
     assert "gated" not in est.update(good)
+    # a rejected measurement still goes through the predict step: P grows by Q
+    q = np.array([1e-4, 2e-4, 1e-3])
+    est = _ukf(task, gate_probability=0.999, process_noise=q.tolist(), max_contact_points=32)
+    P0 = np.diag([1e-3**2, 1e-3**2, 0.02**2])
+    est.set_state(true, P0)
+    assert est.update(bad)["gated"]
+    np.testing.assert_allclose(est.estimate(), true, atol=1e-12)
+    np.testing.assert_allclose(est.belief().cov, P0 + np.diag(q**2), rtol=1e-9, atol=1e-15)
 
 
 def test_manifold_hooks_are_inverse_and_wrap():

@@ -23,7 +23,8 @@ Measurements (same observation stream as the SMC):
   and is skipped (reported in the diagnostics).
 
 Optionally (``gate_probability``) a measurement whose normalised innovation squared exceeds
-the χ²(dim z) quantile is rejected (the state before it is kept; ``gated`` in the diagnostics).
+the χ²(dim z) quantile is rejected (the predicted state, prior plus Q, is kept; ``gated`` in
+the diagnostics).
 
 The covariance P is of the additive residual (δx, δy, δθ) in world axes; ``belief()`` returns it
 as a ``GaussianBelief``.
@@ -182,8 +183,8 @@ class ManifoldUKF(Estimator):
         measurement z ~ hx(x) + N(0, R). ``pose_like``: z is a planar pose (wrapped residual,
         circular mean); otherwise Euclidean."""
         u = self.ukf
-        x_prior, P_prior = u.x.copy(), u.P.copy()
         u.predict()
+        x_pred, P_pred = u.x.copy(), u.P.copy()  # a gated measurement leaves the predicted state
         u.z_mean = pose_mean if pose_like else _euclid_mean
         u.residual_z = residual_pose if pose_like else _euclid_residual
         z = np.asarray(z, dtype=np.float64).reshape(-1)
@@ -200,8 +201,8 @@ class ManifoldUKF(Estimator):
             from scipy.stats import chi2
 
             gate = float(chi2.ppf(self.cfg.gate_probability, df=z.shape[0]))
-            if nis > gate:  # outlier: keep the prior state
-                self.set_state(x_prior, P_prior)
+            if nis > gate:  # outlier: keep the predicted state (prior + Q), as filterpy users expect
+                self.set_state(x_pred, P_pred)
                 d["gated"] = True
         d["trace_P"] = float(np.trace(u.P))
         return d
