@@ -175,3 +175,22 @@ def test_resample_descent_clamps_at_stop():
 def test_bad_input_raises_typed_error(task):
     with pytest.raises(ObservationError, match="ContactObservation"):
         extract_evidence("not an observation", task)
+
+
+def test_pre_contact_bias_cancels_a_drifting_sensor_bias(task):
+    """The sensor's bias drifts linearly during the descent: the bias from the first samples
+    puts the contact off by the drift's moment; re-estimating it just before the onset does
+    not (the drift over the last few samples is small)."""
+    p, f = np.array([0.009, -0.004, 0.0]), np.array([0.0, 0.0, 5.0])
+    obs = point_contact_obs(task, p, f, np.eye(4), n_free=200, n_contact=4)
+    drift = np.linspace(0.0, 1.0, obs.t.shape[0])[:, None] * np.array([0.0, 0.0, 0.0, 0.004, -0.003, 0.0])
+    obs = ContactObservation(obs.t, obs.wrench_S + drift, obs.X_WT, obs.stop_reason, obs.action, None, obs.X_TS)
+    p_W = obs.X_WT[-1, :3, :3] @ p + obs.X_WT[-1, :3, 3]
+    err = {b: np.linalg.norm(extract_evidence(obs, task, EvidenceConfig(bias=b)).points_W[0] - p_W)
+           for b in ("start", "pre_contact")}
+    assert err["start"] > 5e-4  # 4e-3 N·m / 5 N = 0.8 mm of moment arm
+    assert err["pre_contact"] < 1e-4, err
+    # without free-space samples after the start window the start bias is kept (no failure)
+    short = point_contact_obs(task, p, f, np.eye(4), n_free=6, n_contact=4)
+    np.testing.assert_allclose(contact_wrench_T(short, EvidenceConfig(bias="pre_contact"))[0],
+                               contact_wrench_T(short, EvidenceConfig(bias="start"))[0])

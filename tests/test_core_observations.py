@@ -97,3 +97,21 @@ def test_intrinsics_scaled_keeps_fov():
     assert K2.fov_y == pytest.approx(K.fov_y)
     with pytest.raises(ObservationError, match="width"):
         CameraIntrinsics(0, 4, 1, 1, 0, 0)
+
+
+def test_descent_schedule_slows_down_around_the_landing_heights():
+    from bctoolkit.core.config import ScenarioConfig
+    from bctoolkit.core.task import TaskModel
+
+    sc = ScenarioConfig(geometry={"kind": "rectangle", "chamfer": 0.001, "pocket_depth": 0.015},
+                        probe={"approach_height": 0.01, "max_displacement": 0.03, "speed": 0.02,
+                               "contact_speed": 0.005, "contact_band": 0.002})
+    task = TaskModel.from_config(sc)
+    pieces = task.descent_schedule(0.032)
+    # fast to 2 mm above the top, slow to 2 mm below the chamfer (1 mm), fast, slow around the
+    # pocket floor (25 mm below the start), fast to the end; contiguous, covering [0, travel]
+    expect = [(0.0, 0.008, 0.02), (0.008, 0.013, 0.005), (0.013, 0.023, 0.02), (0.023, 0.027, 0.005),
+              (0.027, 0.032, 0.02)]
+    np.testing.assert_allclose(np.array(pieces), np.array(expect), atol=1e-12)
+    off = TaskModel.from_config(sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})}))
+    assert off.descent_schedule(0.032) == [(0.0, 0.032, 0.02)]

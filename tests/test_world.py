@@ -369,3 +369,24 @@ def test_probe_ground_truth_contacts(world):
     assert off.stop_reason == StopReason.MAX_DISPLACEMENT and len(ad.last_probe_truth["contact_points_W"]) == 0
     assert ad.last_probe_truth["contact_cop_W"].shape == (0, 3)
     assert ad.last_probe_truth["contact_region_W"].shape == (0, 3)
+
+
+def test_guarded_probe_slows_down_near_the_top_face_and_stops_quasi_statically(world):
+    """The task's descent schedule: 20 mm/s in free space, 5 mm/s within 2 mm of the nominal
+    top face, so the landing is slow: the true contact force at the stop stays within 3x the
+    5 N threshold (a 20 mm/s landing reads 6-60 N)."""
+    ad, task = world
+    obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
+    assert obs.stop_reason == StopReason.FORCE_THRESHOLD
+    assert np.all(np.diff(obs.t) > 0)  # one sample per plant step, none repeated at the switches
+    z = obs.X_WT[:, 2, 3] - task.hole_z
+    t = obs.t
+
+    def speed(lo, hi):
+        sel = (z > lo) & (z < hi)
+        return -np.polyfit(t[sel], z[sel], 1)[0]
+
+    assert abs(speed(0.004, 0.007) - task.speed) < 0.3 * task.speed
+    assert speed(0.0, 0.0003) < 1.2 * task.contact_speed  # the landing itself
+    f_true = np.linalg.norm(ad.last_probe_truth["contact_forces_W"].sum(axis=0))
+    assert task.force_threshold <= f_true + 0.5 and f_true < 3.0 * task.force_threshold

@@ -309,7 +309,14 @@ class ProbeConfig(StrictModel):
     approach_height: float = Field(0.01, gt=0, description="m above the block top where the dip starts")
     max_displacement: float = Field(0.02, gt=0, description="m of descent before stopping")
     force_threshold: float = Field(5.0, gt=0, description="N, |f| stop threshold")
-    speed: float = Field(0.02, gt=0, description="m/s descent speed")
+    speed: float = Field(0.02, gt=0, description="m/s descent speed (free space)")
+    contact_speed: float | None = Field(
+        0.005, gt=0, description="m/s descent speed within contact_band of every nominal landing "
+        "height (block top and rim chamfer, pocket floor, table) so that a guarded stop is "
+        "quasi-static: an impact at v gives |f| ≈ v·√(k·m) (k contact stiffness, m the arm's "
+        "apparent mass), which should not exceed force_threshold; null: speed throughout")
+    contact_band: float = Field(0.002, gt=0, description="m above (and below the chamfer of) each "
+                                "landing height where contact_speed applies")
 
     _r = field_validator("reference")(classmethod(lambda cls, v: _finite3(v)))
 

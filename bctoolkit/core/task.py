@@ -46,6 +46,8 @@ class TaskModel:
     force_threshold: float  # N
     speed: float  # m/s
     observe_height: float  # tool-tip height above the block top in the vision phase, m
+    contact_speed: float | None = None  # m/s near the nominal landing heights (None: speed)
+    contact_band: float = 0.002  # m, see :meth:`descent_schedule`
 
     @classmethod
     def from_config(cls, scenario, geometry=None) -> TaskModel:
@@ -62,7 +64,8 @@ class TaskModel:
                          else bounds.center, dtype=np.float64)
         return cls(geom, bounds, cam.intrinsics(), X_TC, ref,
                    scenario.probe.approach_height, scenario.probe.max_displacement,
-                   scenario.probe.force_threshold, scenario.probe.speed, cam.observe_height)
+                   scenario.probe.force_threshold, scenario.probe.speed, cam.observe_height,
+                   scenario.probe.contact_speed, scenario.probe.contact_band)
 
     @property
     def hole_z(self) -> float:
@@ -84,6 +87,35 @@ class TaskModel:
     def probe_tool_pose(self, action: ProbeAction) -> np.ndarray:
         """Planar tool pose X_WR ∘ a (3,) of a probe."""
         return action.tool_pose(self.reference)
+
+    def descent_schedule(self, travel: float) -> list[tuple[float, float, float]]:
+        """Speed profile of a guarded dip as pieces (d0, d1, v): descent d [m] below the start
+        (tip at ``approach_height`` above the block top) from d0 to d1 at v [m/s], covering
+        [0, travel]. ``contact_speed`` applies within ``contact_band`` above each nominal landing
+        height the peg can reach (block top down to the rim chamfer, pocket floor, table) and
+        as far below it; ``speed`` elsewhere. The heights are nominal (pose-independent)."""
+        if self.contact_speed is None or self.contact_speed == self.speed:
+            return [(0.0, float(travel), float(self.speed))]
+        g, h, b = self.geometry, self.approach_height, self.contact_band
+        c = float(getattr(g, "chamfer", 0.0) or 0.0)
+        levels = [(h, h + c), (h + float(g.pocket_depth),) * 2, (h + float(g.block_height),) * 2]
+        slow = []
+        for top, bottom in levels:
+            lo, hi = max(0.0, top - b), min(float(travel), bottom + b)
+            if lo < hi:
+                if slow and lo <= slow[-1][1]:
+                    slow[-1] = (slow[-1][0], max(slow[-1][1], hi))
+                else:
+                    slow.append((lo, hi))
+        out, d = [], 0.0
+        for lo, hi in slow:
+            if lo > d:
+                out.append((d, lo, float(self.speed)))
+            out.append((lo, hi, float(self.contact_speed)))
+            d = hi
+        if d < travel:
+            out.append((d, float(travel), float(self.speed)))
+        return out
 
     def probe_start_X_WT(self, action: ProbeAction) -> np.ndarray:
         """Tool pose (4, 4) at the start of the guarded dip."""

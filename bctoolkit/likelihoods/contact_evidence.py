@@ -3,7 +3,10 @@
 Pipeline of :func:`extract_evidence` (frames: S sensor, T tool = peg, W world):
 
 1. **Contact sample rule.** The F/T bias (sensor offset + the peg's weight) is the mean of the
-   first ``n_bias`` samples, taken in free space at the start of the dip. The bias-corrected
+   first ``n_bias`` samples, taken in free space at the start of the dip; with ``bias:
+   pre_contact`` (default) it is then re-estimated from the ``n_bias_pre`` free-space samples
+   just before the contact onset (first sample with ||f|| >= max(``min_force``,
+   ``onset_fraction`` · peak)), which cancels the sensor's bias drift over the descent. The bias-corrected
    wrench on the tool is w(t) = w_S(t) - w_bias. The contact samples are those with
    ||f(t)|| >= ``contact_fraction`` · max_t ||f(t)||; their wrenches are averaged (less noise)
    and the tool pose at the peak-force sample is the contact-time pose X_WT*.
@@ -35,6 +38,8 @@ contact models produce their simulated trajectories on the same grid.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import Field
 
@@ -60,6 +65,14 @@ class EvidenceConfig(StrictModel):
     top_k: int = Field(5, ge=1, description="at most this many evidence points")
     score_ratio: float = Field(0.5, gt=0, le=1, description="keep candidates with s >= ratio · max s")
     n_bias: int = Field(5, ge=1, description="leading free-space samples that estimate the F/T bias")
+    bias: Literal["pre_contact", "start"] = Field(
+        "pre_contact", description="pre_contact: re-estimate the bias from the n_bias_pre free-space "
+        "samples that end bias_gap samples before the contact onset (cancels the bias drift of the "
+        "descent); start: the first n_bias samples only")
+    n_bias_pre: int = Field(20, ge=1, description="samples of the pre-contact bias window")
+    bias_gap: int = Field(3, ge=0, description="samples between the pre-contact window and the onset")
+    onset_fraction: float = Field(0.1, gt=0, lt=1, description="contact onset: the first sample with "
+                                  "||f|| >= max(min_force, onset_fraction · peak) (start bias)")
     contact_fraction: float = Field(0.5, gt=0, le=1, description="contact samples: ||f|| >= fraction · peak")
     min_force: float = Field(0.5, ge=0, description="N; below this bias-corrected peak the probe counts as no contact")
     traj_samples: int = Field(16, ge=2, description="K: poses on the descent grid")
@@ -159,6 +172,13 @@ def contact_wrench_T(obs: ContactObservation, cfg: EvidenceConfig):
     bias = w[:nb].mean(axis=0)
     dw = w - bias
     fmag = np.linalg.norm(dw[:, :3], axis=1)
+    if cfg.bias == "pre_contact":
+        on = np.flatnonzero(fmag >= max(cfg.min_force, cfg.onset_fraction * float(fmag.max())))
+        end = (int(on[0]) - cfg.bias_gap) if len(on) else 0
+        if end - nb >= 1:  # a free-space window after the start window: the fresher bias
+            bias = w[max(nb, end - cfg.n_bias_pre):end].mean(axis=0)
+            dw = w - bias
+            fmag = np.linalg.norm(dw[:, :3], axis=1)
     k_peak = int(np.argmax(fmag))
     peak = float(fmag[k_peak])
     sel = fmag >= cfg.contact_fraction * peak

@@ -8,23 +8,26 @@ encoder readings and the NOMINAL hand-eye ``task.X_TC``.
 
 Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematically, at rest)
 to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
-tared after ``settle_time`` at rest, and the impedance setpoint descends along -z at
-``task.speed``. The dip stops at the first F/T sample with |f| > ``task.force_threshold``
+tared after ``settle_time`` at rest, and the impedance setpoint descends along -z with the
+task's speed profile (``task.descent_schedule``: ``speed`` in free space, ``contact_speed``
+within ``contact_band`` of the nominal landing heights). The dip stops at the first F/T sample with |f| > ``task.force_threshold``
 (``FORCE_THRESHOLD``) or when the observed tip has descended ``task.max_displacement``
 (``MAX_DISPLACEMENT``; also when the setpoint has run ``max_displacement + overshoot`` and
 the arm has settled). The returned series runs from the start of the descent (t = 0) to the
 stop sample inclusive, one sample per plant step (2 ms); the stop height is the last row of
 ``X_WT``. Then the arm retracts (kinematically) to the start pose.
 
-What a probe gives (default hydroelastic world, rectangle_teeth, 12 random top-face
-probes): the stop height is 11-46 µm (mean 29 µm) below the first-contact height: one
-sample of F/T latency (Drake's reaction output reports the last step's forces) at 20 mm/s
-plus contact compliance. The stop sample is the first-contact impact: |f| jumps from ~0 to
-6-60 N within one 2 ms sample, with a lateral part of ≲ 20 % of f_z (the arm's Cartesian
-inertia couples the vertical impact into sliding). Its wrench puts the centre of pressure
-within ~1 mm of where the world's contact forces act (``last_probe_truth``); a flat landing
-spreads pressure over the overlap, shifted a few mm by the tilt of the compliant wrist at
-the impact (point contact instead reads it as a corner contact). A probe over the pocket descends ``max_displacement``
+What a probe gives (default hydroelastic world, rectangle_teeth, 12 random top-face probes):
+the landing is slow (the schedule's 5 mm/s within 2 mm of the top face; the arm lands at
+3-4 mm/s), the stop height is -10 to +16 µm (mean 5 µm) around the first-contact height
+(encoder noise, one sample of F/T latency, contact compliance), and the true contact force at
+the stop is 6.5-12.5 N (a 20 mm/s landing, ``probe.contact_speed: null``, is an impact of 6-60 N:
+the arm's apparent mass, with the reflected rotor inertias, decelerates within one 2 ms sample).
+The tool lands with a tilt of 0.04-0.09 mrad (0.2-0.26 mrad at 20 mm/s: the arm's deflection
+against joint damping), which on a flat landing decides which part of the patch carries the
+load (docs/contact-fidelity.md). Its wrench puts the centre of pressure within ~1 mm of where
+the world's contact forces act (``last_probe_truth``); point contact instead reads a flat
+landing as a corner contact. A probe over the pocket descends ``max_displacement``
 (±0.05 mm) unless it meets the pocket floor; off the block it ends by max displacement (the
 table is 0.04 m below the top face, out of reach of the default 0.02 m dip).
 """
@@ -189,6 +192,8 @@ class DrakeIiwaAdapter(RobotAdapter):
             thr, dmax = task.force_threshold, task.max_displacement
 
             def cb(t, wr, q, p, log):
+                if rows_t and t - t0 <= rows_t[-1]:  # a segment's first call repeats the last sample
+                    return None
                 X = w.fk(self._encoders(q))
                 f = self.ft.measure(wr, self.dt)
                 rows_t.append(t - t0)
@@ -201,7 +206,18 @@ class DrakeIiwaAdapter(RobotAdapter):
                 return None
 
             travel = dmax + self.cfg.overshoot
-            log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], task.speed, travel / task.speed + 0.3, cb)
+            # the setpoint runs the task's speed profile (slow near the nominal landing heights);
+            # each piece continues the previous one's setpoint and holds the settled orientation
+            X_d = w.X_WT_true().copy()
+            p0 = X_d[:3, 3].copy()
+            pieces = task.descent_schedule(travel)
+            for i, (d0, d1, v) in enumerate(pieces):
+                X_d[:3, 3] = p0 - [0.0, 0.0, d0]
+                last = i == len(pieces) - 1
+                log = w.run_segment(p0 - [0.0, 0.0, d1], v, (d1 - d0) / v + (0.3 if last else 0.0),
+                                    cb, X_WT_d0=X_d)
+                if log.stop:
+                    break
         except SimulationError as e:
             self._recover(f"probe({action})", e, X0)
             raise

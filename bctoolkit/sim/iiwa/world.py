@@ -440,8 +440,10 @@ class IiwaWorld:
         return np.array(img.data, dtype=np.float64)[:, :, 0]
 
     # ------------------------------------------------------------------ simulation
-    def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample) -> SegmentLog:
-        """Simulate: the setpoint moves from the current tool pose to ``p_end`` at ``speed``;
+    def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample,
+                    X_WT_d0: np.ndarray | None = None) -> SegmentLog:
+        """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
+        orientation setpoint; default: the current tool pose) to ``p_end`` at ``speed``;
         ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
         stop string (ends the segment) or None. Raises :class:`SimulationError` on a NaN
         state or when the wall-clock guard is exceeded (the log so far is in the error's
@@ -457,7 +459,7 @@ class IiwaWorld:
         if getattr(self, "_resync", False):  # a failed AdvanceTo leaves the simulator stale
             self.simulator.Initialize()
             self._resync = False
-        X0 = self.X_WT_true()
+        X0 = self.X_WT_true() if X_WT_d0 is None else np.asarray(X_WT_d0, float)
         t_start = self.root.get_time()
         self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
         wall0 = time.perf_counter()
