@@ -105,7 +105,7 @@ def test_descent_schedule_slows_down_around_the_landing_heights():
 
     sc = ScenarioConfig(geometry={"kind": "rectangle", "chamfer": 0.001, "pocket_depth": 0.015},
                         probe={"approach_height": 0.01, "max_displacement": 0.03, "speed": 0.02,
-                               "contact_speed": 0.005, "contact_band": 0.002})
+                               "contact_speed": 0.005, "contact_band": 0.002, "contact_band_below": 0.002})
     task = TaskModel.from_config(sc)
     pieces = task.descent_schedule(0.032)
     # fast to 2 mm above the top, slow to 2 mm below the chamfer (1 mm), fast, slow around the
@@ -113,5 +113,8 @@ def test_descent_schedule_slows_down_around_the_landing_heights():
     expect = [(0.0, 0.008, 0.02), (0.008, 0.013, 0.005), (0.013, 0.023, 0.02), (0.023, 0.027, 0.005),
               (0.027, 0.032, 0.02)]
     np.testing.assert_allclose(np.array(pieces), np.array(expect), atol=1e-12)
+    # the default: 0.5 mm below each landing height
+    dflt = TaskModel.from_config(ScenarioConfig(geometry={"kind": "rectangle"}))
+    assert dflt.descent_schedule(0.022) == [(0.0, 0.008, 0.02), (0.008, 0.0105, 0.005), (0.0105, 0.022, 0.02)]
     off = TaskModel.from_config(sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})}))
     assert off.descent_schedule(0.032) == [(0.0, 0.032, 0.02)]

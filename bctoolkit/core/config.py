@@ -315,8 +315,10 @@ class ProbeConfig(StrictModel):
         "height (block top and rim chamfer, pocket floor, table) so that a guarded stop is "
         "quasi-static: an impact at v gives |f| ≈ v·√(k·m) (k contact stiffness, m the arm's "
         "apparent mass), which should not exceed force_threshold; null: speed throughout")
-    contact_band: float = Field(0.002, gt=0, description="m above (and below the chamfer of) each "
-                                "landing height where contact_speed applies")
+    contact_band: float = Field(0.002, gt=0, description="m above each landing height where "
+                                "contact_speed applies (room for the arm to slow down)")
+    contact_band_below: float = Field(0.0005, ge=0, description="m below each landing height (below "
+                                      "the rim chamfer for the top face) where contact_speed still applies")
 
     _r = field_validator("reference")(classmethod(lambda cls, v: _finite3(v)))
 

@@ -47,7 +47,8 @@ class TaskModel:
     speed: float  # m/s
     observe_height: float  # tool-tip height above the block top in the vision phase, m
     contact_speed: float | None = None  # m/s near the nominal landing heights (None: speed)
-    contact_band: float = 0.002  # m, see :meth:`descent_schedule`
+    contact_band: float = 0.002  # m above a landing height, see :meth:`descent_schedule`
+    contact_band_below: float = 0.0005  # m below it
 
     @classmethod
     def from_config(cls, scenario, geometry=None) -> TaskModel:
@@ -65,7 +66,8 @@ class TaskModel:
         return cls(geom, bounds, cam.intrinsics(), X_TC, ref,
                    scenario.probe.approach_height, scenario.probe.max_displacement,
                    scenario.probe.force_threshold, scenario.probe.speed, cam.observe_height,
-                   scenario.probe.contact_speed, scenario.probe.contact_band)
+                   scenario.probe.contact_speed, scenario.probe.contact_band,
+                   scenario.probe.contact_band_below)
 
     @property
     def hole_z(self) -> float:
@@ -91,17 +93,18 @@ class TaskModel:
     def descent_schedule(self, travel: float) -> list[tuple[float, float, float]]:
         """Speed profile of a guarded dip as pieces (d0, d1, v): descent d [m] below the start
         (tip at ``approach_height`` above the block top) from d0 to d1 at v [m/s], covering
-        [0, travel]. ``contact_speed`` applies within ``contact_band`` above each nominal landing
-        height the peg can reach (block top down to the rim chamfer, pocket floor, table) and
-        as far below it; ``speed`` elsewhere. The heights are nominal (pose-independent)."""
+        [0, travel]. ``contact_speed`` applies from ``contact_band`` above each nominal landing
+        height the peg can reach (block top down to the rim chamfer, pocket floor, table) to
+        ``contact_band_below`` below it; ``speed`` elsewhere. The heights are nominal
+        (pose-independent)."""
         if self.contact_speed is None or self.contact_speed == self.speed:
             return [(0.0, float(travel), float(self.speed))]
-        g, h, b = self.geometry, self.approach_height, self.contact_band
+        g, h, b, bb = self.geometry, self.approach_height, self.contact_band, self.contact_band_below
         c = float(getattr(g, "chamfer", 0.0) or 0.0)
         levels = [(h, h + c), (h + float(g.pocket_depth),) * 2, (h + float(g.block_height),) * 2]
         slow = []
         for top, bottom in levels:
-            lo, hi = max(0.0, top - b), min(float(travel), bottom + b)
+            lo, hi = max(0.0, top - b), min(float(travel), bottom + bb)
             if lo < hi:
                 if slow and lo <= slow[-1][1]:
                     slow[-1] = (slow[-1][0], max(slow[-1][1], hi))
