@@ -10,6 +10,7 @@ from bctoolkit.core.pose import compose, relative
 from bctoolkit.core.task import TaskModel
 from bctoolkit.likelihoods.contact import patch_log_likelihood
 from bctoolkit.likelihoods.contact_evidence import extract_evidence
+from bctoolkit.metrics.contact import probe_fidelity
 
 
 def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 0.4)):
@@ -25,8 +26,13 @@ def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 
             a = ProbeAction.from_array(compose(a_true, np.asarray(off, float)))
             obs = world.probe(a)
             ev = extract_evidence(obs, task)
+            tr = world.last_probe_truth
+            cop = tr["contact_cop_W"][0] if len(tr["contact_cop_W"]) else None
             for m, model in ms.items():
                 pred = model.simulate(x, a)
+                truth = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop, float(pred.stop_z[0]),
+                                       bool(pred.in_contact[0]), pred.points_W[0], pred.mask[0],
+                                       tr["contact_region_W"])
                 dz = abs(float(pred.stop_z[0]) - float(obs.X_WT[-1, 2, 3]))
                 if ev.in_contact and pred.in_contact[0]:
                     d2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, ev.points_W[None],
@@ -35,7 +41,7 @@ def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 
                     dp = float(np.sqrt(d2))
                 else:
                     dp = 0.0 if ev.in_contact == pred.in_contact[0] else np.inf
-                rows.append((m, dz, dp, ev.in_contact))
+                rows.append((m, dz, dp, ev.in_contact, truth))
         return rows
     finally:
         world.close()
@@ -44,8 +50,6 @@ def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 
 def test_world_truth_criterion_on_pocket_rim_and_top_probes():
     """The bench's criterion against the world's own contacts (stop height, guard verdict,
     centre of pressure and contact region) on a pocket, a rim-strip and a top-face probe."""
-    from bctoolkit.metrics.contact import probe_fidelity
-
     sc = ScenarioConfig(hole_pose=[0.552, -0.003, 0.4])
     task = TaskModel.from_config(sc)
     world = build("adapter", sc.world, sc, task, np.random.default_rng(0))
@@ -73,7 +77,7 @@ def test_world_truth_criterion_on_pocket_rim_and_top_probes():
 def test_quasistatic_matches_the_world_on_pocket_rim_and_top_probes():
     rows = world_probes([(0.0, 0.0, 0.0), (0.003, 0.0, 0.0), (-0.002, 0.004, 0.3)])
     assert [r[3] for r in rows] == [False, True, True]
-    for m, dz, dp, _ in rows:
+    for m, dz, dp, _, _ in rows:
         assert dz < 5e-4, (m, dz)
         assert dp < 1e-3, (m, dp)
 
@@ -85,5 +89,9 @@ def test_fidelity_on_random_probes_both_models():
     rows = world_probes(offs, models=("quasistatic", "drake"), seed=3)
     for m in ("quasistatic", "drake"):
         r = [v for v in rows if v[0] == m]
-        ok = np.mean([(dz < 5e-4) and (dp < 1e-3) for _, dz, dp, _ in r])
+        ok = np.mean([(dz < 5e-4) and (dp < 1e-3) for _, dz, dp, _, _ in r])
         assert ok >= 0.9, (m, ok)
+        # the issue's criterion against the world's own contacts (bench/contact.py: 99-100 %)
+        region = np.mean([t.ok(criterion="region") for *_, t in r])
+        cop = np.mean([t.ok(criterion="cop") for *_, t in r])
+        assert region >= 15 / 16 and cop >= 15 / 16, (m, region, cop)
