@@ -22,8 +22,8 @@ Records (bench/results/contact.json, DESIGN.md format):
   (:func:`bctoolkit.metrics.contact.hull_chamfer`). The world's contact is its guard's verdict
   (force threshold vs max displacement), as in the observation. Also: ``cop_ok`` (predicted vs
   true centre of pressure within 1 mm), ``patch_ok`` (true centre of pressure within 1 mm of
-  the predicted patch hull), the error distributions, per-geometry fractions and every failing
-  probe (``misses``).
+  the predicted patch hull), the error distributions, per-geometry fractions, the number of
+  failing probes (``misses_total``) and the first 25 of them (``misses``).
 
 Probe set: the five table geometries × 4 true hole poses × 8 probes (every 5th aligned with the
 pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the tuning set (pose
@@ -119,6 +119,7 @@ def _dist(x: np.ndarray) -> dict:
             "max": float(x.max() * 1e3)}
 
 
+MAX_MISSES = 25  # failing probes listed per record (misses_total counts them all)
 FIDELITY_GEOMETRIES = ("rectangle", "ellipse", "rectangle_teeth", "ellipse_teeth", "arch")
 
 
@@ -133,7 +134,8 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
     names = ("quasistatic", "drake")
     rows = {m: [] for m in names}  # vs the F/T-localised evidence: (dz, chamfer, ev contact, model contact, d_patch)
     truth = {m: [] for m in names}  # vs the world's own contacts: (geometry, ProbeFidelity)
-    misses = {m: [] for m in names}
+    misses = {m: [] for m in names}  # the first MAX_MISSES failing probes, for diagnosis
+    n_miss = {m: 0 for m in names}
     loc = []  # F/T localisation error vs the world's true centre of pressure
     for kind in geometries:
         for k in range(n_poses):
@@ -183,7 +185,9 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
                     pf = probe_fidelity(z_obs, obs.in_contact, cop_true, float(pred.stop_z[0]), pc,
                                         pred.points_W[0], pred.mask[0], region)
                     truth[m].append((kind, pf))
-                    if not (pf.ok() and pf.ok(criterion="region")):
+                    failed = not (pf.ok() and pf.ok(criterion="region"))
+                    n_miss[m] += failed
+                    if failed and len(misses[m]) < MAX_MISSES:
                         misses[m].append({"geometry": kind, "pose": k, "probe": j,
                                           "offset": [round(float(v), 6) for v in off],
                                           "dz_mm": round(pf.dz * 1e3, 3), "cop_err_mm": round(pf.d_cop * 1e3, 3),
@@ -236,7 +240,7 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
                  contact_agree=float(np.mean([p.world_contact == p.model_contact for p in pf])),
                  stop_err_mm=_dist([p.dz for p in pf]), region_chamfer_mm=_dist([p.d_region for p in pf]),
                  cop_err_mm=_dist([p.d_cop for p in pf]), patch_dist_mm=_dist([p.d_patch for p in pf]),
-                 per_geometry=per_geom, misses=misses[m],
+                 per_geometry=per_geom, misses_total=n_miss[m], misses=misses[m],
                  geometries=list(geometries), poses_per_geometry=n_poses, probes_per_pose=n_probes)
     _loc_record(b, loc, world_contact)
 

@@ -268,12 +268,12 @@ class PlanarRegistration:
         self.model = ModelCloud.from_geometry(task.geometry, cfg.model_points,
                                               np.random.default_rng(cfg.model_seed))
         self._rng = np.random.default_rng(cfg.model_seed + 1)
+        self.last_table: dict = {"aligned": False}
 
     def reseed(self, rng: np.random.Generator) -> None:
         """Draw the scene-point subsampling stream from the episode's generator (call on reset),
         so a registration does not depend on what the process ran before."""
         self._rng = np.random.default_rng(rng.integers(2**63))
-        self.last_table: dict = {"aligned": False}
 
     def scene_points(self, obs: DepthObservation, bounds: PoseBounds | None) -> np.ndarray:
         from bctoolkit.sim.render.pointcloud import depth_to_points

@@ -39,17 +39,16 @@ def distance_to_hull(q: np.ndarray, P: np.ndarray) -> float:
     (0 inside; a point or a segment for degenerate sets; inf for an empty set)."""
     import shapely
 
-    P = np.asarray(P, float).reshape(-1, np.asarray(P).shape[-1])[:, :2]
     if len(P) == 0:
         return np.inf
-    hull = shapely.MultiPoint(P).convex_hull
-    return float(shapely.distance(shapely.Point(*np.asarray(q, float)[:2]), hull))
+    return float(shapely.distance(shapely.Point(*np.asarray(q, float)[:2]), _hull(P)))
 
 
 def _hull(P: np.ndarray):
+    """Planar convex hull (a shapely polygon, segment or point) of points P (M, 2+), M >= 1."""
     import shapely
 
-    return shapely.MultiPoint(np.asarray(P, float).reshape(-1, np.asarray(P).shape[-1])[:, :2]).convex_hull
+    return shapely.MultiPoint(np.asarray(P, float)[:, :2]).convex_hull
 
 
 def _area_samples(hull, h: float) -> np.ndarray:

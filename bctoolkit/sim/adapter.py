@@ -179,7 +179,6 @@ class DrakeIiwaAdapter(RobotAdapter):
     def probe(self, action):
         """Guarded probe of ``action`` -> :class:`ContactObservation` (see module doc)."""
         from bctoolkit.core.observations import ContactObservation, StopReason
-        from bctoolkit.metrics.contact import centre_of_pressure
 
         task, w = self.task, self.world
         X0 = task.probe_start_X_WT(action)
@@ -222,17 +221,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             self._recover(f"probe({action})", e, X0)
             raise
         reason = log.stop or StopReason.MAX_DISPLACEMENT.value
-        pts, fs = w.contact_truth()
-        f_c, M_c = w.contact_wrench_truth()
-        cop = None
-        if len(pts):
-            wts = np.linalg.norm(fs, axis=1) + 1e-12
-            p_mean = (pts * wts[:, None]).sum(0) / wts.sum()
-            cop = centre_of_pressure(f_c, M_c, float(p_mean[2]), p_mean)
-        self.last_probe_truth = {"X_WT": w.X_WT_true(), "contact_points_W": pts,
-                                 "contact_forces_W": fs,
-                                 "contact_cop_W": np.zeros((0, 3)) if cop is None else cop[None],
-                                 "contact_region_W": w.contact_surface_truth()}
+        self.last_probe_truth = {"X_WT": w.X_WT_true(), **w.contact_truth()}
         X_WT = np.asarray(rows_X)
         depth = self._depth_now(w.root.get_time()) if self.cfg.depth_at_probe_end else None
         obs = ContactObservation(np.asarray(rows_t), np.asarray(rows_w), X_WT, StopReason(reason),

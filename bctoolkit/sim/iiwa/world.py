@@ -355,74 +355,57 @@ class IiwaWorld:
         F = self.plant.get_reaction_forces_output_port().Eval(self.plant_ctx)[self.weld_index]
         return np.concatenate([F.translational(), F.rotational()])
 
-    def contact_truth(self) -> tuple[np.ndarray, np.ndarray]:
-        """TRUE contacts on the peg now: (points (K, 3), forces (K, 3)) in W [m, N], the
-        force of the block/table on the peg at each point (hydroelastic: the contact
-        surface's centroid; point contact: the contact point). Ground truth for benches."""
+    def contact_truth(self, min_force: float = 1e-6) -> dict:
+        """TRUE contacts on the peg now, in W [m, N, N·m] (ground truth for benches):
+
+        - ``contact_points_W`` (K, 3), ``contact_forces_W`` (K, 3): one row per contact, the
+          force of the block/table on the peg at the hydroelastic surface's (area) centroid or
+          the point contact;
+        - ``contact_cop_W`` (1, 3) or (0, 3): the exact centre of pressure, where the resultant
+          wrench's line of action (each hydroelastic patch's own moment included) meets the
+          mean contact height;
+        - ``contact_region_W`` (R, 3): the vertices of every contact surface carrying more than
+          ``min_force`` [N], or the points of point contacts (no surface)."""
+        from bctoolkit.metrics.contact import centre_of_pressure
+
         pl, ctx = self.plant, self.plant_ctx
         cr = pl.get_contact_results_output_port().Eval(ctx)
         insp = self.scene_graph.model_inspector()
         peg = self.T.body().index()
-        pts, fs = [], []
-        for i in range(cr.num_hydroelastic_contacts()):
-            info = cr.hydroelastic_contact_info(i)
-            surf = info.contact_surface()
-            body_M = pl.GetBodyFromFrameId(insp.GetFrameId(surf.id_M())).index()
-            f = info.F_Ac_W().translational()
-            pts.append(np.asarray(surf.centroid()))
-            fs.append(f if body_M == peg else -f)
-        for i in range(cr.num_point_pair_contacts()):
-            info = cr.point_pair_contact_info(i)
-            f = info.contact_force()  # on body B
-            pts.append(np.asarray(info.contact_point()))
-            fs.append(f if info.bodyB_index() == peg else -f)
-        return np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
-
-    def contact_surface_truth(self, min_force: float = 1e-6) -> np.ndarray:
-        """TRUE contact region on the peg now, (K, 3) in W [m]: the vertices of every
-        hydroelastic contact surface carrying more than ``min_force`` [N], and the point-contact
-        points (point contact has no surface). Ground truth for benches."""
-        pl, ctx = self.plant, self.plant_ctx
-        cr = pl.get_contact_results_output_port().Eval(ctx)
-        pts = []
-        for i in range(cr.num_hydroelastic_contacts()):
-            info = cr.hydroelastic_contact_info(i)
-            if np.linalg.norm(info.F_Ac_W().translational()) <= min_force:
-                continue
-            surf = info.contact_surface()
-            mesh = surf.tri_mesh_W() if surf.is_triangle() else surf.poly_mesh_W()
-            pts += [np.asarray(mesh.vertex(j)) for j in range(mesh.num_vertices())]
-        for i in range(cr.num_point_pair_contacts()):
-            info = cr.point_pair_contact_info(i)
-            if np.linalg.norm(info.contact_force()) > min_force:
-                pts.append(np.asarray(info.contact_point()))
-        return np.reshape(pts, (-1, 3))
-
-    def contact_wrench_truth(self) -> tuple[np.ndarray, np.ndarray]:
-        """TRUE resultant contact wrench on the peg now: force f_W (3,) [N] and moment M_W (3,)
-        [N·m] about W's origin, including each hydroelastic patch's own moment (its pressure
-        distribution), so that :func:`bctoolkit.metrics.contact.centre_of_pressure` gives the
-        exact centre of pressure (not the area centroids of the patches)."""
-        pl, ctx = self.plant, self.plant_ctx
-        cr = pl.get_contact_results_output_port().Eval(ctx)
-        insp = self.scene_graph.model_inspector()
-        peg = self.T.body().index()
+        pts, fs, region = [], [], []
         f, M = np.zeros(3), np.zeros(3)
         for i in range(cr.num_hydroelastic_contacts()):
             info = cr.hydroelastic_contact_info(i)
             surf = info.contact_surface()
             sign = 1.0 if pl.GetBodyFromFrameId(insp.GetFrameId(surf.id_M())).index() == peg else -1.0
-            F = info.F_Ac_W()  # on M, about the surface centroid
-            fk, c = sign * np.asarray(F.translational()), np.asarray(surf.centroid())
+            F = info.F_Ac_W()  # on M's body, about the surface centroid
+            c, fk = np.asarray(surf.centroid()), sign * np.asarray(F.translational())
+            pts.append(c)
+            fs.append(fk)
             f += fk
             M += np.cross(c, fk) + sign * np.asarray(F.rotational())
+            if np.linalg.norm(fk) > min_force:
+                mesh = surf.tri_mesh_W() if surf.is_triangle() else surf.poly_mesh_W()
+                region += [np.asarray(mesh.vertex(j)) for j in range(mesh.num_vertices())]
         for i in range(cr.num_point_pair_contacts()):
             info = cr.point_pair_contact_info(i)
-            sign = 1.0 if info.bodyB_index() == peg else -1.0
-            fk = sign * np.asarray(info.contact_force())
+            p = np.asarray(info.contact_point())
+            fk = (1.0 if info.bodyB_index() == peg else -1.0) * np.asarray(info.contact_force())
+            pts.append(p)
+            fs.append(fk)
             f += fk
-            M += np.cross(np.asarray(info.contact_point()), fk)
-        return f, M
+            M += np.cross(p, fk)
+            if np.linalg.norm(fk) > min_force:
+                region.append(p)
+        P, Fs = np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
+        cop = None
+        if len(P):
+            wts = np.linalg.norm(Fs, axis=1) + 1e-12
+            p_mean = (P * wts[:, None]).sum(0) / wts.sum()
+            cop = centre_of_pressure(f, M, float(p_mean[2]), p_mean)
+        return {"contact_points_W": P, "contact_forces_W": Fs,
+                "contact_cop_W": np.zeros((0, 3)) if cop is None else cop[None],
+                "contact_region_W": np.reshape(region, (-1, 3))}
 
     def X_WC_true(self) -> np.ndarray:
         return self.X_WT_true() @ self.X_TC_true
