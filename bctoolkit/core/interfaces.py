@@ -1,13 +1,15 @@
-"""The small interfaces every plugin implements (see DESIGN.md "Interfaces").
+"""The small interfaces every plugin implements, and the optional hooks some offer.
 
 Plugins are constructed as ``cls(config, ...)`` by :func:`bctoolkit.core.config.build` and
 carry a pydantic ``Config`` (subclass of ``PluginConfig``) selected by ``kind``. All batched
-methods take pose hypotheses as (N, 3) arrays and vectorise over them.
+methods take pose hypotheses as (N, 3) arrays and vectorise over them. Optional hooks are
+``typing.Protocol``s, tested with ``isinstance`` (see ``docs/architecture.md``).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -16,7 +18,8 @@ from bctoolkit.core.config import PluginConfig
 from bctoolkit.core.observations import ContactObservation, ContactPrediction, DepthObservation
 
 __all__ = ["Likelihood", "ContactModel", "Renderer", "Estimator", "Policy", "RobotAdapter",
-           "Executor"]
+           "Executor", "HasCandidates", "HasStopTest", "HasJointLikelihood",
+           "PairwiseLikelihood", "FusedDepthScorer", "HasEntryAlternative", "Closable"]
 
 
 class Likelihood(ABC):
@@ -118,3 +121,59 @@ class Executor(ABC):
     @abstractmethod
     def map_unordered(self, fn, jobs):
         """Yield (job, result_or_exception) in completion order."""
+
+
+# ----------------------------------------------------------------------------- optional hooks
+@runtime_checkable
+class HasCandidates(Protocol):
+    """A policy that builds its own finite candidate set A_dip around a belief."""
+
+    def candidates(self, belief) -> list[ProbeAction]: ...
+
+
+@runtime_checkable
+class HasStopTest(Protocol):
+    """A policy or estimator with a stopping criterion besides the probe budget."""
+
+    def should_stop(self, belief) -> bool: ...
+
+
+@runtime_checkable
+class HasJointLikelihood(Protocol):
+    """An estimator whose contact updates use a joint likelihood (eq. 12) that a policy may share;
+    ``None`` when the estimator has none."""
+
+    joint_likelihood: Likelihood | None
+
+
+@runtime_checkable
+class PairwiseLikelihood(Protocol):
+    """A likelihood that scores every hypothesis against the observation simulated from every
+    other: (K, 3) poses -> (K, K), entry [i, j] = log p(o_i | x_j, a) (Alg. 1)."""
+
+    def pairwise_log_likelihood(self, poses: np.ndarray, action: ProbeAction) -> np.ndarray: ...
+
+
+@runtime_checkable
+class FusedDepthScorer(Protocol):
+    """A renderer that sums the per-pixel depth score (eq. 7) inside its render pass."""
+
+    def render_scores(self, poses: np.ndarray, obs_window: np.ndarray, bg_scores: np.ndarray,
+                      A: float, inv_b: float, c: float,
+                      occluder: np.ndarray | None = None) -> np.ndarray: ...
+
+
+@runtime_checkable
+class HasEntryAlternative(Protocol):
+    """A rigid contact model that also offers the slip-in outcome of a peg overhanging the rim:
+    returns (d (N,) [m], the prediction had the peg entered the pocket)."""
+
+    def entry_alternative(self, poses: np.ndarray, action: ProbeAction,
+                          pred: ContactPrediction) -> tuple[np.ndarray, ContactPrediction]: ...
+
+
+@runtime_checkable
+class Closable(Protocol):
+    """Anything holding resources (GL contexts, simulators, files) released by ``close()``."""
+
+    def close(self) -> None: ...
