@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bctoolkit.core.actions import PoseBounds, ProbeAction
+from bctoolkit.core.actions import PoseBounds, ProbeAction, resample_descent
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.observations import CameraIntrinsics, ContactObservation, StopReason
@@ -13,7 +13,6 @@ from bctoolkit.likelihoods.contact_evidence import (
     EvidenceConfig,
     contact_wrench_T,
     extract_evidence,
-    resample_descent,
     score_candidates,
 )
 

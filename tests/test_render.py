@@ -7,11 +7,10 @@ import shapely
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationError
-from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
+from bctoolkit.core.observations import CameraIntrinsics, DepthObservation, depth_to_points
 from bctoolkit.core.pose import to_se3
 from bctoolkit.core.task import TaskModel, look_at
 from bctoolkit.sim.render.base import roi_for_bounds, table_depth
-from bctoolkit.sim.render.pointcloud import depth_to_points
 
 
 def make_task(kind="rectangle_teeth", w=48, h=48):

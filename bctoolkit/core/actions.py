@@ -15,7 +15,7 @@ from bctoolkit.core import _validate as v
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.pose import compose, wrap_yaw
 
-__all__ = ["ProbeAction", "PoseBounds"]
+__all__ = ["ProbeAction", "PoseBounds", "resample_descent"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +95,10 @@ class PoseBounds:
     def volume(self) -> float:
         return float(np.prod(self.hi - self.lo))
 
+    def moment_matched(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mean (3,) and covariance (3, 3) of the uniform prior: the centre, width² / 12."""
+        return self.center, np.diag((self.hi - self.lo) ** 2 / 12.0)
+
     def contains(self, poses) -> np.ndarray:
         """(N,) bool: inside the box; yaw tested modulo 2π."""
         p = np.atleast_2d(np.asarray(poses, dtype=np.float64))
@@ -114,3 +118,18 @@ class PoseBounds:
         s = rng.uniform(self.lo, self.hi, size=(int(n), 3))
         s[:, 2] = wrap_yaw(s[:, 2])
         return s
+
+
+def resample_descent(X_WT: np.ndarray, max_displacement: float, K: int) -> np.ndarray:
+    """Poses (K, 4, 4) on the descent grid d_i = i·max_displacement/(K-1) below X_WT[0]:
+    the first pose that reached d_i, else the last pose."""
+    X = np.asarray(X_WT, float)
+    d = np.maximum.accumulate(X[0, 2, 3] - X[:, 2, 3])
+    grid = np.linspace(0.0, max_displacement, K)
+    idx = np.searchsorted(d, grid - 1e-9, side="left")
+    idx = np.minimum(idx, X.shape[0] - 1)
+    out = X[idx].copy()
+    # the grid heights themselves where they were reached (exact), else the stop height
+    reached = grid <= d[-1] + 1e-12
+    out[reached, 2, 3] = X[0, 2, 3] - grid[reached]
+    return out

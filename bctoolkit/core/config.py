@@ -39,12 +39,16 @@ from bctoolkit.core.errors import ConfigError, UnknownPluginError
 __all__ = [
     "PluginConfig", "Plugin", "build", "merge_layers", "plugin_class", "load_yaml", "parse_overrides",
     "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
-    "format_validation_error",
+    "format_validation_error", "PositiveFloat", "NonNegativeFloat",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
     "BudgetConfig", "EpisodeConfig",
 ]
 
 M = TypeVar("M", bound=BaseModel)
+
+#: config field types for standard deviations and rates: finite and > 0, or finite and >= 0
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 class StrictModel(BaseModel):

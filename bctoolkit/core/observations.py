@@ -29,6 +29,8 @@ __all__ = [
     "ContactObservation",
     "ContactEvidence",
     "ContactPrediction",
+    "unproject",
+    "depth_to_points",
 ]
 
 
@@ -280,3 +282,24 @@ class ContactPrediction:
             self.in_contact[idx], self.stop_z[idx], self.points_W[idx], self.mask[idx],
             self.valid[idx], None if self.X_WT_traj is None else self.X_WT_traj[idx],
         )
+
+
+def unproject(depth: np.ndarray, intrinsics: CameraIntrinsics,
+              mask: np.ndarray | None = None) -> np.ndarray:
+    """Pixels with depth z [m] -> (M, 3) points p_C in the camera frame (z forward)."""
+    H, W = depth.shape
+    v, u = np.nonzero(mask if mask is not None else depth > 0)
+    z = depth[v, u]
+    x = (u - intrinsics.cx) * z / intrinsics.fx
+    y = (v - intrinsics.cy) * z / intrinsics.fy
+    return np.stack([x, y, z], axis=1)
+
+
+def depth_to_points(obs: DepthObservation, frame: str = "W") -> np.ndarray:
+    """Points (M, 3) of the valid pixels of ``obs``, in world ("W") or camera ("C") frame."""
+    p_C = unproject(obs.depth, obs.intrinsics, obs.valid)
+    if frame == "C":
+        return p_C
+    if frame != "W":
+        raise ValueError(f"depth_to_points: frame must be 'W' or 'C', got {frame!r}")
+    return p_C @ obs.X_WC[:3, :3].T + obs.X_WC[:3, 3]

@@ -119,7 +119,7 @@ class FoundationPoseEstimator(Estimator):
         self._pose = None
 
     def _mask(self, obs: DepthObservation) -> np.ndarray:
-        from bctoolkit.sim.render.pointcloud import unproject
+        from bctoolkit.core.observations import unproject
 
         v, u = np.nonzero(obs.valid)
         p_C = unproject(obs.depth, obs.intrinsics, obs.valid)

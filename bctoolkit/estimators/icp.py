@@ -276,7 +276,7 @@ class PlanarRegistration:
         self._rng = np.random.default_rng(rng.integers(2**63))
 
     def scene_points(self, obs: DepthObservation, bounds: PoseBounds | None) -> np.ndarray:
-        from bctoolkit.sim.render.pointcloud import depth_to_points
+        from bctoolkit.core.observations import depth_to_points
 
         if not isinstance(obs, DepthObservation):
             raise ObservationError(f"registration: expected a DepthObservation, got {type(obs).__name__}")

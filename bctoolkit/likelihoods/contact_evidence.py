@@ -32,7 +32,7 @@ A probe that stopped at the max displacement (or whose bias-corrected force neve
 
 The observed trajectories are resampled on a *descent grid*: K poses at descents
 d_i = i · max_displacement / (K - 1) below the first sample, each the first pose that reached
-d_i, or the final (stop) pose if the probe stopped earlier (:func:`resample_descent`). The
+d_i, or the final (stop) pose if the probe stopped earlier (:func:`bctoolkit.core.actions.resample_descent`). The
 contact models produce their simulated trajectories on the same grid.
 """
 
@@ -43,12 +43,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from bctoolkit.core.actions import resample_descent
 from bctoolkit.core.config import StrictModel
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
 
 __all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "score_candidates",
-           "peg_candidates", "line_of_action_candidates", "resample_descent",
+           "peg_candidates", "line_of_action_candidates",
            "evidence_from_prediction", "synthetic_observation"]
 
 
@@ -202,21 +203,6 @@ def score_candidates(p, n, f_T, tau_T, cfg: EvidenceConfig) -> np.ndarray:
     tensile = fdn > 0.0
     outside_cone = f_tan > cfg.mu * np.abs(fdn) + 1e-12
     return np.where(tensile | outside_cone, cfg.violation_factor * s, s)
-
-
-def resample_descent(X_WT: np.ndarray, max_displacement: float, K: int) -> np.ndarray:
-    """Poses (K, 4, 4) on the descent grid d_i = i·max_displacement/(K-1) below X_WT[0]:
-    the first pose that reached d_i, else the last pose."""
-    X = np.asarray(X_WT, float)
-    d = np.maximum.accumulate(X[0, 2, 3] - X[:, 2, 3])
-    grid = np.linspace(0.0, max_displacement, K)
-    idx = np.searchsorted(d, grid - 1e-9, side="left")
-    idx = np.minimum(idx, X.shape[0] - 1)
-    out = X[idx].copy()
-    # the grid heights themselves where they were reached (exact), else the stop height
-    reached = grid <= d[-1] + 1e-12
-    out[reached, 2, 3] = X[0, 2, 3] - grid[reached]
-    return out
 
 
 def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence:

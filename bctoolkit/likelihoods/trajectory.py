@@ -4,7 +4,7 @@
 
 with d_t the Euclidean distance and d_R the geodesic angle arccos((tr(R Rᵀ_sim) - 1)/2). Both
 trajectories live on the same descent grid (K poses, see
-:func:`~bctoolkit.likelihoods.contact_evidence.resample_descent`), so a wrong stop height costs
+:func:`~bctoolkit.core.actions.resample_descent`), so a wrong stop height costs
 the grid steps below the earlier stop. Camera poses are used when the observation has them
 (simulated camera = simulated tool pose ∘ the task's nominal hand-eye X_TC), else tool poses.
 A "no contact" probe is scored here: the simulated dip must also run to the max displacement.

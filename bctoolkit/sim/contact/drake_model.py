@@ -256,7 +256,7 @@ class DrakeContactModel(ContactModel):
 
     # ------------------------------------------------------------------ batch
     def simulate(self, poses, action: ProbeAction) -> ContactPrediction:
-        from bctoolkit.likelihoods.contact_evidence import resample_descent
+        from bctoolkit.core.actions import resample_descent
         from bctoolkit.sim.contact.quasistatic import extreme_points
 
         poses = as_poses(poses)

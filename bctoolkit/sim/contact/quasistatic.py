@@ -47,7 +47,7 @@ __all__ = ["QuasiStaticContactModel", "descent_trajectory"]
 def descent_trajectory(p_WT: np.ndarray, z0: float, stop_z: np.ndarray, max_displacement: float,
                        K: int) -> np.ndarray:
     """Simulated tool poses (N, K, 4, 4) on the descent grid of
-    :func:`bctoolkit.likelihoods.contact_evidence.resample_descent`: planar tool pose p_WT (3,),
+    :func:`bctoolkit.core.actions.resample_descent`: planar tool pose p_WT (3,),
     tip heights max(z0 - d_i, stop_z)."""
     stop_z = np.asarray(stop_z, float).reshape(-1)
     N = stop_z.shape[0]
