@@ -6,7 +6,7 @@ from test_contact_evidence import make_task
 
 from bctoolkit.core import registry
 from bctoolkit.core.actions import ProbeAction
-from bctoolkit.core.config import PluginConfig, build
+from bctoolkit.core.config import PluginConfig, build, plugin_class
 from bctoolkit.core.interfaces import Likelihood
 from bctoolkit.core.observations import DepthObservation
 from bctoolkit.core.pose import compose
@@ -155,3 +155,17 @@ def test_slip_in_alternative_known_answer():
     # pairwise: column 1 against row 0's (went-in) observation takes the same mixture
     P = J.pairwise_log_likelihood(H, a)
     assert P[0, 1] == pytest.approx(mixed[1], abs=1.0) and P[0, 1] > rigid[1] + 10
+
+
+@pytest.mark.parametrize("component, renamed", [("contact", {"mode": "contact_mode"}),
+                                                ("trajectory", {})])
+def test_joint_config_defaults_equal_the_component_likelihoods(component, renamed):
+    """The joint likelihood's contact / trajectory parameters default to exactly those of the
+    component likelihoods (one definition), and it builds their configs from its own."""
+    joint = plugin_class("likelihood", "joint").Config()
+    part = plugin_class("likelihood", component).Config()
+    joint_values = joint.model_dump()
+    for name, value in part.model_dump(exclude={"kind"}).items():
+        assert joint_values[renamed.get(name, name)] == value, name
+    built = joint.contact_config() if component == "contact" else joint.trajectory_config()
+    assert built == part

@@ -1,17 +1,19 @@
-"""Geometry-conditioned contact likelihood (Eq. 5).
+"""Geometry-conditioned contact likelihood (Eq. 5): a Chamfer score between contact sets.
 
     L_contact(o^f | x, a) = - Σ_{p ∈ õ^f(x, a)} min( min_{q ∈ o^f} ||p - q||², d_max² ) / (2 σ_c²)
 
-õ^f = S(x, a) are the contact points predicted by the contact model (``contact_model`` plugin)
-and o^f the F/T-localised evidence (:func:`~bctoolkit.likelihoods.contact_evidence.extract_evidence`).
+õ^f = S(x, a) are the contact points predicted by the contact model (``contact_model``
+plugin) and o^f the F/T-localised evidence
+(:func:`~bctoolkit.likelihoods.contact_evidence.extract_evidence`), both in W [m].
 
-- **Scale.** Eq. 5 in m² is rescaled by the temperature 1 / (2 σ_c²) (σ_c [m], default 2 mm: the
-  F/T localisation error plus the model's centre-of-pressure error).
+- **Scale.** Eq. 5 in m² is rescaled by the temperature 1 / (2 σ_c²) (σ_c [m], default 2 mm:
+  the F/T localisation error plus the model's centre-of-pressure error).
 - **Robustness.** Each squared distance is truncated at d_max² (default 10 mm), so one wild
   point cannot dominate.
 - **Empty sets (finite).** Predicted contact but none observed, or observed contact but none
-  predicted: the mismatch costs d_max² / (2 σ_c²) per predicted point (the former) or once (the
-  latter), i.e. exactly as much as a maximally wrong contact. Neither predicted nor observed: 0.
+  predicted: the mismatch costs d_max² / (2 σ_c²) per predicted point (the former) or once
+  (the latter), i.e. exactly as much as a maximally wrong contact. Neither predicted nor
+  observed: 0.
 - A hypothesis whose simulation failed (``valid`` False) gets -inf.
 
 Two modes (``mode``):
@@ -20,14 +22,12 @@ Two modes (``mode``):
 - ``patch`` (default): õ^f is the predicted contact *patch* (the model's points: centre of
   pressure + patch outline) and the score is -min_q d(q, conv(õ^f))² / (2σ_c²) over the
   observed points q (planar distance to the patch's convex hull, plus the height difference).
-  Reason, measured against the Drake iiwa world (bench/contact.py): where the peg lands on a
-  patch (a rim strip), the F/T-localised centre of pressure follows the world's unmodelled
-  pressure distribution (compliance, wrist rotation, point-contact vertices) and sits
-  anywhere in the patch, 1.5-20 mm from its centroid; a centre of pressure always lies in the
-  contact patch's convex hull. The patch rule keeps what the contact tells (where the peg met
-  the block) without an overconfident centroid; a wide centre-of-pressure term (``sigma_cop``,
-  Eq. 5 on point 0) keeps the preference for hypotheses whose patch is centred on the
-  observation (a patch covering most of the peg explains any centre of pressure).
+  A measured centre of pressure lies anywhere in the contact patch's convex hull, so the
+  patch rule keeps where the peg met the block without an overconfident centroid (see
+  docs/decisions.md, 'Contact likelihood: patch mode'); a wide centre-of-pressure term
+  (``sigma_cop``, Eq. 5 on point 0) keeps the preference for hypotheses whose patch is
+  centred on the observation (a patch covering most of the peg explains any centre of
+  pressure).
 
 Point 0 of a prediction is its centre of pressure (the contact models' convention); the
 synthetic observation of hypothesis i in :meth:`ContactLikelihood.pairwise` is that point.
@@ -42,7 +42,7 @@ import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
-from bctoolkit.core.config import Plugin, PluginConfig, build
+from bctoolkit.core.config import Plugin, PluginConfig, StrictModel, build
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.interfaces import Likelihood
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
@@ -50,7 +50,30 @@ from bctoolkit.core.pose import as_poses
 from bctoolkit.core.registry import register
 from bctoolkit.likelihoods.contact_evidence import EvidenceConfig, extract_evidence
 
-__all__ = ["ContactLikelihood", "EvidenceCache", "chamfer_log_likelihood", "patch_log_likelihood"]
+__all__ = ["ContactLikelihood", "ContactTermConfig", "EvidenceCache", "ProbeLikelihoodConfig",
+           "chamfer_log_likelihood", "evidence_arrays", "patch_log_likelihood", "probe_action"]
+
+
+class ProbeLikelihoodConfig(PluginConfig):
+    """Sections every probe likelihood shares: the contact forward model S(x, a) and the F/T
+    contact localisation that turns a probe into evidence o^f."""
+
+    contact_model: Plugin("contact_model") = Field(
+        default_factory=lambda: {"kind": "quasistatic"})
+    evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
+
+
+class ContactTermConfig(StrictModel):
+    """Parameters of the contact term (Eq. 5), shared by the contact and joint likelihoods."""
+
+    sigma_c: float = Field(2e-3, gt=0, description="σ_c [m]: temperature 1/(2σ_c²) of Eq. 5")
+    d_max: float = Field(0.01, gt=0, description="m; squared distances truncated at d_max², "
+                         "empty-set cost of Eq. 5")
+    sigma_cop: float | None = Field(0.005, gt=0, description="patch mode: σ [m] of an added, "
+                                    "wide centre-of-pressure term (Eq. 5 on point 0); None: off")
+
+
+ContactMode = Literal["patch", "centroid"]
 
 
 class EvidenceCache:
@@ -65,7 +88,8 @@ class EvidenceCache:
             return obs
         if not isinstance(obs, ContactObservation):
             raise ObservationError(
-                f"contact likelihood obs: expected a ContactObservation or ContactEvidence, got {type(obs).__name__}")
+                "contact likelihood obs: expected a ContactObservation or ContactEvidence, "
+                f"got {type(obs).__name__}")
         hit = self._d.get(id(obs))
         if hit is not None and hit[0]() is obs:
             return hit[1]
@@ -76,34 +100,55 @@ class EvidenceCache:
         return ev
 
 
+def _contact_sets(p, p_mask, sim_contact, q, q_mask, obs_contact):
+    """Float arrays and the masks of the points that count: a point belongs to its set only
+    where its probe (or hypothesis) is in contact."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    p_mask = np.asarray(p_mask, bool) & np.asarray(sim_contact, bool)[:, None]
+    q_mask = np.asarray(q_mask, bool) & np.asarray(obs_contact, bool)[:, None]
+    return p, p_mask, q, q_mask
+
+
 def chamfer_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
                            d_max: float, chunk: int = 64) -> np.ndarray:
     """Eq. 5 for Kq observations × N hypotheses -> (Kq, N).
 
-    P (N, M, 3), P_mask (N, M), sim_contact (N,): predicted points; Q (Kq, Mq, 3), Q_mask
-    (Kq, Mq), obs_contact (Kq,): observed evidence points. Rules in the module docstring.
+    P (N, M, 3), P_mask (N, M), sim_contact (N,): predicted points p; Q (Kq, Mq, 3), Q_mask
+    (Kq, Mq), obs_contact (Kq,): observed evidence points q [m]. Rules in the module docstring.
     """
-    P, Q = np.asarray(P, float), np.asarray(Q, float)
-    Pm = np.asarray(P_mask, bool) & np.asarray(sim_contact, bool)[:, None]
-    Qm = np.asarray(Q_mask, bool) & np.asarray(obs_contact, bool)[:, None]
-    sim_c = Pm.any(axis=1)
-    obs_c = Qm.any(axis=1)
+    p, p_mask, q, q_mask = _contact_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact)
+    predicted = p_mask.any(axis=1)
+    observed = q_mask.any(axis=1)
     cap = d_max ** 2
-    n_sim = Pm.sum(axis=1)
-    Kq, N = Q.shape[0], P.shape[0]
+    n_predicted = p_mask.sum(axis=1)
+    Kq, N = q.shape[0], p.shape[0]
     out = np.empty((Kq, N))
     for i0 in range(0, Kq, chunk):
-        q, qm = Q[i0:i0 + chunk], Qm[i0:i0 + chunk]
-        d2 = np.sum((P[None, :, :, None, :] - q[:, None, None, :, :]) ** 2, axis=-1)  # (k, N, M, Mq)
-        d2 = np.where(qm[:, None, None, :], d2, np.inf).min(axis=-1)  # (k, N, M)
+        qc, qc_mask = q[i0:i0 + chunk], q_mask[i0:i0 + chunk]
+        # min_q ||p - q||², truncated at d_max², summed over the predicted points p
+        d2 = np.sum((p[None, :, :, None, :] - qc[:, None, None, :, :]) ** 2, axis=-1)
+        d2 = np.where(qc_mask[:, None, None, :], d2, np.inf).min(axis=-1)  # (k, N, M)
         d2 = np.minimum(d2, cap)
-        s = np.where(Pm[None], d2, 0.0).sum(axis=-1)  # (k, N)
-        oc = obs_c[i0:i0 + chunk, None]
-        s = np.where(~oc & sim_c[None], n_sim[None] * cap, s)  # predicted, not observed
-        s = np.where(oc & ~sim_c[None], cap, s)  # observed, not predicted
-        s = np.where(~oc & ~sim_c[None], 0.0, s)
-        out[i0:i0 + chunk] = -s / (2.0 * sigma ** 2)
+        cost = np.where(p_mask[None], d2, 0.0).sum(axis=-1)  # (k, N)
+        obs_c = observed[i0:i0 + chunk, None]
+        cost = np.where(~obs_c & predicted[None], n_predicted[None] * cap, cost)
+        cost = np.where(obs_c & ~predicted[None], cap, cost)
+        cost = np.where(~obs_c & ~predicted[None], 0.0, cost)
+        out[i0:i0 + chunk] = -cost / (2.0 * sigma ** 2)
     return out
+
+
+def _patch_support(p, p_mask, n_dirs: int):
+    """Support function h (N, U) of each predicted patch's planar convex hull along the unit
+    directions u (U, 2), and the patch's mean height z (N,) [m]."""
+    predicted = p_mask.any(axis=1)
+    ang = np.arange(n_dirs) * (2 * np.pi / n_dirs)
+    u = np.stack([np.cos(ang), np.sin(ang)], 1)
+    h = np.where(p_mask[..., None], p[..., :2] @ u.T, -np.inf).max(axis=1)
+    h = np.where(predicted[:, None], h, 0.0)
+    z_sum = np.sum(np.where(p_mask, p[..., 2], 0.0), 1)
+    z = np.where(predicted, z_sum / np.maximum(p_mask.sum(1), 1), 0.0)
+    return u, h, z
 
 
 def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
@@ -114,27 +159,22 @@ def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: 
     functions along ``n_dirs`` directions (exact to cos(π/n_dirs)), plus the height difference
     to the patch's mean height. Same truncation and empty-set rules as
     :func:`chamfer_log_likelihood`."""
-    P, Q = np.asarray(P, float), np.asarray(Q, float)
-    Pm = np.asarray(P_mask, bool) & np.asarray(sim_contact, bool)[:, None]
-    Qm = np.asarray(Q_mask, bool) & np.asarray(obs_contact, bool)[:, None]
-    sim_c, obs_c = Pm.any(axis=1), Qm.any(axis=1)
-    ang = np.arange(n_dirs) * (2 * np.pi / n_dirs)
-    u = np.stack([np.cos(ang), np.sin(ang)], 1)
-    h = np.where(Pm[..., None], P[..., :2] @ u.T, -np.inf).max(axis=1)  # (N, U) support function
-    h = np.where(sim_c[:, None], h, 0.0)
-    z = np.where(sim_c, np.sum(np.where(Pm, P[..., 2], 0.0), 1) / np.maximum(Pm.sum(1), 1), 0.0)
+    p, p_mask, q, q_mask = _contact_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact)
+    predicted, observed = p_mask.any(axis=1), q_mask.any(axis=1)
+    u, h, z = _patch_support(p, p_mask, n_dirs)
     cap = d_max ** 2
-    Kq, N = Q.shape[0], P.shape[0]
+    Kq, N = q.shape[0], p.shape[0]
     out = np.empty((Kq, N))
     for i0 in range(0, Kq, chunk):
-        q, qm = Q[i0:i0 + chunk], Qm[i0:i0 + chunk]
-        g = (q[..., :2] @ u.T)[:, :, None, :] - h[None, None]  # (k, Mq, N, U)
-        d_xy = np.maximum(g.max(axis=-1), 0.0)
-        d2 = d_xy ** 2 + (q[:, :, None, 2] - z[None, None]) ** 2
-        d2 = np.where(qm[:, :, None], d2, np.inf).min(axis=1)  # best observed point (k, N)
+        qc, qc_mask = q[i0:i0 + chunk], q_mask[i0:i0 + chunk]
+        gap = (qc[..., :2] @ u.T)[:, :, None, :] - h[None, None]  # (k, Mq, N, U)
+        d_xy = np.maximum(gap.max(axis=-1), 0.0)
+        d2 = d_xy ** 2 + (qc[:, :, None, 2] - z[None, None]) ** 2
+        d2 = np.where(qc_mask[:, :, None], d2, np.inf).min(axis=1)  # best observed q (k, N)
         d2 = np.minimum(d2, cap)
-        oc, sc = obs_c[i0:i0 + chunk, None], sim_c[None, :]
-        out[i0:i0 + chunk] = -np.where(oc & sc, d2, np.where(oc ^ sc, cap, 0.0)) / (2.0 * sigma ** 2)
+        obs_c, sim_c = observed[i0:i0 + chunk, None], predicted[None, :]
+        cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
+        out[i0:i0 + chunk] = -cost / (2.0 * sigma ** 2)
     return out
 
 
@@ -153,37 +193,34 @@ def evidence_arrays(evs: list[ContactEvidence]):
 class ContactLikelihood(Likelihood):
     """Chamfer contact likelihood (Eq. 5) between simulated and F/T-localised contact points."""
 
-    class Config(PluginConfig):
+    class Config(ContactTermConfig, ProbeLikelihoodConfig):
         kind: Literal["contact"] = "contact"
-        contact_model: Plugin("contact_model") = Field(default_factory=lambda: {"kind": "quasistatic"})
-        evidence: EvidenceConfig = Field(default_factory=EvidenceConfig)
-        sigma_c: float = Field(2e-3, gt=0, description="σ_c [m]: temperature 1/(2σ_c²) of Eq. 5")
-        d_max: float = Field(0.01, gt=0, description="m; squared distances truncated at d_max², empty-set cost")
-        mode: Literal["patch", "centroid"] = Field(
+        mode: ContactMode = Field(
             "patch", description="centroid: Eq. 5 on the predicted centres of pressure; patch: "
             "distance of the observed contact to the predicted contact region (robust to the "
             "world's unmodelled pressure distribution, see the module docstring)")
-        sigma_cop: float | None = Field(0.005, gt=0, description="patch mode: σ [m] of an added, "
-                                        "wide centre-of-pressure term (Eq. 5 on point 0); None: off")
 
     def __init__(self, cfg: Config, task, model=None):
         self.cfg = cfg
         self.task = task
-        self.model = model if model is not None else build("contact_model", cfg.contact_model, task)
+        self.model = model if model is not None else build("contact_model", cfg.contact_model,
+                                                           task)
         self.evidence = EvidenceCache(task, cfg.evidence)
 
     def _ll(self, pred: ContactPrediction, Q, Qm, oc) -> np.ndarray:
+        """(Kq, N) Eq. 5 of the prediction against Kq evidence point sets (``mode``)."""
         cfg = self.cfg
-        if cfg.mode == "patch":
-            ll = patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, Q, Qm, oc,
-                                      cfg.sigma_c, cfg.d_max)
-            if cfg.sigma_cop is not None:
-                ll = ll + chamfer_log_likelihood(pred.points_W[:, :1], pred.mask[:, :1], pred.in_contact,
-                                                 Q, Qm, oc, cfg.sigma_cop, cfg.d_max)
-            return ll
-        # centroid: point 0 of each hypothesis is its predicted centre of pressure
-        return chamfer_log_likelihood(pred.points_W[:, :1], pred.mask[:, :1], pred.in_contact, Q, Qm,
-                                      oc, cfg.sigma_c, cfg.d_max)
+        # point 0 of each hypothesis is its predicted centre of pressure
+        cop, cop_mask = pred.points_W[:, :1], pred.mask[:, :1]
+        if cfg.mode == "centroid":
+            return chamfer_log_likelihood(cop, cop_mask, pred.in_contact, Q, Qm, oc,
+                                          cfg.sigma_c, cfg.d_max)
+        ll = patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, Q, Qm, oc,
+                                  cfg.sigma_c, cfg.d_max)
+        if cfg.sigma_cop is not None:
+            ll = ll + chamfer_log_likelihood(cop, cop_mask, pred.in_contact, Q, Qm, oc,
+                                             cfg.sigma_cop, cfg.d_max)
+        return ll
 
     def score(self, pred: ContactPrediction, ev: ContactEvidence, poses=None) -> np.ndarray:
         """(N,) log-likelihood of a prediction against one evidence (``poses`` unused; kept
@@ -194,8 +231,7 @@ class ContactLikelihood(Likelihood):
     def pairwise(self, pred: ContactPrediction, poses=None) -> np.ndarray:
         """(K, K): [i, j] scores hypothesis j against the noise-free evidence of hypothesis i
         (its predicted centre of pressure, :func:`evidence_from_prediction`)."""
-        ll = self._ll(pred, pred.points_W[:, :1], pred.mask[:, :1], pred.in_contact)
-        return np.where(pred.valid[None, :], ll, -np.inf)
+        return self.cross(pred, pred)
 
     def cross(self, pred_obs: ContactPrediction, pred: ContactPrediction) -> np.ndarray:
         """(K, K): [i, j] scores ``pred`` of hypothesis j against the noise-free evidence of
@@ -206,13 +242,16 @@ class ContactLikelihood(Likelihood):
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)
         ev = self.evidence.get(obs)
-        action = _action(obs, action)
+        action = probe_action(obs, action)
         return self.score(self.model.simulate(poses, action), ev, poses)
 
 
-def _action(obs, action):
-    if action is None:
-        action = getattr(obs, "action", None)
+def probe_action(obs: ContactObservation | ContactEvidence,
+                 action: ProbeAction | None) -> ProbeAction:
+    """The probe's action a: ``action`` if given, else the observation's own (a
+    ContactEvidence does not carry one)."""
+    if action is None and isinstance(obs, ContactObservation):
+        action = obs.action
     if not isinstance(action, ProbeAction):
         raise ObservationError("contact likelihood action: pass the ProbeAction of the probe "
                                "(a ContactEvidence does not carry it)")

@@ -47,24 +47,28 @@
   nothing changes: bit-for-bit the ``false`` path, no extra cost.
 - **Fallback.** Where no EGL/OpenGL 3.3 driver exists, the batched renderer raises
   :class:`~bctoolkit.core.errors.NotAvailableError`; set ``renderer: vtk`` (same results,
-  about 10x slower at 64x64). llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default:
-  all cores; on an oversubscribed machine ``LP_NUM_THREADS=0`` can be faster in wall time).
+  slower: one image per render, see docs/decisions.md, 'Depth: batched vs VTK renderer').
+  llvmpipe's raster threads follow ``LP_NUM_THREADS`` (default: all cores; on an
+  oversubscribed machine ``LP_NUM_THREADS=0`` can be faster in wall time).
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
+from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import Plugin, PluginConfig, build
 from bctoolkit.core.errors import ObservationError
-from bctoolkit.core.interfaces import Likelihood
-from bctoolkit.core.observations import DepthObservation
+from bctoolkit.core.interfaces import FusedDepthScorer, Likelihood
+from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
 from bctoolkit.core.pose import as_poses
 from bctoolkit.core.registry import register
+from bctoolkit.sim.render.base import mesh_depth, roi_for_bounds, table_depth
 
 __all__ = ["DepthLikelihood", "pixel_log_likelihood", "depth_log_likelihood"]
 
@@ -97,7 +101,8 @@ def pixel_log_likelihood(obs_depth: np.ndarray, rendered: np.ndarray, b: float, 
     return np.where(hit, s, np.float32(c))
 
 
-def depth_log_likelihood(obs_depth, rendered, b, p_out, c_out, reduce: str = "mean") -> np.ndarray:
+def depth_log_likelihood(obs_depth, rendered, b, p_out, c_out,
+                         reduce: str = "mean") -> np.ndarray:
     """Eq. 3 for rendered images (N, H, W) against one observed image (H, W): (N,) float64."""
     s = pixel_log_likelihood(obs_depth, rendered, b, p_out, c_out)
     tot = s.reshape(s.shape[0], -1).sum(axis=1, dtype=np.float64)
@@ -113,16 +118,23 @@ class DepthLikelihood(Likelihood):
         renderer: Plugin("renderer") = Field(default_factory=lambda: {"kind": "batched"})
         b: float = Field(0.003, gt=0, description="Laplace scale of the inlier model, m")
         p_out: float = Field(0.1, gt=0, lt=1, description="outlier probability")
-        c_out: float = Field(0.0, description="constant outlier log-density, log(1/m): 0 = uniform over 1 m")
-        reduce: Literal["mean", "sum"] = Field("mean", description="mean: Eq. 3 (tempered by 1/HW); sum: untempered")
-        roi: Literal["none", "auto"] = Field("auto", description="render only the window the block can reach")
-        roi_margin: float = Field(0.01, ge=0, description="m added to the prior support for the auto ROI")
-        fused: bool = Field(True, description="score in the renderer's pass when it supports it (batched)")
+        c_out: float = Field(0.0, description="constant outlier log-density, log(1/m): "
+                             "0 = uniform over 1 m")
+        reduce: Literal["mean", "sum"] = Field(
+            "mean", description="mean: Eq. 3 (tempered by 1/HW); sum: untempered")
+        roi: Literal["none", "auto"] = Field(
+            "auto", description="render only the window the block can reach")
+        roi_margin: float = Field(0.01, ge=0,
+                                  description="m added to the prior support for the auto ROI")
+        fused: bool = Field(True, description="score in the renderer's pass when it supports "
+                            "it (batched)")
         chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
         pixel_stride: int = Field(1, ge=1, le=16, description="score every k-th pixel in u and v "
-                                  "(1: exact Eq. 3; k > 1: ~k² faster approximation, see module doc)")
-        self_occlusion: bool = Field(True, description="composite the peg on the tool (nominal X_CT) "
-                                     "into every rendering (per-pixel min); false: block and table only")
+                                  "(1: exact Eq. 3; k > 1: ~k² faster approximation, see "
+                                  "module doc)")
+        self_occlusion: bool = Field(True, description="composite the peg on the tool (nominal "
+                                     "X_CT) into every rendering (per-pixel min); false: block "
+                                     "and table only")
 
         @model_validator(mode="after")
         def _finite(self):
@@ -150,10 +162,6 @@ class DepthLikelihood(Likelihood):
         hit = self._view_cache
         if hit is not None and hit[0]() is obs:
             return hit[1]
-        import weakref
-
-        from bctoolkit.core.observations import CameraIntrinsics
-
         K, off = obs.intrinsics, (k - 1) // 2
         depth, valid = obs.depth[off::k, off::k], obs.valid[off::k, off::k]
         Ks = CameraIntrinsics(depth.shape[1], depth.shape[0], K.fx / k, K.fy / k,
@@ -164,15 +172,12 @@ class DepthLikelihood(Likelihood):
 
     # ------------------------------------------------------------------ caching
     def _set_camera(self, obs: DepthObservation) -> None:
+        """Point the renderer at the observation's camera (and ROI) when it changed."""
         K = obs.intrinsics
         key = (K, obs.X_WC.tobytes())
         if key == self._camera_key:
             return
-        roi = None
         if self.cfg.roi == "auto":
-            from bctoolkit.core.actions import PoseBounds
-            from bctoolkit.sim.render.base import roi_for_bounds
-
             bb = self.task.bounds
             m = np.array([self.cfg.roi_margin, self.cfg.roi_margin, 0.0])
             grown = PoseBounds(bb.lo - m, bb.hi + m)
@@ -190,11 +195,10 @@ class DepthLikelihood(Likelihood):
         if not self.cfg.self_occlusion:
             return None
         if self._peg_key != intrinsics:
-            from bctoolkit.sim.render.base import mesh_depth
-
             verts, faces, _ = self.task.geometry.peg_arrays()
             rc = self.renderer.cfg
-            d = mesh_depth(verts, faces, np.linalg.inv(self.task.X_TC), intrinsics, rc.near, rc.far)
+            X_CT = np.linalg.inv(self.task.X_TC)
+            d = mesh_depth(verts, faces, X_CT, intrinsics, rc.near, rc.far)
             self._peg_full = d if np.any(d > 0) else None
             self._peg_key = intrinsics
         return self._peg_full
@@ -202,7 +206,32 @@ class DepthLikelihood(Likelihood):
     @staticmethod
     def _composite(depth: np.ndarray, peg: np.ndarray) -> np.ndarray:
         """Per-pixel min of two depth images with 0 = no return (float32)."""
-        return np.where((peg > 0) & ((depth <= 0) | (peg < depth)), peg, depth).astype(np.float32)
+        in_front = (peg > 0) & ((depth <= 0) | (peg < depth))
+        return np.where(in_front, peg, depth).astype(np.float32)
+
+    def _pixel_scores(self, obs_depth, rendered) -> np.ndarray:
+        """Eq. 4 with this likelihood's b, p_out, c_out."""
+        cfg = self.cfg
+        return pixel_log_likelihood(obs_depth, rendered, cfg.b, cfg.p_out, cfg.c_out)
+
+    def _outside_roi_sum(self, o: np.ndarray, obs: DepthObservation, peg_full) -> float:
+        """Σ ℓ_{u,v} over the pixels outside the rendered window: they show the background
+        (table, and the peg) whatever the hypothesis."""
+        u0, v0, u1, v1 = self.renderer.roi
+        if (u1 - u0, v1 - v0) == (obs.intrinsics.width, obs.intrinsics.height):
+            return 0.0
+        rcfg = self.renderer.cfg
+        if rcfg.table == "none":
+            bg_full = np.zeros_like(o)
+        else:
+            bg_full = table_depth(obs.intrinsics, obs.X_WC, rcfg.far)
+            bg_full[bg_full < rcfg.near] = 0.0
+        if peg_full is not None:
+            bg_full = self._composite(bg_full, peg_full)
+        s_full = self._pixel_scores(o, bg_full[None])[0]
+        outside = np.ones(o.shape, dtype=bool)
+        outside[v0:v1, u0:u1] = False
+        return float(np.sum(s_full[outside], dtype=np.float64))
 
     def _prepare(self, obs: DepthObservation):
         """Per-observation arrays: observed window, background scores, outside-ROI sum, peg
@@ -210,9 +239,6 @@ class DepthLikelihood(Likelihood):
         key = (id(obs), obs.depth.tobytes())
         if key == self._obs_key:
             return self._obs_cache
-        from bctoolkit.sim.render.base import table_depth
-
-        cfg = self.cfg
         u0, v0, u1, v1 = self.renderer.roi
         o = np.where(obs.valid, obs.depth, 0.0).astype(np.float32)
         window = np.ascontiguousarray(o[v0:v1, u0:u1])
@@ -225,59 +251,49 @@ class DepthLikelihood(Likelihood):
                 bg_window = self._composite(bg_window, peg_window)
             else:
                 peg_window = None
-        bg_scores = pixel_log_likelihood(window, bg_window[None], cfg.b, cfg.p_out, cfg.c_out)[0]
-        outside = 0.0
-        if (u1 - u0, v1 - v0) != (obs.intrinsics.width, obs.intrinsics.height):
-            rcfg = self.renderer.cfg
-            if rcfg.table == "none":
-                bg_full = np.zeros_like(o)
-            else:
-                bg_full = table_depth(obs.intrinsics, obs.X_WC, rcfg.far)
-                bg_full[bg_full < rcfg.near] = 0.0
-            if peg_full is not None:
-                bg_full = self._composite(bg_full, peg_full)
-            s_full = pixel_log_likelihood(o, bg_full[None], cfg.b, cfg.p_out, cfg.c_out)[0]
-            mask = np.ones(o.shape, dtype=bool)
-            mask[v0:v1, u0:u1] = False
-            outside = float(np.sum(s_full[mask], dtype=np.float64))
+        bg_scores = self._pixel_scores(window, bg_window[None])[0]
+        outside = self._outside_roi_sum(o, obs, peg_full)
         self._obs_cache = (window, bg_scores, outside, peg_window)
         self._obs_key = key
         return self._obs_cache
 
     # ------------------------------------------------------------------ Eq. 3-4
+    def _window_sums(self, poses, window, bg_scores, peg) -> np.ndarray:
+        """(N,) Σ ℓ_{u,v} over the rendered window, in chunks of at most ``chunk_pixels``
+        rendered pixels: in the renderer's pass (fused) or rendered and scored in NumPy."""
+        cfg = self.cfg
+        h, w = self.renderer.shape
+        chunk = max(1, cfg.chunk_pixels // (h * w))
+        A, inv_b, c = _constants(cfg.b, cfg.p_out, cfg.c_out)
+        fused = cfg.fused and isinstance(self.renderer, FusedDepthScorer)
+        out = np.empty(len(poses), dtype=np.float64)
+        for s in range(0, len(poses), chunk):
+            P = poses[s:s + chunk]
+            if fused:
+                out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b,
+                                                                c, occluder=peg)
+            else:
+                rendered = self.renderer.render(P)
+                if peg is not None:
+                    rendered = self._composite(rendered, peg[None])
+                out[s:s + len(P)] = depth_log_likelihood(window, rendered, cfg.b, cfg.p_out,
+                                                         cfg.c_out, "sum")
+        return out
+
     def log_likelihood(self, poses, obs, action=None) -> np.ndarray:
         """(N, 3) hole poses -> (N,) Eq. 3 scores (finite; float64)."""
         if not isinstance(obs, DepthObservation):
             raise ObservationError(
                 f"depth likelihood obs: expected a DepthObservation, got {type(obs).__name__}")
         poses = as_poses(poses, "depth likelihood poses")
-        full = obs.intrinsics.width * obs.intrinsics.height
+        full = obs.intrinsics.width * obs.intrinsics.height  # HW of Eq. 3
         obs = self._view(obs)
         self._set_camera(obs)
         window, bg_scores, outside, peg = self._prepare(obs)
-        cfg = self.cfg
-        N = len(poses)
-        h, w = self.renderer.shape
-        chunk = max(1, cfg.chunk_pixels // (h * w))
-        A, inv_b, c = _constants(cfg.b, cfg.p_out, cfg.c_out)
-        fused = cfg.fused and hasattr(self.renderer, "render_scores")
-        out = np.empty(N, dtype=np.float64)
-        for s in range(0, N, chunk):
-            P = poses[s:s + chunk]
-            if fused:
-                if peg is None:
-                    out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c)
-                else:
-                    out[s:s + len(P)] = self.renderer.render_scores(P, window, bg_scores, A, inv_b, c,
-                                                                    occluder=peg)
-            else:
-                r = self.renderer.render(P)
-                if peg is not None:
-                    r = self._composite(r, peg[None])
-                out[s:s + len(P)] = depth_log_likelihood(window, r, cfg.b, cfg.p_out, cfg.c_out, "sum")
+        out = self._window_sums(poses, window, bg_scores, peg)
         out += outside
         scored = obs.intrinsics.width * obs.intrinsics.height
-        if cfg.reduce == "mean":
+        if self.cfg.reduce == "mean":
             out /= scored
         elif scored != full:
             out *= full / scored
