@@ -1,4 +1,7 @@
-"""Shared benchmark helpers: machine info, timing medians, JSON records (DESIGN.md format).
+"""Shared benchmark helpers: machine info, timing medians, JSON records.
+
+A record is {name, params, value, unit, baseline, baseline_value, ratio, **extra}; a results
+file is {"machine": ..., "records": [...]}.
 
 Usage in bench/<name>.py::
 
@@ -57,7 +60,8 @@ class Bench:
                baseline: str | None = None, baseline_value: float | None = None, **extra) -> dict:
         ratio = (value / baseline_value) if (baseline_value not in (None, 0)) else None
         r = {"name": name, "params": params, "value": float(value), "unit": unit,
-             "baseline": baseline, "baseline_value": None if baseline_value is None else float(baseline_value),
+             "baseline": baseline,
+             "baseline_value": None if baseline_value is None else float(baseline_value),
              "ratio": None if ratio is None else float(ratio)}
         r.update(extra)
         self.records.append(r)
@@ -70,6 +74,7 @@ class Bench:
         print(f"{'name':<24} {'params':<48} {'value':>12} {'unit':<12} {'ratio':>8}")
         for r in self.records:
             ratio = "" if r["ratio"] is None else f"{r['ratio']:.2f}"
-            print(f"{r['name']:<24} {json.dumps(r['params']):<48} {r['value']:>12.4g} {r['unit']:<12} {ratio:>8}")
+            print(f"{r['name']:<24} {json.dumps(r['params']):<48} {r['value']:>12.4g} "
+                  f"{r['unit']:<12} {ratio:>8}")
         print(f"wrote {p}")
         return p

@@ -50,9 +50,9 @@ def make_task(res: int, geometry: str = "rectangle_teeth") -> TaskModel:
     X_TC = np.eye(4)
     X_TC[:3, 3] = cam.p_TC
     X_TC[:3, :3] = look_at(cam.p_TC, cam.look_at_T)
-    return TaskModel(build("geometry", {"kind": geometry}), PoseBounds.around([0.55, 0.0, 0.0], 0.015),
-                     cam.intrinsics(), X_TC, np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02,
-                     cam.observe_height)
+    bounds = PoseBounds.around([0.55, 0.0, 0.0], 0.015)
+    return TaskModel(build("geometry", {"kind": geometry}), bounds, cam.intrinsics(), X_TC,
+                     np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02, cam.observe_height)
 
 
 def noisy_observation(task, rng) -> DepthObservation:
@@ -66,13 +66,26 @@ def noisy_observation(task, rng) -> DepthObservation:
 
 
 def timed(fn, cpu: list | None = None) -> float:
-    """Wall time [s] of fn(); appends its process CPU time (all threads, incl. llvmpipe's) to cpu."""
+    """Wall time [s] of fn(); appends its process CPU time (all threads, incl. llvmpipe's) to
+    cpu."""
     c0, t0 = time.process_time(), time.perf_counter()
     fn()
     t = time.perf_counter() - t0
     if cpu is not None:
         cpu.append(time.process_time() - c0)
     return t
+
+
+def occluded_fraction(lik, P) -> tuple[float, int]:
+    """(fraction of hypotheses whose block may reach the peg's pixels, i.e. drawn by the
+    occluder shader; number of peg pixels) for the likelihood's current camera."""
+    u0, v0, u1, v1 = lik.renderer.roi
+    peg = lik.peg_depth(lik.task.intrinsics)
+    if peg is None:
+        return 0.0, 0
+    win = peg[v0:v1, u0:u1] > 0
+    frac = float(np.mean(lik.renderer._may_reach(P, win))) if win.any() else 0.0
+    return frac, int(np.sum(peg > 0))
 
 
 def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
@@ -82,7 +95,8 @@ def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
         obs = noisy_observation(task, rng)
         for roi in ("auto", "none"):
             on = build("likelihood", {"kind": "depth", "roi": roi}, task)
-            off = build("likelihood", {"kind": "depth", "roi": roi, "self_occlusion": False}, task)
+            off = build("likelihood", {"kind": "depth", "roi": roi, "self_occlusion": False},
+                        task)
             for N in (1024, 4096):
                 P = task.bounds.sample(N, rng)
                 on.log_likelihood(P, obs)
@@ -93,17 +107,78 @@ def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
                     t_on.append(timed(partial(on.log_likelihood, P, obs)))
                     t_off.append(timed(partial(off.log_likelihood, P, obs)))
                 v_on, v_off = N / float(np.median(t_on)), N / float(np.median(t_off))
-                u0, v0, u1, v1 = on.renderer.roi
-                peg = on.peg_depth(task.intrinsics)
-                win = peg[v0:v1, u0:u1] > 0 if peg is not None else None
-                # hypotheses whose block may reach the peg's pixels: drawn by the occluder shader
-                frac = float(np.mean(on.renderer._may_reach(P, win))) if win is not None and win.any() else 0.0
-                bench.record("depth_likelihood_self_occlusion", {"N": N, "H": res, "W": res, "roi": roi},
-                             v_on, "evals/s", baseline="self_occlusion false", baseline_value=v_off,
-                             peg_pixels=int(np.sum(peg > 0)) if peg is not None else 0,
-                             occluded_fraction=frac, loadavg_1min=load)
-                print(f"self-occlusion {res}x{res} roi={roi} N={N}: on {v_on:.0f}/s, off {v_off:.0f}/s, "
-                      f"ratio {v_on / v_off:.3f}, occluded fraction {frac:.2f}", flush=True)
+                frac, peg_pixels = occluded_fraction(on, P)
+                bench.record("depth_likelihood_self_occlusion",
+                             {"N": N, "H": res, "W": res, "roi": roi}, v_on, "evals/s",
+                             baseline="self_occlusion false", baseline_value=v_off,
+                             peg_pixels=peg_pixels, occluded_fraction=frac, loadavg_1min=load)
+                print(f"self-occlusion {res}x{res} roi={roi} N={N}: on {v_on:.0f}/s, "
+                      f"off {v_off:.0f}/s, ratio {v_on / v_off:.3f}, occluded fraction "
+                      f"{frac:.2f}", flush=True)
+
+
+def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likelihoods) -> None:
+    """Batched (fused), batched (NumPy scorer) and VTK evals/s on N prior hypotheses,
+    interleaved; the batched call's peak host memory; at N = 1024 the stride-2 approximation."""
+    Lb, Ln, Lv = likelihoods
+    res = task.intrinsics.width
+    P = task.bounds.sample(N, rng)
+    Pv = P[: min(N, 128)]
+    for L, Q in ((Lb, P), (Ln, P), (Lv, Pv)):  # warm-up (shaders, buffers, caches)
+        L.log_likelihood(Q, obs)
+    tb, tn, tv, cb, cv = [], [], [], [], []
+    load = os.getloadavg()[0]
+    for _ in range(repeats):  # interleaved
+        tb.append(timed(partial(Lb.log_likelihood, P, obs), cb))
+        tv.append(timed(partial(Lv.log_likelihood, Pv, obs), cv))
+        tn.append(timed(partial(Ln.log_likelihood, P, obs)))
+    vb = N / float(np.median(tb))
+    vn = N / float(np.median(tn))
+    vv = len(Pv) / float(np.median(tv))
+    params = {"N": N, "H": res, "W": res}
+    # evals per CPU-second (process time, all threads): less sensitive to other users' load
+    bench.record("depth_likelihood", {"renderer": "vtk", **params}, vv, "evals/s",
+                 timed_on=len(Pv), evals_per_cpu_s=len(Pv) / float(np.median(cv)),
+                 loadavg_1min=load)
+    bench.record("depth_likelihood", {"renderer": "batched", **params}, vb, "evals/s",
+                 baseline="vtk", baseline_value=vv, gl_renderer=Lb.renderer.gl_renderer,
+                 roi=list(Lb.renderer.roi), evals_per_cpu_s=N / float(np.median(cb)),
+                 loadavg_1min=load)
+    bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
+                 baseline="vtk", baseline_value=vv)
+    tracemalloc.start()
+    Lb.log_likelihood(P, obs)
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    fbo = Lb.renderer._fbo_key
+    bench.record("depth_likelihood_peak_memory", params, peak, "MiB",
+                 fbo_MiB=(fbo[0] * fbo[1] * 8 / 2**20) if fbo else None)
+    if N == 1024:  # the optional approximation: every 2nd pixel in u and v
+        Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2}, task)
+        Ls.log_likelihood(P, obs)
+        ts = [timed(partial(Ls.log_likelihood, P, obs)) for _ in range(repeats)]
+        vs = N / float(np.median(ts))
+        bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs,
+                     "evals/s", baseline="vtk", baseline_value=vv, loadavg_1min=load)
+    print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
+          f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
+
+
+def agreement_records(bench: Bench) -> None:
+    """Agreement of the two renderers on random prior poses, every built-in geometry."""
+    for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):
+        task = make_task(64, g)
+        n = 256 if g == "rectangle_teeth" else 64
+        P = task.bounds.sample(n, np.random.default_rng(1))
+        a = build("renderer", {"kind": "batched"}, task).render(P)
+        v = build("renderer", {"kind": "vtk"}, task).render(P)
+        both = (a > 0) & (v > 0)
+        frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
+        mism = float(np.mean((a > 0) != (v > 0)))
+        bench.record("depth_render_agreement",
+                     {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3},
+                     frac, "fraction", mask_mismatch_fraction=mism,
+                     median_abs_error_m=float(np.median(np.abs(a - v)[both])))
 
 
 def main(quick: bool = False) -> None:
@@ -119,65 +194,13 @@ def main(quick: bool = False) -> None:
     for res in (64, 128):
         task = make_task(res)
         obs = noisy_observation(task, rng)
-        Lb = build("likelihood", {"kind": "depth"}, task)
-        Ln = build("likelihood", {"kind": "depth", "fused": False}, task)
-        Lv = build("likelihood", {"kind": "depth", "renderer": "vtk"}, task)
+        likelihoods = (build("likelihood", {"kind": "depth"}, task),
+                       build("likelihood", {"kind": "depth", "fused": False}, task),
+                       build("likelihood", {"kind": "depth", "renderer": "vtk"}, task))
         for N in Ns:
-            P = task.bounds.sample(N, rng)
-            Pv = P[: min(N, 128)]
-            for L, Q in ((Lb, P), (Ln, P), (Lv, Pv)):  # warm-up (shaders, buffers, caches)
-                L.log_likelihood(Q, obs)
-            tb, tn, tv, cb, cv = [], [], [], [], []
-            load = os.getloadavg()[0]
-            for _ in range(repeats):  # interleaved
-                tb.append(timed(partial(Lb.log_likelihood, P, obs), cb))
-                tv.append(timed(partial(Lv.log_likelihood, Pv, obs), cv))
-                tn.append(timed(partial(Ln.log_likelihood, P, obs)))
-            vb = N / float(np.median(tb))
-            vn = N / float(np.median(tn))
-            vv = len(Pv) / float(np.median(tv))
-            params = {"N": N, "H": res, "W": res}
-            # evals per CPU-second (process time, all threads): less sensitive to other users' load
-            bench.record("depth_likelihood", {"renderer": "vtk", **params}, vv, "evals/s",
-                         timed_on=len(Pv), evals_per_cpu_s=len(Pv) / float(np.median(cv)),
-                         loadavg_1min=load)
-            bench.record("depth_likelihood", {"renderer": "batched", **params}, vb, "evals/s",
-                         baseline="vtk", baseline_value=vv, gl_renderer=Lb.renderer.gl_renderer,
-                         roi=list(Lb.renderer.roi), evals_per_cpu_s=N / float(np.median(cb)),
-                         loadavg_1min=load)
-            bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
-                         baseline="vtk", baseline_value=vv)
-            tracemalloc.start()
-            Lb.log_likelihood(P, obs)
-            peak = tracemalloc.get_traced_memory()[1] / 2**20
-            tracemalloc.stop()
-            fbo = Lb.renderer._fbo_key
-            bench.record("depth_likelihood_peak_memory", params, peak, "MiB",
-                         fbo_MiB=(fbo[0] * fbo[1] * 8 / 2**20) if fbo else None)
-            if N == 1024:  # the optional approximation: every 2nd pixel in u and v
-                Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2}, task)
-                Ls.log_likelihood(P, obs)
-                vs = N / float(np.median([timed(partial(Ls.log_likelihood, P, obs)) for _ in range(repeats)]))
-                bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs, "evals/s",
-                             baseline="vtk", baseline_value=vv, loadavg_1min=load)
-            print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
-                  f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
-
+            throughput_records(bench, task, obs, rng, N, repeats, likelihoods)
     self_occlusion_records(bench, rng, repeats)
-
-    # agreement of the two renderers on random prior poses, every built-in geometry
-    for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):
-        task = make_task(64, g)
-        n = 256 if g == "rectangle_teeth" else 64
-        P = task.bounds.sample(n, np.random.default_rng(1))
-        a = build("renderer", {"kind": "batched"}, task).render(P)
-        v = build("renderer", {"kind": "vtk"}, task).render(P)
-        both = (a > 0) & (v > 0)
-        frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
-        mism = float(np.mean((a > 0) != (v > 0)))
-        bench.record("depth_render_agreement", {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3},
-                     frac, "fraction", mask_mismatch_fraction=mism,
-                     median_abs_error_m=float(np.median(np.abs(a - v)[both])))
+    agreement_records(bench)
     bench.write()
 
 

@@ -21,13 +21,15 @@ def array(value, field: str, shape: tuple, *, dtype=np.float64, finite: bool = T
     if dtype is bool and raw.dtype != bool:
         raise ObservationError(f"{field}: expected a boolean array, got dtype {raw.dtype}")
     a = raw.astype(dtype, copy=True)
-    if len(shape) != a.ndim or any(s is not None and s != d for s, d in zip(shape, a.shape)):
+    if len(shape) != a.ndim or any(s is not None and s != d
+                                   for s, d in zip(shape, a.shape, strict=True)):
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
         raise ObservationError(f"{field}: expected shape {want}, got {a.shape}")
     if finite and np.issubdtype(a.dtype, np.floating) and not np.all(np.isfinite(a)):
         bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
         raise ObservationError(
-            f"{field}: contains {bad} NaN/inf value(s); values must be finite" + (f". {fix}" if fix else "")
+            f"{field}: contains {bad} NaN/inf value(s); values must be finite"
+            + (f". {fix}" if fix else "")
         )
     return a
 

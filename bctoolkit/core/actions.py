@@ -30,7 +30,8 @@ class ProbeAction:
         for name in ("dx", "dy", "dtheta"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
-                raise ObservationError(f"ProbeAction.{name}: expected a number, got {type(val).__name__}")
+                raise ObservationError(
+                    f"ProbeAction.{name}: expected a number, got {type(val).__name__}")
             if not np.isfinite(val):
                 raise ObservationError(f"ProbeAction.{name}: must be finite, got {val}")
             object.__setattr__(self, name, float(val))

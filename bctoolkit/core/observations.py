@@ -49,12 +49,14 @@ class CameraIntrinsics:
         for name in ("width", "height"):
             val = getattr(self, name)
             if isinstance(val, bool) or int(val) != val or int(val) <= 0:
-                raise ObservationError(f"CameraIntrinsics.{name}: expected a positive integer, got {val!r}")
+                raise ObservationError(
+                    f"CameraIntrinsics.{name}: expected a positive integer, got {val!r}")
             object.__setattr__(self, name, int(val))
         for name in ("fx", "fy", "cx", "cy"):
             val = float(getattr(self, name))
             if not np.isfinite(val) or (name in ("fx", "fy") and val <= 0):
-                raise ObservationError(f"CameraIntrinsics.{name}: expected a finite (positive for f) number, got {val}")
+                raise ObservationError(f"CameraIntrinsics.{name}: expected a finite (positive "
+                                       f"for f) number, got {val}")
             object.__setattr__(self, name, val)
 
     @classmethod
@@ -97,15 +99,18 @@ class DepthObservation:
             raise ObservationError("DepthObservation.intrinsics: expected a CameraIntrinsics")
         H, W = self.intrinsics.height, self.intrinsics.width
         depth = v.array(self.depth, "DepthObservation.depth", (H, W),
-                        fix="Use DepthObservation.from_raw(...) to mark NaN/inf/0 pixels as missing")
+                        fix="Use DepthObservation.from_raw(...) to mark NaN/inf/0 pixels as "
+                        "missing")
         if np.any(depth < 0):
-            raise ObservationError("DepthObservation.depth: negative depths; depth is camera-frame z >= 0 [m]")
+            raise ObservationError("DepthObservation.depth: negative depths; depth is "
+                                   "camera-frame z >= 0 [m]")
         if self.valid is None:
             valid = depth > 0
         else:
             valid = v.array(self.valid, "DepthObservation.valid", (H, W), dtype=bool)
             if np.any(valid & (depth <= 0)):
-                raise ObservationError("DepthObservation.valid: pixels marked valid have depth <= 0")
+                raise ObservationError(
+                    "DepthObservation.valid: pixels marked valid have depth <= 0")
         depth = np.where(valid, depth, 0.0)
         X_WC = v.transform(self.X_WC, "DepthObservation.X_WC")
         t = float(self.t)
@@ -119,9 +124,11 @@ class DepthObservation:
         object.__setattr__(self, "t", t)
 
     @classmethod
-    def from_raw(cls, depth, intrinsics: CameraIntrinsics, X_WC, t: float = 0.0) -> DepthObservation:
+    def from_raw(cls, depth, intrinsics: CameraIntrinsics, X_WC,
+                 t: float = 0.0) -> DepthObservation:
         """Accept a raw sensor image: NaN, ±inf, 0 and negative pixels become missing."""
-        d = v.array(depth, "DepthObservation.depth", (intrinsics.height, intrinsics.width), finite=False)
+        d = v.array(depth, "DepthObservation.depth", (intrinsics.height, intrinsics.width),
+                    finite=False)
         valid = np.isfinite(d) & (d > 0)
         return cls(np.where(valid, d, 0.0), intrinsics, X_WC, valid, t)
 
@@ -130,7 +137,7 @@ class DepthObservation:
         return self.depth.shape
 
 
-class StopReason(str, Enum):
+class StopReason(str, Enum):  # noqa: UP042 - StrEnum would change str(member)
     """Why a guarded probe stopped."""
 
     FORCE_THRESHOLD = "force_threshold"
@@ -165,7 +172,8 @@ class ContactObservation:
         if np.any(np.diff(t) < 0):
             raise ObservationError("ContactObservation.t: sample times must be non-decreasing")
         wrench = v.array(self.wrench_S, "ContactObservation.wrench_S", (n, 6),
-                         fix="Filter or drop non-finite F/T samples before building the observation")
+                         fix="Filter or drop non-finite F/T samples before building the "
+                         "observation")
         X_WT = v.transforms(self.X_WT, "ContactObservation.X_WT", n)
         X_WC = None if self.X_WC is None else v.transforms(self.X_WC, "ContactObservation.X_WC", n)
         X_TS = v.transform(self.X_TS, "ContactObservation.X_TS")
@@ -216,16 +224,21 @@ class ContactEvidence:
         pts = v.array(self.points_W, "ContactEvidence.points_W", (None, 3))
         sc = v.array(self.scores, "ContactEvidence.scores", (pts.shape[0],))
         if self.in_contact and pts.shape[0] == 0:
-            raise ObservationError("ContactEvidence.points_W: in_contact=True needs at least one point")
+            raise ObservationError(
+                "ContactEvidence.points_W: in_contact=True needs at least one point")
+        stop_z = float(v.array(self.stop_z, "ContactEvidence.stop_z", ()))
+        X_WT_traj = v.transforms(self.X_WT_traj, "ContactEvidence.X_WT_traj")
         object.__setattr__(self, "points_W", pts)
         object.__setattr__(self, "scores", sc)
         object.__setattr__(self, "in_contact", bool(self.in_contact))
-        object.__setattr__(self, "stop_z", float(v.array(self.stop_z, "ContactEvidence.stop_z", ())))
-        object.__setattr__(self, "X_WT_traj", v.transforms(self.X_WT_traj, "ContactEvidence.X_WT_traj"))
+        object.__setattr__(self, "stop_z", stop_z)
+        object.__setattr__(self, "X_WT_traj", X_WT_traj)
         if self.X_WC_traj is not None:
-            object.__setattr__(self, "X_WC_traj", v.transforms(self.X_WC_traj, "ContactEvidence.X_WC_traj"))
+            X_WC_traj = v.transforms(self.X_WC_traj, "ContactEvidence.X_WC_traj")
+            object.__setattr__(self, "X_WC_traj", X_WC_traj)
         if self.normals_W is not None:
-            object.__setattr__(self, "normals_W", v.array(self.normals_W, "ContactEvidence.normals_W", (pts.shape[0], 3)))
+            normals_W = v.array(self.normals_W, "ContactEvidence.normals_W", (pts.shape[0], 3))
+            object.__setattr__(self, "normals_W", normals_W)
 
 
 @dataclass(frozen=True)
@@ -251,10 +264,12 @@ class ContactPrediction:
         z = np.asarray(self.stop_z, dtype=np.float64).reshape(n)
         pts = np.asarray(self.points_W, dtype=np.float64)
         if pts.ndim != 3 or pts.shape[0] != n or pts.shape[2] != 3:
-            raise ObservationError(f"ContactPrediction.points_W: expected ({n}, M, 3), got {pts.shape}")
+            raise ObservationError(
+                f"ContactPrediction.points_W: expected ({n}, M, 3), got {pts.shape}")
         m = np.asarray(self.mask, dtype=bool)
         if m.shape != pts.shape[:2]:
-            raise ObservationError(f"ContactPrediction.mask: expected {pts.shape[:2]}, got {m.shape}")
+            raise ObservationError(
+                f"ContactPrediction.mask: expected {pts.shape[:2]}, got {m.shape}")
         ok = np.asarray(self.valid, dtype=bool).reshape(n)
         # invalid hypotheses keep no contact points and a finite stop height
         ok = ok & np.isfinite(z) & np.all(np.isfinite(pts) | ~m[..., None], axis=(1, 2))
@@ -269,7 +284,8 @@ class ContactPrediction:
         if self.X_WT_traj is not None:
             X = np.asarray(self.X_WT_traj, dtype=np.float64)
             if X.ndim != 4 or X.shape[0] != n or X.shape[2:] != (4, 4):
-                raise ObservationError(f"ContactPrediction.X_WT_traj: expected ({n}, K, 4, 4), got {X.shape}")
+                raise ObservationError(
+                    f"ContactPrediction.X_WT_traj: expected ({n}, K, 4, 4), got {X.shape}")
             object.__setattr__(self, "X_WT_traj", X)
 
     def __len__(self) -> int:

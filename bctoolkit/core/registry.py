@@ -69,7 +69,8 @@ def _check_kind(kind: str) -> None:
     if kind not in _REGISTRY:
         close = difflib.get_close_matches(kind, KINDS, n=1)
         hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise UnknownPluginError(f"unknown plugin kind {kind!r}; valid kinds: {', '.join(KINDS)}.{hint}")
+        raise UnknownPluginError(
+            f"unknown plugin kind {kind!r}; valid kinds: {', '.join(KINDS)}.{hint}")
 
 
 def register(kind: str, name: str, description: str | None = None):
@@ -139,8 +140,8 @@ def load_plugins(force: bool = False) -> None:
             if callable(obj) and not isinstance(obj, type) and not hasattr(obj, "plugin_name"):
                 obj()
         except Exception as e:  # a broken third-party plugin must not take the toolkit down
-            warnings.warn(f"bctoolkit plugin entry point {ep.name!r} ({ep.value}) failed to load: {e!r}",
-                          stacklevel=2)
+            warnings.warn(f"bctoolkit plugin entry point {ep.name!r} ({ep.value}) failed to "
+                          f"load: {e!r}", stacklevel=2)
         finally:
             _current_source = "builtin"
 
@@ -159,7 +160,8 @@ def get_entry(kind: str, name: str) -> Entry:
         close = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.5)
         hint = f" Did you mean {close[0]!r}?" if close else ""
         raise UnknownPluginError(
-            f"unknown {kind} {name!r}; valid {kind} names: {', '.join(valid) or '(none registered)'}.{hint}"
+            f"unknown {kind} {name!r}; valid {kind} names: "
+            f"{', '.join(valid) or '(none registered)'}.{hint}"
         )
     return table[name]
 

@@ -52,7 +52,8 @@ class TaskModel:
 
     @classmethod
     def from_config(cls, scenario, geometry=None) -> TaskModel:
-        """Build from a :class:`~bctoolkit.core.config.ScenarioConfig` (geometry built if not given)."""
+        """Build from a :class:`~bctoolkit.core.config.ScenarioConfig` (geometry built if not
+        given)."""
         from bctoolkit.core.config import build
 
         geom = geometry if geometry is not None else build("geometry", scenario.geometry)
@@ -99,8 +100,9 @@ class TaskModel:
         (pose-independent)."""
         if self.contact_speed is None or self.contact_speed == self.speed:
             return [(0.0, float(travel), float(self.speed))]
-        g, h, b, bb = self.geometry, self.approach_height, self.contact_band, self.contact_band_below
-        c = float(getattr(g, "chamfer", 0.0) or 0.0)
+        g, h = self.geometry, self.approach_height
+        b, bb = self.contact_band, self.contact_band_below
+        c = float(g.chamfer)
         levels = [(h, h + c), (h + float(g.pocket_depth),) * 2, (h + float(g.block_height),) * 2]
         slow = []
         for top, bottom in levels:

@@ -6,8 +6,8 @@ Pipeline of :func:`extract_evidence` (frames: S sensor, T tool = peg, W world):
    first ``n_bias`` samples, taken in free space at the start of the dip; with ``bias:
    pre_contact`` (default) it is then re-estimated from the ``n_bias_pre`` free-space samples
    just before the contact onset (first sample with ||f|| >= max(``min_force``,
-   ``onset_fraction`` · peak)), which cancels the sensor's bias drift over the descent. The bias-corrected
-   wrench on the tool is w(t) = w_S(t) - w_bias. The contact samples are those with
+   ``onset_fraction`` · peak)), which cancels the sensor's bias drift over the descent. The
+   bias-corrected wrench on the tool is w(t) = w_S(t) - w_bias. The contact samples are those with
    ||f(t)|| >= ``contact_fraction`` · max_t ||f(t)||; their wrenches are averaged (less noise)
    and the tool pose at the peak-force sample is the contact-time pose X_WT*.
 2. **Contact wrench in T.** The force of the block *on the peg* balances the sensor's force on
@@ -32,8 +32,9 @@ A probe that stopped at the max displacement (or whose bias-corrected force neve
 
 The observed trajectories are resampled on a *descent grid*: K poses at descents
 d_i = i · max_displacement / (K - 1) below the first sample, each the first pose that reached
-d_i, or the final (stop) pose if the probe stopped earlier (:func:`bctoolkit.core.actions.resample_descent`). The
-contact models produce their simulated trajectories on the same grid.
+d_i, or the final (stop) pose if the probe stopped earlier
+(:func:`bctoolkit.core.actions.resample_descent`). The contact models produce their simulated
+trajectories on the same grid.
 """
 
 from __future__ import annotations
@@ -48,34 +49,42 @@ from bctoolkit.core.config import StrictModel
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
 
-__all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "score_candidates",
-           "peg_candidates", "line_of_action_candidates",
+__all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "wrench_residual",
+           "score_candidates", "peg_candidates", "line_of_action_candidates",
            "evidence_from_prediction", "synthetic_observation"]
 
 
 class EvidenceConfig(StrictModel):
     """Parameters of the F/T contact localisation (Eq. 6-7)."""
 
-    n_candidates: int = Field(4096, ge=16, description="candidate points sampled on the peg surface")
+    n_candidates: int = Field(4096, ge=16,
+                              description="candidate points sampled on the peg surface")
     seed: int = Field(0, description="seed of the candidate sampling (fixed, cached)")
     refine: bool = Field(True, description="add exact line-of-action / peg-surface intersections")
     sigma_rho_length: float = Field(1e-3, gt=0, description="ℓ_ρ [m]: σ_ρ = ℓ_ρ·||f||")
     sigma_rho: float | None = Field(None, gt=0, description="absolute σ_ρ [N·m]; overrides ℓ_ρ")
     mu: float = Field(0.6, ge=0, description="friction coefficient of the cone check")
-    violation_factor: float = Field(1e-3, ge=0, le=1, description="score factor for tensile / outside-cone candidates")
+    violation_factor: float = Field(1e-3, ge=0, le=1, description="score factor for tensile / "
+                                    "outside-cone candidates")
     top_k: int = Field(5, ge=1, description="at most this many evidence points")
-    score_ratio: float = Field(0.5, gt=0, le=1, description="keep candidates with s >= ratio · max s")
-    n_bias: int = Field(5, ge=1, description="leading free-space samples that estimate the F/T bias")
+    score_ratio: float = Field(0.5, gt=0, le=1,
+                               description="keep candidates with s >= ratio · max s")
+    n_bias: int = Field(5, ge=1,
+                        description="leading free-space samples that estimate the F/T bias")
     bias: Literal["pre_contact", "start"] = Field(
-        "pre_contact", description="pre_contact: re-estimate the bias from the n_bias_pre free-space "
-        "samples that end bias_gap samples before the contact onset (cancels the bias drift of the "
-        "descent); start: the first n_bias samples only")
+        "pre_contact", description="pre_contact: re-estimate the bias from the n_bias_pre "
+        "free-space samples that end bias_gap samples before the contact onset (cancels the "
+        "bias drift of the descent); start: the first n_bias samples only")
     n_bias_pre: int = Field(20, ge=1, description="samples of the pre-contact bias window")
-    bias_gap: int = Field(3, ge=0, description="samples between the pre-contact window and the onset")
-    onset_fraction: float = Field(0.1, gt=0, lt=1, description="contact onset: the first sample with "
-                                  "||f|| >= max(min_force, onset_fraction · peak) (start bias)")
-    contact_fraction: float = Field(0.5, gt=0, le=1, description="contact samples: ||f|| >= fraction · peak")
-    min_force: float = Field(0.5, ge=0, description="N; below this bias-corrected peak the probe counts as no contact")
+    bias_gap: int = Field(3, ge=0,
+                          description="samples between the pre-contact window and the onset")
+    onset_fraction: float = Field(0.1, gt=0, lt=1, description="contact onset: the first sample "
+                                  "with ||f|| >= max(min_force, onset_fraction · peak) (start "
+                                  "bias)")
+    contact_fraction: float = Field(0.5, gt=0, le=1,
+                                    description="contact samples: ||f|| >= fraction · peak")
+    min_force: float = Field(0.5, ge=0, description="N; below this bias-corrected peak the probe "
+                             "counts as no contact")
     traj_samples: int = Field(16, ge=2, description="K: poses on the descent grid")
 
 
@@ -89,7 +98,8 @@ def _config(cfg) -> EvidenceConfig:
         return cfg
     if isinstance(cfg, dict):
         return EvidenceConfig(**cfg)
-    raise ConfigError(f"extract_evidence cfg: expected an EvidenceConfig, a dict or None, got {type(cfg).__name__}")
+    raise ConfigError("extract_evidence cfg: expected an EvidenceConfig, a dict or None, "
+                      f"got {type(cfg).__name__}")
 
 
 def peg_candidates(geometry, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -111,7 +121,8 @@ def peg_candidates(geometry, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def _peg_rings(geometry):
-    """Counter-clockwise exterior vertices (V, 2) of the peg profile and its outward edge normals."""
+    """Counter-clockwise exterior vertices (V, 2) of the peg profile and its outward edge
+    normals."""
     key = ("rings", id(geometry))
     hit = _CANDIDATES.get(key)
     if hit is not None and hit[0] is geometry:
@@ -192,9 +203,16 @@ def contact_wrench_T(obs: ContactObservation, cfg: EvidenceConfig):
     return f_T, tau_T, k_peak, peak
 
 
+def wrench_residual(p: np.ndarray, f_T: np.ndarray, tau_T: np.ndarray) -> np.ndarray:
+    """Eq. 6: ρ_j = ||τ_T - p_j × f_T|| [N·m] of candidates p (m, 3) in T (moment arm about
+    T's origin)."""
+    return np.linalg.norm(tau_T[None, :] - np.cross(p, f_T[None, :]), axis=1)
+
+
 def score_candidates(p, n, f_T, tau_T, cfg: EvidenceConfig) -> np.ndarray:
-    """Scores s_j (Eq. 7) of candidates p, n (m, 3) in T for the contact wrench (f_T, τ_T)."""
-    rho = np.linalg.norm(tau_T[None, :] - np.cross(p, f_T[None, :]), axis=1)  # Eq. 6
+    """Scores s_j (Eq. 7) of candidates p, n (m, 3) in T for the contact wrench (f_T, τ_T):
+    exp(-ρ_j / σ_ρ), times ``violation_factor`` for tensile or outside-cone candidates."""
+    rho = wrench_residual(p, f_T, tau_T)
     fn = float(np.linalg.norm(f_T))
     sigma = cfg.sigma_rho if cfg.sigma_rho is not None else cfg.sigma_rho_length * max(fn, 1e-9)
     s = np.exp(-rho / sigma)
@@ -205,10 +223,28 @@ def score_candidates(p, n, f_T, tau_T, cfg: EvidenceConfig) -> np.ndarray:
     return np.where(tensile | outside_cone, cfg.violation_factor * s, s)
 
 
+def _candidates(geometry, f_T, tau_T, cfg: EvidenceConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate points p_j and outward normals n_j (m, 3) in T: the sampled peg surface, plus
+    (``refine``) the line of action's exact intersections with the peg."""
+    p, n = peg_candidates(geometry, cfg.n_candidates, cfg.seed)
+    if cfg.refine:
+        pr, nr = line_of_action_candidates(geometry, f_T, tau_T)
+        if len(pr):
+            p, n = np.concatenate([p, pr]), np.concatenate([n, nr])
+    return p, n
+
+
+def _best(s: np.ndarray, cfg: EvidenceConfig) -> np.ndarray:
+    """Indices of the ``top_k`` best candidates with s_j >= ``score_ratio`` · max s."""
+    order = np.argsort(-s, kind="stable")[: cfg.top_k]
+    return order[s[order] >= cfg.score_ratio * s[order[0]]]
+
+
 def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence:
     """F/T-localised contact evidence o^f of one probe (Eq. 6-7); see the module docstring."""
     if not isinstance(obs, ContactObservation):
-        raise ObservationError(f"extract_evidence obs: expected a ContactObservation, got {type(obs).__name__}")
+        raise ObservationError("extract_evidence obs: expected a ContactObservation, "
+                               f"got {type(obs).__name__}")
     cfg = _config(cfg)
     K = cfg.traj_samples
     X_WT_traj = resample_descent(obs.X_WT, task.max_displacement, K)
@@ -218,21 +254,17 @@ def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence
     if not obs.in_contact or peak < cfg.min_force:
         return ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, stop_z, X_WT_traj, X_WC_traj,
                                np.zeros((0, 3)))
-    p, n = peg_candidates(task.geometry, cfg.n_candidates, cfg.seed)
-    if cfg.refine:
-        pr, nr = line_of_action_candidates(task.geometry, f_T, tau_T)
-        if len(pr):
-            p, n = np.concatenate([p, pr]), np.concatenate([n, nr])
+    p, n = _candidates(task.geometry, f_T, tau_T, cfg)
     s = score_candidates(p, n, f_T, tau_T, cfg)
-    order = np.argsort(-s, kind="stable")[: cfg.top_k]
-    order = order[s[order] >= cfg.score_ratio * s[order[0]]]
-    X_WTc = obs.X_WT[k_peak]
-    pts_W = p[order] @ X_WTc[:3, :3].T + X_WTc[:3, 3]
-    nrm_W = n[order] @ X_WTc[:3, :3].T
-    return ContactEvidence(pts_W, s[order], True, stop_z, X_WT_traj, X_WC_traj, nrm_W)
+    best = _best(s, cfg)
+    X_WTc = obs.X_WT[k_peak]  # the contact-time pose X_WT*
+    pts_W = p[best] @ X_WTc[:3, :3].T + X_WTc[:3, 3]
+    nrm_W = n[best] @ X_WTc[:3, :3].T
+    return ContactEvidence(pts_W, s[best], True, stop_z, X_WT_traj, X_WC_traj, nrm_W)
 
 
-def evidence_from_prediction(pred: ContactPrediction, i: int, X_TC: np.ndarray | None = None) -> ContactEvidence:
+def evidence_from_prediction(pred: ContactPrediction, i: int,
+                             X_TC: np.ndarray | None = None) -> ContactEvidence:
     """The noise-free evidence hypothesis i of a prediction would produce (its predicted centre
     of pressure, point 0, its stop height and trajectory): the synthetic observation of Alg. 1."""
     if pred.X_WT_traj is None:
@@ -248,7 +280,8 @@ def synthetic_observation(task, pred: ContactPrediction, i: int, action, *, forc
                           mu_t: float = 0.0, X_TS: np.ndarray | None = None,
                           rng: np.random.Generator | None = None, f_noise: float = 0.0,
                           t_noise: float = 0.0, n_samples: int = 24,
-                          bias=(0.2, -0.1, -2.5, 0.01, -0.005, 0.0), depth=None) -> ContactObservation:
+                          bias=(0.2, -0.1, -2.5, 0.01, -0.005, 0.0),
+                          depth=None) -> ContactObservation:
     """A raw probe observation (wrench series + tool poses) consistent with hypothesis i of a
     prediction: the tool descends from the probe start to the predicted stop; in contact, the
     last quarter of the samples carry the sensor reading of a point force of ``force`` N (plus

@@ -31,8 +31,10 @@ class RendererConfig(PluginConfig):
     table: Literal["analytic", "gpu", "none"] = Field(
         "analytic", description="table plane z = 0: 'analytic' (ray-plane depth composited behind "
         "the block, exact while the camera is above the table), 'gpu' (drawn as geometry), 'none'")
-    table_half_size: float = Field(4.0, gt=0, description="half side of the table square about the camera, m")
-    roi: list[int] | None = Field(None, description="[u0, v0, u1, v1] pixel window, or null for the full image")
+    table_half_size: float = Field(4.0, gt=0, description="half side of the table square "
+                                   "about the camera, m")
+    roi: list[int] | None = Field(None, description="[u0, v0, u1, v1] pixel window, or null "
+                                  "for the full image")
 
     @field_validator("roi")
     @classmethod
@@ -40,7 +42,8 @@ class RendererConfig(PluginConfig):
         if v is None:
             return v
         if len(v) != 4 or v[2] <= v[0] or v[3] <= v[1] or min(v) < 0:
-            raise ValueError("roi: expected [u0, v0, u1, v1] with 0 <= u0 < u1 and 0 <= v0 < v1 (pixels)")
+            raise ValueError("roi: expected [u0, v0, u1, v1] with 0 <= u0 < u1 and "
+                             "0 <= v0 < v1 (pixels)")
         return [int(x) for x in v]
 
 
@@ -68,13 +71,15 @@ class DepthRendererBase(Renderer):
             raise ObservationError("renderer.set_camera: intrinsics must be a CameraIntrinsics")
         X_WC = np.asarray(X_WC, dtype=np.float64)
         if X_WC.shape != (4, 4) or not np.all(np.isfinite(X_WC)):
-            raise ObservationError(f"renderer.set_camera: X_WC must be a finite (4, 4) transform, got {X_WC.shape}")
+            raise ObservationError("renderer.set_camera: X_WC must be a finite (4, 4) "
+                                   f"transform, got {X_WC.shape}")
         roi = roi if roi is not None else self.cfg.roi
         if roi is None:
             roi = (0, 0, intrinsics.width, intrinsics.height)
         u0, v0, u1, v1 = (int(r) for r in roi)
         if not (0 <= u0 < u1 <= intrinsics.width and 0 <= v0 < v1 <= intrinsics.height):
-            raise ConfigError(f"renderer roi {roi} must lie inside the {intrinsics.width}x{intrinsics.height} image")
+            raise ConfigError(f"renderer roi {roi} must lie inside the "
+                              f"{intrinsics.width}x{intrinsics.height} image")
         if self.cfg.table == "analytic" and X_WC[2, 3] <= 0:
             raise ObservationError(
                 f"renderer.set_camera: camera height {X_WC[2, 3]:.3f} m is not above the table; "
@@ -178,8 +183,9 @@ def _clip_near(P: np.ndarray, near: float) -> list[np.ndarray]:
     return [np.array([poly[0], poly[k], poly[k + 1]]) for k in range(1, len(poly) - 1)]
 
 
-def mesh_depth(vertices: np.ndarray, faces: np.ndarray, X_CM: np.ndarray, intrinsics: CameraIntrinsics,
-               near: float = 0.0, far: float = np.inf) -> np.ndarray:
+def mesh_depth(vertices: np.ndarray, faces: np.ndarray, X_CM: np.ndarray,
+               intrinsics: CameraIntrinsics, near: float = 0.0,
+               far: float = np.inf) -> np.ndarray:
     """Depth image (H, W) float32 [m] of a mesh (vertices (V, 3) in its frame M, faces (F, 3))
     at ``X_CM`` in the camera frame: the camera-frame z of the nearest triangle at each pixel
     centre (integer (u, v), as in :class:`CameraIntrinsics`), perspective-correct (1/z is

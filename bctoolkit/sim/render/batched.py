@@ -9,8 +9,8 @@ shader writes the camera-frame z (perspective-correct, so exact at the pixel cen
 R32F target; a 24-bit depth buffer resolves visibility. The table plane is a second instanced
 draw (one quad per tile) in ``table: gpu`` mode; by default (``table: analytic``) the table's
 ray-plane depth is composited behind the block in NumPy, which is exact because the block
-rests on the table and the camera is above it (and saves a full-tile fill). Batches larger than the framebuffer (``max_framebuffer`` px a side)
-are rendered in chunks.
+rests on the table and the camera is above it (and saves a full-tile fill). Batches larger
+than the framebuffer (``max_framebuffer`` px a side) are rendered in chunks.
 
 ``render_scores`` fuses the per-pixel depth score of Eq. 4 into the same pass (the observed
 window is a texture; the score of the nearest fragment wins the depth test; pixels with no
@@ -96,13 +96,15 @@ _FRAG_SCORE = """
 #version 330
 in float v_z;
 flat in ivec2 v_tile;
-uniform sampler2D u_ob;    // RG32F: r = observed window depth [m] (0 = missing), g = background score
+// RG32F: r = observed window depth [m] (0 = missing), g = background score
+uniform sampler2D u_ob;
 uniform float u_A;         // log((1 - p_out) / (2 b))
 uniform float u_inv_b;     // 1 / b
 uniform float u_c;         // log(p_out) + c_out
 out float f_score;
 void main() {
-    vec2 ob = texelFetch(u_ob, ivec2(gl_FragCoord.xy) - v_tile, 0).rg;  // one fetch: the costly part
+    // one fetch: the costly part
+    vec2 ob = texelFetch(u_ob, ivec2(gl_FragCoord.xy) - v_tile, 0).rg;
     float s = u_c;
     if (ob.x > 0.0) {
         float t = u_A - abs(ob.x - v_z) * u_inv_b - u_c;
@@ -112,9 +114,11 @@ void main() {
 }
 """
 
-# GL >= 4.3: read the observation with imageLoad (measured ~5% less CPU than texelFetch on llvmpipe)
+# GL >= 4.3: read the observation with imageLoad (less CPU than texelFetch on llvmpipe, see
+# docs/decisions.md, 'Batched renderer: imageLoad')
 _FRAG_SCORE_IMAGE = (_FRAG_SCORE.replace("#version 330", "#version 430")
-                     .replace("uniform sampler2D u_ob;", "layout(rg32f, binding = 0) readonly uniform image2D u_ob;")
+                     .replace("uniform sampler2D u_ob;",
+                              "layout(rg32f, binding = 0) readonly uniform image2D u_ob;")
                      .replace("texelFetch(u_ob, ivec2(gl_FragCoord.xy) - v_tile, 0)",
                               "imageLoad(u_ob, ivec2(gl_FragCoord.xy) - v_tile)"))
 assert "imageLoad" in _FRAG_SCORE_IMAGE and "sampler2D" not in _FRAG_SCORE_IMAGE
@@ -134,11 +138,13 @@ _OCC_TEST = """    ivec2 q = ivec2(gl_FragCoord.xy) - v_tile;
     }
 """
 _FRAG_SCORE_OCC = (_FRAG_SCORE.replace(
-    "uniform sampler2D u_ob;", "uniform sampler2D u_ob;\nuniform sampler2D u_occ;\nuniform ivec4 u_occ_box;")
+    "uniform sampler2D u_ob;",
+    "uniform sampler2D u_ob;\nuniform sampler2D u_occ;\nuniform ivec4 u_occ_box;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "texelFetch(u_occ, q, 0).r")))
 _FRAG_SCORE_IMAGE_OCC = (_FRAG_SCORE_IMAGE.replace(
     "readonly uniform image2D u_ob;",
-    "readonly uniform image2D u_ob;\nlayout(r32f, binding = 1) readonly uniform image2D u_occ;\nuniform ivec4 u_occ_box;")
+    "readonly uniform image2D u_ob;\n"
+    "layout(r32f, binding = 1) readonly uniform image2D u_occ;\nuniform ivec4 u_occ_box;")
     .replace(_OCC_MAIN, _OCC_MAIN + _OCC_TEST.replace("FETCH", "imageLoad(u_occ, q).r")))
 assert "u_occ" in _FRAG_SCORE_OCC and "return;" in _FRAG_SCORE_OCC
 assert "u_occ" in _FRAG_SCORE_IMAGE_OCC and "return;" in _FRAG_SCORE_IMAGE_OCC
@@ -166,15 +172,17 @@ class BatchedRenderer(DepthRendererBase):
 
     class Config(RendererConfig):
         kind: Literal["batched"] = "batched"
-        max_framebuffer: int = Field(4096, ge=64, le=16384, description="framebuffer side limit, px")
+        max_framebuffer: int = Field(4096, ge=64, le=16384,
+                                     description="framebuffer side limit, px")
         backend: str = Field("egl", description="moderngl standalone backend")
-        cull: bool = Field(True, description="cull back faces (the mesh is closed, outward normals)")
-        image_load: bool = Field(True, description="fused scorer reads the observation with imageLoad "
-                                 "where GL >= 4.3 (else texelFetch)")
+        cull: bool = Field(True,
+                           description="cull back faces (the mesh is closed, outward normals)")
+        image_load: bool = Field(True, description="fused scorer reads the observation with "
+                                 "imageLoad where GL >= 4.3 (else texelFetch)")
 
     def __init__(self, cfg, task):
+        self.ctx = None  # the GL context; None until built and after close()
         super().__init__(cfg, task)
-        self.ctx = None
         self.context_rebuilds = 0
         self.last_occluded = 0
         self._build_gl()
@@ -188,8 +196,8 @@ class BatchedRenderer(DepthRendererBase):
         except Exception as e:  # no EGL / no GL 3.3 driver
             raise NotAvailableError(
                 f"renderer 'batched': could not create an OpenGL 3.3 context on backend "
-                f"{self.cfg.backend!r} ({e}). Install Mesa EGL (apt-get install libegl1 libgl1) or use "
-                f"the reference renderer (renderer.kind: vtk)."
+                f"{self.cfg.backend!r} ({e}). Install Mesa EGL (apt-get install libegl1 libgl1) "
+                f"or use the reference renderer (renderer.kind: vtk)."
             ) from e
         self._mgl = moderngl
         ctx = self.ctx
@@ -200,13 +208,16 @@ class BatchedRenderer(DepthRendererBase):
         self._image_load = bool(self.cfg.image_load and ctx.version_code >= 430)
         if self._image_load:
             v430 = _VERT.replace("#version 330", "#version 430")
+            v430_occ = _VERT_OCC.replace("#version 330", "#version 430")
             self.prog_score = ctx.program(vertex_shader=v430, fragment_shader=_FRAG_SCORE_IMAGE)
-            self.prog_score_occ = ctx.program(vertex_shader=_VERT_OCC.replace("#version 330", "#version 430"),
+            self.prog_score_occ = ctx.program(vertex_shader=v430_occ,
                                               fragment_shader=_FRAG_SCORE_IMAGE_OCC)
         else:
             self.prog_score = ctx.program(vertex_shader=_VERT, fragment_shader=_FRAG_SCORE)
-            self.prog_score_occ = ctx.program(vertex_shader=_VERT_OCC, fragment_shader=_FRAG_SCORE_OCC)
-        self._progs = {"depth": self.prog_depth, "score": self.prog_score, "score_occ": self.prog_score_occ}
+            self.prog_score_occ = ctx.program(vertex_shader=_VERT_OCC,
+                                              fragment_shader=_FRAG_SCORE_OCC)
+        self._progs = {"depth": self.prog_depth, "score": self.prog_score,
+                       "score_occ": self.prog_score_occ}
         mesh = self.geometry.hole_mesh()
         verts = np.asarray(mesh.vertices, dtype=np.float32)
         faces = np.asarray(mesh.faces, dtype=np.int32)
@@ -255,7 +266,8 @@ class BatchedRenderer(DepthRendererBase):
             if name == "score_occ":
                 attrs = [(self._inst_occ, "4f 4f 4f/i", "in_X0", "in_X1", "in_X2"),
                          (self._tile_occ, "1f/i", "in_tile")]
-            for what, vbo, ibo in (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo)):
+            meshes = (("block", self._vbo, self._ibo), ("table", self._tbo, self._tibo))
+            for what, vbo, ibo in meshes:
                 self._vaos[name, what] = self.ctx.vertex_array(
                     prog, [(vbo, "3f", "in_p"), *attrs], index_buffer=ibo, index_element_size=4)
 
@@ -305,15 +317,16 @@ class BatchedRenderer(DepthRendererBase):
                 prog[name].value = tuple(float(x) for x in X_CW[r])
 
     # ------------------------------------------------------------------ drawing
-    def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float, flags: np.ndarray | None = None):
+    def _draw_chunks(self, poses: np.ndarray, mode: str, clear_value: float,
+                     flags: np.ndarray | None = None):
         """Draw the hypotheses chunk by chunk; yield (start, n, framebuffer (rows*h, cols*w)
-        float32, rows, cols) per chunk, tile i of the chunk at (row, col) = divmod(i, cols)."""
+        float32, rows, cols) per chunk, tile i of the chunk at (row, col) = divmod(i, cols).
+        ``flags`` (N,) bool: hypotheses drawn by the occluder shader instead (``score``)."""
         h, w, cols_max, rows_max = self._layout()
         per_chunk = cols_max * rows_max
         X = self.X_CO(poses)[:, :3, :].astype(np.float32)  # rows of X_CO, (N, 3, 4)
         N = len(poses)
         prog = self._progs[mode]
-        ctx = self.ctx
         self._ensure_instances(min(N, per_chunk))
         for start in range(0, N, per_chunk):
             n = min(per_chunk, N - start)
@@ -330,36 +343,46 @@ class BatchedRenderer(DepthRendererBase):
             self._inst.write(np.ascontiguousarray(Xc).tobytes())
             prog["u_cols"].value = cols
             prog["u_rows"].value = rows
-            fbo = self._fbo
-            fbo.use()
             vp = (0, 0, fb_w, fb_h)
-            fbo.viewport = vp
-            fbo.clear(clear_value, 0.0, 0.0, 0.0, depth=1.0, viewport=vp)
-            ctx.enable(self._mgl.DEPTH_TEST)
-            if self.cfg.cull:
-                # the y-down pixel mapping mirrors the image: outward (CCW) faces appear CW
-                ctx.front_face = "cw"
-                ctx.enable(self._mgl.CULL_FACE)
-            else:
-                ctx.disable(self._mgl.CULL_FACE)
+            self._begin_pass(vp, clear_value)
             prog["u_table"].value = 0
             self._vaos[mode, "block"].render(self._mgl.TRIANGLES, instances=n)
             if occ_k is not None and len(occ_k):  # the reaching ones, in their own tiles
-                po = self.prog_score_occ
-                po["u_cols"].value = cols
-                po["u_rows"].value = rows
-                po["u_table"].value = 0
-                self._inst_occ.write(np.ascontiguousarray(X[start + occ_k]).tobytes())
-                self._tile_occ.write(occ_k.astype(np.float32).tobytes())
-                self._vaos["score_occ", "block"].render(self._mgl.TRIANGLES, instances=len(occ_k))
-                if self.cfg.table == "gpu":  # every hypothesis is flagged then (see _may_reach)
-                    po["u_table"].value = 1
-                    self._vaos["score_occ", "table"].render(self._mgl.TRIANGLES, instances=len(occ_k))
+                self._draw_occluded(X[start + occ_k], occ_k, cols, rows)
             if self.cfg.table == "gpu" and occ_k is None:
                 prog["u_table"].value = 1
                 self._vaos[mode, "table"].render(self._mgl.TRIANGLES, instances=n)
-            raw = fbo.read(viewport=vp, components=1, dtype="f4")
+            raw = self._fbo.read(viewport=vp, components=1, dtype="f4")
             yield start, n, np.frombuffer(raw, dtype=np.float32).reshape(fb_h, fb_w), rows, cols
+
+    def _begin_pass(self, vp: tuple[int, int, int, int], clear_value: float) -> None:
+        """Bind and clear the framebuffer's viewport ``vp``; depth test and culling on."""
+        ctx = self.ctx
+        fbo = self._fbo
+        fbo.use()
+        fbo.viewport = vp
+        fbo.clear(clear_value, 0.0, 0.0, 0.0, depth=1.0, viewport=vp)
+        ctx.enable(self._mgl.DEPTH_TEST)
+        if self.cfg.cull:
+            # the y-down pixel mapping mirrors the image: outward (CCW) faces appear CW
+            ctx.front_face = "cw"
+            ctx.enable(self._mgl.CULL_FACE)
+        else:
+            ctx.disable(self._mgl.CULL_FACE)
+
+    def _draw_occluded(self, X_occ: np.ndarray, tiles: np.ndarray, cols: int, rows: int) -> None:
+        """Draw hypotheses (rows of X_CO ``X_occ``) by the occluder shader into ``tiles`` of
+        the current framebuffer (their tiles in the plain pass: same rasterisation)."""
+        po = self.prog_score_occ
+        po["u_cols"].value = cols
+        po["u_rows"].value = rows
+        po["u_table"].value = 0
+        self._inst_occ.write(np.ascontiguousarray(X_occ).tobytes())
+        self._tile_occ.write(tiles.astype(np.float32).tobytes())
+        self._vaos["score_occ", "block"].render(self._mgl.TRIANGLES, instances=len(tiles))
+        if self.cfg.table == "gpu":  # every hypothesis is flagged then (see _may_reach)
+            po["u_table"].value = 1
+            self._vaos["score_occ", "table"].render(self._mgl.TRIANGLES, instances=len(tiles))
 
     def render(self, poses) -> np.ndarray:
         """(N, 3) planar hole poses -> (N, h, w) float32 camera-frame depth [m], 0 = no return
@@ -380,7 +403,8 @@ class BatchedRenderer(DepthRendererBase):
             out[start:start + n] = tiles[:n]
 
     def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
-                      A: float, inv_b: float, c: float, occluder: np.ndarray | None = None) -> np.ndarray:
+                      A: float, inv_b: float, c: float,
+                      occluder: np.ndarray | None = None) -> np.ndarray:
         """Sum over the window's pixels of the Eq. 4 pixel score, fused into the render pass.
 
         obs_window: (h, w) observed depth of the ROI window [m], 0 where missing; bg_scores:
@@ -391,20 +415,22 @@ class BatchedRenderer(DepthRendererBase):
 
         occluder: optional (h, w) depth [m] (0 = none) of fixed geometry in front of which
         no block fragment shows (the peg on the tool): block fragments behind it are
-        scored as the background, so those pixels keep ``bg_scores``, which must then be the scores of the
-        background with the occluder composited in (per-pixel min). ``None`` (or all zero):
-        the plain shader.
+        scored as the background, so those pixels keep ``bg_scores``, which must then be the
+        scores of the background with the occluder composited in (per-pixel min). ``None``
+        (or all zero): the plain shader.
         """
         poses = self._check(poses)
         with self._current():
             return self._render_scores(poses, obs_window, bg_scores, A, inv_b, c, occluder)
 
-    def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c, occluder=None) -> np.ndarray:
+    def _render_scores(self, poses, obs_window, bg_scores, A, inv_b, c,
+                       occluder=None) -> np.ndarray:
         h, w = self.shape
         obs = np.ascontiguousarray(obs_window, dtype=np.float32)
         bg = np.ascontiguousarray(bg_scores, dtype=np.float32)
         if obs.shape != (h, w) or bg.shape != (h, w):
-            raise ValueError(f"render_scores: obs_window and bg_scores must be {(h, w)}, got {obs.shape}, {bg.shape}")
+            raise ValueError(f"render_scores: obs_window and bg_scores must be {(h, w)}, "
+                             f"got {obs.shape}, {bg.shape}")
         if self._obs_tex is None or self._obs_tex.size != (w, h):
             if self._obs_tex is not None:
                 self._obs_tex.release()
@@ -468,18 +494,21 @@ class BatchedRenderer(DepthRendererBase):
         """(N,) bool: whether hypothesis i's block can put a fragment on an occluder pixel
         (``mask`` (h, w)). Conservative: no separating direction (of 32) between the image of
         the mesh's convex-hull vertices (projection keeps convexity) and the occluder's pixel
-        centres. Where one exists, the occluder test never fires and the plain shader gives the same
-        sum, so those hypotheses skip the occluder's fetch (and with none, the plain shader runs)."""
+        centres. Where one exists, the occluder test never fires and the plain shader gives the
+        same sum, so those hypotheses skip the occluder's fetch (and with none, the plain
+        shader runs)."""
         N = len(poses)
         if self.cfg.table == "gpu":  # the table quad is drawn in every tile
             return np.ones(N, dtype=bool)
         X = self.X_CO(poses)
-        p = self._hull_vertices[None] @ X[:, :3, :3].transpose(0, 2, 1) + X[:, None, :3, 3]  # (N, V, 3)
+        # hull vertices in C, (N, V, 3)
+        p = self._hull_vertices[None] @ X[:, :3, :3].transpose(0, 2, 1) + X[:, None, :3, 3]
         Z = p[..., 2]
         behind = np.any(Z <= self.cfg.near, axis=1)
         Z = np.where(Z > self.cfg.near, Z, 1.0)
         K = self.render_intrinsics
-        uv = np.stack([K.fx * p[..., 0] / Z + K.cx, K.fy * p[..., 1] / Z + K.cy], axis=-1)  # (N, V, 2)
+        uv = np.stack([K.fx * p[..., 0] / Z + K.cx, K.fy * p[..., 1] / Z + K.cy],
+                      axis=-1)  # (N, V, 2)
         # separating-axis test along 32 directions: the block's image lies in the convex hull
         # of its projected hull vertices, so if its extent along d misses the occluder's pixel
         # centres' extent (0.5 px of slack), no block fragment lands on an occluder pixel
@@ -492,6 +521,7 @@ class BatchedRenderer(DepthRendererBase):
         return behind | ~np.any(apart, axis=1)
 
     def close(self) -> None:
-        if getattr(self, "ctx", None) is not None:
+        """Release the GL context (idempotent)."""
+        if self.ctx is not None:
             self.ctx.release()
             self.ctx = None

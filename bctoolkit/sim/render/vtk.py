@@ -8,9 +8,9 @@ X_WC, which is the same image because the table plane z = 0 is invariant under p
 motions (the pydrake RenderEngine exposes no pose update for registered geometry).
 
 Pixel convention: ``CameraIntrinsics`` (like OpenCV) puts pixel (u, v)'s centre at integer
-coordinates (cx = (W - 1)/2 for a centred camera). Measured against the analytic table depth,
-RenderEngineVtk given CameraInfo(cx, cy) renders as if centres were at u + 0.5: a half-pixel
-shift (0.3 mm of depth on the tilted table at 64×64). ``pixel_center_offset`` (0.5) corrects it.
+coordinates (cx = (W - 1)/2 for a centred camera), while RenderEngineVtk given CameraInfo(cx,
+cy) renders as if centres were at u + 0.5; ``pixel_center_offset`` (0.5) corrects that
+half-pixel shift (see docs/decisions.md, 'VTK renderer: pixel_center_offset = 0.5').
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ class VtkRenderer(DepthRendererBase):
         kind: Literal["vtk"] = "vtk"
         backend: Literal["EGL", "GLX", ""] = "EGL"
         pixel_center_offset: float = Field(
-            0.5, description="px added to (cx, cy) for Drake: measured, RenderEngineVtk samples pixel "
-            "(u, v) at u + 0.5, v + 0.5 in CameraInfo's principal-point coordinates (cf. drake PR "
-            "#10190), while CameraIntrinsics puts pixel centres at integer coordinates")
+            0.5, description="px added to (cx, cy) for Drake: RenderEngineVtk samples pixel "
+            "(u, v) at u + 0.5, v + 0.5 in CameraInfo's principal-point coordinates, while "
+            "CameraIntrinsics puts pixel centres at integer coordinates")
 
     def __init__(self, cfg, task):
         super().__init__(cfg, task)
@@ -76,7 +76,8 @@ class VtkRenderer(DepthRendererBase):
             try:
                 engine = MakeRenderEngineVtk(RenderEngineVtkParams(backend=cfg.backend))
             except Exception as e:
-                raise NotAvailableError(f"renderer 'vtk': RenderEngineVtk({cfg.backend}) failed: {e}") from e
+                raise NotAvailableError(
+                    f"renderer 'vtk': RenderEngineVtk({cfg.backend}) failed: {e}") from e
 
             def props(label):
                 p = PerceptionProperties()
