@@ -22,8 +22,18 @@ def make_task(kind="rectangle_teeth", **geom):
     bounds = PoseBounds.around([0.55, 0.0, 0.0], 0.015)
     X_TC = np.eye(4)
     X_TC[:3, 3] = [0.0, -0.06, 0.08]
-    return TaskModel(g, bounds, CameraIntrinsics.from_fov(32, 32, 0.6), X_TC, np.array([0.55, 0.0, 0.0]),
-                     0.01, 0.02, 5.0, 0.02, 0.12)
+    return TaskModel(
+        g,
+        bounds,
+        CameraIntrinsics.from_fov(32, 32, 0.6),
+        X_TC,
+        np.array([0.55, 0.0, 0.0]),
+        0.01,
+        0.02,
+        5.0,
+        0.02,
+        0.12,
+    )
 
 
 def X_TS_example():
@@ -33,8 +43,19 @@ def X_TS_example():
     return X
 
 
-def point_contact_obs(task, p_T, f_c_T, X_TS, *, rng=None, f_noise=0.0, t_noise=0.0,
-                      bias=(0.3, -0.2, -2.0, 0.01, 0.02, 0.0), n_free=8, n_contact=6):
+def point_contact_obs(
+    task,
+    p_T,
+    f_c_T,
+    X_TS,
+    *,
+    rng=None,
+    f_noise=0.0,
+    t_noise=0.0,
+    bias=(0.3, -0.2, -2.0, 0.01, 0.02, 0.0),
+    n_free=8,
+    n_contact=6,
+):
     """A probe whose last samples carry the sensor reading of a point contact force f_c_T
     (on the peg, in T) at p_T; free-space samples read only the bias (peg weight + offset)."""
     R_TS, p_TS = X_TS[:3, :3], X_TS[:3, 3]
@@ -50,8 +71,15 @@ def point_contact_obs(task, p_T, f_c_T, X_TS, *, rng=None, f_noise=0.0, t_noise=
     z = task.hole_z + task.approach_height - np.linspace(0, 0.006, n)
     X_WT = to_se3(np.tile(task.reference, (n, 1)), 0.0)
     X_WT[:, 2, 3] = z
-    return ContactObservation(np.linspace(0, 0.3, n), w, X_WT, StopReason.FORCE_THRESHOLD,
-                              ProbeAction(0.0, 0.0, 0.0), None, X_TS)
+    return ContactObservation(
+        np.linspace(0, 0.3, n),
+        w,
+        X_WT,
+        StopReason.FORCE_THRESHOLD,
+        ProbeAction(0.0, 0.0, 0.0),
+        None,
+        X_TS,
+    )
 
 
 def random_contact(task, rng, mu=0.4):
@@ -153,14 +181,16 @@ def test_no_contact_probe_gives_explicit_no_contact_evidence(task):
     X_WT = to_se3(np.tile(task.reference, (n, 1)), 0.0)
     X_WT[:, 2, 3] = task.hole_z + task.approach_height - np.linspace(0, task.max_displacement, n)
     w = np.tile([0.1, 0.0, -2.0, 0.0, 0.0, 0.0], (n, 1))
-    obs = ContactObservation(np.arange(n) * 0.1, w, X_WT, StopReason.MAX_DISPLACEMENT,
-                             ProbeAction(0.001, 0.0, 0.0))
+    obs = ContactObservation(
+        np.arange(n) * 0.1, w, X_WT, StopReason.MAX_DISPLACEMENT, ProbeAction(0.001, 0.0, 0.0)
+    )
     ev = extract_evidence(obs, task)
     assert not ev.in_contact and ev.points_W.shape == (0, 3)
     assert ev.stop_z == pytest.approx(X_WT[-1, 2, 3])
     assert ev.X_WT_traj.shape == (16, 4, 4)
-    np.testing.assert_allclose(ev.X_WT_traj[:, 2, 3],
-                               X_WT[0, 2, 3] - np.linspace(0, task.max_displacement, 16), atol=1e-12)
+    np.testing.assert_allclose(
+        ev.X_WT_traj[:, 2, 3], X_WT[0, 2, 3] - np.linspace(0, task.max_displacement, 16), atol=1e-12
+    )
 
 
 def test_resample_descent_clamps_at_stop():
@@ -168,7 +198,9 @@ def test_resample_descent_clamps_at_stop():
     X = to_se3(np.zeros((n, 3)), 0.0)
     X[:, 2, 3] = 0.05 - np.array([0, 0.001, 0.002, 0.003, 0.004])
     R = resample_descent(X, 0.008, 5)  # grid 0, 2, 4, 6, 8 mm
-    np.testing.assert_allclose(R[:, 2, 3], 0.05 - np.array([0, 0.002, 0.004, 0.004, 0.004]), atol=1e-12)
+    np.testing.assert_allclose(
+        R[:, 2, 3], 0.05 - np.array([0, 0.002, 0.004, 0.004, 0.004]), atol=1e-12
+    )
 
 
 def test_bad_input_raises_typed_error(task):
@@ -182,14 +214,22 @@ def test_pre_contact_bias_cancels_a_drifting_sensor_bias(task):
     not (the drift over the last few samples is small)."""
     p, f = np.array([0.009, -0.004, 0.0]), np.array([0.0, 0.0, 5.0])
     obs = point_contact_obs(task, p, f, np.eye(4), n_free=200, n_contact=4)
-    drift = np.linspace(0.0, 1.0, obs.t.shape[0])[:, None] * np.array([0.0, 0.0, 0.0, 0.004, -0.003, 0.0])
-    obs = ContactObservation(obs.t, obs.wrench_S + drift, obs.X_WT, obs.stop_reason, obs.action, None, obs.X_TS)
+    drift = np.linspace(0.0, 1.0, obs.t.shape[0])[:, None] * np.array(
+        [0.0, 0.0, 0.0, 0.004, -0.003, 0.0]
+    )
+    obs = ContactObservation(
+        obs.t, obs.wrench_S + drift, obs.X_WT, obs.stop_reason, obs.action, None, obs.X_TS
+    )
     p_W = obs.X_WT[-1, :3, :3] @ p + obs.X_WT[-1, :3, 3]
-    err = {b: np.linalg.norm(extract_evidence(obs, task, EvidenceConfig(bias=b)).points_W[0] - p_W)
-           for b in ("start", "pre_contact")}
+    err = {
+        b: np.linalg.norm(extract_evidence(obs, task, EvidenceConfig(bias=b)).points_W[0] - p_W)
+        for b in ("start", "pre_contact")
+    }
     assert err["start"] > 5e-4  # 4e-3 N·m / 5 N = 0.8 mm of moment arm
     assert err["pre_contact"] < 1e-4, err
     # without free-space samples after the start window the start bias is kept (no failure)
     short = point_contact_obs(task, p, f, np.eye(4), n_free=6, n_contact=4)
-    np.testing.assert_allclose(contact_wrench_T(short, EvidenceConfig(bias="pre_contact"))[0],
-                               contact_wrench_T(short, EvidenceConfig(bias="start"))[0])
+    np.testing.assert_allclose(
+        contact_wrench_T(short, EvidenceConfig(bias="pre_contact"))[0],
+        contact_wrench_T(short, EvidenceConfig(bias="start"))[0],
+    )

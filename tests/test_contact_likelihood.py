@@ -62,8 +62,13 @@ def test_contact_likelihood_peaks_near_truth(task, mode):
     H = np.r_[H, x_true]  # the truth last: ties would not pick it
     total = np.zeros(len(H))
     # rim probes at informative offsets (each lands on a different side of the pocket)
-    for a in (ProbeAction(0.0, 0.0, 0.0), ProbeAction(-0.006, 0.002, 0.7), ProbeAction(0.009, -0.004, 0.7),
-              ProbeAction(0.003, 0.002, 2.3), ProbeAction(0.003, -0.010, 0.7)):
+    for a in (
+        ProbeAction(0.0, 0.0, 0.0),
+        ProbeAction(-0.006, 0.002, 0.7),
+        ProbeAction(0.009, -0.004, 0.7),
+        ProbeAction(0.003, 0.002, 2.3),
+        ProbeAction(0.003, -0.010, 0.7),
+    ):
         pred = m.simulate(x_true, a)
         obs = synthetic_observation(task, pred, 0, a, rng=rng, f_noise=0.05, t_noise=0.002)
         total += lik.log_likelihood(H, obs)
@@ -95,12 +100,14 @@ def test_patch_mode_known_answers():
     P[..., 2] = z
     Pm = np.array([[True] * 5, [False] * 5])
     sim_c = np.array([True, False])
-    Q = np.array([[[1.5 * mm, 0.2 * mm, z]], [[3 * mm, 1 * mm, z]], [[3 * mm, 3 * mm, z + 0.5 * mm]]])
+    Q = np.array(
+        [[[1.5 * mm, 0.2 * mm, z]], [[3 * mm, 1 * mm, z]], [[3 * mm, 3 * mm, z + 0.5 * mm]]]
+    )
     Qm = np.ones((3, 1), bool)
     ll = patch_log_likelihood(P, Pm, sim_c, Q, Qm, np.ones(3, bool), sigma, d_max)
     assert ll[0, 0] == 0.0  # inside the patch: no penalty, unlike the centroid rule
-    assert ll[1, 0] == pytest.approx(-(1 * mm) ** 2 / (2 * sigma ** 2))
-    assert ll[2, 0] == pytest.approx(-(2 * mm ** 2 + (0.5 * mm) ** 2) / (2 * sigma ** 2))
-    np.testing.assert_allclose(ll[:, 1], -d_max ** 2 / (2 * sigma ** 2))  # observed, not predicted
+    assert ll[1, 0] == pytest.approx(-((1 * mm) ** 2) / (2 * sigma**2))
+    assert ll[2, 0] == pytest.approx(-(2 * mm**2 + (0.5 * mm) ** 2) / (2 * sigma**2))
+    np.testing.assert_allclose(ll[:, 1], -(d_max**2) / (2 * sigma**2))  # observed, not predicted
     c = chamfer_log_likelihood(P[:, :1], Pm[:, :1], sim_c, Q, Qm, np.ones(3, bool), sigma, d_max)
-    assert c[0, 0] == pytest.approx(-((0.5 * mm) ** 2 + (0.8 * mm) ** 2) / (2 * sigma ** 2))
+    assert c[0, 0] == pytest.approx(-((0.5 * mm) ** 2 + (0.8 * mm) ** 2) / (2 * sigma**2))

@@ -26,7 +26,11 @@ def test_depth_rejects_nan_and_points_to_from_raw():
     assert not obs.valid[1, 2] and obs.depth[1, 2] == 0.0 and obs.valid.sum() == 47
 
 
-@given(hnp.arrays(np.float64, (6, 8), elements=st.floats(allow_nan=True, allow_infinity=True, width=64)))
+@given(
+    hnp.arrays(
+        np.float64, (6, 8), elements=st.floats(allow_nan=True, allow_infinity=True, width=64)
+    )
+)
 def test_from_raw_accepts_any_float_image(d):
     obs = DepthObservation.from_raw(d, K, np.eye(4))
     assert np.all(np.isfinite(obs.depth)) and np.all(obs.depth >= 0)
@@ -45,8 +49,13 @@ def test_depth_shape_dtype_and_pose_errors():
 
 
 def _contact(n=5, **kw):
-    args = dict(t=np.linspace(0, 1, n), wrench_S=np.zeros((n, 6)), X_WT=np.tile(np.eye(4), (n, 1, 1)),
-                stop_reason="force_threshold", action=ProbeAction(0.0, 0.0, 0.0))
+    args = dict(
+        t=np.linspace(0, 1, n),
+        wrench_S=np.zeros((n, 6)),
+        X_WT=np.tile(np.eye(4), (n, 1, 1)),
+        stop_reason="force_threshold",
+        action=ProbeAction(0.0, 0.0, 0.0),
+    )
     args.update(kw)
     return ContactObservation(**args)
 
@@ -73,7 +82,9 @@ def test_probe_action_and_bounds():
         ProbeAction(0.0, 0.0, "1")
     a = ProbeAction(0.01, 0.0, 3 * np.pi)
     assert a.dtheta == pytest.approx(np.pi)
-    np.testing.assert_allclose(a.tool_pose([0.5, 0.0, np.pi / 2]), [0.5, 0.01, -np.pi / 2], atol=1e-12)
+    np.testing.assert_allclose(
+        a.tool_pose([0.5, 0.0, np.pi / 2]), [0.5, 0.01, -np.pi / 2], atol=1e-12
+    )
     b = PoseBounds.around([0.5, 0, 0], 0.01)
     assert b.full_yaw
     s = b.sample(1000, np.random.default_rng(0))
@@ -88,7 +99,9 @@ def test_contact_prediction_invalid_rows_are_sanitised():
     pts = np.zeros((2, 3, 3))
     pts[1, 0] = np.nan
     p = ContactPrediction([True, True], [0.1, 0.2], pts, np.ones((2, 3), bool), [True, True])
-    assert p.valid.tolist() == [True, False] and not p.mask[1].any() and np.isfinite(p.points_W).all()
+    assert (
+        p.valid.tolist() == [True, False] and not p.mask[1].any() and np.isfinite(p.points_W).all()
+    )
     assert len(p.take([0])) == 1
 
 
@@ -103,18 +116,37 @@ def test_descent_schedule_slows_down_around_the_landing_heights():
     from bctoolkit.core.config import ScenarioConfig
     from bctoolkit.core.task import TaskModel
 
-    sc = ScenarioConfig(geometry={"kind": "rectangle", "chamfer": 0.001, "pocket_depth": 0.015},
-                        probe={"approach_height": 0.01, "max_displacement": 0.03, "speed": 0.02,
-                               "contact_speed": 0.005, "contact_band": 0.002, "contact_band_below": 0.002})
+    sc = ScenarioConfig(
+        geometry={"kind": "rectangle", "chamfer": 0.001, "pocket_depth": 0.015},
+        probe={
+            "approach_height": 0.01,
+            "max_displacement": 0.03,
+            "speed": 0.02,
+            "contact_speed": 0.005,
+            "contact_band": 0.002,
+            "contact_band_below": 0.002,
+        },
+    )
     task = TaskModel.from_config(sc)
     pieces = task.descent_schedule(0.032)
     # fast to 2 mm above the top, slow to 2 mm below the chamfer (1 mm), fast, slow around the
     # pocket floor (25 mm below the start), fast to the end; contiguous, covering [0, travel]
-    expect = [(0.0, 0.008, 0.02), (0.008, 0.013, 0.005), (0.013, 0.023, 0.02), (0.023, 0.027, 0.005),
-              (0.027, 0.032, 0.02)]
+    expect = [
+        (0.0, 0.008, 0.02),
+        (0.008, 0.013, 0.005),
+        (0.013, 0.023, 0.02),
+        (0.023, 0.027, 0.005),
+        (0.027, 0.032, 0.02),
+    ]
     np.testing.assert_allclose(np.array(pieces), np.array(expect), atol=1e-12)
     # the default: 0.5 mm below each landing height
     dflt = TaskModel.from_config(ScenarioConfig(geometry={"kind": "rectangle"}))
-    assert dflt.descent_schedule(0.022) == [(0.0, 0.008, 0.02), (0.008, 0.0105, 0.005), (0.0105, 0.022, 0.02)]
-    off = TaskModel.from_config(sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})}))
+    assert dflt.descent_schedule(0.022) == [
+        (0.0, 0.008, 0.02),
+        (0.008, 0.0105, 0.005),
+        (0.0105, 0.022, 0.02),
+    ]
+    off = TaskModel.from_config(
+        sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})})
+    )
     assert off.descent_schedule(0.032) == [(0.0, 0.032, 0.02)]

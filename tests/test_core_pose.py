@@ -60,7 +60,9 @@ def test_compose_matches_se3_product():
     b = rng.uniform(-1, 1, (20, 3)) * [1, 1, 3]
     T = P.to_se3(a) @ P.to_se3(b)
     np.testing.assert_allclose(P.to_se3(P.compose(a, b)), T, atol=1e-12)
-    np.testing.assert_allclose(P.relative(a, P.compose(a, b)), P.compose(np.zeros(3), b), atol=1e-12)
+    np.testing.assert_allclose(
+        P.relative(a, P.compose(a, b)), P.compose(np.zeros(3), b), atol=1e-12
+    )
 
 
 def test_se3_round_trip_and_height():
@@ -70,7 +72,9 @@ def test_se3_round_trip_and_height():
     assert T.shape == (50, 4, 4)
     np.testing.assert_allclose(T[:, 2, 3], 0.04)
     np.testing.assert_allclose(T[:, 2, :3], [[0, 0, 1]] * 50)  # no roll/pitch
-    np.testing.assert_allclose(P.from_se3(T), np.column_stack([p[:, :2], P.wrap_yaw(p[:, 2])]), atol=1e-12)
+    np.testing.assert_allclose(
+        P.from_se3(T), np.column_stack([p[:, :2], P.wrap_yaw(p[:, 2])]), atol=1e-12
+    )
 
 
 def test_rigid_transform_round_trip():
@@ -82,7 +86,9 @@ def test_rigid_transform_round_trip():
 
 def test_rotation_geodesic_clipped():
     R = P.rotz(np.array([0.3, np.pi]))
-    np.testing.assert_allclose(P.rotation_geodesic(R, P.rotz(np.array([0.0, -np.pi]))), [0.3, 0.0], atol=1e-7)
+    np.testing.assert_allclose(
+        P.rotation_geodesic(R, P.rotz(np.array([0.0, -np.pi]))), [0.3, 0.0], atol=1e-7
+    )
     # a slightly non-orthonormal input must not produce NaN
     Rn = np.eye(3) * (1 + 1e-12)
     assert np.isfinite(P.rotation_geodesic(Rn, np.eye(3)))

@@ -58,7 +58,9 @@ def test_unknown_name_lists_valid_and_closest():
     with pytest.raises(UnknownPluginError) as e:
         registry.get("policy", "zz_gredy_test")
     msg = str(e.value)
-    assert "zz_greedy_test" in msg and "zz_lazy_test" in msg and "Did you mean 'zz_greedy_test'" in msg
+    assert (
+        "zz_greedy_test" in msg and "zz_lazy_test" in msg and "Did you mean 'zz_greedy_test'" in msg
+    )
     with pytest.raises(UnknownPluginError, match="valid kinds"):
         registry.get("polcy", "x")
 
@@ -76,12 +78,14 @@ def test_register_description_and_duplicate_guard():
 
 
 def test_entry_point_discovery_with_fake_distribution(tmp_path, monkeypatch):
-    (tmp_path / "fake_bc_plugin.py").write_text(textwrap.dedent('''
+    (tmp_path / "fake_bc_plugin.py").write_text(
+        textwrap.dedent('''
         from bctoolkit.core import registry
         @registry.register("estimator", "zz_fake_ep")
         class FakeEP:
             """Estimator from a third-party distribution."""
-    '''))
+    ''')
+    )
     dist = tmp_path / "fake_bc_plugin-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fake-bc-plugin\nVersion: 0.1\n")
@@ -115,7 +119,12 @@ def test_layering_defaults_file_overrides(tmp_path):
     c = load_config(Top, p)
     assert c.seed == 4 and c.policy.step == 0.002
     c = load_config(Top, p, ["seed=7", "policy.grid=[0.0, 0.01]", "vision.frames=1"])
-    assert c.seed == 7 and c.policy.grid == [0.0, 0.01] and c.vision.frames == 1 and c.policy.step == 0.002
+    assert (
+        c.seed == 7
+        and c.policy.grid == [0.0, 0.01]
+        and c.vision.frames == 1
+        and c.policy.step == 0.002
+    )
     assert isinstance(c.policy, GreedyTest.Config)
 
 
@@ -131,7 +140,11 @@ def test_kind_override_drops_other_plugins_fields(tmp_path):
 def test_errors_name_field_value_expected(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_config(Top, None, ["vision.frames=-1"])
-    assert "vision.frames" in str(e.value) and "-1" in str(e.value) and "greater than or equal" in str(e.value)
+    assert (
+        "vision.frames" in str(e.value)
+        and "-1" in str(e.value)
+        and "greater than or equal" in str(e.value)
+    )
     with pytest.raises(ConfigError, match=r"policy.*unknown policy 'nope'.*valid policy names"):
         load_config(Top, None, ["policy.kind=nope"])
     with pytest.raises(ConfigError, match=r"vision.frmes: unknown key"):
@@ -163,7 +176,9 @@ def test_build_and_resolved_config_round_trip(tmp_path):
 
 
 def test_build_bad_values_raise_config_error():
-    with pytest.raises(ConfigError, match=r"invalid policy configuration:\n  step: Input should be greater than 0"):
+    with pytest.raises(
+        ConfigError, match=r"invalid policy configuration:\n  step: Input should be greater than 0"
+    ):
         build("policy", {"kind": "zz_greedy_test", "step": -1.0})
     with pytest.raises(ConfigError, match="missing 'kind'"):
         build("policy", {"step": 1.0})

@@ -22,8 +22,18 @@ def make_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_theta=np.p
     X_TC = np.eye(4)
     X_TC[:3, 3] = p_TC
     X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
-    return TaskModel(g, PoseBounds.around([0.55, 0.0, 0.0], half_xy, half_theta), CameraIntrinsics.from_fov(w, h, 0.6),
-                     X_TC, np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02, 0.12)
+    return TaskModel(
+        g,
+        PoseBounds.around([0.55, 0.0, 0.0], half_xy, half_theta),
+        CameraIntrinsics.from_fov(w, h, 0.6),
+        X_TC,
+        np.array([0.55, 0.0, 0.0]),
+        0.01,
+        0.02,
+        5.0,
+        0.02,
+        0.12,
+    )
 
 
 def observe(task, pose, renderer="vtk", K=None):
@@ -60,7 +70,9 @@ def test_pixel_score_known_answers():
     # missing observation / no rendered return: the outlier-only score log(p_out) + c_out
     np.testing.assert_allclose(s[3:], math.log(p) + c, rtol=1e-6)
     # non-finite observed values too, never NaN
-    s2 = pixel_log_likelihood(np.array([[np.nan, np.inf, -np.inf]]), np.full((1, 1, 3), 0.2), b, p, c)
+    s2 = pixel_log_likelihood(
+        np.array([[np.nan, np.inf, -np.inf]]), np.full((1, 1, 3), 0.2), b, p, c
+    )
     np.testing.assert_allclose(s2, math.log(p) + c, rtol=1e-6)
     # reduce: mean = sum / HW
     m = depth_log_likelihood(o, r, b, p, c, "mean")
@@ -98,7 +110,9 @@ def test_localises_on_a_noisy_observation(task, obs, lik):
     noisy = DepthObservation.from_raw(d, obs.intrinsics, obs.X_WC)
     P = TRUE + rng.uniform([-0.006, -0.006, -0.17], [0.006, 0.006, 0.17], (2000, 3))
     best = P[np.argmax(lik.log_likelihood(P, noisy))]
-    assert np.hypot(*(best[:2] - TRUE[:2])) < 1.5e-3 and abs(best[2] - TRUE[2]) < np.radians(3), best - TRUE
+    assert np.hypot(*(best[:2] - TRUE[:2])) < 1.5e-3 and abs(best[2] - TRUE[2]) < np.radians(3), (
+        best - TRUE
+    )
 
 
 def test_symmetric_under_the_symmetry_group():
@@ -112,7 +126,9 @@ def test_symmetric_under_the_symmetry_group():
     for s in t.geometry.symmetry:
         Ps = compose(P, np.array([0.0, 0.0, s]))
         # equal up to rasterisation ties on a few silhouette pixels (each < 10 / HW)
-        np.testing.assert_allclose(L.log_likelihood(Ps, o), L.log_likelihood(P, o), atol=3 * 10 / 48**2)
+        np.testing.assert_allclose(
+            L.log_likelihood(Ps, o), L.log_likelihood(P, o), atol=3 * 10 / 48**2
+        )
     Lq = L.log_likelihood(compose(TRUE, np.array([0.0, 0.0, np.pi / 2])), o)
     assert L.log_likelihood(TRUE, o) - Lq > 0.1  # a quarter turn is not a symmetry
 
@@ -152,21 +168,32 @@ def test_mean_reduction_is_resolution_invariant():
     np.testing.assert_allclose(lo, hi, atol=0.05 * spread)
     # sum does scale with the pixel count
     t = make_task(w=40, h=40)
-    Ls = build("likelihood", {"kind": "depth", "reduce": "sum"}, t).log_likelihood(P, observe(t, TRUE))
+    Ls = build("likelihood", {"kind": "depth", "reduce": "sum"}, t).log_likelihood(
+        P, observe(t, TRUE)
+    )
     np.testing.assert_allclose(Ls / 1600, lo, rtol=1e-6, atol=1e-6)
 
 
 def test_paths_agree_fused_numpy_roi_vtk(task, obs):
     P = np.vstack([TRUE, task.bounds.sample(40, np.random.default_rng(3))])
-    ref = build("likelihood", {"kind": "depth", "fused": False, "roi": "none"}, task).log_likelihood(P, obs)
+    ref = build(
+        "likelihood", {"kind": "depth", "fused": False, "roi": "none"}, task
+    ).log_likelihood(P, obs)
     one_px = 10.0 / (48 * 48)  # a pixel flipping on a silhouette changes the mean by < 10 / HW
-    for cfg in ({}, {"fused": False}, {"roi": "none"}, {"chunk_pixels": 4096},
-                {"renderer": {"kind": "batched", "image_load": False}}):
+    for cfg in (
+        {},
+        {"fused": False},
+        {"roi": "none"},
+        {"chunk_pixels": 4096},
+        {"renderer": {"kind": "batched", "image_load": False}},
+    ):
         L = build("likelihood", {"kind": "depth", **cfg}, task).log_likelihood(P, obs)
         assert np.median(np.abs(L - ref)) < 1e-4, cfg
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
     a = build("likelihood", {"kind": "depth"}, task)
-    b = build("likelihood", {"kind": "depth", "renderer": {"kind": "batched", "image_load": False}}, task)
+    b = build(
+        "likelihood", {"kind": "depth", "renderer": {"kind": "batched", "image_load": False}}, task
+    )
     assert a.renderer._image_load and not b.renderer._image_load  # llvmpipe is GL 4.5
     np.testing.assert_allclose(a.log_likelihood(P, obs), b.log_likelihood(P, obs), atol=1e-6)
     Lv = build("likelihood", {"kind": "depth", "renderer": "vtk"}, task).log_likelihood(P[:10], obs)

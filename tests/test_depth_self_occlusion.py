@@ -90,7 +90,9 @@ def test_mesh_depth_equals_the_batched_renderer(scene):
     gpu = r.render(P)
     verts, faces, _ = task.geometry.hole_arrays()
     for i in range(len(P)):
-        cpu = mesh_depth(verts, faces, r.X_CO(P[i:i + 1])[0], task.intrinsics, r.cfg.near, r.cfg.far)
+        cpu = mesh_depth(
+            verts, faces, r.X_CO(P[i : i + 1])[0], task.intrinsics, r.cfg.near, r.cfg.far
+        )
         same = (cpu > 0) == (gpu[i] > 0)
         assert same.mean() > 0.98
         both = (cpu > 0) & (gpu[i] > 0)
@@ -119,7 +121,9 @@ def test_switch_improves_the_truth_on_the_worlds_image(scene):
     assert on.log_likelihood(x, with_peg)[0] > off.log_likelihood(x, with_peg)[0] + 0.05
     # the model with the peg scores the world's peg image as the old model scored a world
     # without a peg (only the peg's depth-buffer rounding differs)
-    np.testing.assert_allclose(on.log_likelihood(x, with_peg), off.log_likelihood(x, without), atol=1e-4)
+    np.testing.assert_allclose(
+        on.log_likelihood(x, with_peg), off.log_likelihood(x, without), atol=1e-4
+    )
     # from the vision pose no block in the prior reaches the peg's silhouette: the peg's
     # pixels shift every hypothesis alike (the ranking is unchanged)
     P = np.vstack([HOLE, task.bounds.sample(300, np.random.default_rng(11))])
@@ -131,7 +135,9 @@ def test_switch_improves_the_truth_on_the_worlds_image(scene):
     low, low_without = scene[3], scene[4]
     on, off = lik(task), lik(task, self_occlusion=False)
     assert on.log_likelihood(x, low)[0] > off.log_likelihood(x, low)[0] + 0.05
-    np.testing.assert_allclose(on.log_likelihood(x, low), off.log_likelihood(x, low_without), atol=1e-4)
+    np.testing.assert_allclose(
+        on.log_likelihood(x, low), off.log_likelihood(x, low_without), atol=1e-4
+    )
     Lon, Loff = on.log_likelihood(P, low), off.log_likelihood(P, low)
     assert np.argmax(Lon) == 0
     assert np.ptp(Lon - Loff) > 5e-5  # > 0.2 pixel's worth of the 64x64 mean
@@ -147,8 +153,13 @@ def test_fused_numpy_and_vtk_paths_agree_with_the_peg(scene, which):
         assert np.ptp(ref - off) > 5e-5
     H, W = with_peg.depth.shape
     one_px = 10.0 / (H * W)
-    for cfg in ({}, {"roi": "none"}, {"chunk_pixels": 4096}, {"renderer": {"kind": "batched", "image_load": False}},
-                {"renderer": {"kind": "batched", "table": "gpu"}}):
+    for cfg in (
+        {},
+        {"roi": "none"},
+        {"chunk_pixels": 4096},
+        {"renderer": {"kind": "batched", "image_load": False}},
+        {"renderer": {"kind": "batched", "table": "gpu"}},
+    ):
         Lk = lik(task, **cfg)
         L = Lk.log_likelihood(P, with_peg)
         n_occ = Lk.renderer.last_occluded  # hypotheses drawn with the occluder shader
@@ -179,7 +190,9 @@ def test_switch_off_and_peg_out_of_view_are_the_old_path(scene):
     off = lik(task, self_occlusion=False, fused=False, roi="none")
     o = np.where(with_peg.valid, with_peg.depth, 0.0)
     L = off.log_likelihood(P, with_peg)  # sets the observation's camera
-    np.testing.assert_allclose(L, depth_log_likelihood(o, off.renderer.render(P), 0.003, 0.1, 0.0), atol=1e-6)
+    np.testing.assert_allclose(
+        L, depth_log_likelihood(o, off.renderer.render(P), 0.003, 0.1, 0.0), atol=1e-6
+    )
     # a narrow camera (fov 0.3 rad) does not see the peg: on == off exactly, fused and not
     K = CameraIntrinsics.from_fov(48, 48, 0.3)
     narrow = DepthObservation(np.full((48, 48), 0.15), K, with_peg.X_WC)

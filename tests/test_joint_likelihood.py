@@ -31,20 +31,45 @@ def test_terms_switch_and_weight(task, model):
     rng = np.random.default_rng(2)
     a = ProbeAction(0.004, 0.002, -0.4)
     obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a)
-    H = np.c_[X_TRUE[0, 0] + rng.uniform(-0.01, 0.01, 50), X_TRUE[0, 1] + rng.uniform(-0.01, 0.01, 50),
-              rng.uniform(-np.pi, np.pi, 50)]
+    H = np.c_[
+        X_TRUE[0, 0] + rng.uniform(-0.01, 0.01, 50),
+        X_TRUE[0, 1] + rng.uniform(-0.01, 0.01, 50),
+        rng.uniform(-np.pi, np.pi, 50),
+    ]
     c = build("likelihood", {"kind": "contact"}, task).log_likelihood(H, obs)
     t = build("likelihood", {"kind": "trajectory"}, task).log_likelihood(H, obs)
-    j = build("likelihood", {"kind": "joint", "p_out": 0.0, "slip_overhang": None}, task).log_likelihood(H, obs)
+    j = build(
+        "likelihood", {"kind": "joint", "p_out": 0.0, "slip_overhang": None}, task
+    ).log_likelihood(H, obs)
     np.testing.assert_allclose(j, c + t)
-    jw = build("likelihood", {"kind": "joint", "w_contact": 2.0, "w_trajectory": 0.5, "p_out": 0.0, "slip_overhang": None}, task)
+    jw = build(
+        "likelihood",
+        {
+            "kind": "joint",
+            "w_contact": 2.0,
+            "w_trajectory": 0.5,
+            "p_out": 0.0,
+            "slip_overhang": None,
+        },
+        task,
+    )
     np.testing.assert_allclose(jw.log_likelihood(H, obs), 2 * c + 0.5 * t)
-    jc = build("likelihood", {"kind": "joint", "use_trajectory": False, "p_out": 0.0, "slip_overhang": None}, task)
+    jc = build(
+        "likelihood",
+        {"kind": "joint", "use_trajectory": False, "p_out": 0.0, "slip_overhang": None},
+        task,
+    )
     np.testing.assert_allclose(jc.log_likelihood(H, obs), c)
-    jt = build("likelihood", {"kind": "joint", "use_contact": False, "p_out": 0.0, "slip_overhang": None}, task)
+    jt = build(
+        "likelihood",
+        {"kind": "joint", "use_contact": False, "p_out": 0.0, "slip_overhang": None},
+        task,
+    )
     np.testing.assert_allclose(jt.log_likelihood(H, obs), t)
     # the probe-level outlier mixture: log((1 - p) e^L + p e^c_out), bounded below
-    jr = build("likelihood", {"kind": "joint", "p_out": 0.02, "c_out": -15.0, "slip_overhang": None}, task).log_likelihood(H, obs)
+    jr = build(
+        "likelihood", {"kind": "joint", "p_out": 0.02, "c_out": -15.0, "slip_overhang": None}, task
+    ).log_likelihood(H, obs)
     np.testing.assert_allclose(jr, np.logaddexp(np.log(0.98) + c + t, np.log(0.02) - 15.0))
     assert np.all(jr >= np.log(0.02) - 15.0)
 
@@ -67,16 +92,27 @@ def test_depth_term_is_used_when_the_probe_has_a_depth_image(task, model):
     registry.register("likelihood", "_test_fake_depth")(_FakeDepth)
     try:
         a = ProbeAction(0.004, 0.002, -0.4)
-        img = DepthObservation(np.full((task.intrinsics.height, task.intrinsics.width), 0.1),
-                               task.intrinsics, task.observe_X_WC())
+        img = DepthObservation(
+            np.full((task.intrinsics.height, task.intrinsics.width), 0.1),
+            task.intrinsics,
+            task.observe_X_WC(),
+        )
         pred = model.simulate(X_TRUE, a)
         obs_d = synthetic_observation(task, pred, 0, a, depth=img)
         obs = synthetic_observation(task, pred, 0, a)
         H = compose(X_TRUE[0], np.array([[0, 0, 0], [0.002, 0, 0], [0, 0, 1.0]]))
-        j = build("likelihood", {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "w_depth": 3.0}, task)
+        j = build(
+            "likelihood",
+            {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "w_depth": 3.0},
+            task,
+        )
         base = j.log_likelihood(H, obs)
         np.testing.assert_allclose(j.log_likelihood(H, obs_d), base - 3.0 * np.abs(H[:, 0] - 0.55))
-        off = build("likelihood", {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "use_depth": False}, task)
+        off = build(
+            "likelihood",
+            {"kind": "joint", "depth": {"kind": "_test_fake_depth"}, "use_depth": False},
+            task,
+        )
         np.testing.assert_allclose(off.log_likelihood(H, obs_d), base)
     finally:
         registry._unregister("likelihood", "_test_fake_depth")
@@ -95,7 +131,9 @@ def test_distinguishes_the_180_degree_flip_of_a_toothed_profile(task, model, mod
     H = np.r_[X_TRUE, flip]
     total_j, total_c = np.zeros(2), np.zeros(2)
     for a in (ProbeAction(0.002, 0.003, -0.4), ProbeAction(0.0, 0.004, -0.4)):
-        obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a, rng=rng, f_noise=0.05, t_noise=0.002)
+        obs = synthetic_observation(
+            task, model.simulate(X_TRUE, a), 0, a, rng=rng, f_noise=0.05, t_noise=0.002
+        )
         total_j += joint.log_likelihood(H, obs)
         total_c += contact.log_likelihood(H, obs)
     assert total_j[0] - total_j[1] > 20.0
@@ -108,8 +146,14 @@ def test_pairwise_rows_equal_log_likelihood_of_synthesised_observations(task, mo
     joint = build("likelihood", {"kind": "joint", "contact_mode": mode}, task)
     a = ProbeAction(0.003, -0.002, 0.2)
     K = 24
-    P = np.c_[0.55 + rng.uniform(-0.006, 0.006, K), rng.uniform(-0.006, 0.006, K), rng.uniform(-np.pi, np.pi, K)]
-    P[:3] = compose(task.probe_tool_pose(a), np.array([[0, 0, 0], [0.0002, 0, 0.001], [-0.003, 0, 0]]))
+    P = np.c_[
+        0.55 + rng.uniform(-0.006, 0.006, K),
+        rng.uniform(-0.006, 0.006, K),
+        rng.uniform(-np.pi, np.pi, K),
+    ]
+    P[:3] = compose(
+        task.probe_tool_pose(a), np.array([[0, 0, 0], [0.0002, 0, 0.001], [-0.003, 0, 0]])
+    )
     W = joint.pairwise_log_likelihood(P, a)
     assert W.shape == (K, K) and not np.any(np.isnan(W))
     p, c_out = joint.cfg.p_out, joint.cfg.c_out
@@ -139,7 +183,9 @@ def test_slip_in_alternative_known_answer():
     H = np.array([x + np.r_[R @ [dx, 0.0], 0.0] for dx in (0.0, clear + 1e-4, clear + 3e-3)])
     # the world's outcome: the peg went in (the prediction at x, which fits the pocket)
     obs = synthetic_observation(task, model.simulate(x[None], a), 0, a)
-    rigid = build("likelihood", {"kind": "joint", "slip_overhang": None}, task).log_likelihood(H, obs)
+    rigid = build("likelihood", {"kind": "joint", "slip_overhang": None}, task).log_likelihood(
+        H, obs
+    )
     J = build("likelihood", {"kind": "joint"}, task)
     mixed = J.log_likelihood(H, obs)
     pred = model.simulate(H, a)
@@ -157,8 +203,9 @@ def test_slip_in_alternative_known_answer():
     assert P[0, 1] == pytest.approx(mixed[1], abs=1.0) and P[0, 1] > rigid[1] + 10
 
 
-@pytest.mark.parametrize("component, renamed", [("contact", {"mode": "contact_mode"}),
-                                                ("trajectory", {})])
+@pytest.mark.parametrize(
+    "component, renamed", [("contact", {"mode": "contact_mode"}), ("trajectory", {})]
+)
 def test_joint_config_defaults_equal_the_component_likelihoods(component, renamed):
     """The joint likelihood's contact / trajectory parameters default to exactly those of the
     component likelihoods (one definition), and it builds their configs from its own."""

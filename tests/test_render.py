@@ -19,8 +19,18 @@ def make_task(kind="rectangle_teeth", w=48, h=48):
     X_TC = np.eye(4)
     X_TC[:3, 3] = p_TC
     X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
-    return TaskModel(g, PoseBounds.around([0.55, 0.0, 0.0], 0.015), CameraIntrinsics.from_fov(w, h, 0.6),
-                     X_TC, np.array([0.55, 0.0, 0.0]), 0.01, 0.02, 5.0, 0.02, 0.12)
+    return TaskModel(
+        g,
+        PoseBounds.around([0.55, 0.0, 0.0], 0.015),
+        CameraIntrinsics.from_fov(w, h, 0.6),
+        X_TC,
+        np.array([0.55, 0.0, 0.0]),
+        0.01,
+        0.02,
+        5.0,
+        0.02,
+        0.12,
+    )
 
 
 def random_poses(task, n, seed):
@@ -54,7 +64,9 @@ def edge_pixels(ref: np.ndarray, jump: float = 2e-3) -> np.ndarray:
     """Pixels whose 3x3 neighbourhood in ``ref`` holds a depth jump > jump or a no-return."""
     N, H, W = ref.shape
     p = np.pad(ref, ((0, 0), (1, 1), (1, 1)), mode="edge")
-    nb = np.stack([p[:, 1 + dv:1 + dv + H, 1 + du:1 + du + W] for dv in (-1, 0, 1) for du in (-1, 0, 1)])
+    nb = np.stack(
+        [p[:, 1 + dv : 1 + dv + H, 1 + du : 1 + du + W] for dv in (-1, 0, 1) for du in (-1, 0, 1)]
+    )
     hit = nb > 0
     span = np.where(hit, nb, -np.inf).max(0) - np.where(hit, nb, np.inf).min(0)
     return (span > jump) | (hit.any(0) & ~hit.all(0))
@@ -91,7 +103,9 @@ def test_agreement_non_square_off_centre_camera(task):
     a, v = rb.render(P), rv.render(P)
     assert a.shape == (12, 30, 40)
     assert np.mean(np.abs(a - v) < 1e-3) >= 0.99
-    np.testing.assert_allclose(rb.render(P + [1.0, 0, 0])[0], table_depth(K, task.observe_X_WC()), atol=1e-5)
+    np.testing.assert_allclose(
+        rb.render(P + [1.0, 0, 0])[0], table_depth(K, task.observe_X_WC()), atol=1e-5
+    )
 
 
 def test_known_depths_looking_down(task, batched, vtk):
@@ -108,7 +122,9 @@ def test_known_depths_looking_down(task, batched, vtk):
         far_pose = pose + [1.0, 0.0, 0.0]  # block out of view: table at 0.15 + block height
         assert r.render(far_pose)[0][16, 16] == pytest.approx(0.15 + g.block_height, abs=1e-5)
     # the whole view of the far pose is the analytic table
-    np.testing.assert_allclose(batched.render(pose + [1.0, 0, 0])[0], table_depth(K, X_WC), atol=1e-5)
+    np.testing.assert_allclose(
+        batched.render(pose + [1.0, 0, 0])[0], table_depth(K, X_WC), atol=1e-5
+    )
     batched.set_camera(task.intrinsics, task.observe_X_WC())
     vtk.set_camera(task.intrinsics, task.observe_X_WC())
 
@@ -117,10 +133,12 @@ def test_tiles_do_not_bleed_and_chunks_match(task):
     """A batch equals each hypothesis rendered alone, for any chunking of the framebuffer."""
     P = random_poses(task, 37, seed=2)
     big = build("renderer", {"kind": "batched"}, task).render(P)
-    small = build("renderer", {"kind": "batched", "max_framebuffer": 128}, task)  # 2x2 tiles a chunk
+    small = build(
+        "renderer", {"kind": "batched", "max_framebuffer": 128}, task
+    )  # 2x2 tiles a chunk
     # the tile layout changes only float rounding (and, rarely, a tie on an exact edge)
     assert np.mean(np.abs(small.render(P) - big) < 1e-4) > 0.999
-    alone = np.concatenate([small.render(P[i:i + 1]) for i in (0, 17, 36)])
+    alone = np.concatenate([small.render(P[i : i + 1]) for i in (0, 17, 36)])
     assert np.mean(np.abs(alone - big[[0, 17, 36]]) < 1e-4) > 0.999
     # no bleeding: a tile's far neighbour (a pose 1 m away) leaves it identical to the table
     far = P[:8] + [1.0, 0.0, 0.0]
@@ -170,7 +188,9 @@ def test_roi_for_bounds_contains_every_block_image(task, batched):
     T = table_depth(K, X_WC)
     outside = np.ones(d.shape[1:], bool)
     outside[v0:v1, u0:u1] = False
-    np.testing.assert_allclose(d[:, outside], np.broadcast_to(T[outside], (32, outside.sum())), atol=1e-5)
+    np.testing.assert_allclose(
+        d[:, outside], np.broadcast_to(T[outside], (32, outside.sum())), atol=1e-5
+    )
 
 
 def test_depth_to_points_of_a_render(task, batched):
@@ -246,7 +266,12 @@ def test_batched_survives_a_destroyed_vtk_engine():
     import sys
 
     here = os.path.dirname(os.path.abspath(__file__))
-    out = subprocess.run([sys.executable, "-c", _LOSS_SCRIPT, here], capture_output=True, text=True,
-                         timeout=120, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    out = subprocess.run(
+        [sys.executable, "-c", _LOSS_SCRIPT, here],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "EQUAL True" in out.stdout, out.stdout

@@ -32,7 +32,11 @@ def test_no_contact_probe_is_scored_by_the_trajectory():
     x_true = compose(task.probe_tool_pose(a), [0.0, 0.0, 0.0])[None]  # pocket under the peg
     obs = synthetic_observation(task, m.simulate(x_true, a), 0, a)
     assert not obs.in_contact
-    H = np.r_[x_true, compose(x_true[0], [0.003, 0.0, 0.0])[None], compose(x_true[0], [0.0, 0.0, np.pi])[None]]
+    H = np.r_[
+        x_true,
+        compose(x_true[0], [0.003, 0.0, 0.0])[None],
+        compose(x_true[0], [0.0, 0.0, np.pi])[None],
+    ]
     ll = lik.log_likelihood(H, obs)
     assert ll[0] == pytest.approx(0.0, abs=1e-9)
     assert ll[1] < -50 and ll[2] < -50  # both predict a stop on the top face, 10 mm higher
