@@ -2,38 +2,18 @@
 
 import numpy as np
 import pytest
+from conftest import make_contact_task
 
-from bctoolkit.core.actions import PoseBounds, ProbeAction, resample_descent
-from bctoolkit.core.config import build
+from bctoolkit.core.actions import ProbeAction, resample_descent
 from bctoolkit.core.errors import ObservationError
-from bctoolkit.core.observations import CameraIntrinsics, ContactObservation, StopReason
+from bctoolkit.core.observations import ContactObservation, StopReason
 from bctoolkit.core.pose import rotz, to_se3
-from bctoolkit.core.task import TaskModel
 from bctoolkit.likelihoods.contact_evidence import (
     EvidenceConfig,
     contact_wrench_T,
     extract_evidence,
     score_candidates,
 )
-
-
-def make_task(kind="rectangle_teeth", **geom):
-    g = build("geometry", {"kind": kind, **geom})
-    bounds = PoseBounds.around([0.55, 0.0, 0.0], 0.015)
-    X_TC = np.eye(4)
-    X_TC[:3, 3] = [0.0, -0.06, 0.08]
-    return TaskModel(
-        g,
-        bounds,
-        CameraIntrinsics.from_fov(32, 32, 0.6),
-        X_TC,
-        np.array([0.55, 0.0, 0.0]),
-        0.01,
-        0.02,
-        5.0,
-        0.02,
-        0.12,
-    )
 
 
 def X_TS_example():
@@ -95,7 +75,7 @@ def random_contact(task, rng, mu=0.4):
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_contact_task()
 
 
 def test_wrench_in_peg_frame_is_exact(task):

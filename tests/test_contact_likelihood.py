@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_contact_evidence import make_task
+from conftest import make_contact_task
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
@@ -14,7 +14,7 @@ from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_o
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_contact_task()
 
 
 def test_chamfer_known_answers_and_empty_set_rules():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import shapely
-from test_contact_evidence import make_task
+from conftest import make_contact_task as make_task
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build

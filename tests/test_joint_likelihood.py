@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_contact_evidence import make_task
+from conftest import make_contact_task
 
 from bctoolkit.core import registry
 from bctoolkit.core.actions import ProbeAction
@@ -15,7 +15,7 @@ from bctoolkit.likelihoods.contact_evidence import evidence_from_prediction, syn
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_contact_task()
 
 
 @pytest.fixture(scope="module")
@@ -174,7 +174,7 @@ def test_slip_in_alternative_known_answer():
 
     from bctoolkit.policies.base import hypothesis_action
 
-    task = make_task("rectangle")
+    task = make_contact_task("rectangle")
     model = build("contact_model", {"kind": "quasistatic"}, task)
     x = np.array([0.552, 0.003, 0.3])
     a = hypothesis_action(task, x)  # the peg placed at x

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_contact_evidence import make_task
+from conftest import make_contact_task
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
@@ -25,7 +25,7 @@ def test_known_answer_translation_and_geodesic_rotation():
 
 
 def test_no_contact_probe_is_scored_by_the_trajectory():
-    task = make_task()
+    task = make_contact_task()
     m = build("contact_model", {"kind": "quasistatic"}, task)
     lik = build("likelihood", {"kind": "trajectory"}, task)
     a = ProbeAction(0.0, 0.0, 0.0)
@@ -43,7 +43,7 @@ def test_no_contact_probe_is_scored_by_the_trajectory():
 
 
 def test_uses_camera_poses_when_observed():
-    task = make_task()
+    task = make_contact_task()
     m = build("contact_model", {"kind": "quasistatic"}, task)
     a = ProbeAction(0.002, 0.0, 0.0)
     x = compose(task.probe_tool_pose(a), [-0.003, 0.0, 0.0])[None]

@@ -22,7 +22,7 @@ Two modes (``mode``):
 - ``patch`` (default): õ^f is the predicted contact *patch* (the model's points: centre of
   pressure + patch outline) and the score is -min_q d(q, conv(õ^f))² / (2σ_c²) over the
   observed points q (planar distance to the patch's convex hull, plus the height difference).
-  A measured centre of pressure lies anywhere in the contact patch's convex hull, so the
+  An F/T-localised centre of pressure lies anywhere in the contact patch's convex hull, so the
   patch rule keeps where the peg met the block without an overconfident centroid (see
   docs/decisions.md, 'Contact likelihood: patch mode'); a wide centre-of-pressure term
   (``sigma_cop``, Eq. 5 on point 0) keeps the preference for hypotheses whose patch is
