@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_contact_evidence import make_task
+from conftest import make_contact_task
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
@@ -25,21 +25,25 @@ def test_known_answer_translation_and_geodesic_rotation():
 
 
 def test_no_contact_probe_is_scored_by_the_trajectory():
-    task = make_task()
+    task = make_contact_task()
     m = build("contact_model", {"kind": "quasistatic"}, task)
     lik = build("likelihood", {"kind": "trajectory"}, task)
     a = ProbeAction(0.0, 0.0, 0.0)
     x_true = compose(task.probe_tool_pose(a), [0.0, 0.0, 0.0])[None]  # pocket under the peg
     obs = synthetic_observation(task, m.simulate(x_true, a), 0, a)
     assert not obs.in_contact
-    H = np.r_[x_true, compose(x_true[0], [0.003, 0.0, 0.0])[None], compose(x_true[0], [0.0, 0.0, np.pi])[None]]
+    H = np.r_[
+        x_true,
+        compose(x_true[0], [0.003, 0.0, 0.0])[None],
+        compose(x_true[0], [0.0, 0.0, np.pi])[None],
+    ]
     ll = lik.log_likelihood(H, obs)
     assert ll[0] == pytest.approx(0.0, abs=1e-9)
     assert ll[1] < -50 and ll[2] < -50  # both predict a stop on the top face, 10 mm higher
 
 
 def test_uses_camera_poses_when_observed():
-    task = make_task()
+    task = make_contact_task()
     m = build("contact_model", {"kind": "quasistatic"}, task)
     a = ProbeAction(0.002, 0.0, 0.0)
     x = compose(task.probe_tool_pose(a), [-0.003, 0.0, 0.0])[None]
