@@ -45,7 +45,7 @@ def scene(seed: int = 0):
     from bctoolkit.core.config import ScenarioConfig, build
     from bctoolkit.core.observations import DepthObservation
     from bctoolkit.core.task import TaskModel
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
     from bctoolkit.likelihoods.contact_evidence import synthetic_observation
 
     rng = np.random.default_rng(seed)
@@ -112,7 +112,8 @@ def main(argv=None) -> int:
             params["quick"] = True
         b.record("estimator_update", params, v, "s", baseline=None if name == "smc" else "smc",
                  baseline_value=None if name == "smc" else base,
-                 repeats=repeats, samples=len(t_depth[name]) if obs == "depth" else len(t_contact[name]))
+                 repeats=repeats,
+                 samples=len(t_depth[name]) if obs == "depth" else len(t_contact[name]))
     b.write()
     return 0
 

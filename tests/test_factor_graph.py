@@ -7,15 +7,14 @@ import math
 
 import numpy as np
 import pytest
-from test_icp import make_task
-from test_ukf import contact_evidence
+from conftest import make_baseline_task, surface_contact_evidence
 
 from bctoolkit.core.pose import yaw_distance
 
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_baseline_task()
 
 
 def _fg(task, **kw):
@@ -33,7 +32,7 @@ def test_contact_factor_jacobian_matches_numerical_derivative(task):
 
     rng = np.random.default_rng(1)
     true = np.array([0.552, 0.003, 0.6])
-    ev = contact_evidence(task, true, 6, rng)
+    ev = surface_contact_evidence(task, true, 6, rng)
     key = gtsam.symbol("x", 0)
     noise = gtsam.noiseModel.Isotropic.Sigma(1, 0.001)
     X0 = gtsam.Pose2(0.5525, 0.0026, 0.61)  # near the truth, off the surface: non-zero residuals
@@ -66,7 +65,7 @@ def test_contact_factors_recover_synthetic_pose(task):
     true = np.array([0.548, -0.006, -1.2])
     est = _fg(task, max_contact_points=32)
     est._x = true + np.array([0.002, -0.0015, 0.03])  # initial value near the truth
-    d = est.update(contact_evidence(task, true, 25, rng))
+    d = est.update(surface_contact_evidence(task, true, 25, rng))
     assert d["measurement"] == "contact" and d["n_points"] == 25 and not d["under_constrained"]
     e = est.estimate()
     assert np.linalg.norm(e[:2] - true[:2]) < 1e-4 and yaw_distance(e[2], true[2]) < 1e-3
@@ -77,7 +76,7 @@ def test_contact_factors_recover_synthetic_pose(task):
 
 @pytest.mark.parametrize("solver", ["lm", "isam2"])
 def test_vision_then_contact_fusion(task, solver):
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
 
     rng = np.random.default_rng(3)
     true = np.array([0.556, -0.004, 0.7])
@@ -85,9 +84,10 @@ def test_vision_then_contact_fusion(task, solver):
     d = est.update(raycast_depth(task, true))
     assert d["registered"] and d["solver"] == solver
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3 and yaw_distance(e[2], true[2]) < math.radians(1.0)
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3
+    assert yaw_distance(e[2], true[2]) < math.radians(1.0)
     P_vision = est.belief().cov
-    d2 = est.update(contact_evidence(task, true, 10, rng))
+    d2 = est.update(surface_contact_evidence(task, true, 10, rng))
     assert d2["factors"] == 12  # bounds prior + 1 vision + 10 contacts
     assert np.linalg.det(est.belief().cov) < np.linalg.det(P_vision)
     e2 = est.estimate()
@@ -100,7 +100,7 @@ def test_under_constrained_graph_is_reported_not_crashed(task):
     for solver in ("lm", "isam2"):
         est = _fg(task, bounds_prior=False, solver=solver)
         est._x = true.copy()
-        d = est.update(contact_evidence(task, true, 1, rng))  # one point: rank 1
+        d = est.update(surface_contact_evidence(task, true, 1, rng))  # one point: rank 1
         assert d["under_constrained"] is True and d["rank"] < 3
         b = est.belief()
         assert np.all(np.isfinite(b.cov)) and np.linalg.eigvalsh(b.cov).min() > 0
@@ -118,13 +118,13 @@ def test_no_contact_probe_adds_no_factor(task):
 
 
 @pytest.mark.parametrize("kind", ["gtsam", "manifold_ukf"])
-def test_raw_probes_through_shared_contact_evidence(task, kind):
+def test_raw_probes_through_shared_surface_contact_evidence(task, kind):
     """Vision frame, then raw guarded-probe observations (quasi-static model at the true pose,
     F/T series through ``extract_evidence``): the same stream the SMC gets. The belief stays
     finite and positive definite, never grows, and the estimate stays near the truth."""
     from bctoolkit.core.actions import ProbeAction
     from bctoolkit.core.config import build
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
     from bctoolkit.likelihoods.contact_evidence import extract_evidence, synthetic_observation
 
     rng = np.random.default_rng(5)
@@ -146,7 +146,8 @@ def test_raw_probes_through_shared_contact_evidence(task, kind):
         assert new <= logdet + 1e-3  # process noise may add a hair
         logdet = new
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - true[:2]) < 3e-3 and yaw_distance(e[2], true[2]) < math.radians(3.0)
+    assert np.linalg.norm(e[:2] - true[:2]) < 3e-3
+    assert yaw_distance(e[2], true[2]) < math.radians(3.0)
 
 
 def test_robust_vision_factors_bound_an_outlier_registration(task):
@@ -161,7 +162,8 @@ def test_robust_vision_factors_bound_an_outlier_registration(task):
     d = est.solve()
     assert not d["under_constrained"]
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - good[:2]) < 0.2 * 0.005 and yaw_distance(e[2], good[2]) < 0.2 * 0.125
+    assert np.linalg.norm(e[:2] - good[:2]) < 0.2 * 0.005
+    assert yaw_distance(e[2], good[2]) < 0.2 * 0.125
 
 
 def test_marginal_covariance_is_rotated_to_world_axes(task):

@@ -1,8 +1,8 @@
-"""ICP baselines (``ransac_icp``, ``kiss_icp``) and the shared planar registration.
+"""ICP baselines (``ransac_icp``, ``kiss_icp``) and the shared planar registration
+(``bctoolkit.estimators.registration``).
 
-Scans are ray-cast from the nominal hole mesh with open3d (``icp.raycast_depth``), so these
-tests do not depend on the batched renderer. ``make_task`` (the default scenario's nominal
-task on a geometry plugin) is shared with the other baseline tests.
+Scans are ray-cast from the nominal hole mesh with open3d (``raycast_depth``), so these tests
+do not depend on the batched renderer. The task is ``make_baseline_task`` (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -11,32 +11,22 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_baseline_task
 
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import PluginConfig
 from bctoolkit.core.pose import yaw_distance
-from bctoolkit.core.task import TaskModel, look_at
-
-
-def make_task(geometry=None, half_xy=0.015, half_theta=math.pi, center=(0.55, 0.0, 0.0)) -> TaskModel:
-    """The default scenario's nominal task (as ``TaskModel.from_config`` builds it) on
-    ``geometry`` (default: the asymmetric ``rectangle_teeth`` plugin)."""
-    from bctoolkit.core.config import build
-    from bctoolkit.core.observations import CameraIntrinsics
-
-    g = geometry if geometry is not None else build("geometry", {"kind": "rectangle_teeth"})
-    bounds = PoseBounds.around(center, half_xy, half_theta)
-    p_TC, look = np.array([0.0, -0.06, 0.08]), np.array([0.0, 0.0, -0.12])
-    X_TC = np.eye(4)
-    X_TC[:3, 3] = p_TC
-    X_TC[:3, :3] = look_at(p_TC, look)
-    return TaskModel(g, bounds, CameraIntrinsics.from_fov(64, 64, 0.6), X_TC, bounds.center,
-                     0.01, 0.02, 5.0, 0.02, 0.12)
+from bctoolkit.estimators.registration import (
+    PlanarRegistration,
+    RegistrationConfig,
+    distinct_best,
+    raycast_depth,
+)
 
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_baseline_task()
 
 
 def _cfg(cls, **kw):
@@ -49,8 +39,6 @@ TRUE_POSES = [np.array([0.556, -0.004, 0.7]), np.array([0.545, 0.007, -2.9])]
 
 @pytest.mark.parametrize("pose", TRUE_POSES)
 def test_planar_multistart_recovers_pose_within_1mm_1deg(task, pose):
-    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
-
     obs = raycast_depth(task, pose)
     reg = PlanarRegistration(RegistrationConfig(), task)
     res = reg.register(obs, task.bounds)
@@ -64,10 +52,8 @@ def test_planar_multistart_on_other_geometries_up_to_symmetry(kind):
     """Symmetric profiles (rectangle: 2-fold, ellipse: 2-fold) are recovered up to their
     symmetry group; the yaw error is the symmetry-aware one."""
     from bctoolkit.core.config import build
-    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
-
     g = build("geometry", {"kind": kind})
-    t = make_task(g)
+    t = make_baseline_task(g)
     pose = np.array([0.547, 0.004, 2.2])
     res = PlanarRegistration(RegistrationConfig(), t).register(raycast_depth(t, pose), t.bounds)
     assert np.linalg.norm(res.pose[:2] - pose[:2]) < 1e-3
@@ -77,7 +63,7 @@ def test_planar_multistart_on_other_geometries_up_to_symmetry(kind):
 def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
     from bctoolkit.core.actions import ProbeAction
     from bctoolkit.core.observations import ContactObservation
-    from bctoolkit.estimators.icp import RansacICPEstimator, raycast_depth
+    from bctoolkit.estimators.icp import RansacICPEstimator
 
     pose = TRUE_POSES[0]
     est = RansacICPEstimator(_cfg(RansacICPEstimator), task)
@@ -88,7 +74,8 @@ def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
     d = est.update(raycast_depth(task, pose))
     assert d["registered"]
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - pose[:2]) < 1e-3 and yaw_distance(e[2], pose[2]) < math.radians(1.0)
+    assert np.linalg.norm(e[:2] - pose[:2]) < 1e-3
+    assert yaw_distance(e[2], pose[2]) < math.radians(1.0)
     b = est.belief()
     assert np.allclose(np.sqrt(np.diag(b.cov)), est.cfg.sigma)
     obs_c = ContactObservation(np.zeros(1), np.zeros((1, 6)), np.eye(4)[None], "max_displacement",
@@ -99,7 +86,7 @@ def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
 
 def test_registration_reports_empty_scene(task):
     """A frame that sees only the table (block far away): no registration, belief stays broad."""
-    from bctoolkit.estimators.icp import RansacICPEstimator, raycast_depth
+    from bctoolkit.estimators.icp import RansacICPEstimator
 
     est = RansacICPEstimator(_cfg(RansacICPEstimator), task)
     est.reset(task.bounds, np.random.default_rng(0))
@@ -109,7 +96,7 @@ def test_registration_reports_empty_scene(task):
 
 
 def test_kiss_icp_refines_to_known_pose(task):
-    from bctoolkit.estimators.icp import KissICPEstimator, raycast_depth
+    from bctoolkit.estimators.icp import KissICPEstimator
 
     pose = TRUE_POSES[1]
     est = KissICPEstimator(_cfg(KissICPEstimator), task)
@@ -117,15 +104,15 @@ def test_kiss_icp_refines_to_known_pose(task):
     d = est.update(raycast_depth(task, pose))
     assert d["registered"] and d["method"] == "kiss_icp"
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - pose[:2]) < 1e-3 and yaw_distance(e[2], pose[2]) < math.radians(1.0)
+    assert np.linalg.norm(e[:2] - pose[:2]) < 1e-3
+    assert yaw_distance(e[2], pose[2]) < math.radians(1.0)
 
 
 def test_kiss_icp_from_center_converges_for_small_offset(task):
     """From the prior centre (no global search), KISS refinement (6-DoF point-to-point) gets
-    close when the offset is small. It is looser than the planar point-to-plane ICP here: on
-    this view it settles ~1.5 mm off in x with a 1e-3 rad tilt (a weakly constrained
-    direction for point-to-point), so the bound is 2 mm."""
-    from bctoolkit.estimators.icp import KissICPEstimator, raycast_depth
+    close when the offset is small; it is looser than the planar point-to-plane ICP, so the
+    bound is 2 mm (see docs/decisions.md, 'KISS-ICP: 2 mm bound from the prior centre')."""
+    from bctoolkit.estimators.icp import KissICPEstimator
 
     pose = np.array([0.553, 0.002, 0.05])
     est = KissICPEstimator(_cfg(KissICPEstimator, initial_guess="center"), task)
@@ -138,10 +125,9 @@ def test_kiss_icp_from_center_converges_for_small_offset(task):
 
 
 def test_fpfh_ransac_variant_runs_and_returns_planar_pose(task):
-    """FPFH+RANSAC is the textbook variant; on single views it may flip (FIELD-NOTES), so only
+    """FPFH+RANSAC is the textbook variant; on single views of flat-faced parts it may flip
+    (see docs/decisions.md, 'Registration: planar multi-start, not FPFH+RANSAC'), so only
     check that it runs and returns a finite planar pose near the block."""
-    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
-
     pose = TRUE_POSES[0]
     reg = PlanarRegistration(RegistrationConfig(method="fpfh_ransac"), task)
     res = reg.register(raycast_depth(task, pose), task.bounds)
@@ -164,8 +150,6 @@ def test_table_levelling_removes_a_camera_tilt_and_height_error(task):
     estimator is told (X_WC nominal): levelling on the table plane recovers the tilt and the
     offset, and registration stays within 1°, fitting far better than the unlevelled cloud."""
     from bctoolkit.core.observations import DepthObservation
-    from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, raycast_depth
-
     pose = TRUE_POSES[0]
     X_nom = task.observe_X_WC()
     a = math.radians(0.6)
@@ -187,10 +171,23 @@ def test_table_levelling_removes_a_camera_tilt_and_height_error(task):
 
 
 def test_distinct_best_keeps_one_pose_per_mode():
-    from bctoolkit.estimators.icp import _distinct_best
-
     poses = np.array([[0.55, 0.0, 0.3], [0.5501, 0.0, 0.31], [0.55, 0.0, 0.3 - math.pi],
                       [0.5502, 0.0, 0.29], [0.56, 0.0, 0.3], [0.55, 0.0, math.pi - 0.01]])
     cost = np.array([1.0, 0.9, 1.1, 0.95, 3.0, 2.0])
-    best = _distinct_best(poses, cost, 3)
-    np.testing.assert_array_equal(best, poses[[1, 2, 5]])  # mode at 0.3 once, then the flip, then ±π
+    best = distinct_best(poses, cost, 3)
+    # the mode at 0.3 once, then the flip, then ±π
+    np.testing.assert_array_equal(best, poses[[1, 2, 5]])
+
+
+def test_rotation_onto_z_levels_a_tilted_table_normal():
+    from bctoolkit.estimators.registration import rotation_onto_z
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        n = np.array([*rng.normal(0.0, 0.02, 2), 1.0])
+        n /= np.linalg.norm(n)
+        R = rotation_onto_z(n)
+        np.testing.assert_allclose(R @ n, [0.0, 0.0, 1.0], atol=1e-15)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_array_equal(rotation_onto_z(np.array([0.0, 0.0, 1.0])), np.eye(3))

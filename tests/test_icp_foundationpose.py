@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import pytest
-from test_icp import make_task
+from conftest import make_baseline_task
 
 from bctoolkit.core.errors import NotAvailableError
 
@@ -18,7 +18,8 @@ def test_foundationpose_refuses_without_installation(tmp_path):
     assert FoundationPoseEstimator.uses_contact is False
     assert FoundationPoseEstimator.available(str(tmp_path)) is False
     with pytest.raises(NotAvailableError) as e:
-        build("estimator", {"kind": "foundationpose", "repo_path": str(tmp_path)}, make_task())
+        build("estimator", {"kind": "foundationpose", "repo_path": str(tmp_path)},
+              make_baseline_task())
     msg = str(e.value)
     assert "estimator 'foundationpose' is not available" in msg
     assert str(tmp_path) in msg and "estimater" in msg and "repo_path" in msg

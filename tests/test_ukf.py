@@ -7,15 +7,15 @@ import math
 
 import numpy as np
 import pytest
-from test_icp import make_task
+from conftest import make_baseline_task, surface_contact_evidence
 
 from bctoolkit.core.observations import ContactEvidence
-from bctoolkit.core.pose import to_se3, yaw_distance
+from bctoolkit.core.pose import yaw_distance
 
 
 @pytest.fixture(scope="module")
 def task():
-    return make_task()
+    return make_baseline_task()
 
 
 def _ukf(task, **kw):
@@ -24,16 +24,6 @@ def _ukf(task, **kw):
     est = ManifoldUKF(ManifoldUKF.Config(**kw), task)
     est.reset(task.bounds, np.random.default_rng(0))
     return est
-
-
-def contact_evidence(task, pose, n, rng, scores=None):
-    """Contact points sampled on the top face/rim of the model at the true pose, in W."""
-    p_O, _ = task.geometry.sample_hole_surface(10 * n + 40, rng)
-    p_O = p_O[p_O[:, 2] > -0.01][:n]  # points a probe from above can touch
-    X = to_se3(np.asarray(pose), task.hole_z)
-    p_W = p_O @ X[:3, :3].T + X[:3, 3]
-    sc = np.ones(len(p_W)) if scores is None else scores
-    return ContactEvidence(p_W, sc, True, task.hole_z, np.eye(4)[None])
 
 
 def test_ukf_equals_linear_kf_on_linear_gaussian_model(task):
@@ -84,7 +74,7 @@ def test_contact_updates_reduce_covariance_and_error(task):
     est.set_state(true + np.array([0.0015, -0.001, 0.02]), np.diag([2e-3**2, 2e-3**2, 0.03**2]))
     P_before = est.belief().cov
     err_before = np.linalg.norm(est.estimate()[:2] - true[:2])
-    d = est.update(contact_evidence(task, true, 12, rng))
+    d = est.update(surface_contact_evidence(task, true, 12, rng))
     assert d["measurement"] == "contact" and d["n_points"] == 12
     P_after = est.belief().cov
     assert np.linalg.det(P_after) < 0.5 * np.linalg.det(P_before)
@@ -103,7 +93,7 @@ def test_no_contact_probe_is_skipped(task):
 
 
 def test_vision_pose_update_recovers_pose_from_broad_prior(task):
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
 
     true = np.array([0.556, -0.004, 0.7])
     est = _ukf(task)
@@ -111,12 +101,13 @@ def test_vision_pose_update_recovers_pose_from_broad_prior(task):
     d = est.update(raycast_depth(task, true))
     assert d["registered"] and d["measurement"] == "pose"
     e = est.estimate()
-    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3 and yaw_distance(e[2], true[2]) < math.radians(1.0)
+    assert np.linalg.norm(e[:2] - true[:2]) < 1e-3
+    assert yaw_distance(e[2], true[2]) < math.radians(1.0)
     assert np.sqrt(est.belief().cov[2, 2]) < math.radians(2.5)
 
 
 def test_vision_sdf_update_refines_a_nearby_prior(task):
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
 
     true = np.array([0.552, 0.001, -0.3])
     est = _ukf(task, vision="sdf", sdf_points=60)
@@ -140,7 +131,7 @@ def test_bad_observation_type_is_a_typed_error(task):
 def test_frames_at_yaw_pi_fuse_without_2pi_jumps(task):
     """True yaw just below π: registrations land on either side of the wrap; the fused
     estimate stays at ±π (a 2π jump would give a yaw error near 2π or a broken covariance)."""
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
 
     true = np.array([0.551, 0.002, math.pi - 0.004])
     est = _ukf(task)
@@ -155,17 +146,19 @@ def test_frames_at_yaw_pi_fuse_without_2pi_jumps(task):
 def test_nis_gate_rejects_an_outlier_contact_and_keeps_the_state(task):
     rng = np.random.default_rng(6)
     true = np.array([0.553, -0.003, 0.4])
-    good = contact_evidence(task, true, 6, rng)
+    good = surface_contact_evidence(task, true, 6, rng)
     bad = ContactEvidence(good.points_W + np.array([0.0, 0.0, 0.01]), good.scores, True,
                           good.stop_z, good.X_WT_traj)  # 10 mm above the surface
     for gate, expect_gated in ((0.999, True), (None, False)):
-        est = _ukf(task, gate_probability=gate, process_noise=[0.0, 0.0, 0.0], max_contact_points=32)
+        est = _ukf(task, gate_probability=gate, process_noise=[0.0, 0.0, 0.0],
+                   max_contact_points=32)
         est.set_state(true, np.diag([1e-3**2, 1e-3**2, 0.02**2]))
         x0, P0 = est.estimate(), est.belief().cov
         d = est.update(bad)
         assert d.get("gated", False) is expect_gated
         if expect_gated:
-            np.testing.assert_allclose(est.estimate(), x0, atol=1e-12)  # Q = 0: predict is the identity
+            # Q = 0: predict is the identity
+            np.testing.assert_allclose(est.estimate(), x0, atol=1e-12)
             np.testing.assert_allclose(est.belief().cov, P0, rtol=1e-9, atol=1e-15)
         else:
             assert not np.allclose(est.estimate(), x0)
@@ -201,7 +194,8 @@ def test_manifold_hooks_are_inverse_and_wrap():
         np.testing.assert_allclose(residual_pose(b, a), d, atol=1e-9)
         # symmetric sigma set about a: the tangent-space mean is a itself, even across ±π
         S = np.array([a, state_add(a, d), state_add(a, -d)])
-        np.testing.assert_allclose(residual_pose(pose_mean(S, np.array([-1.0, 1.0, 1.0])), a), 0, atol=1e-9)
+        mean = pose_mean(S, np.array([-1.0, 1.0, 1.0]))
+        np.testing.assert_allclose(residual_pose(mean, a), 0, atol=1e-9)
 
     check()
 
@@ -232,7 +226,7 @@ def test_point_estimator_sigma_validated(kind):
 def test_reset_makes_registration_independent_of_process_history(task):
     """The scene-point subsampling stream comes from the episode's generator on reset, so the
     same seed gives the same update whatever the estimator ran before."""
-    from bctoolkit.estimators.icp import raycast_depth
+    from bctoolkit.estimators.registration import raycast_depth
 
     obs = raycast_depth(task, np.array([0.556, -0.004, 0.7]))
     used = _ukf(task)

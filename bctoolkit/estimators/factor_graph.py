@@ -3,8 +3,8 @@
 One ``Pose2`` variable X_WO (planar). Factors:
 
 - an optional weak prior from the prior support (moment-matched uniform: centre, σ² = w²/12);
-- per depth frame, a ``PriorFactorPose2`` on the frame's planar registration (the ICP
-  baseline's ``PlanarRegistration``) with a robust (Huber) diagonal noise model;
+- per depth frame, a ``PriorFactorPose2`` on the frame's planar registration
+  (``PlanarRegistration``) with a robust (Huber) diagonal noise model;
 - per F/T-localised contact point o^f_j of the shared contact evidence, a ``CustomFactor`` with
   the signed-distance residual e_j(x) = sd(X_OW(x) o^f_j) (the point must lie on the hole
   surface), σ_j = ``sigma_contact`` / √s_j, optionally robust. The evidence points are
@@ -34,23 +34,24 @@ from pydantic import Field
 
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.belief import GaussianBelief
-from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.config import PluginConfig, PositiveFloat
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, DepthObservation
 from bctoolkit.core.pose import rotz, wrap_yaw
 from bctoolkit.core.registry import register
-from bctoolkit.estimators.icp import PlanarRegistration, RegistrationConfig, _Pos
-from bctoolkit.estimators.ukf import contact_evidence_of, points_in_O
+from bctoolkit.estimators.registration import PlanarRegistration, RegistrationConfig, points_in_O
+from bctoolkit.estimators.ukf import best_contact_points, contact_evidence_of
 
 __all__ = ["FactorGraphEstimator", "signed_distance_and_jacobian", "contact_factor"]
 
 
 def signed_distance_and_jacobian(geometry, p_W: np.ndarray, pose: np.ndarray, hole_z: float,
                                  h: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """e_j = sd(X_OW(x) p_j) for world points (M, 3) and ∂e_j/∂ξ (M, 3) for GTSAM's right
+    """e_j = sd(X_OW(x) p_j) [m] for world points (M, 3) and ∂e_j/∂ξ (M, 3) for GTSAM's right
     perturbation x · Exp(ξ); the SDF gradient by central differences (step h [m])."""
-    q = points_in_O(np.asarray(p_W, dtype=np.float64).reshape(-1, 3), np.asarray(pose, dtype=np.float64), hole_z)
+    q = points_in_O(np.asarray(p_W, dtype=np.float64).reshape(-1, 3),
+                    np.asarray(pose, dtype=np.float64), hole_z)
     M = q.shape[0]
     steps = np.concatenate([np.eye(3) * h, -np.eye(3) * h])  # (6, 3)
     sd = geometry.signed_distance(np.concatenate([q, (q[None] + steps[:, None]).reshape(-1, 3)]))
@@ -62,14 +63,16 @@ def signed_distance_and_jacobian(geometry, p_W: np.ndarray, pose: np.ndarray, ho
 
 def contact_factor(key, geometry, p_W: np.ndarray, hole_z: float, noise):
     """A GTSAM ``CustomFactor`` for one contact point p_W (3,): error sd(X_OW(x) p_W), 1-D (1,);
-    Jacobian H[0] of shape (1, 3) (FIELD-NOTES: a 1-D H segfaults)."""
+    Jacobian H[0] of shape (1, 3): a 1-D H crashes GTSAM (see docs/decisions.md, 'GTSAM:
+    CustomFactor Jacobians are (1, 3)')."""
     import gtsam
 
     p = np.asarray(p_W, dtype=np.float64).reshape(1, 3).copy()
 
     def error(this, values, H):
         X = values.atPose2(this.keys()[0])
-        e, J = signed_distance_and_jacobian(geometry, p, np.array([X.x(), X.y(), X.theta()]), hole_z)
+        x = np.array([X.x(), X.y(), X.theta()])
+        e, J = signed_distance_and_jacobian(geometry, p, x, hole_z)
         if H is not None:
             H[0] = J.reshape(1, 3)
         return e.reshape(1)
@@ -77,24 +80,40 @@ def contact_factor(key, geometry, p_W: np.ndarray, hole_z: float, noise):
     return gtsam.CustomFactor(noise, gtsam.KeyVector([key]), error)
 
 
+def _body_to_world(theta: float) -> np.ndarray:
+    """(3, 3) map of a Pose2 body-tangent vector (v_x, v_y, ω) to world axes (δx, δy, δθ)."""
+    J = np.eye(3)
+    J[:2, :2] = rotz(theta)[:2, :2]
+    return J
+
+
 @register("estimator", "gtsam")
 class FactorGraphEstimator(Estimator):
-    """GTSAM factor-graph smoother: Pose2 with registration priors and signed-distance contact factors."""
+    """GTSAM factor-graph smoother: Pose2 with registration priors and signed-distance contact
+    factors."""
 
     class Config(PluginConfig):
         kind: Literal["gtsam"] = "gtsam"
         solver: Literal["lm", "isam2"] = "lm"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
-        sigma_vision: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
-                                          min_length=3, max_length=3,
-                                          description="registration-factor std (m, m, rad), body frame")
-        huber_vision: float = Field(1.345, gt=0, description="Huber threshold (whitened) of vision factors")
+        sigma_vision: list[PositiveFloat] = Field(
+            default_factory=lambda: [0.002, 0.002, math.radians(2.0)], min_length=3,
+            max_length=3, description="registration-factor std (m, m, rad), body frame")
+        huber_vision: float = Field(1.345, gt=0,
+                                    description="Huber threshold (whitened) of vision factors")
         sigma_contact: float = Field(0.001, gt=0, description="m, contact signed-distance std")
-        huber_contact: float | None = Field(None, gt=0, description="Huber threshold (whitened) of contact factors; null = Gaussian")
-        max_contact_points: int = Field(1, ge=1, description="evidence points used per probe, highest scores first (they are alternative candidates of one contact: 1 = the best)")
-        bounds_prior: bool = Field(True, description="add the moment-matched prior support as a weak prior factor")
+        huber_contact: float | None = Field(
+            None, gt=0, description="Huber threshold (whitened) of contact factors; "
+                                    "null = Gaussian")
+        max_contact_points: int = Field(
+            1, ge=1, description="evidence points used per probe, highest scores first (they "
+                                 "are alternative candidates of one contact: 1 = the best)")
+        bounds_prior: bool = Field(
+            True, description="add the moment-matched prior support as a weak prior factor")
         max_iterations: int = Field(50, ge=1, description="LM iterations")
-        rank_tol: float = Field(1e-9, gt=0, description="relative eigenvalue below which a direction is unconstrained")
+        rank_tol: float = Field(
+            1e-9, gt=0, description="relative eigenvalue below which a direction is "
+                                    "unconstrained")
 
     uses_contact = True
     #: no particle likelihood to share with an information-gain policy (it builds its own)
@@ -111,13 +130,15 @@ class FactorGraphEstimator(Estimator):
 
     # --- state
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
+        """An empty graph (plus the moment-matched prior factor if ``bounds_prior``)."""
         import gtsam
 
         self._bounds = bounds
         self.reg.reseed(rng)
-        self._prior_var = (bounds.hi - bounds.lo) ** 2 / 12.0
-        self._x = bounds.center.copy()
-        self._cov = np.diag(self._prior_var)
+        x0, P0 = bounds.moment_matched()
+        self._prior_var = np.diag(P0).copy()
+        self._x = x0.copy()
+        self._cov = P0
         self.graph = gtsam.NonlinearFactorGraph()
         self._pending = gtsam.NonlinearFactorGraph()  # iSAM2: factors not yet pushed
         self._isam = None
@@ -125,7 +146,7 @@ class FactorGraphEstimator(Estimator):
         self._has_data = False
         if self.cfg.bounds_prior:
             noise = gtsam.noiseModel.Diagonal.Sigmas(np.sqrt(self._prior_var))
-            self._add(gtsam.PriorFactorPose2(self.key, gtsam.Pose2(*bounds.center), noise))
+            self._add(gtsam.PriorFactorPose2(self.key, gtsam.Pose2(*x0), noise))
 
     def belief(self) -> GaussianBelief:
         return GaussianBelief(self._x, self._cov)
@@ -133,64 +154,99 @@ class FactorGraphEstimator(Estimator):
     def estimate(self) -> np.ndarray:
         return self._x.copy()
 
-    # --- graph building
+    # --- factors
     def _add(self, factor) -> None:
         self.graph.add(factor)
         self._pending.add(factor)
 
     def add_vision_factor(self, pose) -> None:
+        """A robust (Huber) PriorFactorPose2 on a registered pose; the first one is also the
+        initial value of the optimisation."""
         import gtsam
 
-        base = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(self.cfg.sigma_vision, dtype=np.float64))
-        noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(self.cfg.huber_vision), base)
-        self._add(gtsam.PriorFactorPose2(self.key, gtsam.Pose2(*np.asarray(pose, dtype=np.float64)), noise))
+        pose = np.asarray(pose, dtype=np.float64)
+        base = gtsam.noiseModel.Diagonal.Sigmas(
+            np.asarray(self.cfg.sigma_vision, dtype=np.float64))
+        huber = gtsam.noiseModel.mEstimator.Huber.Create(self.cfg.huber_vision)
+        noise = gtsam.noiseModel.Robust.Create(huber, base)
+        self._add(gtsam.PriorFactorPose2(self.key, gtsam.Pose2(*pose), noise))
         if not self._has_data:
-            self._x = np.asarray(pose, dtype=np.float64).copy()  # initial value: first registration
+            self._x = pose.copy()  # initial value: first registration
         self._has_data = True
 
     def add_contact_factors(self, p_W: np.ndarray, scores: np.ndarray | None = None) -> int:
+        """One signed-distance factor per contact point (M, 3) [m, W], σ_j = sigma_contact / √s_j
+        (scores clipped to [1e-3, 1]); returns M."""
         import gtsam
 
         p_W = np.asarray(p_W, dtype=np.float64).reshape(-1, 3)
-        s = np.ones(len(p_W)) if scores is None else np.clip(np.asarray(scores, dtype=np.float64), 1e-3, 1.0)
-        for p, sj in zip(p_W, s):
+        s = (np.ones(len(p_W)) if scores is None
+             else np.clip(np.asarray(scores, dtype=np.float64), 1e-3, 1.0))
+        for p, sj in zip(p_W, s, strict=True):
             noise = gtsam.noiseModel.Isotropic.Sigma(1, self.cfg.sigma_contact / math.sqrt(sj))
             if self.cfg.huber_contact is not None:
-                noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(self.cfg.huber_contact), noise)
+                huber = gtsam.noiseModel.mEstimator.Huber.Create(self.cfg.huber_contact)
+                noise = gtsam.noiseModel.Robust.Create(huber, noise)
             self._add(contact_factor(self.key, self.task.geometry, p, self.task.hole_z, noise))
         self._has_data = self._has_data or len(p_W) > 0
         return len(p_W)
 
-    # --- solve
+    # --- smoother
     def solve(self) -> dict:
-        """Optimise the graph and update the estimate and the marginal covariance."""
+        """Optimise the graph; update the estimate and its marginal covariance (world axes)."""
         import gtsam
 
         init = gtsam.Values()
         init.insert(self.key, gtsam.Pose2(*self._x))
         d: dict = {"solver": self.cfg.solver, "factors": int(self.graph.size())}
         if self.cfg.solver == "lm":
-            params = gtsam.LevenbergMarquardtParams()
-            params.setMaxIterations(self.cfg.max_iterations)
-            result = gtsam.LevenbergMarquardtOptimizer(self.graph, init, params).optimize()
+            result = self._optimise_lm(init)
         else:
-            try:
-                if self._isam is None:
-                    self._isam = gtsam.ISAM2()
-                    self._isam.update(self.graph, init)
-                else:
-                    self._isam.update(self._pending, gtsam.Values())
-                self._pending = gtsam.NonlinearFactorGraph()
-                result = self._isam.calculateEstimate()
-            except RuntimeError as e:  # indeterminant system: rebuild from the full graph later
-                self._isam = None
-                self._pending = gtsam.NonlinearFactorGraph()
-                result = init
-                d["isam2_error"] = (type(e).__name__ + ": " + str(e).strip())[:200]
+            result = self._optimise_isam2(init, d)
         X = result.atPose2(self.key)
         x = np.array([X.x(), X.y(), wrap_yaw(X.theta())])
         d["error"] = float(self.graph.error(result))
-        # rank check on the information matrix (body tangent) at the solution
+        P_B = self._body_covariance(result, x, d)
+        J = _body_to_world(x[2])
+        self._x = x
+        self._cov = J @ np.asarray(P_B) @ J.T
+        d["trace_P"] = float(np.trace(self._cov))
+        return d
+
+    def _optimise_lm(self, init):
+        """Batch Levenberg-Marquardt over the whole graph."""
+        import gtsam
+
+        params = gtsam.LevenbergMarquardtParams()
+        params.setMaxIterations(self.cfg.max_iterations)
+        return gtsam.LevenbergMarquardtOptimizer(self.graph, init, params).optimize()
+
+    def _optimise_isam2(self, init, d: dict):
+        """iSAM2: the whole graph on the first call, then only the pending factors. An
+        indeterminant system resets iSAM2 (rebuilt from the full graph next time) and keeps
+        the initial value."""
+        import gtsam
+
+        try:
+            if self._isam is None:
+                self._isam = gtsam.ISAM2()
+                self._isam.update(self.graph, init)
+            else:
+                self._isam.update(self._pending, gtsam.Values())
+            self._pending = gtsam.NonlinearFactorGraph()
+            return self._isam.calculateEstimate()
+        except RuntimeError as e:
+            self._isam = None
+            self._pending = gtsam.NonlinearFactorGraph()
+            d["isam2_error"] = (type(e).__name__ + ": " + str(e).strip())[:200]
+            return init
+
+    def _body_covariance(self, result, x: np.ndarray, d: dict) -> np.ndarray:
+        """Covariance of X_WO in GTSAM's body tangent at the solution: ``Marginals`` when the
+        information matrix has full rank, else its inverse with the prior variance filling the
+        unconstrained directions (``under_constrained``)."""
+        import gtsam
+
         Hinfo, _ = self.graph.linearize(result).hessian()
         Hinfo = 0.5 * (Hinfo + Hinfo.T)
         w = np.linalg.eigvalsh(Hinfo)
@@ -198,44 +254,43 @@ class FactorGraphEstimator(Estimator):
         self.under_constrained = rank < 3
         d.update(under_constrained=self.under_constrained, rank=rank)
         if self.under_constrained:
-            # fall back: the prior variance fills the unconstrained directions
-            Jw = np.eye(3)
-            Jw[:2, :2] = rotz(x[2])[:2, :2]  # body tangent -> world axes
-            P_B = np.linalg.inv(Hinfo + Jw.T @ np.diag(1.0 / self._prior_var) @ Jw)
-        else:
-            try:
-                P_B = gtsam.Marginals(self.graph, result).marginalCovariance(self.key)
-                d["marginals"] = True
-            except RuntimeError:
-                P_B = np.linalg.inv(Hinfo)
-                d["marginals"] = False
-        J = np.eye(3)
-        J[:2, :2] = rotz(x[2])[:2, :2]
-        self._x = x
-        self._cov = J @ np.asarray(P_B) @ J.T
-        d["trace_P"] = float(np.trace(self._cov))
-        return d
+            Jw = _body_to_world(x[2])
+            return np.linalg.inv(Hinfo + Jw.T @ np.diag(1.0 / self._prior_var) @ Jw)
+        try:
+            P_B = gtsam.Marginals(self.graph, result).marginalCovariance(self.key)
+            d["marginals"] = True
+        except RuntimeError:
+            P_B = np.linalg.inv(Hinfo)
+            d["marginals"] = False
+        return P_B
 
     # --- observations
     def update(self, obs, action=None) -> dict:
+        """Add the observation's factors, then re-solve (nothing to add: no solve)."""
         if isinstance(obs, DepthObservation):
-            res = self.reg.register(obs, self._bounds, init=self._x if self._has_data else None)
-            d = {"measurement": "pose", **res.diagnostics()}
-            if not res.ok:
-                return d
-            self.add_vision_factor(res.pose)
+            d, added = self._add_registration(obs)
         elif isinstance(obs, (ContactObservation, ContactEvidence)):
-            ev = contact_evidence_of(obs, self.task)
-            d = {"measurement": "contact", "in_contact": bool(ev.in_contact)}
-            if not ev.in_contact or ev.points_W.shape[0] == 0:
-                d["updated"] = False
-                return d
-            k = min(self.cfg.max_contact_points, ev.points_W.shape[0])
-            idx = np.argsort(-ev.scores, kind="stable")[:k]
-            d["n_points"] = self.add_contact_factors(ev.points_W[idx], ev.scores[idx])
+            d, added = self._add_contact(contact_evidence_of(obs, self.task))
         else:
             raise ObservationError(
-                f"FactorGraphEstimator.update: obs must be a DepthObservation or ContactObservation, "
-                f"got {type(obs).__name__}")
-        d.update(self.solve())
+                "FactorGraphEstimator.update: obs must be a DepthObservation or "
+                f"ContactObservation, got {type(obs).__name__}")
+        if added:
+            d.update(self.solve())
         return d
+
+    def _add_registration(self, obs: DepthObservation) -> tuple[dict, bool]:
+        res = self.reg.register(obs, self._bounds, init=self._x if self._has_data else None)
+        d = {"measurement": "pose", **res.diagnostics()}
+        if res.ok:
+            self.add_vision_factor(res.pose)
+        return d, res.ok
+
+    def _add_contact(self, ev: ContactEvidence) -> tuple[dict, bool]:
+        d = {"measurement": "contact", "in_contact": bool(ev.in_contact)}
+        if not ev.in_contact or ev.points_W.shape[0] == 0:
+            d["updated"] = False
+            return d, False
+        d["n_points"] = self.add_contact_factors(
+            *best_contact_points(ev, self.cfg.max_contact_points))
+        return d, True

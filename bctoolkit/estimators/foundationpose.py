@@ -35,13 +35,13 @@ from pydantic import Field
 
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.belief import GaussianBelief
-from bctoolkit.core.config import PluginConfig
+from bctoolkit.core.config import PluginConfig, PositiveFloat
 from bctoolkit.core.errors import NotAvailableError, ObservationError
 from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import from_se3
 from bctoolkit.core.registry import register
-from bctoolkit.estimators.icp import _Pos
+from bctoolkit.estimators.registration import ModelCloud, RegistrationConfig
 
 __all__ = ["FoundationPoseEstimator", "load_foundationpose"]
 
@@ -64,7 +64,8 @@ def load_foundationpose(repo_path: str | None):
         try:
             mods[name] = importlib.import_module(name)
         except Exception as e:  # ImportError, or a CUDA extension failing to load
-            missing.append(f"{name} ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})")
+            first_line = str(e).splitlines()[0] if str(e) else ""
+            missing.append(f"{name} ({type(e).__name__}: {first_line})")
     if missing:
         where = f"repo_path={repo_path!r}" if repo_path else "repo_path not set"
         raise NotAvailableError(
@@ -72,24 +73,32 @@ def load_foundationpose(repo_path: str | None):
             f"{'; '.join(missing)}. {_HOW}")
     if not mods["torch"].cuda.is_available():
         raise NotAvailableError(f"estimator 'foundationpose': torch sees no CUDA device. {_HOW}")
-    return (mods["estimater"].FoundationPose, mods["learning.training.predict_score"].ScorePredictor,
-            mods["learning.training.predict_pose_refine"].PoseRefinePredictor, mods["nvdiffrast.torch"])
+    return (mods["estimater"].FoundationPose,
+            mods["learning.training.predict_score"].ScorePredictor,
+            mods["learning.training.predict_pose_refine"].PoseRefinePredictor,
+            mods["nvdiffrast.torch"])
 
 
 @register("estimator", "foundationpose")
 class FoundationPoseEstimator(Estimator):
-    """FoundationPose (user installation; refuses with NotAvailableError if absent). Not run here."""
+    """FoundationPose (user installation; refuses with NotAvailableError if absent). Not run
+    here."""
 
     class Config(PluginConfig):
         kind: Literal["foundationpose"] = "foundationpose"
-        repo_path: str | None = Field(None, description="path of a FoundationPose checkout (with weights)")
-        iterations: int = Field(5, ge=1, description="FoundationPose register() refinement iterations")
-        model_points: int = Field(4000, ge=100, description="model surface samples passed to FoundationPose")
-        sigma: list[_Pos] = Field(default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
-                                   min_length=3, max_length=3,
-                                   description="point-estimate std (m, m, rad) of the belief")
+        repo_path: str | None = Field(
+            None, description="path of a FoundationPose checkout (with weights)")
+        iterations: int = Field(
+            5, ge=1, description="FoundationPose register() refinement iterations")
+        model_points: int = Field(
+            4000, ge=100, description="model surface samples passed to FoundationPose")
+        sigma: list[PositiveFloat] = Field(
+            default_factory=lambda: [0.002, 0.002, math.radians(2.0)], min_length=3,
+            max_length=3, description="point-estimate std (m, m, rad) of the belief")
 
     uses_contact = False
+    #: no particle likelihood to share with an information-gain policy
+    joint_likelihood = None
 
     @staticmethod
     def available(repo_path: str | None = None) -> bool:
@@ -101,14 +110,13 @@ class FoundationPoseEstimator(Estimator):
 
     def __init__(self, cfg: Config, task):
         FP, Scorer, Refiner, dr = load_foundationpose(cfg.repo_path)
-        from bctoolkit.estimators.icp import ModelCloud, RegistrationConfig
-
         self.cfg = cfg
         self.task = task
         rng = np.random.default_rng(0)
         pts, nrm = task.geometry.sample_hole_surface(cfg.model_points, rng)
-        self._fp = FP(model_pts=np.asarray(pts), model_normals=np.asarray(nrm), mesh=task.geometry.hole_mesh(),
-                      scorer=Scorer(), refiner=Refiner(), glctx=dr.RasterizeCudaContext())
+        self._fp = FP(model_pts=np.asarray(pts), model_normals=np.asarray(nrm),
+                      mesh=task.geometry.hole_mesh(), scorer=Scorer(), refiner=Refiner(),
+                      glctx=dr.RasterizeCudaContext())
         self._seg = RegistrationConfig()
         self._radius = ModelCloud.from_geometry(task.geometry, 500, rng).radius
         self._bounds = task.bounds
@@ -119,14 +127,17 @@ class FoundationPoseEstimator(Estimator):
         self._pose = None
 
     def _mask(self, obs: DepthObservation) -> np.ndarray:
+        """(H, W) bool: the pixels whose world points lie above the table inside the prior
+        support grown by the block's footprint radius."""
         from bctoolkit.core.observations import unproject
 
         v, u = np.nonzero(obs.valid)
         p_C = unproject(obs.depth, obs.intrinsics, obs.valid)
         p_W = p_C @ obs.X_WC[:3, :3].T + obs.X_WC[:3, 3]
         r = self._radius + self._seg.crop_margin
+        lo, hi = self._bounds.lo[:2] - r, self._bounds.hi[:2] + r
         keep = (p_W[:, 2] > self._seg.table_margin) & np.all(
-            (p_W[:, :2] >= self._bounds.lo[:2] - r) & (p_W[:, :2] <= self._bounds.hi[:2] + r), axis=1)
+            (p_W[:, :2] >= lo) & (p_W[:, :2] <= hi), axis=1)
         mask = np.zeros(obs.depth.shape, dtype=bool)
         mask[v[keep], u[keep]] = True
         return mask
@@ -135,19 +146,21 @@ class FoundationPoseEstimator(Estimator):
         if isinstance(obs, ContactObservation):
             return {"ignored": "contact", "reason": "foundationpose is vision-only"}
         if not isinstance(obs, DepthObservation):
-            raise ObservationError(f"FoundationPoseEstimator.update: expected a DepthObservation, got {type(obs).__name__}")
+            raise ObservationError("FoundationPoseEstimator.update: expected a DepthObservation, "
+                                   f"got {type(obs).__name__}")
         mask = self._mask(obs)
         H, W = obs.depth.shape
         rgb = np.full((H, W, 3), 128, dtype=np.uint8)
-        X_CO = np.asarray(self._fp.register(K=obs.intrinsics.K, rgb=rgb, depth=obs.depth.astype(np.float32),
-                                            ob_mask=mask, iteration=self.cfg.iterations), dtype=np.float64)
+        X_CO = np.asarray(self._fp.register(K=obs.intrinsics.K, rgb=rgb,
+                                            depth=obs.depth.astype(np.float32), ob_mask=mask,
+                                            iteration=self.cfg.iterations), dtype=np.float64)
         self._pose = from_se3(obs.X_WC @ X_CO)
-        return {"registered": True, "pose": [float(v) for v in self._pose], "mask_pixels": int(mask.sum())}
+        return {"registered": True, "pose": [float(v) for v in self._pose],
+                "mask_pixels": int(mask.sum())}
 
     def belief(self) -> GaussianBelief:
-        if self._pose is None:
-            b = self._bounds
-            return GaussianBelief(b.center, np.diag((b.hi - b.lo) ** 2 / 12.0))
+        if self._pose is None:  # nothing registered yet: the moment-matched prior support
+            return GaussianBelief(*self._bounds.moment_matched())
         return GaussianBelief(self._pose, np.diag(np.square(self.cfg.sigma)))
 
     def estimate(self) -> np.ndarray:
