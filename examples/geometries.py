@@ -25,7 +25,9 @@ def _ring_mm(poly):
     return 1e3 * np.asarray(poly.exterior.coords)
 
 
-def main(out: Path = Path(__file__).with_name("geometries.png")) -> Path:
+def main(out: Path | None = None) -> Path:
+    """Draw the figure to ``out`` (default: examples/geometries.png next to this script)."""
+    out = Path(__file__).with_name("geometries.png") if out is None else out
     fig, axes = plt.subplots(2, len(KINDS), figsize=(3.2 * len(KINDS), 6.6))
     for j, kind in enumerate(KINDS):
         g = build("geometry", {"kind": kind})

@@ -48,7 +48,8 @@ def test_defaults_sizes_frames_and_meshes(geoms, kind):
     # outward normals: a small step along the face normal leaves the solid
     c = hole.triangles_center
     n = hole.face_normals
-    assert np.all(g.signed_distance(c + 1e-5 * n) > 0) and np.all(g.signed_distance(c - 1e-5 * n) < 0)
+    assert np.all(g.signed_distance(c + 1e-5 * n) > 0)
+    assert np.all(g.signed_distance(c - 1e-5 * n) < 0)
 
 
 @pytest.mark.parametrize("kind", FIVE)
@@ -160,7 +161,8 @@ def test_signed_distance_matches_mesh_distance(geoms, kind):
     near_rim = rng.uniform([-0.022, -0.022, -0.004], [0.022, 0.022, 0.003], (600, 3))
     pts = np.concatenate([pts, near_rim])
     sdc = gc.signed_distance(pts)
-    np.testing.assert_allclose(np.abs(sdc), mesh_distance(gc.hole_mesh().triangles, pts), atol=1e-12)
+    np.testing.assert_allclose(np.abs(sdc), mesh_distance(gc.hole_mesh().triangles, pts),
+                               atol=1e-12)
     assert np.array_equal(sdc < 0, gc.contains_O(pts))
     pc, nc = gc.sample_hole_surface(300, rng)
     assert np.all(np.abs(gc.signed_distance(pc)) < 1e-12)
@@ -261,7 +263,8 @@ def test_user_mesh_file(tmp_path):
     broken = box.copy()
     broken.update_faces(np.arange(len(broken.faces)) != 0)
     broken.export(tmp_path / "open.stl")
-    g = build("geometry", {"kind": "polygon", "outline": SQUARE, "hole_mesh_file": str(tmp_path / "open.stl")})
+    g = build("geometry", {"kind": "polygon", "outline": SQUARE,
+                           "hole_mesh_file": str(tmp_path / "open.stl")})
     with pytest.raises(GeometryError, match="not watertight"):
         g.hole_mesh()
     g = build("geometry", {"kind": "rectangle", "hole_mesh_file": str(tmp_path / "missing.obj")})
@@ -276,12 +279,14 @@ def test_round_pocket_corners_are_the_exact_offset():
     c = gr.clearance
     for g in (gm, gr):
         assert g.pocket_profile.contains(g.peg_profile)
-        assert shapely.distance(g.pocket_profile.exterior, g.peg_profile.exterior) == pytest.approx(c, abs=1e-12)
+        gap = shapely.distance(g.pocket_profile.exterior, g.peg_profile.exterior)
+        assert gap == pytest.approx(c, abs=1e-12)
         assert g.hole_mesh().is_watertight
         vol = sum(trimesh.convex.convex_hull(v).volume for v in g.convex_pieces())
         np.testing.assert_allclose(vol, g.hole_mesh().volume, rtol=1e-9)
     # round: every pocket point is within the clearance of the peg; mitre overshoots the tip
-    assert c < gr.pocket_profile.hausdorff_distance(gr.peg_profile) <= c / np.cos(np.pi / 16) + 1e-12
+    gap_max = gr.pocket_profile.hausdorff_distance(gr.peg_profile)
+    assert c < gap_max <= c / np.cos(np.pi / 16) + 1e-12
     # the rectangle keeps its symmetry with rounded pocket corners
     g = build("geometry", {"kind": "rectangle", "pocket_corners": "round"})
     assert g.symmetry_order == 2 and g.hole_mesh().is_watertight

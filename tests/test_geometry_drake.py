@@ -31,11 +31,11 @@ def _scene(g):
     for k in range(len(g.convex_pieces())):
         plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(),
                                         convex(g.convex_piece_obj(k), f"h{k}.obj"), f"hole_{k}", mu)
-    peg = plant.AddRigidBody("peg", SpatialInertia(0.1, np.zeros(3), UnitInertia.SolidBox(0.01, 0.01, 0.01)))
+    inertia = SpatialInertia(0.1, np.zeros(3), UnitInertia.SolidBox(0.01, 0.01, 0.01))
+    peg = plant.AddRigidBody("peg", inertia)
     for k, v in enumerate(g.peg_convex_pieces()):
-        plant.RegisterCollisionGeometry(peg, RigidTransform(),
-                                        convex(mesh_to_obj(trimesh.convex.convex_hull(v)), f"p{k}.obj"),
-                                        f"peg_{k}", mu)
+        piece = convex(mesh_to_obj(trimesh.convex.convex_hull(v)), f"p{k}.obj")
+        plant.RegisterCollisionGeometry(peg, RigidTransform(), piece, f"peg_{k}", mu)
     plant.Finalize()
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()

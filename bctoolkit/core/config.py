@@ -37,8 +37,8 @@ from bctoolkit.core import registry
 from bctoolkit.core.errors import ConfigError, UnknownPluginError
 
 __all__ = [
-    "PluginConfig", "Plugin", "build", "merge_layers", "plugin_class", "load_yaml", "parse_overrides",
-    "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
+    "PluginConfig", "Plugin", "build", "merge_layers", "plugin_class", "load_yaml",
+    "parse_overrides", "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
     "format_validation_error", "PositiveFloat", "NonNegativeFloat",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
     "BudgetConfig", "EpisodeConfig",
@@ -79,7 +79,8 @@ def _plugin_validator(kind: str):
         if isinstance(value, PluginConfig):
             value = value.model_dump()
         if not isinstance(value, dict):
-            raise ValueError(f"expected a mapping with a 'kind' key naming a {kind} plugin, got {value!r}")
+            raise ValueError(
+                f"expected a mapping with a 'kind' key naming a {kind} plugin, got {value!r}")
         if "kind" not in value:
             raise ValueError(
                 f"missing 'kind'; valid {kind} names: {', '.join(registry.names(kind))}"
@@ -100,7 +101,9 @@ def build(kind: str, cfg: PluginConfig | dict | str, *args, **kwargs):
     try:
         cfg = _plugin_validator(kind)(cfg)
     except ValidationError as e:
-        raise ConfigError(format_validation_error(e).replace("invalid configuration", f"invalid {kind} configuration")) from None
+        msg = format_validation_error(e).replace("invalid configuration",
+                                                 f"invalid {kind} configuration")
+        raise ConfigError(msg) from None
     except ValueError as e:
         if isinstance(e, ConfigError):
             raise
@@ -123,7 +126,8 @@ def load_yaml(path: str | Path) -> dict:
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{p}: the top level must be a mapping of sections, got {type(data).__name__}")
+        raise ConfigError(
+            f"{p}: the top level must be a mapping of sections, got {type(data).__name__}")
     return data
 
 
@@ -132,7 +136,8 @@ def parse_overrides(items: list[str] | tuple[str, ...] | None) -> list[tuple[lis
     out = []
     for item in items or ():
         if "=" not in item:
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set estimator.num_particles=500")
+            raise ConfigError(
+                f"--set {item!r}: expected KEY=VALUE, e.g. --set estimator.num_particles=500")
         key, raw = item.split("=", 1)
         key = key.strip()
         if not key or any(not part for part in key.split(".")):
@@ -141,11 +146,14 @@ def parse_overrides(items: list[str] | tuple[str, ...] | None) -> list[tuple[lis
             value = yaml.safe_load(raw) if raw.strip() else ""
             if isinstance(value, str):  # PyYAML (YAML 1.1) reads 1e-3 as a string
                 try:
-                    value = float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "+inf") else value
+                    if value.strip().lower() not in ("nan", "inf", "-inf", "+inf"):
+                        value = float(value)
                 except ValueError:
                     pass
         except yaml.YAMLError as e:
-            raise ConfigError(f"--set {key}: value {raw!r} is not valid YAML ({getattr(e, 'problem', e)})") from None
+            problem = getattr(e, "problem", e)
+            raise ConfigError(
+                f"--set {key}: value {raw!r} is not valid YAML ({problem})") from None
         out.append((key.split("."), value))
     return out
 
@@ -189,7 +197,8 @@ def apply_overrides(data: dict, overrides: list[tuple[list[str], Any]]) -> dict:
 def format_validation_error(err: ValidationError, data: dict | None = None) -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        loc = ".".join(str(p) for p in e["loc"]
+                       if not (isinstance(p, str) and p.startswith("function-")))
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
@@ -250,7 +259,8 @@ def dump_yaml(cfg: BaseModel | dict) -> str:
     return yaml.safe_dump(_to_builtin(data), sort_keys=False)
 
 
-def write_resolved(cfg: BaseModel | dict, directory: str | Path, name: str = "resolved_config.yaml") -> Path:
+def write_resolved(cfg: BaseModel | dict, directory: str | Path,
+                   name: str = "resolved_config.yaml") -> Path:
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     p = d / name
@@ -296,7 +306,8 @@ class CameraConfig(StrictModel):
     fov_y: float = Field(0.6, gt=0, lt=math.pi, description="vertical field of view, rad")
     p_TC: list[float] = Field(default_factory=lambda: [0.0, -0.06, 0.08])
     look_at_T: list[float] = Field(default_factory=lambda: [0.0, 0.0, -0.12])
-    observe_height: float = Field(0.12, gt=0, description="tool-tip height above the block top during the vision phase, m")
+    observe_height: float = Field(
+        0.12, gt=0, description="tool-tip height above the block top during the vision phase, m")
 
     _p = field_validator("p_TC", "look_at_T")(classmethod(lambda cls, v: _finite3(v)))
 
@@ -310,7 +321,8 @@ class ProbeConfig(StrictModel):
     """Guarded probe as the estimator knows it (the world may differ)."""
 
     reference: list[float] | None = Field(None, description="X_WR planar; default: bounds centre")
-    approach_height: float = Field(0.01, gt=0, description="m above the block top where the dip starts")
+    approach_height: float = Field(0.01, gt=0,
+                                   description="m above the block top where the dip starts")
     max_displacement: float = Field(0.02, gt=0, description="m of descent before stopping")
     force_threshold: float = Field(5.0, gt=0, description="N, |f| stop threshold")
     speed: float = Field(0.02, gt=0, description="m/s descent speed (free space)")
@@ -321,8 +333,9 @@ class ProbeConfig(StrictModel):
         "apparent mass), which should not exceed force_threshold; null: speed throughout")
     contact_band: float = Field(0.002, gt=0, description="m above each landing height where "
                                 "contact_speed applies (room for the arm to slow down)")
-    contact_band_below: float = Field(0.0005, ge=0, description="m below each landing height (below "
-                                      "the rim chamfer for the top face) where contact_speed still applies")
+    contact_band_below: float = Field(
+        0.0005, ge=0, description="m below each landing height (below the rim chamfer for the top "
+                                  "face) where contact_speed still applies")
 
     _r = field_validator("reference")(classmethod(lambda cls, v: _finite3(v)))
 

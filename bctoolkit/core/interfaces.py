@@ -28,7 +28,8 @@ class Likelihood(ABC):
     Config = PluginConfig
 
     @abstractmethod
-    def log_likelihood(self, poses: np.ndarray, obs, action: ProbeAction | None = None) -> np.ndarray:
+    def log_likelihood(self, poses: np.ndarray, obs,
+                       action: ProbeAction | None = None) -> np.ndarray:
         """(N, 3) poses -> (N,) log-likelihoods."""
 
 
@@ -64,7 +65,8 @@ class Estimator(ABC):
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None: ...
 
     @abstractmethod
-    def update(self, obs: DepthObservation | ContactObservation, action: ProbeAction | None = None) -> dict:
+    def update(self, obs: DepthObservation | ContactObservation,
+               action: ProbeAction | None = None) -> dict:
         """Incorporate one observation; returns per-step diagnostics (a JSON-able dict)."""
 
     @abstractmethod
@@ -85,7 +87,8 @@ class Policy(ABC):
     Config = PluginConfig
 
     @abstractmethod
-    def select(self, belief, candidates: list[ProbeAction], rng: np.random.Generator) -> ProbeAction: ...
+    def select(self, belief, candidates: list[ProbeAction],
+               rng: np.random.Generator) -> ProbeAction: ...
 
     def bind(self, estimator: Estimator) -> None:  # optional: share the estimator's likelihood
         return None

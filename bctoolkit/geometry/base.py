@@ -66,10 +66,12 @@ class ProfileGeometry(ABC):
     """A peg/hole pair from a planar peg profile (see the module docstring for frames)."""
 
     Config = GeometryConfig
+    #: the registry name, set by ``@register("geometry", name)``; None: unregistered
+    plugin_name: str | None = None
 
     def __init__(self, cfg: GeometryConfig):
         self.cfg = cfg
-        self.name = str(getattr(type(self), "plugin_name", type(self).__name__.lower()))
+        self.name = str(type(self).plugin_name or type(self).__name__.lower())
         self.peg_profile: Polygon = self.make_profile(cfg)
         self.clearance = float(cfg.clearance)
         self.block_height = float(cfg.block_height)
@@ -77,14 +79,16 @@ class ProfileGeometry(ABC):
         self.peg_length = float(cfg.peg_length)
         self.chamfer = float(cfg.chamfer)
         if min(cfg.block_footprint) <= 0:
-            raise GeometryError(f"block_footprint: sizes must be positive [m], got {list(cfg.block_footprint)}")
+            raise GeometryError("block_footprint: sizes must be positive [m], "
+                                f"got {list(cfg.block_footprint)}")
         if self.pocket_depth >= self.block_height:
             raise GeometryError(
                 f"pocket_depth: {self.pocket_depth} m breaks through the block bottom "
                 f"(block_height {self.block_height} m); make pocket_depth < block_height")
         if self.chamfer >= self.pocket_depth:
             raise GeometryError(
-                f"chamfer: {self.chamfer} m must be smaller than pocket_depth {self.pocket_depth} m")
+                f"chamfer: {self.chamfer} m must be smaller than pocket_depth "
+                f"{self.pocket_depth} m")
         if cfg.pocket_corners == "round" and self.clearance > 0:
             self.pocket_profile: Polygon = round_offset(self.peg_profile, self.clearance)
         else:
@@ -116,7 +120,8 @@ class ProfileGeometry(ABC):
     def _symmetry_order(self, cfg) -> int:
         if cfg.symmetry_order is not None:
             n = int(cfg.symmetry_order)
-            for poly, what in ((self.pocket_profile, "pocket profile"), (self.block_footprint, "block footprint")):
+            for poly, what in ((self.pocket_profile, "pocket profile"),
+                               (self.block_footprint, "block footprint")):
                 if n > 1 and not maps_onto_itself(poly, 2 * np.pi / n, rtol=1e-3):
                     raise GeometryError(
                         f"symmetry_order: a rotation by 360°/{n} does not map the {what} onto "
@@ -127,15 +132,17 @@ class ProfileGeometry(ABC):
     def __repr__(self) -> str:
         b = self.peg_profile.bounds
         return (f"{type(self).__name__}(name={self.name!r}, peg {1e3 * (b[2] - b[0]):.1f}×"
-                f"{1e3 * (b[3] - b[1]):.1f} mm, clearance {1e3 * self.clearance:.2f} mm, C{self.symmetry_order})")
+                f"{1e3 * (b[3] - b[1]):.1f} mm, clearance {1e3 * self.clearance:.2f} mm, "
+                f"C{self.symmetry_order})")
 
     def summary(self) -> dict:
         """Plain-data description (m, rad) for logs and reports."""
         b = self.peg_profile.bounds
         return {"name": self.name, "kind": self.cfg.kind, "peg_size": [b[2] - b[0], b[3] - b[1]],
                 "peg_area": float(self.peg_profile.area), "clearance": self.clearance,
-                "block_footprint": list(self.cfg.block_footprint), "block_height": self.block_height,
-                "pocket_depth": self.pocket_depth, "chamfer": self.chamfer, "peg_length": self.peg_length,
+                "block_footprint": list(self.cfg.block_footprint),
+                "block_height": self.block_height, "pocket_depth": self.pocket_depth,
+                "chamfer": self.chamfer, "peg_length": self.peg_length,
                 "symmetry_order": self.symmetry_order, "symmetry": self.symmetry.tolist(),
                 "convex_pieces": len(self._pieces)}
 
@@ -198,7 +205,8 @@ class ProfileGeometry(ABC):
         out = []
         for v in _convex.convex_partition(self.peg_profile):
             k = len(v)
-            out.append(np.concatenate([np.c_[v, np.zeros(k)], np.c_[v, np.full(k, self.peg_length)]]))
+            out.append(np.concatenate([np.c_[v, np.zeros(k)],
+                                       np.c_[v, np.full(k, self.peg_length)]]))
         return out
 
     def peg_convex_pieces(self) -> list[np.ndarray]:
@@ -329,7 +337,8 @@ def _points(points) -> np.ndarray:
     if p.ndim == 1:
         p = p[None]
     if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
-        raise GeometryError(f"points_O: expected finite (M, 3) points in metres, got shape {p.shape}")
+        raise GeometryError(
+            f"points_O: expected finite (M, 3) points in metres, got shape {p.shape}")
     return p
 
 

@@ -8,8 +8,8 @@ extending straight out to the block side (what point contact wants: a point push
 pocket wall ends up in the piece behind that wall, whose nearest face is the wall). The
 small regions hull − pocket (between teeth) and any non-convex case are triangulated
 (constrained Delaunay, shapely) and merged greedily across shared diagonals while the union
-stays convex (Hertel–Mehlhorn: at most 4× the optimal piece count). 3-D pieces (all exact, disjoint up
-to shared faces):
+stays convex (Hertel–Mehlhorn: at most 4× the optimal piece count). 3-D pieces (all exact,
+disjoint up to shared faces):
 - the floor slab: footprint × [-block_height, -pocket_depth] (footprint pieces);
 - the wall prisms: (footprint − pocket) pieces × [-pocket_depth, -c];
 - with a rim chamfer c > 0: (footprint − pocket_top) pieces × [-c, 0] and, per pocket
@@ -65,7 +65,8 @@ def convex_partition(region: Polygon) -> list[np.ndarray]:
             pieces.append(c)
     total = sum(Polygon(p).area for p in pieces)
     if abs(total - region.area) > 1e-9 * max(region.area, 1e-12) + 1e-15:
-        raise GeometryError(f"convex decomposition: triangulation area {total} != region area {region.area}")
+        raise GeometryError(
+            f"convex decomposition: triangulation area {total} != region area {region.area}")
 
     def edge_map(ps):
         m = {}
@@ -117,7 +118,7 @@ def _spokes(footprint: Polygon, hull: Polygon) -> list[np.ndarray] | None:
     bis = nH + np.roll(nH, 1, axis=0)
     bis /= np.linalg.norm(bis, axis=1, keepdims=True)
     hits, kk = [], []
-    for p, b in zip(H, bis):
+    for p, b in zip(H, bis, strict=True):
         den = mF @ b
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.where(den > 1e-12, (cF - mF @ p) / den, np.inf)
@@ -156,7 +157,7 @@ def ring_partition(footprint: Polygon, pocket: Polygon) -> list[np.ndarray]:
     if spokes is None:
         return convex_partition(Polygon(ring(footprint), [ring(pocket)[::-1]]))
     rest = hull.difference(pocket)
-    parts = [] if rest.is_empty else (list(rest.geoms) if hasattr(rest, "geoms") else [rest])
+    parts = [] if rest.is_empty else list(shapely.get_parts(rest))
     for part in parts:
         if part.geom_type == "Polygon" and part.area > 1e-14:
             spokes += convex_partition(part)

@@ -66,7 +66,8 @@ class _Soup:
         import trimesh
 
         tri = np.concatenate(self.tris, axis=0)
-        m = trimesh.Trimesh(vertices=tri.reshape(-1, 3), faces=np.arange(len(tri) * 3).reshape(-1, 3),
+        m = trimesh.Trimesh(vertices=tri.reshape(-1, 3),
+                            faces=np.arange(len(tri) * 3).reshape(-1, 3),
                             process=True, validate=False)
         m.merge_vertices(digits_vertex=10)
         m.remove_unreferenced_vertices()
@@ -107,7 +108,8 @@ def hole_block_mesh(footprint: Polygon, pocket: Polygon, pocket_top: Polygon,
     P = ring(pocket)
     Pt = ring(pocket_top) if chamfer > 0 else P
     if len(Pt) != len(P):
-        raise GeometryError("chamfer: the chamfered pocket outline lost vertices; use a smaller chamfer")
+        raise GeometryError(
+            "chamfer: the chamfered pocket outline lost vertices; use a smaller chamfer")
     H, d, c = block_height, pocket_depth, chamfer
     s = _Soup()
     s.add_flat(_triangulate(F, [Pt[::-1]]), 0.0, up=True)  # top face with the pocket opening
@@ -144,7 +146,8 @@ def load_user_mesh(path: str, scale: float = 1.0, what: str = "hole_mesh_file"):
     try:
         m = trimesh.load(path, force="mesh", process=True)
     except Exception as e:  # trimesh raises many types for bad files
-        raise GeometryError(f"{what}: cannot read {path!r} as a mesh ({e}); give an OBJ or STL file") from None
+        raise GeometryError(
+            f"{what}: cannot read {path!r} as a mesh ({e}); give an OBJ or STL file") from None
     if len(m.faces) == 0:
         raise GeometryError(f"{what}: {path!r} has no faces")
     m.apply_scale(float(scale))
@@ -172,7 +175,8 @@ def sample_surface(m, n: int, rng: np.random.Generator):
 
 def _seg_dist2(p, a, b):
     ab = b - a
-    t = np.clip(np.einsum("mtj,tj->mt", p - a[None], ab) / np.maximum(np.einsum("tj,tj->t", ab, ab), 1e-300), 0, 1)
+    ab2 = np.maximum(np.einsum("tj,tj->t", ab, ab), 1e-300)
+    t = np.clip(np.einsum("mtj,tj->mt", p - a[None], ab) / ab2, 0, 1)
     d = p - (a[None] + t[..., None] * ab[None])
     return np.einsum("mtj,mtj->mt", d, d)
 

@@ -10,9 +10,8 @@ from shapely.geometry.polygon import orient
 
 from bctoolkit.core.errors import GeometryError
 
-__all__ = ["validate_outline", "drop_short_edges", "ring", "edge_normals", "mitre_offset", "round_offset",
-           "boundary_distance",
-           "contains", "box_sdf2", "ring_edges"]
+__all__ = ["validate_outline", "drop_short_edges", "ring", "edge_normals", "mitre_offset",
+           "round_offset", "boundary_distance", "contains", "box_sdf2", "ring_edges"]
 
 MIN_AREA = 1e-8  # m² (0.01 mm²): below this a profile is degenerate
 MIN_EDGE = 1e-6  # m
@@ -28,7 +27,8 @@ def validate_outline(coords, field: str = "outline") -> Polygon:
     self-intersection, positive area. Returns it CCW with collinear vertices removed."""
     a = np.asarray(coords, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 2:
-        raise GeometryError(f"{field}: expected a list of [x, y] vertices in metres, got shape {a.shape}")
+        raise GeometryError(
+            f"{field}: expected a list of [x, y] vertices in metres, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise GeometryError(f"{field}: contains NaN or inf; give finite [x, y] vertices in metres")
     if len(a) > 1 and np.allclose(a[0], a[-1]):
@@ -99,7 +99,8 @@ def mitre_offset(poly: Polygon, t: float, field: str = "clearance") -> Polygon:
     return p
 
 
-def round_offset(poly: Polygon, t: float, max_turn: float = np.pi / 8, field: str = "clearance") -> Polygon:
+def round_offset(poly: Polygon, t: float, max_turn: float = np.pi / 8,
+                 field: str = "clearance") -> Polygon:
     """Grow ``poly`` by ``t`` [m] with rounded convex corners: each corner's arc is replaced
     by tangent chords (at most ``max_turn`` rad of turn each), so the result contains the
     exact Minkowski offset and every boundary point is between t and t/cos(max_turn/2) from
@@ -115,9 +116,10 @@ def round_offset(poly: Polygon, t: float, max_turn: float = np.pi / 8, field: st
         turn = float(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))  # > 0: convex (CCW ring)
         k = max(1, int(np.ceil(turn / max_turn))) if turn > 0 else 1
         ang0 = np.arctan2(a[1], a[0])
-        dirs = [np.array([np.cos(ang0 + j * turn / k), np.sin(ang0 + j * turn / k)]) for j in range(k + 1)]
+        dirs = [np.array([np.cos(ang0 + j * turn / k), np.sin(ang0 + j * turn / k)])
+                for j in range(k + 1)]
         dirs[-1] = b
-        for u, w in zip(dirs[:-1], dirs[1:]):
+        for u, w in zip(dirs[:-1], dirs[1:], strict=True):
             out.append(v[i] + t * (u + w) / (1.0 + u @ w))
     p = Polygon(out)
     if not p.is_valid or not p.contains(poly):

@@ -1,13 +1,17 @@
 """The geometry plugins: the paper's five peg/hole families and user polygons.
 
-| kind              | default peg profile                                   | yaw symmetry |
-|-------------------|-------------------------------------------------------|--------------|
-| ``rectangle``     | 30 × 20 mm rectangle                                  | C2           |
-| ``ellipse``       | 32 × 22 mm ellipse (64-gon)                           | C2           |
-| ``rectangle_teeth``| 30 × 22 mm rectangle, 4 mm teeth on both long sides at x = +7 mm (mirror about x only) | C1 |
-| ``ellipse_teeth`` | 30 × 26 mm near-circular ellipse, teeth at 0°, 90°, 180° | C1 (looks near-C4) |
-| ``arch``          | D-shape: 26 mm wide, 12 mm straight + semicircle        | C1 (mirror about y) |
-| ``polygon``       | any simple outline (list of [x, y] in m), from YAML or Python | computed |
+| kind                | default peg profile                                 | yaw symmetry  |
+|---------------------|-----------------------------------------------------|---------------|
+| ``rectangle``       | 30 × 20 mm rectangle                                | C2            |
+| ``ellipse``         | 32 × 22 mm ellipse (64-gon)                         | C2            |
+| ``rectangle_teeth`` | 30 × 22 mm rectangle, 4 mm teeth on both long sides | C1 (mirror    |
+|                     | at x = +7 mm                                        | about x only) |
+| ``ellipse_teeth``   | 30 × 26 mm near-circular ellipse, teeth at 0°, 90°, | C1 (looks     |
+|                     | 180°                                                | near-C4)      |
+| ``arch``            | D-shape: 26 mm wide, 12 mm straight + semicircle    | C1 (mirror    |
+|                     |                                                     | about y)      |
+| ``polygon``         | any simple outline (list of [x, y] in m), from YAML | computed      |
+|                     | or Python                                           |               |
 
 From near-symmetric (rectangle, ellipse: two indistinguishable yaws) to subtly broken
 symmetry (teeth: small features that vision barely sees and contact can feel) and the arch.
@@ -41,7 +45,8 @@ __all__ = ["RectangleGeometry", "EllipseGeometry", "RectangleTeethGeometry",
 # ----------------------------------------------------------------------------- profiles
 def rectangle_profile(size) -> Polygon:
     sx, sy = float(size[0]), float(size[1])
-    return validate_outline([[-sx / 2, -sy / 2], [sx / 2, -sy / 2], [sx / 2, sy / 2], [-sx / 2, sy / 2]], "size")
+    return validate_outline([[-sx / 2, -sy / 2], [sx / 2, -sy / 2], [sx / 2, sy / 2],
+                             [-sx / 2, sy / 2]], "size")
 
 
 def ellipse_profile(diameters, segments: int) -> Polygon:
@@ -84,11 +89,13 @@ def add_teeth(poly: Polygon, teeth, width: float, height: float) -> Polygon:
         tk = np.array([-nk[1], nk[0]])
         ov = max(width, abs(height))  # reach into the body so the union has no gap
         lo, hi = (-ov, height) if height > 0 else (height, ov)
-        corners = [p + s * 0.5 * width * tk + h * nk for s, h in ((-1, lo), (1, lo), (1, hi), (-1, hi))]
+        corners = [p + s * 0.5 * width * tk + h * nk
+                   for s, h in ((-1, lo), (1, lo), (1, hi), (-1, hi))]
         tooth = Polygon(corners)
         out = out.union(tooth) if height > 0 else out.difference(tooth)
     if out.geom_type != "Polygon" or len(out.interiors):
-        raise GeometryError("teeth: the teeth split the profile or enclose a hole; move/shrink them")
+        raise GeometryError(
+            "teeth: the teeth split the profile or enclose a hole; move/shrink them")
     # union with a curved boundary leaves slivers of edges next to the teeth: remove them so
     # that the clearance/chamfer offsets stay simple
     return drop_short_edges(validate_outline(ring(out), "teeth"), 0.25 * width)
