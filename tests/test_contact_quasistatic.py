@@ -138,11 +138,11 @@ def test_patch_points_lie_on_the_top_face(task):
 
 
 def test_overlap_integrals_known_answer():
-    from bctoolkit.sim.contact.quasistatic import _Pieces, overlap_integrals
+    from bctoolkit.sim.contact.quasistatic import ConvexPieces, overlap_integrals
 
     sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    P = _Pieces([sq[:3], sq[[0, 2, 3]]])  # the unit square as two triangles
-    C = _Pieces([sq])
+    P = ConvexPieces([sq[:3], sq[[0, 2, 3]]])  # the unit square as two triangles
+    C = ConvexPieces([sq])
     # P's frame at (-0.5, -0.25) in C's: C = [0.5, 1.5] x [0.25, 1.25] there, overlap
     # [0.5, 1] x [0.25, 1]: area 0.375, centroid (0.75, 0.625); the second frame misses
     I = overlap_integrals(P.fixed(), C.to_frame(np.array([[-0.5, -0.25, 0.0], [3.0, 0.0, 0.0]])))

@@ -1,37 +1,42 @@
-"""Contact metrics: the centre of pressure of a resultant wrench, and the fidelity of a contact
-model's prediction against a world's true contacts (issue 6, ``bench/contact.py``).
+"""Contact metrics: the fidelity of a contact model's prediction against a world's true
+contacts (``bench/contact.py``) and the distances it is scored with.
 
 Frames and units: any frame F in which all arguments are expressed (W in the world, O in the
-drake model); metres, newtons, N·m.
+drake model); metres, newtons, N·m. The centre of pressure of a resultant wrench is physics
+and lives in :mod:`bctoolkit.sim.contact.wrench`; the scores here take it as an argument.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["centre_of_pressure", "ProbeFidelity", "probe_fidelity", "distance_to_hull", "hull_chamfer"]
+__all__ = ["ProbeFidelity", "probe_fidelity", "distance_to_hull", "chamfer_distance",
+           "hull_chamfer"]
 
 
-def centre_of_pressure(f_F: np.ndarray, M_F: np.ndarray, z_c: float,
-                       p_hint_F: np.ndarray | None = None) -> np.ndarray | None:
-    """The point (3,) where the line of action of the resultant contact wrench meets the plane
-    z = z_c: f_F (3,) [N] the resultant force, M_F (3,) [N·m] its moment about F's origin.
-    This is what F/T localisation (Eq. 6) recovers from a single-patch contact. For a mostly
-    lateral force (|f_z| < 1e-6 |f|) the line does not cross the plane; the point of the line
-    closest to ``p_hint_F`` (e.g. the mean contact point) is returned instead. None if |f| is
-    (numerically) zero: no contact, no centre of pressure."""
-    f = np.asarray(f_F, float).reshape(3)
-    M = np.asarray(M_F, float).reshape(3)
-    ff = float(f @ f)
-    if not np.isfinite(ff) or ff < 1e-18:
-        return None
-    r0 = np.cross(f, M) / ff  # the point of the line of action closest to F's origin
-    if abs(f[2]) < 1e-6 * np.sqrt(ff):
-        q = r0 if p_hint_F is None else np.asarray(p_hint_F, float).reshape(3)
-        return r0 + ((q - r0) @ f) / ff * f
-    return r0 + (z_c - r0[2]) / f[2] * f
+def chamfer_distance(P: np.ndarray, Q: np.ndarray,
+                     to_P: Callable[[np.ndarray], np.ndarray] | None = None,
+                     to_Q: Callable[[np.ndarray], np.ndarray] | None = None) -> float:
+    """Symmetric mean Chamfer distance [m] of the point sets P (M, d) and Q (K, d):
+    ½ (mean_{p∈P} d(p, Q) + mean_{q∈Q} d(q, P)), d the Euclidean distance to the other set's
+    nearest point, or ``to_Q(P)`` / ``to_P(Q)`` (M,) / (K,) when given (e.g. the distance to
+    the shape the other set samples). 0 when both are empty, inf when only one is."""
+    P, Q = np.asarray(P, float), np.asarray(Q, float)
+    if len(P) == 0 and len(Q) == 0:
+        return 0.0
+    if len(P) == 0 or len(Q) == 0:
+        return np.inf
+    d_PQ = _nearest_distances(P, Q) if to_Q is None else to_Q(P)
+    d_QP = _nearest_distances(Q, P) if to_P is None else to_P(Q)
+    return float(0.5 * (d_PQ.mean() + d_QP.mean()))
+
+
+def _nearest_distances(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Euclidean distance (M,) of each point of X (M, d) to its nearest point of Y (K, d)."""
+    return np.linalg.norm(X[:, None] - Y[None], axis=-1).min(1)
 
 
 def distance_to_hull(q: np.ndarray, P: np.ndarray) -> float:
@@ -72,22 +77,20 @@ def _area_samples(hull, h: float) -> np.ndarray:
 
 
 def hull_chamfer(P: np.ndarray, Q: np.ndarray, h: float = 2.5e-4) -> float:
-    """Symmetric mean Chamfer distance [m] between the planar convex hulls of two contact point
-    sets P (M, 2+) and Q (K, 2+), each hull sampled uniformly by area at spacing h [m] (so the
-    number of points either side reports does not matter): ½ (mean_{a∈A} d(a, B) + mean_{b∈B} d(b, A)).
-    0 when both are empty, inf when only one is."""
+    """Symmetric mean :func:`chamfer_distance` [m] between the planar convex hulls of two
+    contact point sets P (M, 2+) and Q (K, 2+): each hull is sampled uniformly by area at
+    spacing h [m] (so the number of points either side reports does not matter) and each
+    sample scored by its distance to the other hull. 0 when both are empty, inf when only
+    one is."""
     import shapely
 
     P, Q = np.asarray(P, float), np.asarray(Q, float)
-    if len(P) == 0 and len(Q) == 0:
-        return 0.0
     if len(P) == 0 or len(Q) == 0:
-        return np.inf
+        return chamfer_distance(P, Q)
     A, B = _hull(P), _hull(Q)
-    sa, sb = _area_samples(A, h), _area_samples(B, h)
-    da = shapely.distance(shapely.points(sa), B)
-    db = shapely.distance(shapely.points(sb), A)
-    return float(0.5 * (da.mean() + db.mean()))
+    return chamfer_distance(_area_samples(A, h), _area_samples(B, h),
+                            to_P=lambda X: shapely.distance(shapely.points(X), A),
+                            to_Q=lambda X: shapely.distance(shapely.points(X), B))
 
 
 @dataclass(frozen=True)

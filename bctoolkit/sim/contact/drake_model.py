@@ -25,6 +25,7 @@ world's. ``workers > 1`` spreads hypotheses over a process pool (each worker bui
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -36,8 +37,26 @@ from bctoolkit.core.interfaces import ContactModel
 from bctoolkit.core.observations import ContactPrediction
 from bctoolkit.core.pose import as_poses, relative, to_se3
 from bctoolkit.core.registry import register
+from bctoolkit.sim.contact.wrench import body_contacts
 
 __all__ = ["DrakeContactModel"]
+
+
+@dataclass
+class _DipSimulation:
+    """The built plant and simulator of the reduced model, and the ports a dip reads."""
+
+    simulator: object
+    plant: object
+    root: object
+    plant_ctx: object
+    peg_instance: object
+    joints: tuple
+    desired_state: object
+    generalized_contact_forces: object
+    contact_results: object
+    peg: object
+    inspector: object
 
 
 @register("contact_model", "drake")
@@ -78,126 +97,172 @@ class DrakeContactModel(ContactModel):
 
     # ------------------------------------------------------------------ build (once)
     def _build(self):
+        """The plant (block welded at O, table half-space, PD-driven peg), its simulator and
+        the ports a dip reads."""
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+
+        builder = DiagramBuilder()
+        plant, scene_graph = self._make_plant(builder)
+        self._register_block(plant)
+        peg_instance, peg, joints = self._add_peg(plant)
+        plant.Finalize()
+        simulator = Simulator(builder.Build())
+        simulator.Initialize()
+        root = simulator.get_mutable_context()
+        plant_ctx = plant.GetMyMutableContextFromRoot(root)
+        plant.get_actuation_input_port(peg_instance).FixValue(plant_ctx, np.zeros(4))
+        self._sim = _DipSimulation(
+            simulator, plant, root, plant_ctx, peg_instance, joints,
+            desired_state=plant.get_desired_state_input_port(peg_instance),
+            generalized_contact_forces=plant.get_generalized_contact_forces_output_port(
+                peg_instance),
+            contact_results=plant.get_contact_results_output_port(), peg=peg,
+            inspector=scene_graph.model_inspector())
+
+    def _make_plant(self, builder):
+        """Discrete plant (SAP, lagged) with this model's contact model; gravity off."""
+        from pydrake.multibody.plant import (
+            AddMultibodyPlantSceneGraph,
+            ApplyMultibodyPlantConfig,
+            MultibodyPlantConfig,
+        )
+
+        cfg = self.cfg
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, cfg.time_step)
+        model = "hydroelastic_with_fallback" if cfg.contact == "hydroelastic" else "point"
+        ApplyMultibodyPlantConfig(MultibodyPlantConfig(
+            time_step=cfg.time_step, contact_model=model,
+            discrete_contact_approximation="lagged"), plant)
+        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        return plant, scene_graph
+
+    def _proximity(self, compliant: bool | None = None):
+        """Contact properties: point stiffness, dissipation, friction; in hydroelastic mode
+        compliant (True) or rigid (False) hydroelastic, or none (None: point contact)."""
         from pydrake.geometry import (
             AddCompliantHydroelasticProperties,
             AddContactMaterial,
             AddRigidHydroelasticProperties,
-            Convex,
-            HalfSpace,
             ProximityProperties,
         )
+        from pydrake.multibody.plant import CoulombFriction
+
+        cfg = self.cfg
+        hydro = cfg.contact == "hydroelastic"
+        props = ProximityProperties()
+        AddContactMaterial(cfg.dissipation, cfg.stiffness,
+                           CoulombFriction(cfg.friction, cfg.friction), props)
+        if hydro and compliant is True:
+            AddCompliantHydroelasticProperties(cfg.resolution_hint, cfg.hydroelastic_modulus,
+                                               props)
+        elif hydro and compliant is False:
+            AddRigidHydroelasticProperties(cfg.resolution_hint, props)
+        return props
+
+    def _register_block(self, plant) -> None:
+        """The block's convex pieces (rigid) welded at O, the table a half-space below it."""
+        from pydrake.geometry import Convex, HalfSpace
         from pydrake.math import RigidTransform
-        from pydrake.multibody.plant import (
-            AddMultibodyPlantSceneGraph,
-            ApplyMultibodyPlantConfig,
-            CoulombFriction,
-            MultibodyPlantConfig,
-        )
+
+        g = self.task.geometry
+        world = plant.world_body()
+        for k, V in enumerate(g.convex_pieces()):
+            plant.RegisterCollisionGeometry(world, RigidTransform(),
+                                            Convex(np.asarray(V, float).T, f"hole{k}"),
+                                            f"hole{k}", self._proximity(compliant=False))
+        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -float(g.block_height)]),
+                                        HalfSpace(), "table", self._proximity())
+
+    def _add_peg(self, plant):
+        """The peg on x, y, z prismatic and a yaw revolute joint (tiny massless links), its
+        collision prisms (compliant), and PD actuators with damping ratio ``damping_ratio``.
+        Returns (model instance, peg body, joints (x, y, z, yaw))."""
+        from pydrake.geometry import Convex
+        from pydrake.math import RigidTransform
         from pydrake.multibody.tree import (
-            PdControllerGains,
             PrismaticJoint,
             RevoluteJoint,
             SpatialInertia,
             UnitInertia,
         )
-        from pydrake.systems.analysis import Simulator
-        from pydrake.systems.framework import DiagramBuilder
 
         from bctoolkit.geometry.convex import convex_partition
 
         cfg, g = self.cfg, self.task.geometry
-        builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, cfg.time_step)
-        hydro = cfg.contact == "hydroelastic"
-        model = "hydroelastic_with_fallback" if hydro else "point"
-        ApplyMultibodyPlantConfig(MultibodyPlantConfig(time_step=cfg.time_step, contact_model=model,
-                                                       discrete_contact_approximation="lagged"), plant)
-        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-
-        def props(compliant: bool | None = None):
-            p = ProximityProperties()
-            AddContactMaterial(cfg.dissipation, cfg.stiffness, CoulombFriction(cfg.friction, cfg.friction), p)
-            if hydro and compliant is True:
-                AddCompliantHydroelasticProperties(cfg.resolution_hint, cfg.hydroelastic_modulus, p)
-            elif hydro and compliant is False:
-                AddRigidHydroelasticProperties(cfg.resolution_hint, p)
-            return p
-
-        world = plant.world_body()
-        for k, V in enumerate(g.convex_pieces()):
-            plant.RegisterCollisionGeometry(world, RigidTransform(), Convex(np.asarray(V, float).T, f"hole{k}"),
-                                            f"hole{k}", props(compliant=False))
-        plant.RegisterCollisionGeometry(world, RigidTransform([0, 0, -float(g.block_height)]), HalfSpace(),
-                                        "table", props())
-        inst = plant.AddModelInstance("peg")
+        instance = plant.AddModelInstance("peg")
         tiny = SpatialInertia(1e-3, np.zeros(3), UnitInertia(1e-4, 1e-4, 1e-4))
-        bx = plant.AddRigidBody("px", inst, tiny)
-        by = plant.AddRigidBody("py", inst, tiny)
-        bz = plant.AddRigidBody("pz", inst, tiny)
-        m, L = cfg.peg_mass, float(g.peg_length)
+        link_x = plant.AddRigidBody("px", instance, tiny)
+        link_y = plant.AddRigidBody("py", instance, tiny)
+        link_z = plant.AddRigidBody("pz", instance, tiny)
+        mass, length = cfg.peg_mass, float(g.peg_length)
         x0, y0, x1, y1 = g.peg_profile.bounds
-        peg = plant.AddRigidBody("peg", inst, SpatialInertia(
-            m, np.zeros(3), UnitInertia.SolidBox(x1 - x0, y1 - y0, L)))  # COM at the tip (no gravity)
-        jx = plant.AddJoint(PrismaticJoint("x", world.body_frame(), bx.body_frame(), [1, 0, 0]))
-        jy = plant.AddJoint(PrismaticJoint("y", bx.body_frame(), by.body_frame(), [0, 1, 0]))
-        jz = plant.AddJoint(PrismaticJoint("z", by.body_frame(), bz.body_frame(), [0, 0, 1]))
-        jt = plant.AddJoint(RevoluteJoint("yaw", bz.body_frame(), peg.body_frame(), [0, 0, 1]))
-        for k, P2 in enumerate(convex_partition(g.peg_profile)):
-            P2 = np.asarray(P2, float)
-            V = np.concatenate([np.c_[P2, np.zeros(len(P2))], np.c_[P2, np.full(len(P2), L)]])
-            plant.RegisterCollisionGeometry(peg, RigidTransform(), Convex(V.T, f"peg{k}"), f"peg{k}",
-                                            props(compliant=True))
+        peg = plant.AddRigidBody("peg", instance, SpatialInertia(  # COM at the tip (no gravity)
+            mass, np.zeros(3), UnitInertia.SolidBox(x1 - x0, y1 - y0, length)))
+        world = plant.world_body()
+        joints = (
+            plant.AddJoint(PrismaticJoint("x", world.body_frame(), link_x.body_frame(), [1, 0, 0])),
+            plant.AddJoint(PrismaticJoint("y", link_x.body_frame(), link_y.body_frame(),
+                                          [0, 1, 0])),
+            plant.AddJoint(PrismaticJoint("z", link_y.body_frame(), link_z.body_frame(),
+                                          [0, 0, 1])),
+            plant.AddJoint(RevoluteJoint("yaw", link_z.body_frame(), peg.body_frame(),
+                                         [0, 0, 1])),
+        )
+        for k, profile_piece in enumerate(convex_partition(g.peg_profile)):
+            P2 = np.asarray(profile_piece, float)
+            V = np.concatenate([np.c_[P2, np.zeros(len(P2))], np.c_[P2, np.full(len(P2), length)]])
+            plant.RegisterCollisionGeometry(peg, RigidTransform(), Convex(V.T, f"peg{k}"),
+                                            f"peg{k}", self._proximity(compliant=True))
+        I_zz = mass * ((x1 - x0) ** 2 + (y1 - y0) ** 2) / 12
+        self._add_pd_actuators(plant, joints, mass, I_zz)
+        return instance, peg, joints
+
+    def _add_pd_actuators(self, plant, joints, mass: float, I_zz: float) -> None:
+        """PD gains kp per joint and d = 2 ζ √(kp m) (m the peg mass, I_zz for yaw)."""
+        from pydrake.multibody.tree import PdControllerGains
+
+        cfg = self.cfg
         zeta = cfg.damping_ratio
-        for j, kp, mass in ((jx, cfg.kp_xy, m), (jy, cfg.kp_xy, m), (jz, cfg.kp_z, m)):
-            a = plant.AddJointActuator(f"a_{j.name()}", j)
-            a.set_controller_gains(PdControllerGains(p=kp, d=2 * zeta * np.sqrt(kp * mass)))
-        Izz = m * ((x1 - x0) ** 2 + (y1 - y0) ** 2) / 12
-        a = plant.AddJointActuator("a_yaw", jt)
-        a.set_controller_gains(PdControllerGains(p=cfg.kp_yaw, d=2 * zeta * np.sqrt(cfg.kp_yaw * Izz)))
-        plant.Finalize()
-        diagram = builder.Build()
-        sim = Simulator(diagram)
-        sim.Initialize()
-        ctx = sim.get_mutable_context()
-        pctx = plant.GetMyMutableContextFromRoot(ctx)
-        plant.get_actuation_input_port(inst).FixValue(pctx, np.zeros(4))
-        self._sim = dict(sim=sim, plant=plant, ctx=ctx, pctx=pctx, inst=inst, joints=(jx, jy, jz, jt),
-                         des=plant.get_desired_state_input_port(inst),
-                         gcf=plant.get_generalized_contact_forces_output_port(inst),
-                         cres=plant.get_contact_results_output_port(), peg=peg)
+        gains = ((cfg.kp_xy, mass), (cfg.kp_xy, mass), (cfg.kp_z, mass), (cfg.kp_yaw, I_zz))
+        for j, (kp, m) in zip(joints, gains, strict=True):
+            actuator = plant.AddJointActuator(f"a_{j.name()}", j)
+            actuator.set_controller_gains(PdControllerGains(p=kp, d=2 * zeta * np.sqrt(kp * m)))
 
     # ------------------------------------------------------------------ one dip
     def _dip(self, X_OT0: np.ndarray) -> tuple:
         """Guarded dip from the planar start pose X_OT0 (3,) in O (tip at approach height).
-        Returns (in_contact, tip z_O at stop, contact point p_O (3,) or None, traj q (T, 4))."""
+        Returns (in_contact, tip z_O at stop, centre of pressure p_O (3,) or None, traj q
+        (T, 4), patch points (m, 3) in O or None)."""
         if self._sim is None:
             self._build()
         s, cfg, task = self._sim, self.cfg, self.task
-        sim, plant, ctx, pctx = s["sim"], s["plant"], s["ctx"], s["pctx"]
+        plant, plant_ctx = s.plant, s.plant_ctx
         z0 = task.approach_height
         q0 = np.array([X_OT0[0], X_OT0[1], z0, X_OT0[2]])
-        ctx.SetTime(0.0)
-        plant.SetPositions(pctx, s["inst"], q0)
-        plant.SetVelocities(pctx, s["inst"], np.zeros(4))
-        sim.Initialize()
-        v = cfg.speed or task.speed
+        s.root.SetTime(0.0)
+        plant.SetPositions(plant_ctx, s.peg_instance, q0)
+        plant.SetVelocities(plant_ctx, s.peg_instance, np.zeros(4))
+        s.simulator.Initialize()
+        speed = cfg.speed or task.speed
         D = task.max_displacement
-        t_end = D / v + cfg.settle
+        t_end = D / speed + cfg.settle
         h = cfg.time_step * cfg.check_every
-        fix = s["des"].FixValue(pctx, np.r_[q0, np.zeros(4)])
+        desired = s.desired_state.FixValue(plant_ctx, np.r_[q0, np.zeros(4)])
         traj = [q0.copy()]
         t, wall0, contact = 0.0, time.perf_counter(), False
         while t < t_end:
             t += h
-            zd = z0 - min(v * t, D)
-            vd = -v if v * t < D else 0.0
-            fix.GetMutableData().set_value(np.array([q0[0], q0[1], zd, q0[3], 0.0, 0.0, vd, 0.0]))
-            sim.AdvanceTo(t)
-            q = plant.GetPositions(pctx, s["inst"])
+            z_d = z0 - min(speed * t, D)
+            v_d = -speed if speed * t < D else 0.0
+            desired.GetMutableData().set_value(
+                np.array([q0[0], q0[1], z_d, q0[3], 0.0, 0.0, v_d, 0.0]))
+            s.simulator.AdvanceTo(t)
+            q = plant.GetPositions(plant_ctx, s.peg_instance)
             if not np.all(np.isfinite(q)):
                 raise FloatingPointError("non-finite peg state")
             traj.append(q.copy())
-            F = s["gcf"].Eval(pctx)
+            F = s.generalized_contact_forces.Eval(plant_ctx)
             if np.linalg.norm(F[:3]) > task.force_threshold:
                 contact = True
                 break
@@ -205,45 +270,10 @@ class DrakeContactModel(ContactModel):
                 raise TimeoutError("drake dip exceeded its wall-clock timeout")
         p_O, patch = None, None
         if contact:
-            cr = s["cres"].Eval(pctx)
-            p_O, patch = self._centre_of_pressure(cr), self._patch_points(cr)
+            contacts = body_contacts(plant, s.inspector, s.contact_results.Eval(plant_ctx),
+                                     s.peg.index())
+            p_O, patch = contacts.centre_of_pressure(), contacts.region()
         return contact, float(traj[-1][2]), p_O, np.asarray(traj), patch
-
-    @staticmethod
-    def _patch_points(cr) -> np.ndarray:
-        """All contact points (point pairs) and contact-surface vertices (hydroelastic), (m, 3) in O."""
-        pts = [np.asarray(cr.point_pair_contact_info(k).contact_point()) for k in range(cr.num_point_pair_contacts())]
-        for k in range(cr.num_hydroelastic_contacts()):
-            surf = cr.hydroelastic_contact_info(k).contact_surface()
-            mesh = surf.poly_mesh_W() if surf.is_triangle() is False else surf.tri_mesh_W()
-            pts += [np.asarray(mesh.vertex(i)) for i in range(mesh.num_vertices())]
-        return np.asarray(pts).reshape(-1, 3)
-
-    @staticmethod
-    def _centre_of_pressure(cr) -> np.ndarray | None:
-        """Where the resultant contact wrench's line of action meets the mean contact height
-        (what F/T localisation recovers), in the simulation (O) frame."""
-        f, M, pts, w = np.zeros(3), np.zeros(3), [], []
-        for k in range(cr.num_point_pair_contacts()):
-            info = cr.point_pair_contact_info(k)
-            fk, pk = np.asarray(info.contact_force()), np.asarray(info.contact_point())
-            f, M = f + fk, M + np.cross(pk, fk)
-            pts.append(pk)
-            w.append(np.linalg.norm(fk))
-        for k in range(cr.num_hydroelastic_contacts()):
-            info = cr.hydroelastic_contact_info(k)
-            F = info.F_Ac_W()
-            fk, ck = np.asarray(F.translational()), np.asarray(info.contact_surface().centroid())
-            f, M = f + fk, M + np.cross(ck, fk) + np.asarray(F.rotational())
-            pts.append(ck)
-            w.append(np.linalg.norm(fk))
-        if not pts or np.linalg.norm(f) < 1e-9:
-            return None
-        from bctoolkit.metrics.contact import centre_of_pressure
-
-        w = np.asarray(w) + 1e-12
-        p_mean = (np.asarray(pts) * w[:, None]).sum(0) / w.sum()
-        return centre_of_pressure(f, M, float(p_mean[2]), p_mean)
 
     def _dip_all(self, X_OT: np.ndarray) -> list:
         out = []

@@ -29,9 +29,11 @@ Forward-model parameters (``penetration``, tolerances) are this model's own; pro
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import shapely
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
@@ -41,7 +43,17 @@ from bctoolkit.core.observations import ContactPrediction
 from bctoolkit.core.pose import as_poses, relative, rotz
 from bctoolkit.core.registry import register
 
-__all__ = ["QuasiStaticContactModel", "descent_trajectory"]
+__all__ = ["QuasiStaticContactModel", "descent_trajectory", "apply_planar", "ConvexPieces",
+           "overlap_integrals", "overlap_with_outline", "support_directions", "extreme_points"]
+
+
+def apply_planar(X: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Points P (N|1, M, 2) given in the frames of the planar poses X (N, 3), expressed in their
+    parent frame: (N, M, 2)."""
+    c, s = np.cos(X[:, 2])[:, None], np.sin(X[:, 2])[:, None]
+    x = c * P[..., 0] - s * P[..., 1] + X[:, 0:1]
+    y = s * P[..., 0] + c * P[..., 1] + X[:, 1:2]
+    return np.stack([x, y], axis=-1)
 
 
 def descent_trajectory(p_WT: np.ndarray, z0: float, stop_z: np.ndarray, max_displacement: float,
@@ -115,34 +127,35 @@ def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarra
     return I
 
 
-class _Pieces:
+def _split_edges_at(V: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """The polygon V (H, 2) with its edges split at the points of ``ring`` (R, 2) that lie on
+    them (within 1 pm)."""
+    out = []
+    for a, b in zip(V, np.roll(V, -1, axis=0), strict=True):
+        out.append(a)
+        d = b - a
+        L2 = d @ d
+        t = (ring - a) @ d / L2
+        off = np.abs((ring[:, 0] - a[0]) * d[1] - (ring[:, 1] - a[1]) * d[0]) / np.sqrt(L2)
+        on = (t > 1e-9) & (t < 1 - 1e-9) & (off < 1e-12)
+        out.extend(a + np.sort(t[on])[:, None] * d)
+    return np.asarray(out)
+
+
+class ConvexPieces:
     """Convex CCW pieces with their edges and half-planes, stacked for broadcasting."""
 
     def __init__(self, pieces: list, outline=None):
         pieces = [np.asarray(v, float) for v in pieces]
         if outline is not None:  # split piece edges at outline vertices lying on them
             ring = np.asarray(outline.exterior.coords, float)[:-1, :2]
-            split = []
-            for V in pieces:
-                out = []
-                for a, b in zip(V, np.roll(V, -1, axis=0)):
-                    out.append(a)
-                    d = b - a
-                    L2 = d @ d
-                    t = (ring - a) @ d / L2
-                    off = np.abs((ring[:, 0] - a[0]) * d[1] - (ring[:, 1] - a[1]) * d[0]) / np.sqrt(L2)
-                    on = (t > 1e-9) & (t < 1 - 1e-9) & (off < 1e-12)
-                    out.extend(a + np.sort(t[on])[:, None] * d)
-                split.append(np.asarray(out))
-            pieces = split
+            pieces = [_split_edges_at(V, ring) for V in pieces]
         self.V = pieces
         self.Vn = [np.roll(v, -1, axis=0) for v in self.V]
         hp = [_halfplanes(v) for v in self.V]
         self.n = [h[0] for h in hp]
         self.c = [h[1] for h in hp]
         if outline is not None:  # which edges lie on the outline (not internal partition edges)
-            import shapely
-
             ring = outline.boundary
             self.on_outline = [shapely.distance(shapely.points(0.5 * (V + Vn)), ring) < 1e-9
                                for V, Vn in zip(self.V, self.Vn)]
@@ -161,13 +174,16 @@ class _Pieces:
 
         out = []
         for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c):
-            nT = np.stack([cT * n[None, :, 0] + sT * n[None, :, 1], -sT * n[None, :, 0] + cT * n[None, :, 1]], -1)
+            nT = np.stack([cT * n[None, :, 0] + sT * n[None, :, 1],
+                           -sT * n[None, :, 0] + cT * n[None, :, 1]], -1)
             cTn = c[None, :] - (n[None, :, 0] * tx + n[None, :, 1] * ty)
             out.append((tr(V), tr(Vn), nT, cTn))
         return out
 
     def fixed(self) -> list:
-        return [(V[None], Vn[None], n[None], c[None]) for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c)]
+        """The pieces as (A, B, n, c) tuples with a leading dimension 1 (a fixed frame)."""
+        return [(V[None], Vn[None], n[None], c[None])
+                for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c, strict=True)]
 
 
 def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
@@ -245,6 +261,28 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
     return I_F, I_top, np.concatenate(pts, axis=1), np.concatenate(oks, axis=1)
 
 
+def _ccw_pieces(poly) -> list:
+    """Convex partition of a polygon into CCW vertex arrays (k, 2)."""
+    from bctoolkit.geometry.convex import convex_partition
+
+    return [np.asarray(v, float) for v in convex_partition(shapely.geometry.polygon.orient(poly, 1.0))]
+
+
+@dataclass
+class _TopFaceOverlap:
+    """The peg footprints' overlap with the block's top face, per hypothesis (N): whether the
+    peg lands on it (``on_top``), its centroid ``cop_top_O`` (N, 2) in O, the patch outline
+    ``patch_O`` (N, U, 2) with ``patch_ok``; the footprint's area inside the pocket
+    ``a_pocket`` (clip method) or the footprints ``pegs`` (shapely method)."""
+
+    on_top: np.ndarray
+    cop_top_O: np.ndarray
+    patch_O: np.ndarray
+    patch_ok: np.ndarray
+    a_pocket: np.ndarray | None = None
+    pegs: np.ndarray | None = None
+
+
 @register("contact_model", "quasistatic")
 class QuasiStaticContactModel(ContactModel):
     """Geometric guarded dip: vertical descent of the extruded peg onto the block's height field."""
@@ -263,8 +301,6 @@ class QuasiStaticContactModel(ContactModel):
         clip_max_pairs: int = Field(2000, ge=0, description="auto: edge-pair budget of the clip method")
 
     def __init__(self, cfg: Config, task):
-        import shapely
-
         self.cfg = cfg
         self.task = task
         g = task.geometry
@@ -272,24 +308,20 @@ class QuasiStaticContactModel(ContactModel):
         self._V = np.asarray(self._peg.exterior.coords, dtype=np.float64)  # closed ring (V+1, 2)
         self._peg_area = float(self._peg.area)
         self._peg_centroid = np.asarray(self._peg.centroid.coords[0])
-        c = float(getattr(g, "chamfer", 0.0) or 0.0)
+        c = float(g.chamfer)
         self._c = c
         self._pocket = g.pocket_profile
-        top = getattr(g, "pocket_top", None)
-        if top is None:
-            top = g.pocket_profile.buffer(c, join_style="mitre") if c > 0 else g.pocket_profile
+        top = g.pocket_top  # the pocket at the top face (grown by the chamfer)
         self._B = g.block_footprint.difference(top)  # top face at z = 0 (O)
         self._band = top.difference(g.pocket_profile) if c > 0 else None
         self._F = g.block_footprint
         for geom in (self._B, self._pocket, self._F) + ((self._band,) if c > 0 else ()):
             shapely.prepare(geom)
-        from bctoolkit.geometry.convex import convex_partition
-
-        ccw = lambda poly: [np.asarray(v, float) for v in convex_partition(shapely.geometry.polygon.orient(poly, 1.0))]  # noqa: E731
-        self._P_pieces = _Pieces(ccw(self._peg))  # in T
-        self._F_pieces = _Pieces(ccw(g.block_footprint))  # in O
-        self._top_pieces = _Pieces(ccw(top), top)  # pocket at the top face (grown by the chamfer)
-        self._pocket_pieces = self._top_pieces if c == 0 else _Pieces(ccw(g.pocket_profile))
+        self._P_pieces = ConvexPieces(_ccw_pieces(self._peg))  # in T
+        self._F_pieces = ConvexPieces(_ccw_pieces(g.block_footprint))  # in O
+        self._top_pieces = ConvexPieces(_ccw_pieces(top), top)
+        self._pocket_pieces = (self._top_pieces if c == 0
+                               else ConvexPieces(_ccw_pieces(g.pocket_profile)))
         E = sum(len(p) for p in self._P_pieces.V)
         H = sum(len(p) for p in self._F_pieces.V + self._top_pieces.V
                 + (self._pocket_pieces.V if c > 0 else []))
@@ -301,11 +333,7 @@ class QuasiStaticContactModel(ContactModel):
         """Peg footprint vertex rings (N, V+1, 2) in each hypothesis' O frame."""
         p_WT = self.task.probe_tool_pose(action)
         X_OT = relative(poses, p_WT[None, :])  # (N, 3)
-        c, s = np.cos(X_OT[:, 2]), np.sin(X_OT[:, 2])
-        V = self._V
-        x = c[:, None] * V[None, :, 0] - s[:, None] * V[None, :, 1] + X_OT[:, 0:1]
-        y = s[:, None] * V[None, :, 0] + c[:, None] * V[None, :, 1] + X_OT[:, 1:2]
-        return np.stack([x, y], axis=-1)
+        return apply_planar(X_OT, self._V[None])
 
     def entry_alternative(self, poses, action: ProbeAction, pred: ContactPrediction):
         """The outcome this rigid model rules out but a compliant world shows: a peg that
@@ -314,8 +342,6 @@ class QuasiStaticContactModel(ContactModel):
         to stop on the top face or the chamfer (inf elsewhere: no alternative); alt is the
         prediction had the peg entered the pocket (floor contact at the peg's centroid, or the
         max displacement). The joint likelihood mixes the two (``slip_overhang``)."""
-        import shapely
-
         poses = as_poses(poses)
         N = poses.shape[0]
         task, g = self.task, self.task.geometry
@@ -342,119 +368,140 @@ class QuasiStaticContactModel(ContactModel):
         return d, alt
 
     def simulate(self, poses, action: ProbeAction) -> ContactPrediction:
-        import shapely
-
+        """The guarded dip under each hypothesis (module docstring): where the peg lands on the
+        height field, its stop height, and the contact points in W (point 0 the centre of
+        pressure, 1..U the patch outline)."""
         poses = as_poses(poses)
-        N = poses.shape[0]
         task, cfg = self.task, self.cfg
-        g = task.geometry
-        hole_z = task.hole_z
-        z0 = hole_z + task.approach_height
-        z_low = z0 - task.max_displacement
-        pegs = None if self.method == "clip" else shapely.polygons(self.footprints_O(poses, action))
         X_OT = relative(poses, task.probe_tool_pose(action)[None, :])
-        cT, sT = np.cos(X_OT[:, 2]), np.sin(X_OT[:, 2])
-        peg_c = self._peg_centroid
-        cop_O = np.stack([cT * peg_c[0] - sT * peg_c[1] + X_OT[:, 0],
-                          sT * peg_c[0] + cT * peg_c[1] + X_OT[:, 1]], axis=1)  # floor / table patch
-        U = cfg.patch_points
-        patch_O = np.zeros((N, U, 2))
-        patch_ok = np.zeros((N, U), bool)
         if self.method == "clip":
-            P_fixed = self._P_pieces.fixed()
-            top_moving = self._top_pieces.to_frame(X_OT)
-            if U:
-                I_F, I_top, cand_T, cand_ok = overlap_with_outline(
-                    P_fixed, self._F_pieces.to_frame(X_OT), top_moving, self._top_pieces.on_outline)
-                cand_O = np.stack([cT[:, None] * cand_T[..., 0] - sT[:, None] * cand_T[..., 1] + X_OT[:, 0:1],
-                                   sT[:, None] * cand_T[..., 0] + cT[:, None] * cand_T[..., 1] + X_OT[:, 1:2]], -1)
-                patch_O, patch_ok = extreme_points(cand_O, cand_ok, U)
-            else:
-                I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))
-                I_top = overlap_integrals(P_fixed, top_moving)
-            I_B = I_F - I_top  # peg ∩ top face
-            a_top = I_B[:, 0]
-            on_top = a_top > cfg.area_tol
-            I_pocket = I_top if self._c == 0 else overlap_integrals(P_fixed, self._pocket_pieces.to_frame(X_OT))
-            a_pocket_all = I_pocket[:, 0]
-            cT_top = I_B[:, 1:] / np.where(on_top, a_top, 1.0)[:, None]
-            cop_top = np.stack([cT * cT_top[:, 0] - sT * cT_top[:, 1] + X_OT[:, 0],
-                                sT * cT_top[:, 0] + cT * cT_top[:, 1] + X_OT[:, 1]], axis=1)
-            inter = None
+            top = self._top_face_overlap_clip(X_OT)
         else:
-            inter = shapely.intersection(pegs, self._B)
-            a_top = shapely.area(inter)
-            on_top = a_top > cfg.area_tol
-            cop_top = None
-            a_pocket_all = None
-            if U:
-                xy, idx = shapely.get_coordinates(inter, return_index=True)
-                cnt = np.bincount(idx, minlength=N)
-                C = max(1, int(cnt.max()) if len(cnt) else 1)
-                cand = np.zeros((N, C, 2))
-                ok = np.zeros((N, C), bool)
-                pos = np.arange(len(idx)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-                cand[idx, pos] = xy
-                ok[idx, pos] = True
-                patch_O, patch_ok = extreme_points(cand, ok, U)
-
-        h = np.full(N, -float(g.block_height))  # table
-        rest = ~on_top
-        if np.any(rest):
-            if a_pocket_all is not None:
-                a_pocket = a_pocket_all[rest]
-            else:
-                a_pocket = shapely.area(shapely.intersection(pegs[rest], self._pocket))
-            in_pocket = a_pocket >= self._peg_area - cfg.area_tol
-            idx = np.flatnonzero(rest)
-            h[idx[in_pocket]] = -float(g.pocket_depth)
-            if self._band is not None:  # chamfer band: highest footprint vertex on the chamfer
-                cand = idx[~in_pocket]
-                if len(cand):
-                    if pegs is None:
-                        pegs = shapely.polygons(self.footprints_O(poses, action))
-                    band = shapely.intersection(pegs[cand], self._band)
-                    hit = shapely.area(band) > cfg.area_tol
-                    for k in np.flatnonzero(hit):  # few hypotheses lie exactly on the chamfer
-                        xy = shapely.get_coordinates(band[k])
-                        d = shapely.distance(shapely.points(xy), self._pocket)
-                        j = int(np.argmax(d))
-                        h[cand[k]] = min(0.0, float(d[j]) - self._c)
-                        cop_O[cand[k]] = xy[j]
-        if np.any(on_top):
-            if cop_top is not None:
-                cop_O[on_top] = cop_top[on_top]
-            else:
-                cop_O[on_top] = shapely.get_coordinates(shapely.centroid(inter[on_top])).reshape(-1, 2)
-            h[on_top] = 0.0
-
-        z_contact = hole_z + h
+            top = self._top_face_overlap_shapely(shapely.polygons(self.footprints_O(poses, action)))
+        h_O, cop_O = self._landing(poses, action, X_OT, top)
+        z0 = task.hole_z + task.approach_height
+        z_low = z0 - task.max_displacement
+        z_contact = task.hole_z + h_O
         in_contact = z_contact >= z_low
         stop_z = np.where(in_contact, z_contact - cfg.penetration, z_low)
         stop_z = np.maximum(stop_z, z_low)
+        pts_O, mask = self._contact_points_O(poses, action, top, h_O, cop_O, in_contact)
+        pts_W = np.empty_like(pts_O)
+        pts_W[..., :2] = apply_planar(poses, pts_O[..., :2])
+        pts_W[..., 2] = pts_O[..., 2] + task.hole_z
+        X_traj = descent_trajectory(task.probe_tool_pose(action), z0, stop_z,
+                                    task.max_displacement, cfg.traj_samples)
+        return ContactPrediction(in_contact, stop_z, pts_W, mask, np.ones(len(poses), bool),
+                                 X_traj)
 
-        M = 1 + U
-        pts_O = np.zeros((N, M, 3))
-        mask = np.zeros((N, M), dtype=bool)
+    def _top_face_overlap_clip(self, X_OT: np.ndarray) -> _TopFaceOverlap:
+        """Peg ∩ top face by convex-piece clipping: the overlap integrals give its area and
+        centroid, the clipped edges' ends the patch outline."""
+        U, N = self.cfg.patch_points, len(X_OT)
+        P_fixed = self._P_pieces.fixed()
+        top_moving = self._top_pieces.to_frame(X_OT)
+        patch_O, patch_ok = np.zeros((N, U, 2)), np.zeros((N, U), bool)
+        if U:
+            I_F, I_top, cand_T, cand_ok = overlap_with_outline(
+                P_fixed, self._F_pieces.to_frame(X_OT), top_moving, self._top_pieces.on_outline)
+            patch_O, patch_ok = extreme_points(apply_planar(X_OT, cand_T), cand_ok, U)
+        else:
+            I_F = overlap_integrals(P_fixed, self._F_pieces.to_frame(X_OT))
+            I_top = overlap_integrals(P_fixed, top_moving)
+        I_B = I_F - I_top  # peg ∩ top face
+        a_top = I_B[:, 0]
+        on_top = a_top > self.cfg.area_tol
+        I_pocket = (I_top if self._c == 0
+                    else overlap_integrals(P_fixed, self._pocket_pieces.to_frame(X_OT)))
+        centroid_T = I_B[:, 1:] / np.where(on_top, a_top, 1.0)[:, None]
+        cop_top_O = apply_planar(X_OT, centroid_T[:, None, :])[:, 0]
+        return _TopFaceOverlap(on_top, cop_top_O, patch_O, patch_ok, a_pocket=I_pocket[:, 0])
+
+    def _top_face_overlap_shapely(self, pegs: np.ndarray) -> _TopFaceOverlap:
+        """Peg ∩ top face by GEOS polygon intersections of the footprints ``pegs`` (N,) in O:
+        its area and centroid, its vertices for the patch outline."""
+        U, N = self.cfg.patch_points, len(pegs)
+        overlap = shapely.intersection(pegs, self._B)
+        on_top = shapely.area(overlap) > self.cfg.area_tol
+        cop_top_O = np.zeros((N, 2))
+        if np.any(on_top):
+            cop_top_O[on_top] = shapely.get_coordinates(
+                shapely.centroid(overlap[on_top])).reshape(-1, 2)
+        patch_O, patch_ok = np.zeros((N, U, 2)), np.zeros((N, U), bool)
+        if U:
+            xy, idx = shapely.get_coordinates(overlap, return_index=True)
+            count = np.bincount(idx, minlength=N)
+            C = max(1, int(count.max()) if len(count) else 1)
+            cand = np.zeros((N, C, 2))
+            ok = np.zeros((N, C), bool)
+            pos = np.arange(len(idx)) - np.repeat(np.cumsum(count) - count, count)
+            cand[idx, pos] = xy
+            ok[idx, pos] = True
+            patch_O, patch_ok = extreme_points(cand, ok, U)
+        return _TopFaceOverlap(on_top, cop_top_O, patch_O, patch_ok, pegs=pegs)
+
+    def _landing(self, poses, action, X_OT: np.ndarray, top: _TopFaceOverlap):
+        """Height h_O (N,) [m, O] where the peg lands and the centre of pressure cop_O (N, 2):
+        the top face (0, the overlap's centroid), else the pocket floor when the whole
+        footprint is inside the pocket, else the chamfer band (its highest footprint vertex),
+        else the table (both at the footprint's centroid)."""
+        g = self.task.geometry
+        N = len(X_OT)
+        cop_O = apply_planar(X_OT, self._peg_centroid[None, None, :])[:, 0]  # floor / table
+        h_O = np.full(N, -float(g.block_height))  # table
+        rest = ~top.on_top
+        if np.any(rest):
+            if top.a_pocket is not None:
+                a_pocket = top.a_pocket[rest]
+            else:
+                a_pocket = shapely.area(shapely.intersection(top.pegs[rest], self._pocket))
+            in_pocket = a_pocket >= self._peg_area - self.cfg.area_tol
+            idx = np.flatnonzero(rest)
+            h_O[idx[in_pocket]] = -float(g.pocket_depth)
+            on_band = idx[~in_pocket]
+            if self._band is not None and len(on_band):
+                pegs = top.pegs
+                if pegs is None:
+                    pegs = shapely.polygons(self.footprints_O(poses, action))
+                self._chamfer_landing(pegs[on_band], on_band, h_O, cop_O)
+        if np.any(top.on_top):
+            cop_O[top.on_top] = top.cop_top_O[top.on_top]
+            h_O[top.on_top] = 0.0
+        return h_O, cop_O
+
+    def _chamfer_landing(self, pegs: np.ndarray, which: np.ndarray, h_O: np.ndarray,
+                         cop_O: np.ndarray) -> None:
+        """Footprints ``pegs`` (n,) over the chamfer band land on their vertex highest on the
+        45° chamfer (height dist(p, pocket) - c): set h_O and cop_O at ``which`` (n,)."""
+        band = shapely.intersection(pegs, self._band)
+        hit = shapely.area(band) > self.cfg.area_tol
+        for k in np.flatnonzero(hit):  # few hypotheses lie exactly on the chamfer
+            xy = shapely.get_coordinates(band[k])
+            d = shapely.distance(shapely.points(xy), self._pocket)
+            j = int(np.argmax(d))
+            h_O[which[k]] = min(0.0, float(d[j]) - self._c)
+            cop_O[which[k]] = xy[j]
+
+    def _contact_points_O(self, poses, action, top: _TopFaceOverlap, h_O: np.ndarray,
+                          cop_O: np.ndarray, in_contact: np.ndarray):
+        """Contact points (N, 1 + U, 3) in O and their mask: the centre of pressure, then the
+        patch outline: the overlap's on the top face, the whole footprint's on the floor or
+        table, none on the chamfer (a point contact)."""
+        U, N = self.cfg.patch_points, len(poses)
+        pts_O = np.zeros((N, 1 + U, 3))
+        mask = np.zeros((N, 1 + U), dtype=bool)
         pts_O[:, 0, :2] = cop_O
-        pts_O[:, :, 2] = h[:, None]
+        pts_O[:, :, 2] = h_O[:, None]
         mask[:, 0] = in_contact
         if U:
-            # top face: the patch outline; floor / table: the whole footprint; chamfer: the point
-            on_floor = in_contact & ~on_top & (h <= -float(g.pocket_depth) + 1e-12)
+            patch_O, patch_ok = top.patch_O, top.patch_ok
+            on_floor = (in_contact & ~top.on_top
+                        & (h_O <= -float(self.task.geometry.pocket_depth) + 1e-12))
             if np.any(on_floor):
                 ring = self.footprints_O(poses[on_floor], action)[:, :-1]
                 ext, ok = extreme_points(ring, np.ones(ring.shape[:2], bool), U)
                 patch_O[on_floor], patch_ok[on_floor] = ext, ok
-            keep = in_contact & (on_top | on_floor)
+            keep = in_contact & (top.on_top | on_floor)
             pts_O[:, 1:, :2] = patch_O
             mask[:, 1:] = patch_ok & keep[:, None]
-        # O -> W
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        pts_W = np.empty_like(pts_O)
-        pts_W[..., 0] = c[:, None] * pts_O[..., 0] - s[:, None] * pts_O[..., 1] + poses[:, 0:1]
-        pts_W[..., 1] = s[:, None] * pts_O[..., 0] + c[:, None] * pts_O[..., 1] + poses[:, 1:2]
-        pts_W[..., 2] = pts_O[..., 2] + hole_z
-        X_traj = descent_trajectory(task.probe_tool_pose(action), z0, stop_z, task.max_displacement,
-                                    cfg.traj_samples)
-        return ContactPrediction(in_contact, stop_z, pts_W, mask, np.ones(N, bool), X_traj)
+        return pts_O, mask

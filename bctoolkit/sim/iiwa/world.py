@@ -366,46 +366,15 @@ class IiwaWorld:
           mean contact height;
         - ``contact_region_W`` (R, 3): the vertices of every contact surface carrying more than
           ``min_force`` [N], or the points of point contacts (no surface)."""
-        from bctoolkit.metrics.contact import centre_of_pressure
+        from bctoolkit.sim.contact.wrench import body_contacts
 
-        pl, ctx = self.plant, self.plant_ctx
-        cr = pl.get_contact_results_output_port().Eval(ctx)
-        insp = self.scene_graph.model_inspector()
-        peg = self.T.body().index()
-        pts, fs, region = [], [], []
-        f, M = np.zeros(3), np.zeros(3)
-        for i in range(cr.num_hydroelastic_contacts()):
-            info = cr.hydroelastic_contact_info(i)
-            surf = info.contact_surface()
-            sign = 1.0 if pl.GetBodyFromFrameId(insp.GetFrameId(surf.id_M())).index() == peg else -1.0
-            F = info.F_Ac_W()  # on M's body, about the surface centroid
-            c, fk = np.asarray(surf.centroid()), sign * np.asarray(F.translational())
-            pts.append(c)
-            fs.append(fk)
-            f += fk
-            M += np.cross(c, fk) + sign * np.asarray(F.rotational())
-            if np.linalg.norm(fk) > min_force:
-                mesh = surf.tri_mesh_W() if surf.is_triangle() else surf.poly_mesh_W()
-                region += [np.asarray(mesh.vertex(j)) for j in range(mesh.num_vertices())]
-        for i in range(cr.num_point_pair_contacts()):
-            info = cr.point_pair_contact_info(i)
-            p = np.asarray(info.contact_point())
-            fk = (1.0 if info.bodyB_index() == peg else -1.0) * np.asarray(info.contact_force())
-            pts.append(p)
-            fs.append(fk)
-            f += fk
-            M += np.cross(p, fk)
-            if np.linalg.norm(fk) > min_force:
-                region.append(p)
-        P, Fs = np.reshape(pts, (-1, 3)), np.reshape(fs, (-1, 3))
-        cop = None
-        if len(P):
-            wts = np.linalg.norm(Fs, axis=1) + 1e-12
-            p_mean = (P * wts[:, None]).sum(0) / wts.sum()
-            cop = centre_of_pressure(f, M, float(p_mean[2]), p_mean)
-        return {"contact_points_W": P, "contact_forces_W": Fs,
+        contact_results = self.plant.get_contact_results_output_port().Eval(self.plant_ctx)
+        contacts = body_contacts(self.plant, self.scene_graph.model_inspector(), contact_results,
+                                 self.T.body().index())
+        cop = contacts.centre_of_pressure()
+        return {"contact_points_W": contacts.p_WC, "contact_forces_W": contacts.f_C_W,
                 "contact_cop_W": np.zeros((0, 3)) if cop is None else cop[None],
-                "contact_region_W": np.reshape(region, (-1, 3))}
+                "contact_region_W": contacts.region(min_force)}
 
     def X_WC_true(self) -> np.ndarray:
         return self.X_WT_true() @ self.X_TC_true
