@@ -1,20 +1,22 @@
 """Drake iiwa world: construction, guarded probe and insertion wall times.
 
-Records (bench/results/world.json, DESIGN.md format), medians after a warm-up:
+Records (bench/results/world.json, the format of ``bench/_common.py``), medians after a
+warm-up:
 - ``world_build_first`` {contact} s: the first build in the process (VTK/EGL start-up);
   ``world_build`` {contact} s: building the adapter (plant, scene graph, VTK renderer,
   controller, simulator); baseline ``plant_only``: parsing the iiwa SDF into a finalized plant,
   measured in the same run.
-- ``world_probe`` {contact (hydroelastic: the default world), outcome} s of wall time per guarded probe (IK move, 20 ms settle +
-  tare, the dip, retract), outcome top_face (force stop) / pocket (max displacement); baseline
-  ``off_block``: the same probe in free space (no contact), same run. Extra: ``sim_s`` (the
+- ``world_probe`` {contact (hydroelastic: the default world), outcome} s of wall time per
+  guarded probe (IK move, 20 ms settle + tare, the dip, retract), outcome top_face (force
+  stop) / pocket (max displacement); baseline ``off_block``: the same probe in free space (no
+  contact), same run. Extra: ``sim_s`` (the
   simulated seconds of the dip) and ``wall_per_sim_s``.
 - ``world_insert`` {contact, pose} s per insertion (true pose: success; 5 mm off: force stop);
   baseline ``world_probe`` off_block.
 - ``world_depth`` s per depth observation (move + VTK render 64×64 + sensor model).
 
 Every record carries ``load_avg_1min`` (the 2-core machine is shared; wall times scale with
-it). Targets (issue 4): probe < 0.5 s, build < 5 s. Run: ``python bench/world.py [--quick]``.
+it). Targets: probe < 0.5 s, build < 5 s. Run: ``python bench/world.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -39,8 +41,8 @@ HOLE = np.array([0.553, -0.004, 0.4])
 
 
 def make(contact: str):
-    sc = validate(ScenarioConfig, {"hole_pose": HOLE.tolist(),
-                                   "world": {"kind": "drake_iiwa", "physics": {"contact": contact}}})
+    world = {"kind": "drake_iiwa", "physics": {"contact": contact}}
+    sc = validate(ScenarioConfig, {"hole_pose": HOLE.tolist(), "world": world})
     task = TaskModel.from_config(sc)
     return sc, task
 
@@ -85,7 +87,8 @@ def bench_world(b: Bench, contact: str, reps: int) -> None:
     ad = holder["ad"]
 
     def act(offset_O):
-        return ProbeAction.from_array(relative(task.reference, compose(HOLE, np.asarray(offset_O, float))))
+        tool = compose(HOLE, np.asarray(offset_O, float))
+        return ProbeAction.from_array(relative(task.reference, tool))
 
     actions = {"top_face": act([0.028, 0.0, 0.0]), "pocket": act([0.0, 0.0, 0.0]),
                "off_block": act([0.09, 0.0, 0.0])}

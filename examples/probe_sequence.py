@@ -52,7 +52,8 @@ def main():
     ax = fig.add_subplot(gs[:, 0])
     d_mm = np.where(depth.valid, depth.depth, np.nan) * 1e3
     far = d_mm[d_mm > 150.0]  # the block and the table (the peg tip shows at the top edge)
-    im = ax.imshow(d_mm, cmap="viridis", vmin=np.nanpercentile(far, 1), vmax=np.nanpercentile(far, 99))
+    im = ax.imshow(d_mm, cmap="viridis", vmin=np.nanpercentile(far, 1),
+                   vmax=np.nanpercentile(far, 99))
     fig.colorbar(im, ax=ax, shrink=0.7, label="depth [mm] (white: no return)")
     ax.set_title(f"wrist depth, {100 * depth.valid.mean():.0f}% valid")
     ax.set_xlabel("u [px]")
@@ -63,13 +64,16 @@ def main():
     colors = plt.cm.tab10(np.linspace(0, 1, 10))
     for i, o in enumerate(probes):
         a = o.action
-        lab = f"a=({1e3 * a.dx:.0f}, {1e3 * a.dy:.0f} mm, {np.degrees(a.dtheta):.0f}°): {o.stop_reason.value}"
+        lab = (f"a=({1e3 * a.dx:.0f}, {1e3 * a.dy:.0f} mm, {np.degrees(a.dtheta):.0f}°): "
+               f"{o.stop_reason.value}")
         axf.plot(o.t, o.wrench_S[:, 2], color=colors[i % 10], lw=1.2, label=lab)
-        axf.plot(o.t, np.linalg.norm(o.wrench_S[:, :2], axis=1), color=colors[i % 10], lw=0.8, ls=":")
+        axf.plot(o.t, np.linalg.norm(o.wrench_S[:, :2], axis=1), color=colors[i % 10], lw=0.8,
+                 ls=":")
         axz.plot(o.t, 1e3 * (o.X_WT[:, 2, 3] - hole_z), color=colors[i % 10], lw=1.2)
         axz.plot(o.t[-1], 1e3 * (o.X_WT[-1, 2, 3] - hole_z), "o", color=colors[i % 10])
     axf.set_ylabel("f_z in S [N] (dotted: |f_xy|)")
-    axf.set_title("guarded probes: tared F/T force (sensor frame, z along the tool), around contact")
+    axf.set_title("guarded probes: tared F/T force (sensor frame, z along the tool), "
+                  "around contact")
     t_stop = [o.t[-1] for o in probes if o.in_contact]
     if t_stop:
         axf.set_xlim(min(t_stop) - 0.03, max(t_stop) + 0.01)

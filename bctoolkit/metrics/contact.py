@@ -64,7 +64,8 @@ def _area_samples(hull, h: float) -> np.ndarray:
     ring = hull.boundary if hull.geom_type == "Polygon" else hull
     L = float(ring.length)
     if L == 0.0:
-        return np.asarray(hull.coords if hull.geom_type == "Point" else hull.centroid.coords, float)[:, :2]
+        coords = hull.coords if hull.geom_type == "Point" else hull.centroid.coords
+        return np.asarray(coords, float)[:, :2]
     t = np.linspace(0.0, L, max(2, int(np.ceil(L / h)) + 1))
     edge = shapely.get_coordinates(shapely.line_interpolate_point(ring, t))
     if hull.geom_type != "Polygon":

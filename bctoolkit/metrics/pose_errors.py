@@ -48,7 +48,8 @@ def as_transforms(poses, name: str = "poses") -> tuple[np.ndarray, bool]:
     if a.ndim == 3 and a.shape[1:] == (4, 4):
         return a, single
     raise ObservationError(
-        f"{name}: expected planar poses (N, 3) of (x, y, θ) or transforms (N, 4, 4), got shape {a.shape}")
+        f"{name}: expected planar poses (N, 3) of (x, y, θ) or transforms (N, 4, 4), got shape "
+        f"{a.shape}")
 
 
 def _pair(est, gt):
@@ -96,7 +97,8 @@ def symmetric_rotation_error(est, gt, symmetry):
 def _model(model_points) -> np.ndarray:
     P = np.asarray(model_points, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 3 or len(P) == 0 or not np.all(np.isfinite(P)):
-        raise ObservationError(f"model_points: expected finite (M, 3) points in the object frame [m], got {P.shape}")
+        raise ObservationError("model_points: expected finite (M, 3) points in the object frame "
+                               f"[m], got {P.shape}")
     return P
 
 

@@ -10,26 +10,21 @@ Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematica
 to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
 tared after ``settle_time`` at rest, and the impedance setpoint descends along -z with the
 task's speed profile (``task.descent_schedule``: ``speed`` in free space, ``contact_speed``
-within ``contact_band`` of the nominal landing heights). The dip stops at the first F/T sample with |f| > ``task.force_threshold``
-(``FORCE_THRESHOLD``) or when the observed tip has descended ``task.max_displacement``
-(``MAX_DISPLACEMENT``; also when the setpoint has run ``max_displacement + overshoot`` and
-the arm has settled). The returned series runs from the start of the descent (t = 0) to the
-stop sample inclusive, one sample per plant step (2 ms); the stop height is the last row of
-``X_WT``. Then the arm retracts (kinematically) to the start pose.
+within ``contact_band`` of the nominal landing heights). The dip stops at the first F/T sample
+with |f| > ``task.force_threshold`` (``FORCE_THRESHOLD``) or when the observed tip has
+descended ``task.max_displacement`` (``MAX_DISPLACEMENT``; also when the setpoint has run
+``max_displacement + overshoot`` and the arm has settled). The returned series runs from the
+start of the descent (t = 0) to the stop sample inclusive, one sample per plant step (2 ms);
+the stop height is the last row of ``X_WT``. Then the arm retracts (kinematically) to the start pose.
 
-What a probe gives (default hydroelastic world, rectangle_teeth, 12 random top-face probes):
-the landing is slow (the schedule's 5 mm/s within 2 mm of the top face; the arm lands at
-3-4 mm/s), the stop height is -10 to +16 µm (mean 5 µm) around the first-contact height
-(encoder noise, one sample of F/T latency, contact compliance), and the true contact force at
-the stop is 6.5-12.5 N (a 20 mm/s landing, ``probe.contact_speed: null``, is an impact of 6-60 N:
-the arm's apparent mass, with the reflected rotor inertias, decelerates within one 2 ms sample).
-The tool lands with a tilt of 0.04-0.09 mrad (0.2-0.26 mrad at 20 mm/s: the arm's deflection
-against joint damping), which on a flat landing decides which part of the patch carries the
-load (docs/contact-fidelity.md). Its wrench puts the centre of pressure within ~1 mm of where
-the world's contact forces act (``last_probe_truth``); point contact instead reads a flat
-landing as a corner contact. A probe over the pocket descends ``max_displacement``
-(±0.05 mm) unless it meets the pocket floor; off the block it ends by max displacement (the
-table is 0.04 m below the top face, out of reach of the default 0.02 m dip).
+A probe lands slowly (the schedule's contact speed near the top face), stops within a few
+tens of µm of the first-contact height (encoder noise, one sample of F/T latency, contact
+compliance) and lands with a small tilt, which on a flat landing decides which part of the
+patch carries the load (docs/contact-fidelity.md); its wrench locates the centre of pressure
+where the world's contact forces act (``last_probe_truth``). A probe over the pocket descends
+``max_displacement`` unless it meets the pocket floor; off the block it ends by max
+displacement (the table is out of reach of the default dip). Measured figures: see
+docs/decisions.md, 'World: what a guarded probe gives'.
 """
 
 from __future__ import annotations
@@ -100,14 +95,16 @@ class DrakeIiwaAdapter(RobotAdapter):
         he = cfg.hand_eye if not ideal else cfg.hand_eye.model_copy(update={"enabled": False})
         self.delta_TC = sample_hand_eye_error(he, rng_he)
         self.X_TC_true = task.X_TC @ self.delta_TC
-        self._depth_cfg = cfg.depth_noise if not ideal else cfg.depth_noise.model_copy(update={"enabled": False})
+        self._depth_cfg = (cfg.depth_noise if not ideal
+                           else cfg.depth_noise.model_copy(update={"enabled": False}))
         ftc = cfg.ft_noise if not ideal else cfg.ft_noise.model_copy(update={"enabled": False})
         self._rng_depth = rng_depth
         self._rng_enc = rng_enc
         self.ft = FTSensorModel(ftc, rng_ft)
         enc = cfg.encoder_noise
         self._enc_on = enc.enabled and not ideal
-        self._enc_offset = rng_enc.standard_normal(7) * enc.offset_sigma if self._enc_on else np.zeros(7)
+        self._enc_offset = (rng_enc.standard_normal(7) * enc.offset_sigma if self._enc_on
+                            else np.zeros(7))
         self.world = IiwaWorld(g, self.X_WO, self.X_TC_true, task.intrinsics, cfg.physics,
                                cfg.controller, cfg.hardware, cfg.wall_clock_limit)
         self.X_TS = self.world.X_TS
@@ -128,7 +125,8 @@ class DrakeIiwaAdapter(RobotAdapter):
     def _encoders(self, q: np.ndarray) -> np.ndarray:
         if not self._enc_on:
             return q.copy()
-        return q + self._enc_offset + self._rng_enc.standard_normal(q.shape) * self.cfg.encoder_noise.sigma
+        white = self._rng_enc.standard_normal(q.shape) * self.cfg.encoder_noise.sigma
+        return q + self._enc_offset + white
 
     def _teleport(self, X_WT: np.ndarray, what: str):
         try:
@@ -191,7 +189,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             thr, dmax = task.force_threshold, task.max_displacement
 
             def cb(t, wr, q, p, log):
-                if rows_t and t - t0 <= rows_t[-1]:  # a segment's first call repeats the last sample
+                if rows_t and t - t0 <= rows_t[-1]:  # a segment's first call repeats the last one
                     return None
                 X = w.fk(self._encoders(q))
                 f = self.ft.measure(wr, self.dt)

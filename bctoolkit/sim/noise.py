@@ -15,14 +15,10 @@ default cites the datasheet or paper it comes from. All randomness comes from an
 
 from __future__ import annotations
 
-from typing import Annotated
-
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.config import StrictModel
-
-_NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+from bctoolkit.core.config import NonNegativeFloat, StrictModel
 
 __all__ = ["DepthNoiseConfig", "apply_depth_noise", "depth_sigma", "FTNoiseConfig",
            "FTSensorModel", "EncoderNoiseConfig", "HandEyeErrorConfig", "sample_hand_eye_error",
@@ -46,14 +42,19 @@ class DepthNoiseConfig(StrictModel):
 
     enabled: bool = True
     baseline: float = Field(0.018, gt=0, description="stereo baseline, m (D405)")
-    focal_px: float = Field(650.0, gt=0, description="focal length of the stereo pair, px (D405 @1280x720)")
+    focal_px: float = Field(650.0, gt=0,
+                            description="focal length of the stereo pair, px (D405 @1280x720)")
     subpixel: float = Field(0.08, ge=0, description="subpixel disparity RMS (Intel D4xx BKM paper)")
     sigma_floor: float = Field(1e-4, ge=0, description="range-independent RMS, m")
     p_dropout: float = Field(0.005, ge=0, le=1, description="base missing-return probability")
     p_edge: float = Field(0.5, ge=0, le=1, description="missing-return probability at depth edges")
-    edge_threshold: float = Field(0.004, gt=0, description="depth jump to a 4-neighbour that marks an edge, m")
-    p_steep: float = Field(0.6, ge=0, le=1, description="missing-return probability on steep surfaces")
-    steep_angle: float = Field(1.3, gt=0, le=1.5708, description="incidence angle beyond which a surface is steep, rad (~75 deg)")
+    edge_threshold: float = Field(0.004, gt=0,
+                                  description="depth jump to a 4-neighbour that marks an edge, m")
+    p_steep: float = Field(0.6, ge=0, le=1,
+                           description="missing-return probability on steep surfaces")
+    steep_angle: float = Field(
+        1.3, gt=0, le=1.5708,
+        description="incidence angle beyond which a surface is steep, rad (~75 deg)")
     depth_units: float = Field(1e-4, ge=0, description="quantisation step, m (0 = off)")
     min_range: float = Field(0.07, ge=0, description="m (D405 min-Z)")
     max_range: float = Field(0.5, gt=0, description="m (D405 ideal range upper end)")
@@ -122,10 +123,12 @@ class FTNoiseConfig(StrictModel):
     """
 
     enabled: bool = True
-    sigma_force: list[_NonNeg] = Field(default_factory=lambda: [0.025, 0.025, 0.05], min_length=3,
-                                       max_length=3, description="white noise σ per force axis, N")
-    sigma_torque: list[_NonNeg] = Field(default_factory=lambda: [0.00125, 0.00125, 0.00125], min_length=3,
-                                        max_length=3, description="white noise σ per torque axis, N·m")
+    sigma_force: list[NonNegativeFloat] = Field(
+        default_factory=lambda: [0.025, 0.025, 0.05], min_length=3, max_length=3,
+        description="white noise σ per force axis, N")
+    sigma_torque: list[NonNegativeFloat] = Field(
+        default_factory=lambda: [0.00125, 0.00125, 0.00125], min_length=3, max_length=3,
+        description="white noise σ per torque axis, N·m")
     bias_walk_force: float = Field(0.02, ge=0, description="bias random walk, N/√s")
     bias_walk_torque: float = Field(0.001, ge=0, description="bias random walk, N·m/√s")
     initial_bias_force: float = Field(1.0, ge=0, description="σ of the untared offset, N")
@@ -211,11 +214,14 @@ class HandEyeErrorConfig(StrictModel):
     enabled: bool = True
     sigma_translation: float = Field(0.0015, ge=0, description="m per axis")
     sigma_rotation: float = Field(0.005, ge=0, description="rad per axis (~0.3 deg)")
-    fixed: list[float] | None = Field(None, description="[rx, ry, rz, tx, ty, tz] instead of a draw")
+    fixed: list[float] | None = Field(None,
+                                      description="[rx, ry, rz, tx, ty, tz] instead of a draw")
 
 
 def rotation_from_rotvec(r) -> np.ndarray:
-    """Rodrigues: rotation matrix (3, 3) of a rotation vector r [rad]."""
+    """Rodrigues: rotation matrix (3, 3) of a rotation vector r [rad]. Hand-written on purpose:
+    scipy's ``Rotation.from_rotvec`` differs in the last bit, which would change every world's
+    calibration draw (see docs/decisions.md, 'World: hand-written Rodrigues')."""
     r = np.asarray(r, dtype=np.float64)
     th = np.linalg.norm(r)
     if th < 1e-15:

@@ -95,7 +95,8 @@ class Recorder:
         g.create_dataset("valid", data=np.asarray(obs.valid, dtype=bool), compression="gzip")
         g.create_dataset("X_WC", data=np.asarray(obs.X_WC, dtype=np.float64))
         g.attrs["t"] = float(obs.t)
-        g.attrs["intrinsics"] = np.array([K.width, K.height, K.fx, K.fy, K.cx, K.cy], dtype=np.float64)
+        g.attrs["intrinsics"] = np.array([K.width, K.height, K.fx, K.fy, K.cx, K.cy],
+                                         dtype=np.float64)
 
     def add_depth(self, obs) -> None:
         self._write_depth(self._new("depth"), obs)
@@ -164,7 +165,8 @@ def read_recording(path) -> dict:
     with h5py.File(p, "r") as f:
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         if attrs.get("schema") != SCHEMA:
-            raise ConfigError(f"replay.path: {p} is not a bctoolkit recording (schema {attrs.get('schema')!r})")
+            raise ConfigError(f"replay.path: {p} is not a bctoolkit recording (schema "
+                              f"{attrs.get('schema')!r})")
         gt = f["ground_truth"][()] if "ground_truth" in f else None
         events = []
         for name in sorted(f["events"]):
@@ -175,9 +177,9 @@ def read_recording(path) -> dict:
             elif kind == "probe":
                 depth = _read_depth(g["depth"]) if "depth" in g else None
                 obs = ContactObservation(
-                    g["t"][()], g["wrench_S"][()], g["X_WT"][()], StopReason(g.attrs["stop_reason"]),
-                    ProbeAction.from_array(g["action"][()]), g["X_WC"][()] if "X_WC" in g else None,
-                    g["X_TS"][()], depth)
+                    g["t"][()], g["wrench_S"][()], g["X_WT"][()],
+                    StopReason(g.attrs["stop_reason"]), ProbeAction.from_array(g["action"][()]),
+                    g["X_WC"][()] if "X_WC" in g else None, g["X_TS"][()], depth)
                 events.append(("probe", obs))
             elif kind == "insert":
                 a = g.attrs
@@ -186,7 +188,8 @@ def read_recording(path) -> dict:
                                       float(a["duration"]), str(a["reason"]))
                 events.append(("insert", (g["pose"][()], res)))
             else:
-                events.append(("error", {"what": str(g.attrs["what"]), "message": str(g.attrs["message"])}))
+                events.append(("error", {"what": str(g.attrs["what"]),
+                                         "message": str(g.attrs["message"])}))
     return {"attrs": attrs, "ground_truth": gt, "events": events}
 
 
@@ -241,7 +244,8 @@ class ReplayAdapter(RobotAdapter):
     def probe(self, action):
         a = action.as_array()
         for i, obs in enumerate(self.probes):
-            if i not in self._used_probes and _close_action(obs.action.as_array(), a, self.cfg.atol):
+            if i not in self._used_probes and _close_action(obs.action.as_array(), a,
+                                                            self.cfg.atol):
                 self._used_probes.add(i)
                 return obs
         raise NotAvailableError(

@@ -32,7 +32,8 @@ __all__ = ["ScriptConfig", "ScriptedConfig", "run_scripted"]
 
 class ScriptConfig(StrictModel):
     depth_frames: int = Field(1, ge=0, description="depth images from the vision pose")
-    probes: list[list[float]] = Field(default_factory=list, description="[[dx, dy, dθ], ...] (m, m, rad)")
+    probes: list[list[float]] = Field(default_factory=list,
+                                      description="[[dx, dy, dθ], ...] (m, m, rad)")
     insert: str | list[float] | None = Field(None, description="null | 'ground_truth' | [x, y, θ]")
     recording: str = Field("recording.h5", description="file name of the recording in out_dir")
 
@@ -41,7 +42,8 @@ class ScriptConfig(StrictModel):
     def _probes(cls, v):
         for i, a in enumerate(v):
             if len(a) != 3 or not all(np.isfinite(a)):
-                raise ValueError(f"probes[{i}]: expected [dx, dy, dtheta] finite (m, m, rad), got {a}")
+                raise ValueError(f"probes[{i}]: expected [dx, dy, dtheta] finite (m, m, rad), "
+                                 f"got {a}")
         return v
 
     @field_validator("insert")
@@ -81,9 +83,11 @@ def run_scripted(config_path, overrides: list[str] | None, out_dir=None) -> Path
     rec_path = out / cfg.script.recording
     world = cfg.scenario.world.model_dump()
     if "record" not in type(cfg.scenario.world).model_fields:
-        raise ConfigError(f"scenario.world: adapter {world['kind']!r} cannot record; use drake_iiwa")
+        raise ConfigError(f"scenario.world: adapter {world['kind']!r} cannot record; use "
+                          "drake_iiwa")
     world["record"] = str(rec_path)
-    scenario = cfg.scenario.model_copy(update={"world": type(cfg.scenario.world).model_validate(world)})
+    world_cfg = type(cfg.scenario.world).model_validate(world)
+    scenario = cfg.scenario.model_copy(update={"world": world_cfg})
     write_resolved(cfg.model_copy(update={"scenario": scenario}), out)
     task = TaskModel.from_config(scenario)
     rng = np.random.default_rng(cfg.seed)
@@ -101,7 +105,8 @@ def run_scripted(config_path, overrides: list[str] | None, out_dir=None) -> Path
                           "max_force": float(np.max(np.linalg.norm(obs.wrench_S[:, :3], axis=1))),
                           "samples": int(len(obs.t))})
         if cfg.script.insert is not None:
-            pose = adapter.ground_truth() if cfg.script.insert == "ground_truth" else np.asarray(cfg.script.insert)
+            pose = (adapter.ground_truth() if cfg.script.insert == "ground_truth"
+                    else np.asarray(cfg.script.insert))
             r = adapter.insert(pose)
             lines.append({"event": "insert", "pose": pose.tolist(), **r.to_dict()})
     finally:

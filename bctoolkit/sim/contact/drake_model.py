@@ -76,17 +76,20 @@ class DrakeContactModel(ContactModel):
         dissipation: float = Field(0.5, ge=0, description="s/m Hunt-Crossley dissipation")
         friction: float = Field(0.3, ge=0, description="Coulomb friction coefficient")
         contact: Literal["point", "hydroelastic"] = Field(
-            "hydroelastic", description="hydroelastic: compliant peg pieces vs rigid block pieces "
-            "(pressure-distributed patches, a meaningful centre of pressure); point: one point per pair")
+            "hydroelastic", description="hydroelastic: compliant peg pieces vs rigid block "
+            "pieces (pressure-distributed patches, a meaningful centre of pressure); point: one "
+            "point per pair")
         hydroelastic_modulus: float = Field(5e7, gt=0, description="Pa, compliant peg")
         resolution_hint: float = Field(0.01, gt=0, description="m, peg tessellation")
-        speed: float | None = Field(0.1, gt=0, description="m/s set-point speed (None: task.speed); the "
-                                     "quasi-static stop barely depends on it, the run time does")
+        speed: float | None = Field(0.1, gt=0, description="m/s set-point speed (None: "
+                                     "task.speed); the quasi-static stop barely depends on it, "
+                                     "the run time does")
         settle: float = Field(0.05, ge=0, description="s after the set-point reaches the bottom")
-        timeout: float = Field(2.0, gt=0, description="s of wall time per hypothesis before valid=False")
+        timeout: float = Field(2.0, gt=0,
+                               description="s of wall time per hypothesis before valid=False")
         traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
-        patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch after the "
-                                  "centre of pressure (as the quasistatic model)")
+        patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch "
+                                  "after the centre of pressure (as the quasistatic model)")
         workers: int = Field(0, ge=0, description="processes (0/1: in-process)")
 
     def __init__(self, cfg: Config, task):

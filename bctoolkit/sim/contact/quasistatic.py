@@ -118,13 +118,13 @@ def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarra
     area = 0.5 * (P[..., 0] * Q[..., 1] - Q[..., 0] * P[..., 1])
     mx = (Q[..., 1] - P[..., 1]) * (P[..., 0] ** 2 + P[..., 0] * Q[..., 0] + Q[..., 0] ** 2) / 6.0
     my = -(Q[..., 0] - P[..., 0]) * (P[..., 1] ** 2 + P[..., 1] * Q[..., 1] + Q[..., 1] ** 2) / 6.0
-    I = np.stack([area.sum(-1), mx.sum(-1), my.sum(-1)], axis=-1)
+    integrals = np.stack([area.sum(-1), mx.sum(-1), my.sum(-1)], axis=-1)
     if endpoints:  # the clipped segments' ends (N, 2E, 2) and where a segment survived
         ok = t1 > t0 + 1e-12
-        shape = np.broadcast_shapes(P.shape, (I.shape[0],) + P.shape[1:])
+        shape = np.broadcast_shapes(P.shape, (integrals.shape[0],) + P.shape[1:])
         pts = np.concatenate([np.broadcast_to(P, shape), np.broadcast_to(Q, shape)], axis=1)
-        return I, pts, np.concatenate([ok, ok], axis=1)
-    return I
+        return integrals, pts, np.concatenate([ok, ok], axis=1)
+    return integrals
 
 
 def _split_edges_at(V: np.ndarray, ring: np.ndarray) -> np.ndarray:
@@ -158,7 +158,7 @@ class ConvexPieces:
         if outline is not None:  # which edges lie on the outline (not internal partition edges)
             ring = outline.boundary
             self.on_outline = [shapely.distance(shapely.points(0.5 * (V + Vn)), ring) < 1e-9
-                               for V, Vn in zip(self.V, self.Vn)]
+                               for V, Vn in zip(self.V, self.Vn, strict=True)]
         else:
             self.on_outline = [np.ones(len(V), bool) for V in self.V]
 
@@ -173,7 +173,7 @@ class ConvexPieces:
             return np.stack([cT * dx + sT * dy, -sT * dx + cT * dy], axis=-1)
 
         out = []
-        for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c):
+        for V, Vn, n, c in zip(self.V, self.Vn, self.n, self.c, strict=True):
             nT = np.stack([cT * n[None, :, 0] + sT * n[None, :, 1],
                            -sT * n[None, :, 0] + cT * n[None, :, 1]], -1)
             cTn = c[None, :] - (n[None, :, 0] * tx + n[None, :, 1] * ty)
@@ -205,8 +205,9 @@ def _inside_any(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarra
     inside = np.zeros(pts.shape[:2], bool)
     tol = -1e-12 if strict else 1e-12
     for _, _, n, c in pieces:
-        f = pts[..., 0, None] * n[:, None, :, 0] + pts[..., 1, None] * n[:, None, :, 1] - c[:, None, :]
-        inside |= np.all(f < tol * np.hypot(n[:, None, :, 0], n[:, None, :, 1]), axis=-1)
+        nx, ny = n[:, None, :, 0], n[:, None, :, 1]
+        f = pts[..., 0, None] * nx + pts[..., 1, None] * ny - c[:, None, :]
+        inside |= np.all(f < tol * np.hypot(nx, ny), axis=-1)
     return inside
 
 
@@ -238,11 +239,13 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
     I_F, I_top = np.zeros((N, 3)), np.zeros((N, 3))
     pts, oks = [], []
     # fast path: the whole peg inside the (convex) footprint for every hypothesis, the usual case
-    inside_F = all(np.all(_inside_any(np.broadcast_to(Pa, (N,) + Pa.shape[1:]), F_moving, strict=False))
-                   for Pa, _, _, _ in P_fixed) and len(F_moving) == 1
+    inside_F = all(
+        np.all(_inside_any(np.broadcast_to(Pa, (N,) + Pa.shape[1:]), F_moving, strict=False))
+        for Pa, _, _, _ in P_fixed) and len(F_moving) == 1
     for Pa, Pb, nP, cP in P_fixed:
         if inside_F:
-            I_F += _clipped_integrals(Pa, Pb, np.zeros((1, 1, 2)), np.ones((1, 1)), True)  # no clipping
+            I_F += _clipped_integrals(Pa, Pb, np.zeros((1, 1, 2)), np.ones((1, 1)),
+                                      True)  # no clipping
             p1 = np.broadcast_to(Pa, (N,) + Pa.shape[1:])
             pts.append(p1)
             oks.append(~_inside_any(p1, top_moving))
@@ -252,7 +255,7 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
             I_F += I1 + I2
             pts += [p1, p2]
             oks += [k1 & ~_inside_any(p1, top_moving), k2]
-        for (Ca, Cb, nC, cC), on in zip(top_moving, top_outline):
+        for (Ca, Cb, nC, cC), on in zip(top_moving, top_outline, strict=True):
             I_top += _clipped_integrals(Pa, Pb, nC, cC, True)
             I2, p2, k2 = _clipped_integrals(Ca, Cb, nP, cP, False, endpoints=True)
             I_top += I2
@@ -265,7 +268,8 @@ def _ccw_pieces(poly) -> list:
     """Convex partition of a polygon into CCW vertex arrays (k, 2)."""
     from bctoolkit.geometry.convex import convex_partition
 
-    return [np.asarray(v, float) for v in convex_partition(shapely.geometry.polygon.orient(poly, 1.0))]
+    ccw = shapely.geometry.polygon.orient(poly, 1.0)
+    return [np.asarray(v, float) for v in convex_partition(ccw)]
 
 
 @dataclass
@@ -289,16 +293,20 @@ class QuasiStaticContactModel(ContactModel):
 
     class Config(PluginConfig):
         kind: Literal["quasistatic"] = "quasistatic"
-        penetration: float = Field(0.0, ge=0, description="m the stop is below first contact (model compliance)")
-        area_tol: float = Field(1e-8, gt=0, description="m²; smaller overlaps do not count as contact")
+        penetration: float = Field(
+            0.0, ge=0, description="m the stop is below first contact (model compliance)")
+        area_tol: float = Field(1e-8, gt=0,
+                                description="m²; smaller overlaps do not count as contact")
         patch_points: int = Field(16, ge=0, description="U: points outlining the contact patch "
-                                  "(extreme along U directions) after the centre of pressure; 0: none")
+                                  "(extreme along U directions) after the centre of pressure; "
+                                  "0: none")
         traj_samples: int = Field(16, ge=2, description="K: simulated poses on the descent grid")
         method: Literal["auto", "clip", "shapely"] = Field(
-            "auto", description="clip: vectorised convex-piece clipping (Green's theorem), fast for "
-            "profiles with few edges; shapely: GEOS polygon intersections (reference, better for "
-            "many-edge profiles); auto: clip when Σ edge pairs <= clip_max_pairs")
-        clip_max_pairs: int = Field(2000, ge=0, description="auto: edge-pair budget of the clip method")
+            "auto", description="clip: vectorised convex-piece clipping (Green's theorem), fast "
+            "for profiles with few edges; shapely: GEOS polygon intersections (reference, better "
+            "for many-edge profiles); auto: clip when Σ edge pairs <= clip_max_pairs")
+        clip_max_pairs: int = Field(2000, ge=0,
+                                    description="auto: edge-pair budget of the clip method")
 
     def __init__(self, cfg: Config, task):
         self.cfg = cfg
@@ -363,8 +371,9 @@ class QuasiStaticContactModel(ContactModel):
         pc = self._peg_centroid
         pts = np.zeros((N, 1, 3))
         pts[:, 0] = [p_WT[0] + c * pc[0] - s_ * pc[1], p_WT[1] + s_ * pc[0] + c * pc[1], z_floor]
-        alt = ContactPrediction(in_c, stop_z, pts, in_c[:, None].copy(), pred.valid.copy(),
-                                descent_trajectory(p_WT, z0, stop_z, task.max_displacement, self.cfg.traj_samples))
+        X_traj = descent_trajectory(p_WT, z0, stop_z, task.max_displacement,
+                                    self.cfg.traj_samples)
+        alt = ContactPrediction(in_c, stop_z, pts, in_c[:, None].copy(), pred.valid.copy(), X_traj)
         return d, alt
 
     def simulate(self, poses, action: ProbeAction) -> ContactPrediction:

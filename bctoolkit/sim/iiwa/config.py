@@ -15,7 +15,8 @@ __all__ = ["PhysicsConfig", "ControllerConfig", "InsertConfig", "HardwareConfig"
 
 
 class PhysicsConfig(StrictModel):
-    """Drake MultibodyPlant settings (discrete SAP, lagged approximation; see FIELD-NOTES).
+    """Drake MultibodyPlant settings (discrete SAP, lagged approximation; see
+    docs/decisions.md, 'World: discrete SAP, lagged').
 
     friction: steel peg on an aluminium block, dry: μ ≈ 0.45-0.6, lightly oiled ≈ 0.3
     (Engineering ToolBox / Marks' handbook tables); the world uses 0.42. The point-contact
@@ -25,18 +26,22 @@ class PhysicsConfig(StrictModel):
     from the forward models' defaults (bctoolkit/sim/contact: 2e5 N/m, 0.5 s/m, μ 0.3).
     ``contact``: ``hydroelastic`` (default: rigid block mesh against compliant convex peg
     pieces; pressure is distributed over the contact patch, so the F/T centre of pressure of
-    a flat landing lies inside the overlap, as on a real part) or ``point`` (convex pieces of block
-    and peg, one point per touching pair: a flat landing reads as a corner contact and
-    several touching pieces add stiffness, FIELD-NOTES; ~1.5x faster).
+    a flat landing lies inside the overlap, as on a real part) or ``point`` (convex pieces of
+    block and peg, one point per touching pair: a flat landing reads as a corner contact and
+    several touching pieces add stiffness; faster, see docs/decisions.md, 'World: hydroelastic
+    contact by default').
     """
 
     time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step")
     friction: float = Field(0.42, ge=0, description="Coulomb friction coefficient (world)")
-    contact_stiffness: float = Field(3.0e5, gt=0, description="effective point-contact stiffness, N/m")
+    contact_stiffness: float = Field(3.0e5, gt=0,
+                                     description="effective point-contact stiffness, N/m")
     dissipation: float = Field(20.0, ge=0, description="Hunt-Crossley dissipation, s/m")
-    hydroelastic_modulus: float = Field(5.0e7, gt=0, description="Pa, compliant peg (hydroelastic only)")
+    hydroelastic_modulus: float = Field(5.0e7, gt=0,
+                                        description="Pa, compliant peg (hydroelastic only)")
     contact: str = Field("hydroelastic", pattern="^(point|hydroelastic)$")
-    joint_damping: float = Field(0.5, ge=0, description="viscous joint damping, N·m·s/rad (replaces the SDF value)")
+    joint_damping: float = Field(
+        0.5, ge=0, description="viscous joint damping, N·m·s/rad (replaces the SDF value)")
     rotor_inertia: list[float] = Field(
         default_factory=lambda: [3e-5, 3e-5, 2e-5, 2e-5, 1e-5, 6e-6, 6e-6],
         description="motor rotor inertia per joint, kg·m² (reflected = rotor · gear²)")

@@ -103,6 +103,7 @@ class IiwaWorld:
         self.X_TS = X_TS_of(self.peg_length)
         self._tmp = Path(tempfile.mkdtemp(prefix="bctoolkit_world_"))
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._tmp), True)
+        self._resync = False  # a failed AdvanceTo leaves the simulator stale: re-initialise
         try:
             self._build()
         except Exception:
@@ -134,121 +135,32 @@ class IiwaWorld:
         return props
 
     def _build(self):
-        from pydrake.common import MemoryFile
-        from pydrake.geometry import (
-            Box,
-            ClippingRange,
-            CollisionFilterDeclaration,
-            Convex,
-            DepthRange,
-            DepthRenderCamera,
-            InMemoryMesh,
-            MakeRenderEngineVtk,
-            Mesh,
-            RenderCameraCore,
-            RenderEngineVtkParams,
-        )
-        from pydrake.math import RigidTransform, RotationMatrix
-        from pydrake.multibody.parsing import Parser
-        from pydrake.multibody.plant import (
-            AddMultibodyPlantSceneGraph,
-            DiscreteContactApproximation,
-        )
-        from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
+        """The diagram: plant (arm, F/T sensor, peg, table, block at the TRUE pose), the
+        impedance controller, the simulator and its contexts, the depth camera."""
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import DiagramBuilder
-        from pydrake.systems.sensors import CameraInfo
 
-        from bctoolkit.geometry.convex import convex_partition
-
-        g, ph, hw = self.geometry, self.physics, self.hw
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=ph.time_step)
-        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kLagged)
-        if self.has_renderer:
-            scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
-        arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
-        for i in range(1, 8):
-            plant.GetJointByName(f"iiwa_joint_{i}", arm).set_default_damping(ph.joint_damping)
-
-        # F/T sensor body: frame at the mount face (= flange F), S at its tool-side face
-        ms, rs, hs = hw.sensor_mass, hw.sensor_radius, hw.sensor_height
-        M_sensor = SpatialInertia(ms, [0, 0, hs / 2],
-                                  UnitInertia.SolidCylinder(rs, hs, [0, 0, 1]).ShiftFromCenterOfMass([0, 0, -hs / 2]))
-        sensor = plant.AddRigidBody("ft_sensor", arm, M_sensor)
-        plant.WeldFrames(plant.GetFrameByName("iiwa_flange", arm), sensor.body_frame(), RigidTransform())
-        plant.RegisterVisualGeometry(sensor, RigidTransform([0, 0, hs / 2]),
-                                     _cylinder(rs, hs), "ft_sensor_visual", [0.6, 0.6, 0.65, 1.0])
-
-        # peg: body frame = T (tip centre, z up the peg)
-        area = float(g.peg_profile.area)
-        L = self.peg_length
-        m_peg = hw.peg_density * area * L
-        bx0, by0, bx1, by1 = g.peg_profile.bounds
-        c = g.peg_profile.centroid
-        p_com = np.array([c.x, c.y, L / 2])
-        G = UnitInertia.SolidBox(bx1 - bx0, by1 - by0, L).ShiftFromCenterOfMass(-p_com)
-        peg = plant.AddRigidBody("peg", arm, SpatialInertia(m_peg, p_com, G))
-        self.m_peg = m_peg
-        frame_S_sensor = plant.AddFrame(_fixed_frame("ft_S", sensor.body_frame(), RigidTransform([0, 0, hs])))
-        frame_S_peg = plant.AddFrame(_fixed_frame("ft_S_on_peg", peg.body_frame(), RigidTransform(self.X_TS)))
-        weld = plant.AddJoint(WeldJoint("ft_weld", frame_S_sensor, frame_S_peg, RigidTransform()))
-        peg_props = self._contact_props(compliant=True)
-        for k, poly in enumerate(convex_partition(g.peg_profile)):
-            verts = np.vstack([np.c_[poly, np.zeros(len(poly))], np.c_[poly, np.full(len(poly), L)]])
-            shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj", f"peg{k}.obj")))
-            plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}", peg_props)
-        peg_obj = self._tmp / "peg.obj"
-        g.peg_obj(str(peg_obj))
-        if hw.render_peg:
-            plant.RegisterVisualGeometry(peg, RigidTransform(), Mesh(str(peg_obj)), "peg_visual",
-                                         [0.75, 0.75, 0.78, 1.0])
-
-        # table and the hole block, anchored to the world at the TRUE pose
-        world = plant.world_body()
-        table_props = self._contact_props()
-        S = hw.table_size
-        plant.RegisterCollisionGeometry(world, RigidTransform([0.5, 0, -0.025]), Box(S, S, 0.05),
-                                        "table", table_props)
-        plant.RegisterVisualGeometry(world, RigidTransform([0.5, 0, -0.025]), Box(S, S, 0.05),
-                                     "table_visual", [0.45, 0.4, 0.35, 1.0])
-        X_WO = RigidTransform(self.X_WO)
-        block_props = self._contact_props()
-        if ph.contact == "hydroelastic":
-            hole_col = self._tmp / "hole_collision.obj"
-            g.hole_obj(str(hole_col))
-            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_col)), "hole_block", block_props)
-        else:
-            for k in range(len(g.convex_pieces())):
-                shape = Convex(InMemoryMesh(mesh_file=MemoryFile(g.convex_piece_obj(k), ".obj", f"hole{k}.obj")))
-                plant.RegisterCollisionGeometry(world, X_WO, shape, f"hole_piece_{k}", block_props)
-        hole_obj = self._tmp / "hole.obj"
-        g.hole_obj(str(hole_obj))
-        plant.RegisterVisualGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_visual",
-                                     [0.55, 0.6, 0.7, 1.0])
+        plant, scene_graph = self._make_plant(builder)
+        arm = self._add_arm(plant)
+        sensor = self._add_ft_sensor(plant, arm)
+        peg, weld = self._add_peg(plant, arm, sensor)
+        self._add_table_and_block(plant)
         plant.Finalize()
-
-        # rotor inertia on the actuators (FIELD-NOTES: without it the wrist oscillates)
-        for i, idx in enumerate(plant.GetJointActuatorIndices(arm)):
-            act = plant.get_joint_actuator(idx)
-            act.set_default_rotor_inertia(ph.rotor_inertia[i])
-            act.set_default_gear_ratio(ph.gear_ratio)
-
-        # the arm, sensor and peg never collide with one another
-        bodies = [plant.get_body(b) for b in plant.GetBodyIndices(arm)]
-        arm_set = plant.CollectRegisteredGeometries(bodies)
-        scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(arm_set))
-
+        self._set_actuator_inertia(plant, arm)
+        self._exclude_arm_self_collisions(plant, scene_graph, arm)
         self.T = peg.body_frame()
+        cc = self.ctrl_cfg
         controller = builder.AddSystem(make_impedance_controller(
-            plant, self.T, self.ctrl_cfg.K_trans, self.ctrl_cfg.K_rot, self.ctrl_cfg.zeta,
-            self.ctrl_cfg.k_null, self.ctrl_cfg.q_nominal))
+            plant, self.T, cc.K_trans, cc.K_rot, cc.zeta, cc.k_null, cc.q_nominal))
         builder.Connect(plant.get_state_output_port(arm), controller.state_port)
         builder.Connect(controller.get_output_port(0), plant.get_actuation_input_port(arm))
         self.diagram = builder.Build()
-        self.plant, self.scene_graph, self.controller, self.arm = plant, scene_graph, controller, arm
-        self.weld_index = int(weld.ordinal()) if hasattr(weld, "ordinal") else int(weld.index())
+        self.plant, self.scene_graph, self.arm = plant, scene_graph, arm
+        self.controller = controller
+        # no joint is ever removed from this plant, so a joint's index is its ordinal (the
+        # reaction forces port's order)
+        self.weld_index = int(weld.index())
         self.simulator = Simulator(self.diagram)
         self.root = self.simulator.get_mutable_context()
         self.plant_ctx = plant.GetMyMutableContextFromRoot(self.root)
@@ -256,15 +168,158 @@ class IiwaWorld:
         self.fk_ctx = plant.CreateDefaultContext()  # for kinematics of observed joint angles
         self.q_lo = plant.GetPositionLowerLimits()
         self.q_hi = plant.GetPositionUpperLimits()
-        K = self.intrinsics
-        # CameraIntrinsics puts pixel centres at integers (OpenCV); RenderEngineVtk samples
-        # CameraInfo's pixel (u, v) at u + 0.5 (measured in bctoolkit/sim/render/vtk.py)
-        core = RenderCameraCore("vtk", CameraInfo(K.width, K.height, K.fx, K.fy, K.cx + 0.5, K.cy + 0.5),
-                                ClippingRange(hw.camera_near, hw.camera_far), RigidTransform())
-        self.depth_camera = DepthRenderCamera(core, DepthRange(hw.camera_near * 1.01, hw.camera_far * 0.99))
-        self._RigidTransform, self._RotationMatrix = RigidTransform, RotationMatrix
+        self.depth_camera = self._depth_camera()
         self.set_positions(np.asarray(self.ctrl_cfg.q_nominal, float))
         self.simulator.Initialize()
+
+    def _make_plant(self, builder):
+        """Discrete plant (SAP, lagged) and scene graph, with the VTK (EGL) renderer."""
+        from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
+        from pydrake.multibody.plant import (
+            AddMultibodyPlantSceneGraph,
+            DiscreteContactApproximation,
+        )
+
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=self.physics.time_step)
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kLagged)
+        if self.has_renderer:
+            scene_graph.AddRenderer("vtk",
+                                    MakeRenderEngineVtk(RenderEngineVtkParams(backend="EGL")))
+        return plant, scene_graph
+
+    def _add_arm(self, plant):
+        """The iiwa14 model welded to the world at its base, with the world's joint damping."""
+        from pydrake.multibody.parsing import Parser
+
+        arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+        for i in range(1, 8):
+            plant.GetJointByName(f"iiwa_joint_{i}", arm).set_default_damping(
+                self.physics.joint_damping)
+        return arm
+
+    def _add_ft_sensor(self, plant, arm):
+        """The F/T sensor body (a cylinder) welded at the flange F: body frame at its mount
+        face, S at its tool-side face (``sensor_height`` along F's z)."""
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+        hw = self.hw
+        mass, radius, height = hw.sensor_mass, hw.sensor_radius, hw.sensor_height
+        G_sensor = UnitInertia.SolidCylinder(radius, height, [0, 0, 1]).ShiftFromCenterOfMass(
+            [0, 0, -height / 2])
+        sensor = plant.AddRigidBody("ft_sensor", arm,
+                                    SpatialInertia(mass, [0, 0, height / 2], G_sensor))
+        plant.WeldFrames(plant.GetFrameByName("iiwa_flange", arm), sensor.body_frame(),
+                         RigidTransform())
+        plant.RegisterVisualGeometry(sensor, RigidTransform([0, 0, height / 2]),
+                                     _cylinder(radius, height), "ft_sensor_visual",
+                                     [0.6, 0.6, 0.65, 1.0])
+        return sensor
+
+    def _add_peg(self, plant, arm, sensor):
+        """The peg (body frame = T: tip centre, z up the peg; solid steel box inertia of its
+        profile's bounds) welded to the sensor at S (the weld whose reaction is the F/T
+        reading), its collision pieces (compliant prisms of a convex partition) and visual.
+        Returns (peg body, weld joint)."""
+        from pydrake.common import MemoryFile
+        from pydrake.geometry import Convex, InMemoryMesh, Mesh
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
+
+        from bctoolkit.geometry.convex import convex_partition
+
+        g, hw, L = self.geometry, self.hw, self.peg_length
+        self.m_peg = hw.peg_density * float(g.peg_profile.area) * L
+        bx0, by0, bx1, by1 = g.peg_profile.bounds
+        centroid = g.peg_profile.centroid
+        p_com = np.array([centroid.x, centroid.y, L / 2])
+        G = UnitInertia.SolidBox(bx1 - bx0, by1 - by0, L).ShiftFromCenterOfMass(-p_com)
+        peg = plant.AddRigidBody("peg", arm, SpatialInertia(self.m_peg, p_com, G))
+        frame_S_sensor = plant.AddFrame(_fixed_frame("ft_S", sensor.body_frame(),
+                                                     RigidTransform([0, 0, hw.sensor_height])))
+        frame_S_peg = plant.AddFrame(_fixed_frame("ft_S_on_peg", peg.body_frame(),
+                                                  RigidTransform(self.X_TS)))
+        weld = plant.AddJoint(WeldJoint("ft_weld", frame_S_sensor, frame_S_peg,
+                                        RigidTransform()))
+        peg_props = self._contact_props(compliant=True)
+        for k, poly in enumerate(convex_partition(g.peg_profile)):
+            verts = np.vstack([np.c_[poly, np.zeros(len(poly))],
+                               np.c_[poly, np.full(len(poly), L)]])
+            shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj",
+                                                             f"peg{k}.obj")))
+            plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}",
+                                            peg_props)
+        peg_obj = self._tmp / "peg.obj"
+        g.peg_obj(str(peg_obj))
+        if hw.render_peg:
+            plant.RegisterVisualGeometry(peg, RigidTransform(), Mesh(str(peg_obj)), "peg_visual",
+                                         [0.75, 0.75, 0.78, 1.0])
+        return peg, weld
+
+    def _add_table_and_block(self, plant) -> None:
+        """The table (a box, top at z = 0) and the hole block anchored to the world at the TRUE
+        pose X_WO: its mesh (hydroelastic) or its convex pieces (point contact)."""
+        from pydrake.common import MemoryFile
+        from pydrake.geometry import Box, Convex, InMemoryMesh, Mesh
+        from pydrake.math import RigidTransform
+
+        g = self.geometry
+        world = plant.world_body()
+        size = self.hw.table_size
+        X_W_table = RigidTransform([0.5, 0, -0.025])
+        plant.RegisterCollisionGeometry(world, X_W_table, Box(size, size, 0.05), "table",
+                                        self._contact_props())
+        plant.RegisterVisualGeometry(world, X_W_table, Box(size, size, 0.05), "table_visual",
+                                     [0.45, 0.4, 0.35, 1.0])
+        X_WO = RigidTransform(self.X_WO)
+        block_props = self._contact_props()
+        if self.physics.contact == "hydroelastic":
+            hole_col = self._tmp / "hole_collision.obj"
+            g.hole_obj(str(hole_col))
+            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_col)), "hole_block",
+                                            block_props)
+        else:
+            for k in range(len(g.convex_pieces())):
+                mesh = MemoryFile(g.convex_piece_obj(k), ".obj", f"hole{k}.obj")
+                plant.RegisterCollisionGeometry(world, X_WO, Convex(InMemoryMesh(mesh_file=mesh)),
+                                                f"hole_piece_{k}", block_props)
+        hole_obj = self._tmp / "hole.obj"
+        g.hole_obj(str(hole_obj))
+        plant.RegisterVisualGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_visual",
+                                     [0.55, 0.6, 0.7, 1.0])
+
+    def _set_actuator_inertia(self, plant, arm) -> None:
+        """Rotor inertia and gear ratio on the actuators (without the reflected rotor inertia
+        the wrist oscillates; see docs/decisions.md, 'World: reflected rotor inertia')."""
+        for i, idx in enumerate(plant.GetJointActuatorIndices(arm)):
+            actuator = plant.get_joint_actuator(idx)
+            actuator.set_default_rotor_inertia(self.physics.rotor_inertia[i])
+            actuator.set_default_gear_ratio(self.physics.gear_ratio)
+
+    @staticmethod
+    def _exclude_arm_self_collisions(plant, scene_graph, arm) -> None:
+        """The arm, sensor and peg never collide with one another."""
+        from pydrake.geometry import CollisionFilterDeclaration
+
+        bodies = [plant.get_body(b) for b in plant.GetBodyIndices(arm)]
+        arm_set = plant.CollectRegisteredGeometries(bodies)
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(arm_set))
+
+    def _depth_camera(self):
+        """The wrist depth camera of ``intrinsics`` (its pose is given per render)."""
+        from pydrake.geometry import ClippingRange, DepthRange, DepthRenderCamera, RenderCameraCore
+        from pydrake.math import RigidTransform
+        from pydrake.systems.sensors import CameraInfo
+
+        K, hw = self.intrinsics, self.hw
+        # CameraIntrinsics puts pixel centres at integers (OpenCV); RenderEngineVtk samples
+        # CameraInfo's pixel (u, v) at u + 0.5 (see bctoolkit/sim/render/vtk.py)
+        info = CameraInfo(K.width, K.height, K.fx, K.fy, K.cx + 0.5, K.cy + 0.5)
+        core = RenderCameraCore("vtk", info, ClippingRange(hw.camera_near, hw.camera_far),
+                                RigidTransform())
+        return DepthRenderCamera(core, DepthRange(hw.camera_near * 1.01, hw.camera_far * 0.99))
 
     def close(self):
         self._cleanup()
@@ -273,18 +328,21 @@ class IiwaWorld:
     def fk(self, q: np.ndarray) -> np.ndarray:
         """X_WT (4, 4) of joint angles q through the model's kinematics."""
         self.plant.SetPositions(self.fk_ctx, self.arm, q)
-        return self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), self.T).GetAsMatrix4()
+        X_WT = self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), self.T)
+        return X_WT.GetAsMatrix4()
 
     def fk_flange(self, q: np.ndarray) -> np.ndarray:
         self.plant.SetPositions(self.fk_ctx, self.arm, q)
         F = self.plant.GetFrameByName("iiwa_flange", self.arm)
-        return self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), F).GetAsMatrix4()
+        X_WF = self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), F)
+        return X_WF.GetAsMatrix4()
 
     def q(self) -> np.ndarray:
         return self.plant.GetPositions(self.plant_ctx, self.arm).copy()
 
     def X_WT_true(self) -> np.ndarray:
-        return self.plant.CalcRelativeTransform(self.plant_ctx, self.plant.world_frame(), self.T).GetAsMatrix4()
+        X_WT = self.plant.CalcRelativeTransform(self.plant_ctx, self.plant.world_frame(), self.T)
+        return X_WT.GetAsMatrix4()
 
     def solve_ik(self, X_WT_goal: np.ndarray, q_seed: np.ndarray | None = None,
                  tol_p: float = 1e-6, tol_R: float = 1e-5) -> np.ndarray:
@@ -316,13 +374,14 @@ class IiwaWorld:
             for _ in range(60):
                 pl.SetPositions(ctx, self.arm, q)
                 X = pl.CalcRelativeTransform(ctx, pl.world_frame(), self.T).GetAsMatrix4()
-                e = np.concatenate([rotation_error(X_goal[:3, :3], X[:3, :3]), X_goal[:3, 3] - X[:3, 3]])
+                e = np.concatenate([rotation_error(X_goal[:3, :3], X[:3, :3]),
+                                    X_goal[:3, 3] - X[:3, 3]])
                 err_p, err_R = np.linalg.norm(e[3:]), np.linalg.norm(e[:3])
                 best = min(best, err_p + 0.1 * err_R)
                 if err_p < tol_p and err_R < tol_R:
                     return q
-                J = pl.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kQDot, self.T, np.zeros(3),
-                                                   pl.world_frame(), pl.world_frame())
+                J = pl.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kQDot, self.T,
+                                                   np.zeros(3), pl.world_frame(), pl.world_frame())
                 lam2 = 1e-6 if err_p + err_R > 1e-3 else 1e-9
                 JJt = J @ J.T + lam2 * np.eye(6)
                 dq = J.T @ np.linalg.solve(JJt, e)
@@ -387,8 +446,10 @@ class IiwaWorld:
             raise NotAvailableError("IiwaWorld.render_depth: built with renderer=False; build "
                                     "the world with renderer=True for depth images")
         qo = self.scene_graph.get_query_output_port().Eval(self.sg_ctx)
+        from pydrake.math import RigidTransform
+
         img = qo.RenderDepthImage(self.depth_camera, self.scene_graph.world_frame_id(),
-                                  self._RigidTransform(self.X_WC_true()))
+                                  RigidTransform(self.X_WC_true()))
         return np.array(img.data, dtype=np.float64)[:, :, 0]
 
     # ------------------------------------------------------------------ simulation
@@ -408,14 +469,15 @@ class IiwaWorld:
                                   "previous segment diverged: rebuild the adapter")
             err.log = log
             raise err
-        if getattr(self, "_resync", False):  # a failed AdvanceTo leaves the simulator stale
+        if self._resync:
             self.simulator.Initialize()
             self._resync = False
         X0 = self.X_WT_true() if X_WT_d0 is None else np.asarray(X_WT_d0, float)
         t_start = self.root.get_time()
         self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
         wall0 = time.perf_counter()
-        plant, pctx, arm, W, T = self.plant, self.plant_ctx, self.arm, self.plant.world_frame(), self.T
+        plant, pctx, arm = self.plant, self.plant_ctx, self.arm
+        W, T = self.plant.world_frame(), self.T
 
         def monitor(root):
             x = plant.GetPositionsAndVelocities(pctx, arm)
