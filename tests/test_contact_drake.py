@@ -21,7 +21,8 @@ def drake_model(task):
 
 def test_drake_dips_agree_with_quasistatic(task, drake_model):
     a = ProbeAction(0.001, 0.0, 0.2)
-    H = compose(task.probe_tool_pose(a), np.array([[0.0, 0.0, 0.0], [-0.003, 0.0, 0.0], [0.002, 0.003, 0.4]]))
+    offsets = np.array([[0.0, 0.0, 0.0], [-0.003, 0.0, 0.0], [0.002, 0.003, 0.4]])
+    H = compose(task.probe_tool_pose(a), offsets)
     pd = drake_model.simulate(H, a)
     pq = build("contact_model", {"kind": "quasistatic"}, task).simulate(H, a)
     assert pd.valid.all()
@@ -32,7 +33,8 @@ def test_drake_dips_agree_with_quasistatic(task, drake_model):
     d = np.linalg.norm(pd.points_W[1:, 0] - pq.points_W[1:, 0], axis=1)
     assert np.all(d < 1e-3), d
     assert pd.X_WT_traj.shape == (3, 16, 4, 4)
-    np.testing.assert_allclose(pd.X_WT_traj[:, 0, 2, 3], task.hole_z + task.approach_height, atol=1e-9)
+    np.testing.assert_allclose(pd.X_WT_traj[:, 0, 2, 3], task.hole_z + task.approach_height,
+                               atol=1e-9)
 
 
 def test_failures_are_invalid_not_fatal(task, drake_model, monkeypatch):
@@ -70,7 +72,8 @@ def test_wall_clock_timeout_marks_hypotheses_invalid(task):
 def test_process_pool_gives_the_same_predictions(task):
     a = ProbeAction(0.0, 0.0, 0.0)
     rng = np.random.default_rng(0)
-    H = compose(task.probe_tool_pose(a), np.c_[rng.uniform(-0.004, 0.004, (4, 2)), rng.uniform(-0.3, 0.3, 4)])
+    offsets = np.c_[rng.uniform(-0.004, 0.004, (4, 2)), rng.uniform(-0.3, 0.3, 4)]
+    H = compose(task.probe_tool_pose(a), offsets)
     one = build("contact_model", {"kind": "drake"}, task).simulate(H, a)
     pool = build("contact_model", {"kind": "drake", "workers": 2}, task)
     try:

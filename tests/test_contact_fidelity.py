@@ -30,14 +30,15 @@ def world_probes(offsets, models=("quasistatic",), seed=0, hole=(0.552, -0.003, 
             cop = tr["contact_cop_W"][0] if len(tr["contact_cop_W"]) else None
             for m, model in ms.items():
                 pred = model.simulate(x, a)
-                truth = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop, float(pred.stop_z[0]),
-                                       bool(pred.in_contact[0]), pred.points_W[0], pred.mask[0],
-                                       tr["contact_region_W"])
+                truth = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop,
+                                       float(pred.stop_z[0]), bool(pred.in_contact[0]),
+                                       pred.points_W[0], pred.mask[0], tr["contact_region_W"])
                 dz = abs(float(pred.stop_z[0]) - float(obs.X_WT[-1, 2, 3]))
                 if ev.in_contact and pred.in_contact[0]:
-                    d2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact, ev.points_W[None],
-                                               np.ones((1, len(ev.points_W)), bool), np.array([True]),
-                                               np.sqrt(0.5), 1.0)[0, 0]
+                    d2 = -patch_log_likelihood(pred.points_W, pred.mask, pred.in_contact,
+                                               ev.points_W[None],
+                                               np.ones((1, len(ev.points_W)), bool),
+                                               np.array([True]), np.sqrt(0.5), 1.0)[0, 0]
                     dp = float(np.sqrt(d2))
                 else:
                     dp = 0.0 if ev.in_contact == pred.in_contact[0] else np.inf
@@ -64,9 +65,9 @@ def test_world_truth_criterion_on_pocket_rim_and_top_probes():
             tr = world.last_probe_truth
             pred = qs.simulate(x, a)
             cop = tr["contact_cop_W"][0] if len(tr["contact_cop_W"]) else None
-            pf = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop, float(pred.stop_z[0]),
-                                bool(pred.in_contact[0]), pred.points_W[0], pred.mask[0],
-                                tr["contact_region_W"])
+            pf = probe_fidelity(float(obs.X_WT[-1, 2, 3]), obs.in_contact, cop,
+                                float(pred.stop_z[0]), bool(pred.in_contact[0]), pred.points_W[0],
+                                pred.mask[0], tr["contact_region_W"])
             seen.append(pf.world_contact)
             assert pf.ok(criterion="patch") and pf.ok(criterion="region"), (off, pf)
         assert seen == [False, True, True]
@@ -85,13 +86,14 @@ def test_quasistatic_matches_the_world_on_pocket_rim_and_top_probes():
 @pytest.mark.slow
 def test_fidelity_on_random_probes_both_models():
     rng = np.random.default_rng(5)
-    offs = [(0, 0, 0)] + [tuple(np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)]) for _ in range(15)]
+    offs = [(0, 0, 0)] + [tuple(np.r_[rng.uniform(-0.005, 0.005, 2), rng.uniform(-0.3, 0.3)])
+                          for _ in range(15)]
     rows = world_probes(offs, models=("quasistatic", "drake"), seed=3)
     for m in ("quasistatic", "drake"):
         r = [v for v in rows if v[0] == m]
         ok = np.mean([(dz < 5e-4) and (dp < 1e-3) for _, dz, dp, _, _ in r])
         assert ok >= 0.9, (m, ok)
-        # the criterion against the world's own contacts (bench/contact.py: 99-100 %)
+        # the acceptance criterion against the world's own contacts (as in bench/contact.py)
         region = np.mean([t.ok(criterion="region") for *_, t in r])
         cop = np.mean([t.ok(criterion="cop") for *_, t in r])
         assert region >= 15 / 16 and cop >= 15 / 16, (m, region, cop)

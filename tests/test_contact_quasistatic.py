@@ -8,6 +8,7 @@ from test_contact_evidence import make_task
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
 from bctoolkit.core.pose import compose, inverse
+from bctoolkit.sim.contact.quasistatic import apply_planar
 
 
 @pytest.fixture(scope="module")
@@ -67,8 +68,9 @@ def test_shallow_pocket_stops_on_the_floor():
     pred = model_for(task).simulate(hole_under_peg(task, a), a)
     assert pred.in_contact[0]
     assert pred.stop_z[0] == pytest.approx(task.hole_z - 0.005)
-    np.testing.assert_allclose(pred.points_W[0, 0, :2], task.probe_tool_pose(a)[:2]
-                               + np.asarray(task.geometry.peg_profile.centroid.coords[0]), atol=1e-9)
+    centroid_T = np.asarray(task.geometry.peg_profile.centroid.coords[0])
+    np.testing.assert_allclose(pred.points_W[0, 0, :2], task.probe_tool_pose(a)[:2] + centroid_T,
+                               atol=1e-9)
 
 
 def test_missing_the_block_is_no_contact(task):
@@ -93,10 +95,12 @@ def brute_force_stop(task, pose, action, spacing=2.5e-4):
     gx, gy = np.meshgrid(np.arange(x0, x1 + spacing, spacing), np.arange(y0, y1 + spacing, spacing))
     pts_T = np.stack([gx.ravel(), gy.ravel()], 1)
     bnd = shapely.get_coordinates(shapely.segmentize(g.peg_profile.exterior, spacing / 2))
-    pts_T = np.concatenate([pts_T[shapely.contains_xy(g.peg_profile, pts_T[:, 0], pts_T[:, 1])], bnd])
+    inside = shapely.contains_xy(g.peg_profile, pts_T[:, 0], pts_T[:, 1])
+    pts_T = np.concatenate([pts_T[inside], bnd])
     X_OT = compose(inverse(pose), task.probe_tool_pose(action))
     c, s = np.cos(X_OT[2]), np.sin(X_OT[2])
-    xy = np.stack([c * pts_T[:, 0] - s * pts_T[:, 1] + X_OT[0], s * pts_T[:, 0] + c * pts_T[:, 1] + X_OT[1]], 1)
+    xy = np.stack([c * pts_T[:, 0] - s * pts_T[:, 1] + X_OT[0],
+                   s * pts_T[:, 0] + c * pts_T[:, 1] + X_OT[1]], 1)
     inF = shapely.contains_xy(g.block_footprint, xy[:, 0], xy[:, 1])
     inQ = shapely.contains_xy(g.pocket_profile, xy[:, 0], xy[:, 1])
     h = np.where(inF & ~inQ, 0.0, np.where(inQ, -g.pocket_depth, -g.block_height))
@@ -145,17 +149,19 @@ def test_overlap_integrals_known_answer():
     C = ConvexPieces([sq])
     # P's frame at (-0.5, -0.25) in C's: C = [0.5, 1.5] x [0.25, 1.25] there, overlap
     # [0.5, 1] x [0.25, 1]: area 0.375, centroid (0.75, 0.625); the second frame misses
-    I = overlap_integrals(P.fixed(), C.to_frame(np.array([[-0.5, -0.25, 0.0], [3.0, 0.0, 0.0]])))
-    np.testing.assert_allclose(I[0], [0.375, 0.375 * 0.75, 0.375 * 0.625], atol=1e-15)
-    np.testing.assert_allclose(I[1], 0.0, atol=1e-15)
+    integrals = overlap_integrals(P.fixed(),
+                                  C.to_frame(np.array([[-0.5, -0.25, 0.0], [3.0, 0.0, 0.0]])))
+    np.testing.assert_allclose(integrals[0], [0.375, 0.375 * 0.75, 0.375 * 0.625], atol=1e-15)
+    np.testing.assert_allclose(integrals[1], 0.0, atol=1e-15)
     # P's frame rotated by 90°: at the origin C lies in x >= 0, y <= 0 (touching only);
     # at (1, 0) it maps onto P exactly
-    I = overlap_integrals(P.fixed(), C.to_frame(np.array([[0.0, 0.0, np.pi / 2], [1.0, 0.0, np.pi / 2]])))
-    np.testing.assert_allclose(I[:, 0], [0.0, 1.0], atol=1e-12)
+    integrals = overlap_integrals(
+        P.fixed(), C.to_frame(np.array([[0.0, 0.0, np.pi / 2], [1.0, 0.0, np.pi / 2]])))
+    np.testing.assert_allclose(integrals[:, 0], [0.0, 1.0], atol=1e-12)
 
 
-@pytest.mark.parametrize("kind,extra", [("rectangle_teeth", {}), ("ellipse_teeth", {}), ("arch", {}),
-                                        ("rectangle_teeth", {"chamfer": 0.001})])
+@pytest.mark.parametrize("kind,extra", [("rectangle_teeth", {}), ("ellipse_teeth", {}),
+                                        ("arch", {}), ("rectangle_teeth", {"chamfer": 0.001})])
 def test_clip_method_equals_shapely_reference(kind, extra):
     task = make_task(kind, **extra)
     rng = np.random.default_rng(9)
@@ -169,7 +175,8 @@ def test_clip_method_equals_shapely_reference(kind, extra):
     ps = model_for(task, method="shapely").simulate(H, a)
     np.testing.assert_array_equal(pc.in_contact, ps.in_contact)
     np.testing.assert_allclose(pc.stop_z, ps.stop_z, atol=1e-12)
-    np.testing.assert_allclose(pc.points_W[:, 0], ps.points_W[:, 0], atol=1e-9)  # centres of pressure
+    # centres of pressure
+    np.testing.assert_allclose(pc.points_W[:, 0], ps.points_W[:, 0], atol=1e-9)
     np.testing.assert_array_equal(pc.mask, ps.mask)
     # the patch outlines: the same extreme values along the model's directions (in O)
     from bctoolkit.sim.contact.quasistatic import support_directions
@@ -177,10 +184,7 @@ def test_clip_method_equals_shapely_reference(kind, extra):
     u = support_directions(16)
 
     def h(pred):
-        X = inverse(H)
-        c, s = np.cos(X[:, 2])[:, None], np.sin(X[:, 2])[:, None]
-        p = pred.points_W[..., :2]
-        pO = np.stack([c * p[..., 0] - s * p[..., 1] + X[:, 0:1], s * p[..., 0] + c * p[..., 1] + X[:, 1:2]], -1)
+        pO = apply_planar(inverse(H), pred.points_W[..., :2])
         return np.where(pred.mask[..., None], pO @ u.T, -1.0).max(1)
 
     np.testing.assert_allclose(h(pc), h(ps), atol=1e-9)

@@ -1,47 +1,17 @@
-"""Centre of pressure of a resultant wrench and the per-probe fidelity score (known answers)."""
+"""Contact metrics: the per-probe fidelity score and its distances (known answers)."""
 
 import numpy as np
 import pytest
 
 from bctoolkit.metrics.contact import (
-    centre_of_pressure,
+    chamfer_distance,
     distance_to_hull,
     hull_chamfer,
     probe_fidelity,
 )
 
-
-def wrench(points, forces):
-    P, F = np.asarray(points, float), np.asarray(forces, float)
-    return F.sum(0), np.cross(P, F).sum(0)
-
-
-def test_vertical_point_forces_give_the_force_weighted_mean():
-    rng = np.random.default_rng(0)
-    P = np.c_[rng.uniform(-0.02, 0.02, (5, 2)), np.full(5, 0.7)]
-    F = np.c_[np.zeros((5, 2)), rng.uniform(0.5, 3.0, 5)]
-    f, M = wrench(P, F)
-    c = centre_of_pressure(f, M, 0.7)
-    np.testing.assert_allclose(c, (P * F[:, 2:]).sum(0) / F[:, 2].sum(), atol=1e-12)
-
-
-def test_a_patch_moment_shifts_the_centre_and_a_slanted_force_meets_the_plane():
-    # a 10 N upward force at the origin plus a pure moment of 0.02 N·m about +x: the line of
-    # action moves to y = +2 mm (M_x = y f_z)
-    c = centre_of_pressure([0, 0, 10.0], [0.02, 0, 0], 0.0)
-    np.testing.assert_allclose(c, [0, 0.002, 0], atol=1e-12)
-    # a slanted force through (0.01, 0, 0.05): where its line crosses z = 0
-    p, f = np.array([0.01, 0, 0.05]), np.array([1.0, 0.0, 5.0])
-    c = centre_of_pressure(f, np.cross(p, f), 0.0)
-    np.testing.assert_allclose(c, p - 0.05 / 5.0 * f, atol=1e-12)
-    assert abs(c[2]) < 1e-12
-
-
-def test_lateral_force_uses_the_hint_and_zero_force_is_none():
-    p, f = np.array([0.0, 0.01, 0.3]), np.array([2.0, 0.0, 0.0])
-    c = centre_of_pressure(f, np.cross(p, f), 0.0, p_hint_F=[0.05, 0.0, 0.0])
-    np.testing.assert_allclose(c, [0.05, 0.01, 0.3], atol=1e-12)  # on the line, nearest the hint
-    assert centre_of_pressure([0, 0, 0], [0, 0, 0], 0.0) is None
+SQUARE_PATCH = np.array([[0.0, 0, 0], [-0.01, -0.01, 0], [0.01, -0.01, 0], [0.01, 0.01, 0],
+                         [-0.01, 0.01, 0]])  # centre of pressure, then the patch corners
 
 
 def test_distance_to_hull():
@@ -52,7 +22,7 @@ def test_distance_to_hull():
 
 
 def test_probe_fidelity_cases():
-    pts = np.array([[0.0, 0, 0], [-0.01, -0.01, 0], [0.01, -0.01, 0], [0.01, 0.01, 0], [-0.01, 0.01, 0]])
+    pts = SQUARE_PATCH
     m = np.ones(5, bool)
     both_free = probe_fidelity(-0.01, False, None, -0.0101, False, pts, m)
     assert both_free.d_cop == 0.0 and both_free.ok()
@@ -64,6 +34,19 @@ def test_probe_fidelity_cases():
     assert not inside.ok() and inside.ok(criterion="patch")
     high = probe_fidelity(0.0, True, np.array([0.0, 0.0, 0.0]), 6e-4, True, pts, m)
     assert not high.ok() and not high.ok(criterion="patch")  # stop height off by 0.6 mm
+
+
+def test_chamfer_distance_known_answers():
+    P = np.array([[0.0, 0.0], [0.002, 0.0]])
+    Q = np.array([[0.0, 0.001]])
+    # P -> Q: 1 mm and √5 mm; Q -> P: 1 mm
+    assert chamfer_distance(P, Q) == pytest.approx(0.5 * (0.5 * (1e-3 + np.sqrt(5) * 1e-3) + 1e-3))
+    assert chamfer_distance(P, Q) == chamfer_distance(Q, P)
+    assert chamfer_distance(np.zeros((0, 3)), np.zeros((0, 3))) == 0.0
+    assert chamfer_distance(P, np.zeros((0, 2))) == np.inf
+    # custom directed distances (e.g. to the other set's hull)
+    d = chamfer_distance(P, Q, to_P=lambda X: np.zeros(len(X)), to_Q=lambda X: np.ones(len(X)))
+    assert d == 0.5
 
 
 def test_hull_chamfer_known_answers():
@@ -83,9 +66,10 @@ def test_hull_chamfer_known_answers():
 
 
 def test_probe_fidelity_region():
-    pts = np.array([[0.0, 0, 0], [-0.01, -0.01, 0], [0.01, -0.01, 0], [0.01, 0.01, 0], [-0.01, 0.01, 0]])
+    pts = SQUARE_PATCH
     region = pts[1:] * 0.98  # the world touches (almost) the whole predicted patch
-    pf = probe_fidelity(0.0, True, np.array([0.008, 0.0, 0.0]), 1e-5, True, pts, np.ones(5, bool), region)
+    pf = probe_fidelity(0.0, True, np.array([0.008, 0.0, 0.0]), 1e-5, True, pts, np.ones(5, bool),
+                        region)
     assert pf.d_region < 2e-4 and pf.ok(criterion="region") and not pf.ok()
     corner = np.array([[0.009, 0.009, 0.0], [0.01, 0.01, 0.0]])  # only a corner carries the load
     pf = probe_fidelity(0.0, True, corner[0], 1e-5, True, pts, np.ones(5, bool), corner)

@@ -38,7 +38,7 @@ def test_add_s_kdtree_equals_brute_force(geom):
     est, gt = _random_poses(rng, 8), _random_poses(rng, 8)
     for order in ("paper", "bop"):
         got = add_s(est, gt, P, order=order)
-        ref = [_brute_add_s(to_se3(e), to_se3(g), P, order) for e, g in zip(est, gt)]
+        ref = [_brute_add_s(to_se3(e), to_se3(g), P, order) for e, g in zip(est, gt, strict=True)]
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-15)
     # the two argument orders are different quantities in general
     assert not np.allclose(add_s(est, gt, P), add_s(est, gt, P, order="bop"))
@@ -109,7 +109,8 @@ def test_symmetric_rotation_error_known_values():
 def test_translation_error_planar_and_se3_agree():
     rng = np.random.default_rng(4)
     est, gt = _random_poses(rng, 10), _random_poses(rng, 10)
-    np.testing.assert_allclose(translation_error(est, gt), np.linalg.norm(est[:, :2] - gt[:, :2], axis=1))
+    np.testing.assert_allclose(translation_error(est, gt),
+                               np.linalg.norm(est[:, :2] - gt[:, :2], axis=1))
     np.testing.assert_allclose(translation_error(to_se3(est, 0.3), to_se3(gt, 0.3)),
                                translation_error(est, gt))
     np.testing.assert_allclose(rotation_error(to_se3(est), to_se3(gt)), rotation_error(est, gt))
@@ -122,11 +123,12 @@ def test_batched_equals_looped(geom):
     for f in (lambda e, g: add(e, g, P), lambda e, g: add_s(e, g, P), translation_error,
               rotation_error, lambda e, g: symmetric_rotation_error(e, g, [0.0, np.pi])):
         batched = f(est, gt)
-        looped = np.array([f(e, g) for e, g in zip(est, gt)])
+        looped = np.array([f(e, g) for e, g in zip(est, gt, strict=True)])
         assert isinstance(f(est[0], gt[0]), float)
         np.testing.assert_allclose(batched, looped, rtol=1e-12, atol=1e-15)
         # a single ground truth broadcasts against a batch
-        np.testing.assert_allclose(f(est, gt[0]), [f(e, gt[0]) for e in est], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(f(est, gt[0]), [f(e, gt[0]) for e in est], rtol=1e-12,
+                                   atol=1e-15)
     # chunking in add_s does not change the result
     np.testing.assert_allclose(add_s(est, gt, P, chunk=5), add_s(est, gt, P), rtol=0, atol=0)
 

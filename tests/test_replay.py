@@ -48,8 +48,8 @@ def test_schema_and_events_on_disk(recorded):
         assert "drake_iiwa" in f.attrs["scenario_yaml"]
         types = [f["events"][k].attrs["type"] for k in sorted(f["events"])]
         probe = f["events"]["000002"]
-        assert set(probe["truth"]) == {"X_WT", "contact_points_W", "contact_forces_W", "contact_cop_W",
-                                      "contact_region_W"}
+        assert set(probe["truth"]) == {"X_WT", "contact_points_W", "contact_forces_W",
+                                      "contact_cop_W", "contact_region_W"}
         assert f.attrs["n_events"] == len(types)
         np.testing.assert_array_equal(f["ground_truth"][()], HOLE)
     assert types == ["depth", "depth", "probe", "probe", "error", "insert"]
@@ -61,7 +61,7 @@ def test_replay_yields_identical_observations(recorded):
     for d in depth:
         _same_depth(rp.observe_depth(), d)
     # probes are answered by action, in any order
-    for a, o in reversed(list(zip(ACTIONS, probes))):
+    for a, o in reversed(list(zip(ACTIONS, probes, strict=True))):
         r = rp.probe(a)
         for name in ("t", "wrench_S", "X_WT", "X_WC", "X_TS"):
             assert np.array_equal(getattr(r, name), getattr(o, name)), name
@@ -90,7 +90,8 @@ def test_replay_refuses_a_different_task(recorded):
     path, sc, task, *_ = recorded
     other = sc.model_copy(update={"probe": sc.probe.model_copy(update={"force_threshold": 3.0})})
     with pytest.raises(ConfigError, match="probe"):
-        build("adapter", {"kind": "replay", "path": str(path)}, other, task, np.random.default_rng(0))
+        build("adapter", {"kind": "replay", "path": str(path)}, other, task,
+              np.random.default_rng(0))
     build("adapter", {"kind": "replay", "path": str(path), "check_scenario": False}, other, task,
           np.random.default_rng(0))
     # the true pose and the world section are not part of the task

@@ -53,7 +53,8 @@ def test_tool_points_down_and_peg_chain(world):
     q = w.solve_ik(to_se3(np.array([0.55, 0.0, 0.7]), 0.06))
     X_WT, X_WF = w.fk(q), w.fk_flange(q)
     # the peg tip is sensor height + peg length below the flange, along world -z
-    np.testing.assert_allclose(X_WF[:3, 3] - X_WT[:3, 3], [0, 0, w.hw.sensor_height + w.peg_length], atol=1e-6)
+    np.testing.assert_allclose(X_WF[:3, 3] - X_WT[:3, 3], [0, 0, w.hw.sensor_height + w.peg_length],
+                               atol=1e-6)
     np.testing.assert_allclose(X_WT[:3, 2], [0, 0, 1], atol=2e-5)
 
 
@@ -226,7 +227,8 @@ def test_same_seed_same_world_observations():
     obs = []
     for _ in range(2):
         ad, task = make_adapter()
-        obs.append((ad.ground_truth(), ad.X_TC_true, ad.observe_depth(), ad.probe(ProbeAction(0.03, 0.0, 0.0))))
+        obs.append((ad.ground_truth(), ad.X_TC_true, ad.observe_depth(),
+                    ad.probe(ProbeAction(0.03, 0.0, 0.0))))
         ad.close()
     (g0, c0, d0, p0), (g1, c1, d1, p1) = obs
     assert np.array_equal(g0, g1) and np.array_equal(c0, c1)
@@ -252,7 +254,8 @@ def test_ideal_world_has_exact_sensors():
         obs = ad.probe(action_at(task, [0.028, 0.0, 0.0]))
         np.testing.assert_array_equal(ad.X_TC_true, task.X_TC)
         # no encoder noise: the observed start pose is the commanded one (IK tolerance)
-        np.testing.assert_allclose(obs.X_WT[0][:3, 3], task.probe_start_X_WT(obs.action)[:3, 3], atol=1e-5)
+        np.testing.assert_allclose(obs.X_WT[0][:3, 3], task.probe_start_X_WT(obs.action)[:3, 3],
+                                   atol=1e-5)
         free = obs.wrench_S[: len(obs.t) // 2, :3]
         # tared and noise-free: only the peg's inertia as the descent starts (m a ≲ 0.3 N)
         assert np.all(np.abs(free) < 0.3)
@@ -360,13 +363,15 @@ def test_probe_ground_truth_contacts(world):
     region = tr["contact_region_W"]  # contact-surface vertices: on the top face, around the CoP
     assert len(region) >= 3 and np.all(np.abs(region[:, 2] - task.hole_z) < 5e-4)
     lo, hi = region[:, :2].min(0), region[:, :2].max(0)
-    assert np.all(lo - 1e-4 <= tr["contact_cop_W"][0, :2]) and np.all(tr["contact_cop_W"][0, :2] <= hi + 1e-4)
+    cop_xy = tr["contact_cop_W"][0, :2]
+    assert np.all(lo - 1e-4 <= cop_xy) and np.all(cop_xy <= hi + 1e-4)
     # the true contact force balances the sensor's (tared) force on the peg, within the
     # peg's inertia at the impact: f_contact ≈ -R_WS f_S
     R_WS = (tr["X_WT"] @ obs.X_TS)[:3, :3]
     np.testing.assert_allclose(fs.sum(axis=0)[2], -(R_WS @ obs.wrench_S[-1, :3])[2], rtol=0.15)
     off = ad.probe(action_at(task, [0.075, 0.0, 0.0]))
-    assert off.stop_reason == StopReason.MAX_DISPLACEMENT and len(ad.last_probe_truth["contact_points_W"]) == 0
+    assert off.stop_reason == StopReason.MAX_DISPLACEMENT
+    assert len(ad.last_probe_truth["contact_points_W"]) == 0
     assert ad.last_probe_truth["contact_cop_W"].shape == (0, 3)
     assert ad.last_probe_truth["contact_region_W"].shape == (0, 3)
 

@@ -24,7 +24,8 @@ K = CameraIntrinsics.from_fov(200, 200, 0.6)
 def test_depth_sigma_follows_stereo_formula():
     cfg = DepthNoiseConfig()
     # σ = z² · subpixel / (f · b) ⊕ floor: 0.5 m -> 0.25 · 0.08 / (650 · 0.018) = 1.709 mm
-    np.testing.assert_allclose(depth_sigma(0.5, cfg), np.hypot(1e-4, 0.25 * 0.08 / 11.7), rtol=1e-12)
+    np.testing.assert_allclose(depth_sigma(0.5, cfg), np.hypot(1e-4, 0.25 * 0.08 / 11.7),
+                               rtol=1e-12)
     assert depth_sigma(0.2, cfg) < depth_sigma(0.3, cfg) < depth_sigma(0.5, cfg)
 
 
@@ -66,7 +67,8 @@ def test_dropouts_concentrate_at_depth_edges_and_steep_surfaces():
     flat = np.isnan(out[5:-5, 10:90]).mean()
     assert abs(edge - cfg.p_edge) < 0.1 and flat == 0.0
     # a plane seen at ~80° incidence: z grows steeply with the image row
-    # (pixel pitch ≈ 0.65 mm at 0.2-0.5 m; 3.5 mm per row: incidence > 65° (> steep_angle), below the edge test)
+    # (pixel pitch ≈ 0.65 mm at 0.2-0.5 m; 3.5 mm per row: incidence > 65° (> steep_angle),
+    # below the edge test)
     cfg = DepthNoiseConfig(p_dropout=0.0, edge_threshold=0.01, steep_angle=1.0)
     v = np.minimum(np.arange(200, dtype=float), 80)[:, None] * np.ones((1, 200))
     steep = 0.2 + 0.0035 * v
@@ -114,7 +116,8 @@ def test_ft_noise_level_and_bias_walk():
 def test_hand_eye_error():
     np.testing.assert_array_equal(sample_hand_eye_error(HandEyeErrorConfig(enabled=False),
                                                         np.random.default_rng(0)), np.eye(4))
-    d = sample_hand_eye_error(HandEyeErrorConfig(fixed=[0, 0, 0.01, 0.001, 0, 0]), np.random.default_rng(0))
+    d = sample_hand_eye_error(HandEyeErrorConfig(fixed=[0, 0, 0.01, 0.001, 0, 0]),
+                              np.random.default_rng(0))
     np.testing.assert_allclose(d[:3, 3], [0.001, 0, 0])
     np.testing.assert_allclose(np.arctan2(d[1, 0], d[0, 0]), 0.01)
     r = sample_hand_eye_error(HandEyeErrorConfig(), np.random.default_rng(1))

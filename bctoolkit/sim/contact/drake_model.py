@@ -12,14 +12,15 @@ its profile (point contact treats each piece as convex).
 Guarded descent: the z set-point moves down at ``speed`` until ``max_displacement``; the dip
 stops when the contact force on the peg exceeds ``force_threshold`` (the task's nominal value)
 or after the set-point has reached the bottom and ``settle`` seconds passed. The predicted
-contact point is the normal-force-weighted centroid of the contact points at the stop (the
-centre of pressure that F/T localisation recovers), point 0 of the prediction; points 1..U
-outline the contact patch (contact points / contact-surface vertices extreme along U
+contact point is the centre of pressure of the resultant contact wrench at the stop (what F/T
+localisation recovers, :mod:`bctoolkit.sim.contact.wrench`), point 0 of the prediction; points
+1..U outline the contact patch (contact points / contact-surface vertices extreme along U
 directions), as in the quasistatic model. A hypothesis whose simulation raises or
 exceeds ``timeout`` seconds of wall time gets ``valid=False``; it never aborts the batch.
 
 All physical parameters (stiffness, friction, gains, step) are this model's own config, not the
-world's. ``workers > 1`` spreads hypotheses over a process pool (each worker builds the model once).
+world's. ``workers > 1`` spreads hypotheses over a process pool (each worker builds the model
+once).
 """
 
 from __future__ import annotations
