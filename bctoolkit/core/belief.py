@@ -1,8 +1,8 @@
 """Beliefs over planar poses: a weighted particle set and a Gaussian on the manifold.
 
-Both expose ``mean()``, ``sample(n, rng)`` and ``entropy()``. Weights are stored as
-unnormalised log-weights ``log_w``; normalisation uses log-sum-exp, so shifting all
-log-weights by a constant changes nothing.
+Both expose ``mean()``, ``map()``, ``sample(n, rng)`` and ``entropy()``. Weights are stored as
+unnormalised log-weights ``log_w``; :func:`normalise_log_weights` is the one place that turns
+them into normalised weights W (max-shifted, so shifting all log-weights changes nothing).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ __all__ = ["ParticleBelief", "GaussianBelief", "normalise_log_weights"]
 
 
 def normalise_log_weights(log_w) -> np.ndarray:
-    """Normalised weights W = exp(log_w - logsumexp(log_w)); -inf entries get weight 0.
+    """Normalised weights W = exp(log_w - max log_w) / Σ (N,); -inf entries get weight 0.
 
     If no entry is finite (all -inf) a ``FloatingPointError`` is raised: the caller must
     decide how to recover (the SMC re-explores).
@@ -34,35 +34,50 @@ def normalise_log_weights(log_w) -> np.ndarray:
     return W / W.sum()
 
 
+def _per_particle(values, poses: np.ndarray, name: str) -> np.ndarray:
+    """A writable float copy (N,) of ``values``, one per pose."""
+    a = np.asarray(values, dtype=np.float64).reshape(-1).copy()
+    if a.shape[0] != poses.shape[0]:
+        raise ObservationError(
+            f"ParticleBelief.{name}: expected shape ({poses.shape[0]},) to match poses, "
+            f"got {a.shape}"
+        )
+    return a
+
+
 @dataclass(frozen=True)
 class ParticleBelief:
     """Weighted particle set b(x) ≈ Σ_i W_i δ(x - x_i).
 
-    poses: (N, 3) particles (x [m], y [m], θ [rad]); log_w: (N,) unnormalised log-weights.
+    poses: (N, 3) particles (x [m], y [m], θ [rad]); log_w: (N,) unnormalised log-weights;
+    log_posterior: optional (N,) unnormalised log density of each particle under the posterior
+    the particles target (an SMC step's log-likelihood + log prior; NaN -> -inf). Unlike the
+    weights it survives resampling, so :meth:`map` still finds the mode when all W_i are equal.
     """
 
     poses: np.ndarray
     log_w: np.ndarray
+    log_posterior: np.ndarray | None = None
     _W: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         poses = as_poses(self.poses, "ParticleBelief.poses").copy()
         poses[:, 2] = wrap_yaw(poses[:, 2])
-        log_w = np.asarray(self.log_w, dtype=np.float64).reshape(-1).copy()
-        if log_w.shape[0] != poses.shape[0]:
-            raise ObservationError(
-                f"ParticleBelief.log_w: expected shape ({poses.shape[0]},) to match poses, "
-                f"got {log_w.shape}"
-            )
+        log_w = _per_particle(self.log_w, poses, "log_w")
         try:
             W = normalise_log_weights(log_w)
         except FloatingPointError as e:
             raise ObservationError(f"ParticleBelief.log_w: {e}") from None
-        poses.setflags(write=False)
-        log_w.setflags(write=False)
-        W.setflags(write=False)
+        log_post = self.log_posterior
+        if log_post is not None:
+            log_post = _per_particle(log_post, poses, "log_posterior")
+            log_post[np.isnan(log_post)] = -np.inf
+            log_post.setflags(write=False)
+        for a in (poses, log_w, W):
+            a.setflags(write=False)
         object.__setattr__(self, "poses", poses)
         object.__setattr__(self, "log_w", log_w)
+        object.__setattr__(self, "log_posterior", log_post)
         object.__setattr__(self, "_W", W)
 
     @classmethod
@@ -88,7 +103,11 @@ class ParticleBelief:
         return weighted_mean_pose(self.poses, self._W)
 
     def map(self) -> np.ndarray:
-        """Highest-weight particle (3,)."""
+        """MAP particle (3,): the highest ``log_posterior`` when it is known and finite
+        somewhere, else the highest-weight particle."""
+        lp = self.log_posterior
+        if lp is not None and np.any(np.isfinite(lp)):
+            return self.poses[int(np.argmax(lp))].copy()
         return self.poses[int(np.argmax(self._W))].copy()
 
     def entropy(self) -> float:
@@ -100,7 +119,8 @@ class ParticleBelief:
         """The k highest-weight particles, renormalised (Alg. 1's truncation)."""
         k = int(min(max(k, 1), len(self)))
         idx = np.argsort(-self._W, kind="stable")[:k]
-        return ParticleBelief(self.poses[idx], self.log_w[idx])
+        lp = None if self.log_posterior is None else self.log_posterior[idx]
+        return ParticleBelief(self.poses[idx], self.log_w[idx], lp)
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Draw n poses (n, 3) with replacement, proportionally to the weights."""
@@ -148,7 +168,8 @@ class GaussianBelief:
         if mu.shape != (3,) or not np.all(np.isfinite(mu)):
             raise ObservationError(f"GaussianBelief.mean: expected finite shape (3,), got {mu}")
         if P.shape != (3, 3) or not np.all(np.isfinite(P)):
-            raise ObservationError(f"GaussianBelief.cov: expected finite (3, 3), got shape {P.shape}")
+            raise ObservationError(
+                f"GaussianBelief.cov: expected finite (3, 3), got shape {P.shape}")
         P = 0.5 * (P + P.T)
         mu = mu.copy()
         mu[2] = wrap_yaw(mu[2])
@@ -179,12 +200,3 @@ class GaussianBelief:
 
     def yaw_spread(self, symmetry_order: int = 1) -> float:
         return float(np.sqrt(max(self.cov[2, 2], 0.0)))
-
-
-def circular_spread(theta, w=None) -> float:
-    """sqrt(-2 ln R̄) circular standard deviation [rad]."""
-    theta = np.asarray(theta, dtype=np.float64)
-    w = np.ones_like(theta) / theta.size if w is None else np.asarray(w) / np.sum(w)
-    R = np.abs(np.sum(w * np.exp(1j * theta)))
-    return float(np.sqrt(max(-2.0 * np.log(max(R, 1e-300)), 0.0)))
-

@@ -1,64 +1,42 @@
-"""BayesContact SMC (``smc``, the paper's BC / BCv-SMC) and its particle-filter variant
+"""BayesContact SMC (``smc``: the paper's BC / BCv-SMC) and its particle-filter variant
 (``pf``, BCv-PF: the same without MH moves).
 
-One update k, for a depth image (vision phase, k ≤ γ) or a probe (contact phase, k > γ):
+Every update k, for a depth image (vision phase, k ≤ γ) or a probe (contact phase, k > γ), is
+one SIR step (:meth:`SMCEstimator._sir_step`), in the paper's order:
 
-1. Propose N particles from the explore–exploit mixture π_k (Eq. 12,
-   :mod:`bctoolkit.estimators.proposal`): α U(X) + (1-α) Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j));
-   for b_0 the uniform U (α = 1).
-2. Weight (Eq. 13 / 16): log w = L(o_k | x, a_k) + log p_{k-1}(x) - log π_k(x). The step's
-   prior p_{k-1} is p_0 for the first update and afterwards the kernel-smoothed previous belief
-   b̂_{k-1}(x) = Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j)) restricted to the support X (the paper writes
-   log p_0, which is the first step's prior; with b̂_{k-1} the recursion is Eq. 2 and α = 0
-   makes the correction vanish; the smoothing adds the kernel variance once per step, see
-   tests/test_smc.py::test_gaussian_recursion_known_variance). ``weight_correction = False`` is the paper's uncorrected
-   variant: log w = L (still 0 outside the support).
-3. Resample (``systematic`` by default) every step or when ESS/N < ``ess_threshold``.
-4. Vision phase: random-walk MH rejuvenation (Eq. 14-15), ``mh_sweeps`` sweeps with Gaussian
-   steps ``mh_step`` (delayed acceptance: the prior ratio is tested before the likelihood is
-   evaluated, which is exact and saves renders), targeting the step's posterior
-   L + log p_{k-1} (``mh_target = "posterior"``) or Eq. 15 literally, L + log p_0 (``"likelihood"``). MH never changes the
-   weights. Contact phase: no MH by default (``mh_sweeps_contact``).
+1. propose N particles from the explore–exploit mixture π_k of eq. 15 (:func:`propose`,
+   :mod:`bctoolkit.estimators.proposal`); the uniform U over X for b_0 (α = 1);
+2. log-weights, eq. 16 (vision, β·L_depth) and eq. 19 (contact, β·L_joint):
+   log w = L + log p(x) - log π_k(x) (:func:`log_weights`); ``weight_correction: false`` is
+   the paper's uncorrected variant log w = L (still 0 weight outside X);
+3. recover from degenerate weights (every log w -inf or NaN): re-explore from U with prior p_0,
+   and if that is degenerate too take the U draws with equal weights; either way a
+   :class:`DegenerateWeightsWarning` and ``degenerate`` in the diagnostics, never a crash;
+4. resample (``resampling``, systematic by default) always or when ESS/N < ``ess_threshold``;
+5. rejuvenate: random-walk MH, eq. 17-18 (:func:`mh_rejuvenate_delayed`), ``mh_sweeps`` sweeps
+   in the vision phase and ``mh_sweeps_contact`` (0, as in the paper) in the contact phase;
+   MH moves particles and never changes the weights;
+6. diagnostics and timings: the dict ``update`` returns (also kept in ``history``).
 
-Defaults that differ from the paper as written (set ``beta_depth: 1, mh_jump_prob: 0`` for
-the literal algorithm):
+The belief is a :class:`~bctoolkit.core.belief.ParticleBelief` that keeps each particle's log
+target density L + log p beside its weight, so ``point_estimate: map`` is the highest-density
+particle even after resampling (when every weight is equal).
 
-- ``beta_depth = 32``: the depth score of Eq. 3 is a per-pixel *mean*; on the default 64×64
-  camera a 1 mm shift costs only ~0.12 nats, so with β = 1 the vision posterior stays nearly
-  the prior (ESS ≈ 0.9 N after a frame; estimates 3-4 mm off, yaw arbitrary). β = 32 makes 1 mm
-  ≈ 4.8 nats. Chosen from a sweep over β ∈ {1, 8, 32, 128} (N = 1000, 3 frames, rendered at
-  three bench poses, not the experiment scenarios): β = 128 collapsed onto a wrong yaw mode at
-  one of them, β = 8 kept 0.07-0.28 of the mass at the true mode, β = 32 kept 0.17-0.79.
-- ``mh_jump_prob = 0.2``: besides the random walk of Eq. 14, an MH proposal adds a yaw jump
-  of ±π/2 or π (a symmetric move, still exact MH) with this probability, so the vision
-  posterior keeps the near-symmetric yaw modes that contact probing then separates (Fig. 5's
-  0°/90°/180° clusters); with random-walk moves only, the first SIR step from the uniform
-  (ESS ≈ 1) commits to one mode.
+Deviations from the paper as written (``beta_depth: 1, mh_jump_prob: 0, mh_target: likelihood,
+point_estimate: mean`` give the literal algorithm, up to the step prior):
 
-- ``point_estimate = "mode_mean"`` (``mean`` is the paper's weighted mean): the vision
-  posterior often keeps a second yaw mode (near-symmetric pockets), and the weighted mean is
-  dragged between the modes. Measured on the tuning sweep (16 paired BC-IG episodes, same
-  beliefs, contact_target full): mean ADD-S after vision 2.51 -> 2.03 mm, after probing
-  0.76 -> 0.67 mm; with the recursive contact phase (19 paired) after vision 2.55 -> 2.12 mm.
-- ``contact_target = "full"`` (an option; the default is the paper's recursion): the pose is static, so the contact-phase posterior after probe
-  k is b̂_γ(x) Π_{i≤k} L(o_i | x, a_i), with b̂_γ the vision posterior smoothed by the contact
-  kernel *once*. The recursion of Eq. 16 instead uses the kernel-smoothed previous belief as the
-  prior at every probe, which inflates the belief by the kernel covariance per probe (σ = 0.5 mm
-  per axis: +0.7 mm RMS position in quadrature per probe) so that a probe that only constrains
-  one direction loses what the vision phase knew about the others. Measured on the tuning set
-  (configs/tuning_contact.yaml, pose seed 7, seed 100, N = 1000, 6 probes): the position spread
-  stayed at 1.0-1.3 mm through the probes with ``recursive``. But the ADD-S effect measured
-  neutral on the tuning sweep (poses 0-4, seeds 100-101, BC-IG): mean final ADD-S over the
-  geometries 1.53 (recursive) vs 1.52 mm (full), insertions 39 vs 33 of 50, with the rigid
-  contact model; with the slip-in alternative and mode_mean (19 paired episodes) 0.80 vs
-  0.81 mm, 16 vs 17 of 19; "full" costs ~12% more wall time. So ``recursive`` stays the
-  default. ``full`` still proposes from π_k (Eq. 12) around the previous particles; the
-  weights are target / π_k, so every earlier probe's likelihood is re-evaluated on the new draws
-  (k contact-model batches at probe k). ``contact_target: recursive`` gives Eq. 16 literally.
-
-Degenerate weights (every log w is -inf or NaN) never crash: the update re-explores from π
-with α = 1 (the uniform over X, prior p_0), warns and records ``degenerate`` in the
-diagnostics; if that is degenerate too the belief becomes the uniform draws with equal weights.
+- the step's prior p is the kernel-smoothed previous belief b̂_{k-1} on X (the recursion of
+  eq. 2), not p_0 (see docs/decisions.md, 'SMC: step prior b̂_{k-1}');
+- ``beta_depth = 32`` scales the per-pixel-mean depth score (see docs/decisions.md,
+  'SMC: beta_depth = 32');
+- ``mh_jump_prob = 0.2``: MH also proposes symmetric yaw jumps (see docs/decisions.md,
+  'SMC: mh_jump_prob = 0.2');
+- MH targets the step's posterior L + log p, with delayed acceptance (see docs/decisions.md,
+  'SMC: MH targets the step posterior');
+- ``point_estimate = mode_mean``, not the weighted mean (see docs/decisions.md,
+  'SMC: point_estimate = mode_mean');
+- ``contact_target: full`` is offered besides the default recursion of eq. 19 (see
+  docs/decisions.md, 'SMC: contact_target recursive, full optional').
 """
 
 from __future__ import annotations
@@ -66,6 +44,9 @@ from __future__ import annotations
 import logging
 import time
 import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -73,24 +54,28 @@ from pydantic import Field, field_validator
 from scipy.special import logsumexp
 
 from bctoolkit.core.actions import PoseBounds, ProbeAction
-from bctoolkit.core.belief import ParticleBelief
+from bctoolkit.core.belief import ParticleBelief, normalise_log_weights
 from bctoolkit.core.config import PluginConfig, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
 from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactObservation, DepthObservation
-from bctoolkit.core.pose import wrap_yaw
+from bctoolkit.core.pose import weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
 from bctoolkit.estimators.proposal import (
     ExploreExploitProposal,
+    ProposalDraw,
     compress_particles,
     kernel_mixture_log_density,
 )
 
-__all__ = ["SMCEstimator", "PFEstimator", "mh_rejuvenate", "mh_rejuvenate_delayed", "mode_mean_pose",
-           "DegenerateWeightsWarning"]
+__all__ = ["SMCEstimator", "PFEstimator", "SMCConfig", "PFConfig", "StepSettings",
+           "WeightedParticles", "propose", "log_weights", "smoothed_log_prior",
+           "mh_rejuvenate_delayed", "mode_mean_pose", "DegenerateWeightsWarning"]
 
 log = logging.getLogger(__name__)
+
+LogDensity = Callable[[np.ndarray], np.ndarray]  # poses (n, 3) -> log density (n,)
 
 
 class DegenerateWeightsWarning(RuntimeWarning):
@@ -108,39 +93,62 @@ def _plugin_dict(v):
     if isinstance(v, str):
         v = {"kind": v}
     if not isinstance(v, dict) or "kind" not in v:
-        raise ValueError("expected a likelihood plugin section with a 'kind' key, e.g. {kind: depth}")
+        raise ValueError("expected a likelihood plugin section with a 'kind' key, "
+                         "e.g. {kind: depth}")
     return v
+
+
+def _check_jumps(jumps):
+    J = np.mod(np.asarray(jumps, dtype=np.float64), 2 * np.pi)
+    for j in J:
+        if not np.any(np.abs(wrap_yaw(J + j)) < 1e-9):
+            raise ValueError(f"mh_yaw_jumps: {jumps} is not closed under negation (mod 2π); "
+                             "the MH proposal must be symmetric, e.g. [1.5708, 3.1416, -1.5708]")
+    return [float(x) for x in jumps]
+
+
+_SEE = "see docs/decisions.md"
 
 
 class _BaseConfig(PluginConfig):
     num_particles: int = Field(2000, gt=0, description="N in the vision phase")
-    num_particles_contact: int | None = Field(None, gt=0, description="N in the contact phase; null: num_particles")
-    alpha: float = Field(0.2, ge=0, le=1, description="exploration probability α of Eq. 12, vision phase (b_0 uses 1)")
+    num_particles_contact: int | None = Field(
+        None, gt=0, description="N in the contact phase; null: num_particles")
+    alpha: float = Field(0.2, ge=0, le=1, description="exploration probability α of eq. 15, "
+                         "vision phase (b_0 uses 1)")
     alpha_contact: float = Field(0.02, ge=0, le=1, description="α in the contact phase (near 0)")
     kernel_sigma: list[float] = Field(default_factory=lambda: [1e-3, 1e-3, 0.03],
                                       description="σ of K (m, m, rad), vision phase")
     kernel_sigma_contact: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
                                               description="σ of K (m, m, rad), contact phase")
-    resampling: str = Field("systematic", description="systematic | multinomial | stratified | residual")
+    resampling: str = Field("systematic",
+                            description="systematic | multinomial | stratified | residual")
     resample_when: Literal["always", "ess"] = "always"
-    ess_threshold: float = Field(0.5, ge=0, le=1, description="resample when ESS/N < this (resample_when=ess)")
-    weight_correction: bool = Field(True, description="log p - log π correction of Eq. 13/16; False: the paper's uncorrected variant")
+    ess_threshold: float = Field(0.5, ge=0, le=1,
+                                 description="resample when ESS/N < this (resample_when=ess)")
+    weight_correction: bool = Field(True, description="log p - log π correction of eq. 16/19; "
+                                    "False: the paper's uncorrected variant")
     point_estimate: Literal["mean", "map", "mode_mean"] = Field(
-        "mode_mean", description="mean: weighted mean (circular in θ); map: highest-weight particle; "
-        "mode_mean: weighted mean of the particles within mode_radius of the particle of highest "
-        "kernel density (mode_bandwidth), see mode_mean_pose")
-    mode_bandwidth: list[float] = Field(default_factory=lambda: [1e-3, 1e-3, 0.05],
-                                        description="mode_mean: σ of the density kernel (m, m, rad)")
+        "mode_mean", description="mean: weighted mean (circular in θ); map: particle of highest "
+        "log posterior density (L + log p of the last step); mode_mean: weighted mean of the "
+        "particles within mode_radius of the particle of highest kernel density "
+        f"(mode_bandwidth), see mode_mean_pose ({_SEE}, 'SMC: point_estimate = mode_mean')")
+    mode_bandwidth: list[float] = Field(
+        default_factory=lambda: [1e-3, 1e-3, 0.05],
+        description="mode_mean: σ of the density kernel (m, m, rad)")
     mode_radius: list[float] = Field(default_factory=lambda: [2e-3, 2e-3, 0.2],
-                                     description="mode_mean: |Δx|, |Δy|, |Δθ| of the particles averaged (m, m, rad)")
-    beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase weights by β·L_depth (1: Eq. 13 as written; see the module docstring)")
-    beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by β·L_joint (1: Eq. 16)")
-    # recursive (the paper's Eq. 16) stays the default: on the tuning sweep "full" measured
-    # neutral (module docstring: 50 paired episodes 1.53 vs 1.52 mm, 19 with slip-in 0.80 vs 0.81 mm).
+                                     description="mode_mean: |Δx|, |Δy|, |Δθ| of the particles "
+                                     "averaged (m, m, rad)")
+    beta_depth: float = Field(32.0, gt=0, description="likelihood scale β: the vision phase "
+                              f"weights by β·L_depth (1: eq. 16 as written; {_SEE}, "
+                              "'SMC: beta_depth = 32')")
+    beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by "
+                                "β·L_joint (1: eq. 19)")
     contact_target: Literal["recursive", "full"] = Field(
-        "recursive", description="contact-phase target: 'recursive' (Eq. 16 as written: prior = the kernel-"
-        "smoothed previous belief, which adds the kernel variance once per probe) or 'full' (prior = "
-        "the vision posterior b̂_γ smoothed once, times every probe's likelihood so far; see the module docstring)")
+        "recursive", description="contact-phase target: 'recursive' (eq. 19 as written: prior = "
+        "the kernel-smoothed previous belief, which adds the kernel variance once per probe) or "
+        "'full' (prior = the vision posterior b̂_γ smoothed once, times every probe's likelihood "
+        f"so far; {_SEE}, 'SMC: contact_target recursive, full optional')")
     depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
     joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
 
@@ -153,7 +161,8 @@ class _BaseConfig(PluginConfig):
     @classmethod
     def _scheme(cls, v):
         if v not in resampling.SCHEMES:
-            raise ValueError(f"unknown resampling scheme {v!r}; valid: {', '.join(sorted(resampling.SCHEMES))}")
+            raise ValueError(f"unknown resampling scheme {v!r}; "
+                             f"valid: {', '.join(sorted(resampling.SCHEMES))}")
         return v
 
 
@@ -162,11 +171,16 @@ class SMCConfig(_BaseConfig):
 
     kind: Literal["smc"] = "smc"
     mh_sweeps: int = Field(10, ge=0, description="MH sweeps after each vision update")
-    mh_sweeps_contact: int = Field(0, ge=0, description="MH sweeps after each contact update (0: paper)")
+    mh_sweeps_contact: int = Field(0, ge=0,
+                                   description="MH sweeps after each contact update (0: paper)")
     mh_step: list[float] = Field(default_factory=lambda: [5e-4, 5e-4, 0.01],
-                                 description="std of the MH random walk (m, m, rad)")
-    mh_target: Literal["posterior", "likelihood"] = "posterior"
-    mh_jump_prob: float = Field(0.2, ge=0, le=1, description="probability of a yaw mode jump per MH proposal (0: Eq. 14 only)")
+                                 description="std of the MH random walk of eq. 17 (m, m, rad)")
+    mh_target: Literal["posterior", "likelihood"] = Field(
+        "posterior", description="MH target: the step's posterior L + log p, or eq. 18 as "
+        f"written, L + log p_0 ({_SEE}, 'SMC: MH targets the step posterior')")
+    mh_jump_prob: float = Field(0.2, ge=0, le=1, description="probability of a yaw mode jump "
+                                f"per MH proposal (0: eq. 17 only; {_SEE}, "
+                                "'SMC: mh_jump_prob = 0.2')")
     mh_yaw_jumps: list[float] = Field(default_factory=lambda: [np.pi / 2, np.pi, -np.pi / 2],
                                       description="yaw jumps [rad], closed under negation")
 
@@ -181,36 +195,9 @@ class PFConfig(_BaseConfig):
 
 
 # ----------------------------------------------------------------------------- MH kernel
-def mh_rejuvenate(poses, log_target, step, sweeps: int, rng: np.random.Generator,
-                  log_t=None):
-    """Random-walk Metropolis–Hastings on each particle independently (Eq. 14-15).
-
-    poses (N, 3); ``log_target(x (N, 3)) -> (N,)`` unnormalised log target (finite or -inf);
-    step (3,) std of the Gaussian perturbation (ε_x, ε_y, ε_θ), yaw wrapped (a symmetric
-    proposal on R² × S¹, so A = min(1, exp(Δ log target))). Returns (poses, log_t,
-    acceptance rate per sweep).
-    """
-    x = np.array(poses, dtype=np.float64, copy=True)
-    step = np.asarray(step, dtype=np.float64)
-    lt = np.asarray(log_target(x) if log_t is None else log_t, dtype=np.float64).copy()
-    rates = []
-    for _ in range(int(sweeps)):
-        xp = x + rng.standard_normal(x.shape) * step
-        xp[:, 2] = wrap_yaw(xp[:, 2])
-        ltp = np.asarray(log_target(xp), dtype=np.float64)
-        ltp = np.where(np.isnan(ltp), -np.inf, ltp)
-        with np.errstate(invalid="ignore"):
-            d = ltp - lt  # -inf - -inf = nan -> rejected
-        accept = np.log(rng.uniform(size=len(x))) < np.where(np.isnan(d), -np.inf, d)
-        x[accept] = xp[accept]
-        lt[accept] = ltp[accept]
-        rates.append(float(np.mean(accept)))
-    return x, lt, rates
-
-
 def _jump_proposal(x, step, rng, yaw_jumps, jump_prob):
-    """x + ε, and with probability ``jump_prob`` also θ + J, J uniform over ``yaw_jumps`` (a set
-    closed under negation mod 2π, so the proposal stays symmetric)."""
+    """Eq. 17, x + ε, and with probability ``jump_prob`` also θ + J, J uniform over
+    ``yaw_jumps`` (a set closed under negation mod 2π, so the proposal stays symmetric)."""
     xp = x + rng.standard_normal(x.shape) * step
     if jump_prob > 0 and len(yaw_jumps):
         J = np.asarray(yaw_jumps, dtype=np.float64)
@@ -220,18 +207,19 @@ def _jump_proposal(x, step, rng, yaw_jumps, jump_prob):
     return xp
 
 
-def _check_jumps(jumps):
-    J = np.mod(np.asarray(jumps, dtype=np.float64), 2 * np.pi)
-    for j in J:
-        if not np.any(np.abs(wrap_yaw(J + j)) < 1e-9):
-            raise ValueError(f"mh_yaw_jumps: {jumps} is not closed under negation (mod 2π); "
-                             "the MH proposal must be symmetric, e.g. [1.5708, 3.1416, -1.5708]")
-    return [float(x) for x in jumps]
+def _nan_to_neginf(a) -> np.ndarray:
+    a = np.asarray(a, dtype=np.float64)
+    return np.where(np.isnan(a), -np.inf, a)
+
+
+def _log_accept(log_u, delta) -> np.ndarray:
+    """log u < Δ log target, with an undefined Δ (-inf - -inf = NaN) rejected."""
+    return log_u < np.where(np.isnan(delta), -np.inf, delta)
 
 
 def mh_rejuvenate_delayed(poses, log_lik, log_prior, step, sweeps: int, rng: np.random.Generator,
                           log_l=None, log_p=None, yaw_jumps=(), jump_prob: float = 0.0):
-    """Random-walk MH on the factorised target prior(x)·L(x) with delayed acceptance
+    """Random-walk MH (eq. 17-18) on the factorised target prior(x)·L(x) with delayed acceptance
     (Christen & Fox 2005): a proposal first passes min(1, prior'/prior) (cheap), and only then
     is its likelihood evaluated for min(1, L'/L). The acceptance probability is the product,
     so detailed balance holds for prior·L: q·min(p, p')·min(L, L') is symmetric. Saves the
@@ -249,30 +237,29 @@ def mh_rejuvenate_delayed(poses, log_lik, log_prior, step, sweeps: int, rng: np.
     n = len(x)
     for _ in range(int(sweeps)):
         xp = _jump_proposal(x, step, rng, yaw_jumps, jump_prob)
-        lpp = np.asarray(log_prior(xp), dtype=np.float64)
-        lpp = np.where(np.isnan(lpp), -np.inf, lpp)
+        lp_new = _nan_to_neginf(log_prior(xp))
         with np.errstate(invalid="ignore"):
-            d1 = lpp - lp
-        u1, u2 = rng.uniform(size=n), rng.uniform(size=n)
-        s1 = np.isfinite(lpp) & (np.log(u1) < np.where(np.isnan(d1), -np.inf, d1))
+            d_prior = lp_new - lp
+        u_prior, u_lik = rng.uniform(size=n), rng.uniform(size=n)
+        passed = np.isfinite(lp_new) & _log_accept(np.log(u_prior), d_prior)
         accept = np.zeros(n, dtype=bool)
-        idx = np.flatnonzero(s1)
-        llp = np.full(len(idx), -np.inf)
+        idx = np.flatnonzero(passed)
+        ll_new = np.full(len(idx), -np.inf)
         if len(idx):
-            llp = np.asarray(log_lik(xp[idx]), dtype=np.float64)
-            llp = np.where(np.isnan(llp), -np.inf, llp)
+            ll_new = _nan_to_neginf(log_lik(xp[idx]))
             with np.errstate(invalid="ignore"):
-                d2 = llp - ll[idx]
-            accept[idx] = np.log(u2[idx]) < np.where(np.isnan(d2), -np.inf, d2)
+                d_lik = ll_new - ll[idx]
+            accept[idx] = _log_accept(np.log(u_lik[idx]), d_lik)
         acc_idx = np.flatnonzero(accept)
         x[acc_idx] = xp[acc_idx]
-        lp[acc_idx] = lpp[acc_idx]
-        ll[acc_idx] = llp[np.searchsorted(idx, acc_idx)]
+        lp[acc_idx] = lp_new[acc_idx]
+        ll[acc_idx] = ll_new[np.searchsorted(idx, acc_idx)]
         rates.append(float(np.mean(accept)))
         evals.append(int(len(idx)))
     return x, ll, lp, rates, evals
 
 
+# ----------------------------------------------------------------------------- SIR pieces
 def _clean(log_L, n: int, name: str) -> tuple[np.ndarray, int]:
     """Likelihood output as (n,) float with NaN/+inf replaced by -inf; returns the bad count."""
     a = np.asarray(log_L, dtype=np.float64).reshape(-1)
@@ -280,6 +267,11 @@ def _clean(log_L, n: int, name: str) -> tuple[np.ndarray, int]:
         raise ObservationError(f"{name}.log_likelihood: expected shape ({n},), got {a.shape}")
     bad = np.isnan(a) | (a == np.inf)
     return np.where(bad, -np.inf, a), int(bad.sum())
+
+
+def _on_support(log_p0) -> np.ndarray:
+    """0 where log p_0 is finite (inside X), -inf outside."""
+    return np.where(np.isfinite(log_p0), 0.0, -np.inf)
 
 
 class _Scaled:
@@ -291,30 +283,6 @@ class _Scaled:
     def log_likelihood(self, poses, obs, action=None):
         out = self.lik.log_likelihood(poses, obs, action)
         return out if self.beta == 1.0 else self.beta * np.asarray(out, dtype=np.float64)
-
-
-def mode_mean_pose(poses, W, bandwidth, radius, max_candidates: int = 128) -> np.ndarray:
-    """Weighted mean (3,) of the particles near the belief's main mode: the mode is the
-    particle of highest kernel density Σ_j W_j K(x_i | x_j) (Gaussian, σ = bandwidth, yaw
-    wrapped) among ``max_candidates`` particles selected systematically by weight; the mean (circular in θ) is over particles with |Δx|, |Δy|, |Δθ| <= radius
-    from it. For a unimodal belief this is ≈ the weighted mean; for a multimodal one (the yaw
-    modes the vision phase leaves) it is not dragged between the modes."""
-    from bctoolkit.core.pose import weighted_mean_pose
-
-    C, Wc = compress_particles(poses, W)
-    # candidates: a systematic weighted selection (equally spaced quantiles of the cumulative weight)
-    u = (np.arange(min(max_candidates, len(C))) + 0.5) / min(max_candidates, len(C))
-    cand = C[np.unique(np.minimum(np.searchsorted(np.cumsum(Wc) / Wc.sum(), u), len(C) - 1))]
-    bw = np.asarray(bandwidth, dtype=np.float64)
-    d = cand[:, None, :] - C[None, :, :]
-    d[..., 2] = wrap_yaw(d[..., 2])
-    dens = np.exp(-0.5 * np.sum((d / bw) ** 2, axis=-1)) @ Wc
-    c = cand[int(np.argmax(dens))]
-    P = np.asarray(poses, dtype=np.float64)
-    dd = np.abs(P - c)
-    dd[:, 2] = np.abs(wrap_yaw(P[:, 2] - c[2]))
-    near = np.all(dd <= np.asarray(radius, dtype=np.float64), axis=1) & (np.asarray(W) > 0)
-    return weighted_mean_pose(P[near], np.asarray(W)[near])
 
 
 class _Product:
@@ -332,13 +300,128 @@ class _Product:
         return self.beta * out if self.beta != 1.0 else out
 
 
+@dataclass(frozen=True)
+class StepSettings:
+    """What one SIR step uses besides the observation: the phase, its β-scaled likelihood
+    (``likelihood_name``: the config field, for messages), N, α and σ_K of eq. 15, the MH
+    sweeps, and the full contact target's prior (None: b̂_{k-1}, or p_0 for b_0)."""
+
+    phase: Literal["vision", "contact"]
+    likelihood: Any  # .log_likelihood(poses (N, 3), obs, action) -> (N,)
+    likelihood_name: str
+    num_particles: int
+    alpha: float
+    kernel_sigma: list[float]
+    mh_sweeps: int
+    log_prior_fn: LogDensity | None = None
+
+    def log_likelihood(self, poses, obs, action) -> tuple[np.ndarray, int]:
+        """β·L (N,) with NaN/+inf -> -inf, and how many outputs were NaN/+inf."""
+        out = self.likelihood.log_likelihood(poses, obs, action)
+        return _clean(out, len(poses), self.likelihood_name)
+
+
+@dataclass(frozen=True)
+class WeightedParticles:
+    """One SIR step's particles (N, 3) with β·L, the step's log prior and the log-weight (N,)
+    of each, and the count of NaN/+inf likelihood outputs."""
+
+    poses: np.ndarray
+    log_L: np.ndarray
+    log_prior: np.ndarray
+    log_w: np.ndarray
+    n_bad: int
+
+
+@dataclass(frozen=True)
+class _Rejuvenated:
+    poses: np.ndarray
+    log_target: np.ndarray  # L + log p of the chains' target (N,)
+    acceptance: list[float]
+    likelihood_evals: list[int]
+
+
+def propose(bounds: PoseBounds, prev: tuple[np.ndarray, np.ndarray] | None, step: StepSettings,
+            rng: np.random.Generator) -> ProposalDraw:
+    """N draws from π_k of eq. 15, α U(X) + (1-α) Σ_j W_j K(x | x_j) around the previous
+    particles and weights ``prev``; the uniform U when there is none (b_0)."""
+    centres, W = prev if prev else (None, None)
+    proposal = ExploreExploitProposal(bounds, step.kernel_sigma, step.alpha)
+    return proposal.sample(step.num_particles, rng, centres, W)
+
+
+def log_weights(log_L, log_prior, log_pi, log_p0, corrected: bool = True) -> np.ndarray:
+    """Log importance weights (N,) of eq. 16 (vision, L = β·L_depth) and eq. 19 (contact,
+    L = β·L_joint): log w = L + log p(x) - log π_k(x), with p the step's prior. Uncorrected
+    (``weight_correction: false``): log w = L inside X (log p_0 finite). NaN -> -inf."""
+    if corrected:
+        log_w = log_L + log_prior - log_pi
+    else:
+        log_w = log_L + _on_support(log_p0)
+    return _nan_to_neginf(log_w)
+
+
+def smoothed_log_prior(bounds: PoseBounds, belief: tuple[np.ndarray, np.ndarray] | None,
+                       sigma) -> LogDensity:
+    """log p of a step: log b̂(x) = log Σ_j W_j K(x | x_j) on X (-inf outside) for a weighted
+    particle set ``belief`` = (x_j, W_j), or log p_0 when there is none."""
+    if belief is None:
+        return bounds.log_density
+    centres, W = belief
+
+    def log_b_hat(x):
+        on_x = _on_support(bounds.log_density(x))
+        return kernel_mixture_log_density(x, centres, W, sigma) + on_x
+
+    return log_b_hat
+
+
+@contextmanager
+def _timed(timings: dict[str, float], key: str) -> Iterator[None]:
+    """Adds the wall time [s] of the block to ``timings[key]``."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
+
+
+def _degenerate(msg: str) -> None:
+    warnings.warn(msg, DegenerateWeightsWarning, stacklevel=5)  # the caller of update()
+    log.warning(msg)
+
+
+def mode_mean_pose(poses, W, bandwidth, radius, max_candidates: int = 128) -> np.ndarray:
+    """Weighted mean (3,) of the particles near the belief's main mode: the mode is the
+    particle of highest kernel density Σ_j W_j K(x_i | x_j) (Gaussian, σ = bandwidth, yaw
+    wrapped) among ``max_candidates`` particles selected systematically by weight; the mean
+    (circular in θ) is over particles with |Δx|, |Δy|, |Δθ| <= radius from it. For a unimodal
+    belief this is ≈ the weighted mean; for a multimodal one (the yaw modes the vision phase
+    leaves) it is not dragged between the modes."""
+    C, Wc = compress_particles(poses, W)
+    # candidates: equally spaced quantiles of the cumulative weight (a systematic selection)
+    m = min(max_candidates, len(C))
+    u = (np.arange(m) + 0.5) / m
+    cand = C[np.unique(np.minimum(np.searchsorted(np.cumsum(Wc) / Wc.sum(), u), len(C) - 1))]
+    bw = np.asarray(bandwidth, dtype=np.float64)
+    d = cand[:, None, :] - C[None, :, :]
+    d[..., 2] = wrap_yaw(d[..., 2])
+    density = np.exp(-0.5 * np.sum((d / bw) ** 2, axis=-1)) @ Wc
+    mode = cand[int(np.argmax(density))]
+    P = np.asarray(poses, dtype=np.float64)
+    dist = np.abs(P - mode)
+    dist[:, 2] = np.abs(wrap_yaw(P[:, 2] - mode[2]))
+    near = np.all(dist <= np.asarray(radius, dtype=np.float64), axis=1) & (np.asarray(W) > 0)
+    return weighted_mean_pose(P[near], np.asarray(W)[near])
+
+
+# ----------------------------------------------------------------------------- estimator
 @register("estimator", "smc")
 class SMCEstimator(Estimator):
-    """BayesContact SMC (vision SIR + MH, contact SIR; Eq. 12-16)."""
+    """BayesContact SMC: vision SIR + MH, contact SIR (eq. 15-19)."""
 
     Config = SMCConfig
     uses_contact = True
-    _use_mh = True
 
     def __init__(self, cfg: _BaseConfig, task, depth_likelihood=None, joint_likelihood=None):
         self.cfg = cfg
@@ -347,8 +430,7 @@ class SMCEstimator(Estimator):
         self._joint = joint_likelihood
         self.bounds: PoseBounds | None = None
         self._rng: np.random.Generator | None = None
-        self._poses: np.ndarray | None = None
-        self._log_w: np.ndarray | None = None
+        self._belief: ParticleBelief | None = None  # None: b_0, the uniform prior
         self.k = 0
         self.history: list[dict] = []
         self._vision_prior: tuple[np.ndarray, np.ndarray] | None = None  # b̂_γ centres, weights
@@ -363,7 +445,7 @@ class SMCEstimator(Estimator):
 
     @property
     def joint_likelihood(self):
-        """The contact-phase joint likelihood (Eq. 9); policies bind to it."""
+        """The contact-phase joint likelihood (eq. 12); policies bind to it."""
         if self._joint is None:
             self._joint = build("likelihood", self.cfg.joint_likelihood, self.task)
         return self._joint
@@ -373,9 +455,10 @@ class SMCEstimator(Estimator):
         if not isinstance(bounds, PoseBounds):
             raise ConfigError("SMC.reset bounds: expected a PoseBounds (e.g. task.bounds)")
         if not isinstance(rng, np.random.Generator):
-            raise ConfigError("SMC.reset rng: expected a np.random.Generator (np.random.default_rng(seed))")
+            raise ConfigError("SMC.reset rng: expected a np.random.Generator "
+                              "(np.random.default_rng(seed))")
         self.bounds, self._rng = bounds, rng
-        self._poses = self._log_w = None
+        self._belief = None
         self.k = 0
         self.history = []
         self._vision_prior, self._probes = None, []
@@ -383,183 +466,187 @@ class SMCEstimator(Estimator):
     def set_belief(self, belief: ParticleBelief) -> None:
         """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
         self._require_reset()
-        self._poses = np.array(belief.poses, dtype=np.float64)
-        self._log_w = np.array(belief.log_w, dtype=np.float64)
+        self._belief = belief
         self._vision_prior, self._probes = None, []
 
     def belief(self) -> ParticleBelief:
         self._require_reset()
-        if self._poses is None:  # b_0 is the uniform prior: represent it by uniform draws
+        if self._belief is None:  # b_0 is the uniform prior: represent it by uniform draws
             n = self.cfg.num_particles
             return ParticleBelief(self.bounds.sample(n, np.random.default_rng(0)), np.zeros(n))
-        return ParticleBelief(self._poses, self._log_w)
+        return self._belief
 
     def estimate(self) -> np.ndarray:
         b = self.belief()
         if self.cfg.point_estimate == "map":
             return b.map()
         if self.cfg.point_estimate == "mode_mean":
+            # normalised through logsumexp, not b.weights (max-shifted): the two differ in the
+            # last bits, and this estimate is kept bit-identical to the recorded sweeps
             W = np.exp(b.log_w - logsumexp(b.log_w))
-            return mode_mean_pose(b.poses, W / W.sum(), self.cfg.mode_bandwidth, self.cfg.mode_radius)
+            return mode_mean_pose(b.poses, W / W.sum(), self.cfg.mode_bandwidth,
+                                  self.cfg.mode_radius)
         return b.mean()
 
     def update(self, obs, action: ProbeAction | None = None) -> dict:
         self._require_reset()
-        cfg = self.cfg
         if isinstance(obs, DepthObservation):
-            phase, lik, name = "vision", self.depth_likelihood, "depth_likelihood"
-            n, alpha, sigma, beta = cfg.num_particles, cfg.alpha, cfg.kernel_sigma, cfg.beta_depth
-            sweeps = getattr(cfg, "mh_sweeps", 0) if self._use_mh else 0
             self._vision_prior, self._probes = None, []  # a later image restarts the recursion
-        elif isinstance(obs, ContactObservation):
-            phase, lik, name = "contact", self.joint_likelihood, "joint_likelihood"
-            n = cfg.num_particles_contact or cfg.num_particles
-            alpha, sigma, beta = cfg.alpha_contact, cfg.kernel_sigma_contact, cfg.beta_contact
-            sweeps = getattr(cfg, "mh_sweeps_contact", 0) if self._use_mh else 0
+            return self._sir_step(obs, action, self._vision_settings())
+        if isinstance(obs, ContactObservation):
             action = obs.action if action is None else action
-            if cfg.contact_target == "full":
-                return self._contact_full(obs, action, lik, beta, n, alpha, sigma, sweeps)
+            return self._sir_step(obs, action, self._contact_settings(obs, action))
+        raise ObservationError("SMC.update obs: expected a DepthObservation or "
+                               f"ContactObservation, got {type(obs).__name__}")
+
+    # -- the step settings of each phase
+    def _mh_sweeps(self, phase: str) -> int:
+        return self.cfg.mh_sweeps if phase == "vision" else self.cfg.mh_sweeps_contact
+
+    def _vision_settings(self) -> StepSettings:
+        cfg = self.cfg
+        return StepSettings("vision", _Scaled(self.depth_likelihood, cfg.beta_depth),
+                            "depth_likelihood", cfg.num_particles, cfg.alpha, cfg.kernel_sigma,
+                            self._mh_sweeps("vision"))
+
+    def _contact_settings(self, obs, action) -> StepSettings:
+        """Recursive target (eq. 19: prior b̂_{k-1}) or the full static-pose target
+        b̂_γ(x) Π_{i≤k} β L(o_i | x, a_i), b̂_γ frozen at the first probe."""
+        cfg = self.cfg
+        n, sigma = cfg.num_particles_contact or cfg.num_particles, cfg.kernel_sigma_contact
+        if cfg.contact_target == "recursive":
+            lik, log_prior_fn = _Scaled(self.joint_likelihood, cfg.beta_contact), None
         else:
-            raise ObservationError(
-                f"SMC.update obs: expected a DepthObservation or ContactObservation, got {type(obs).__name__}"
-            )
-        return self._sir_step(phase, obs, action, _Scaled(lik, beta), name, n, alpha, sigma, sweeps)
-
-    def _contact_full(self, obs, action, lik, beta, n, alpha, sigma, sweeps) -> dict:
-        """Contact update with the full static-pose target b̂_γ(x) Π_{i≤k} β L(o_i | x, a_i)."""
-        if not self._probes and self._poses is not None:  # first probe: freeze b̂_γ
-            W = np.exp(self._log_w - logsumexp(self._log_w))
-            self._vision_prior = compress_particles(self._poses, W / W.sum())
-        self._probes.append((obs, action))
-        bounds, vp = self.bounds, self._vision_prior
-
-        def log_prior_fn(x):
-            lp0 = bounds.log_density(x)
-            if vp is None:
-                return lp0
-            return kernel_mixture_log_density(x, vp[0], vp[1], sigma) + np.where(np.isfinite(lp0), 0.0, -np.inf)
-
-        return self._sir_step("contact", obs, action, _Product(lik, beta, list(self._probes)),
-                              "joint_likelihood", n, alpha, sigma, sweeps, log_prior_fn=log_prior_fn)
+            if not self._probes and self._belief is not None:  # first probe: freeze b̂_γ
+                self._vision_prior = compress_particles(self._belief.poses, self._belief.weights)
+            self._probes.append((obs, action))
+            lik = _Product(self.joint_likelihood, cfg.beta_contact, list(self._probes))
+            log_prior_fn = smoothed_log_prior(self.bounds, self._vision_prior, sigma)
+        return StepSettings("contact", lik, "joint_likelihood", n, cfg.alpha_contact, sigma,
+                            self._mh_sweeps("contact"), log_prior_fn)
 
     # -- one SIR (+ MH) step
-    def _sir_step(self, phase, obs, action, lik, name, n, alpha, sigma, sweeps, log_prior_fn=None) -> dict:
-        cfg, rng, bounds = self.cfg, self._rng, self.bounds
-        t: dict[str, float] = {}
-        prev = None
-        if self._poses is not None:
-            W_prev = np.exp(self._log_w - logsumexp(self._log_w))
-            prev = (self._poses, W_prev / W_prev.sum())
-        prop = ExploreExploitProposal(bounds, sigma, alpha)
-        t0 = time.perf_counter()
-        draw = prop.sample(n, rng, *(prev if prev else (None, None)))
-        t["propose"] = time.perf_counter() - t0
-
-        def log_L_of(x):
-            a, _ = _clean(lik.log_likelihood(x, obs, action), len(x), name)
-            return a
-
-        t0 = time.perf_counter()
-        log_L, n_bad = _clean(lik.log_likelihood(draw.poses, obs, action), n, name)
-        t["likelihood"] = time.perf_counter() - t0
-        log_p0 = bounds.log_density(draw.poses)
-        if log_prior_fn is not None:
-            log_prior = log_prior_fn(draw.poses)
-        else:
-            log_prior = log_p0 if prev is None else draw.log_mix + np.where(np.isfinite(log_p0), 0.0, -np.inf)
-        if cfg.weight_correction:
-            log_w = log_L + log_prior - draw.log_pi
-        else:
-            log_w = log_L + np.where(np.isfinite(log_p0), 0.0, -np.inf)
-        log_w = np.where(np.isnan(log_w), -np.inf, log_w)
-        poses = draw.poses
+    def _sir_step(self, obs, action, step: StepSettings) -> dict:
+        """Propose (eq. 15), weight (eq. 16 / 19), recover from degenerate weights, resample,
+        rejuvenate (eq. 17-18), record the diagnostics."""
+        timings: dict[str, float] = {}
+        prev = None if self._belief is None else (self._belief.poses, self._belief.weights)
+        with _timed(timings, "propose"):
+            draw = propose(self.bounds, prev, step, self._rng)
+        sample = self._weigh(draw, prev, obs, action, step, timings)
         degenerate = None
-        if not np.any(np.isfinite(log_w)):
-            msg = (f"SMC {phase} update k={self.k + 1}: all {n} importance weights are zero or NaN "
-                   f"({n_bad} NaN/+inf from {name}); re-exploring from the uniform over the bounds (α = 1)")
-            warnings.warn(msg, DegenerateWeightsWarning, stacklevel=3)
-            log.warning(msg)
-            degenerate = "reexplored"
-            prev = None
-            poses = bounds.sample(n, rng)
-            t0 = time.perf_counter()
-            log_L, n_bad2 = _clean(lik.log_likelihood(poses, obs, action), n, name)
-            t["likelihood"] += time.perf_counter() - t0
-            n_bad += n_bad2
-            log_prior = bounds.log_density(poses)
-            log_w = log_L.copy()  # log p_0 - log U = 0 on the support
-            if log_prior_fn is not None:  # full contact target: its prior over the uniform draws
-                log_prior = log_prior_fn(poses)
-                log_w = log_L + log_prior - bounds.log_density(poses)
-                log_w = np.where(np.isnan(log_w), -np.inf, log_w)
-            if not np.any(np.isfinite(log_w)):
-                msg = (f"SMC {phase} update k={self.k + 1}: re-exploration is degenerate too; "
-                       "the belief is reset to uniform draws over the bounds with equal weights")
-                warnings.warn(msg, DegenerateWeightsWarning, stacklevel=3)
-                log.warning(msg)
-                degenerate = "reset_to_prior"
-                log_w = np.zeros(n)
-                log_L = np.zeros(n)
-        log_evidence = float(logsumexp(log_w) - np.log(n))
-        W = np.exp(log_w - logsumexp(log_w))
-        W /= W.sum()
-        ess_pre = float(1.0 / np.sum(W * W))
-
-        t0 = time.perf_counter()
-        resampled = cfg.resample_when == "always" or ess_pre < cfg.ess_threshold * n
-        if resampled:
-            A = resampling.resample(cfg.resampling, W, n, rng)
-            poses, log_L, log_prior = poses[A], log_L[A], log_prior[A]
-            log_w = np.zeros(n)
-        t["resample"] = time.perf_counter() - t0
-
-        acc: list[float] = []
-        evals: list[int] = []
-        t0 = time.perf_counter()
-        if sweeps > 0 and degenerate != "reset_to_prior":
-            poses, acc, evals = self._mh(poses, log_L, log_prior, prev, sigma, log_L_of, sweeps,
-                                         log_prior_fn)
-        t["mh"] = time.perf_counter() - t0
-
-        self._poses, self._log_w = poses, log_w
+        if not np.any(np.isfinite(sample.log_w)):
+            prev = None  # re-explored from U: the step's prior is p_0 (for MH as well)
+            sample, degenerate = self._reexplore(sample, obs, action, step, timings)
+        with _timed(timings, "resample"):
+            sample, stats = self._resample(sample)
+        with _timed(timings, "mh"):
+            if step.mh_sweeps > 0 and degenerate != "reset_to_prior":
+                moved = self._rejuvenate(sample, prev, obs, action, step)
+            else:
+                moved = _Rejuvenated(sample.poses, sample.log_L + sample.log_prior, [], [])
+        self._belief = ParticleBelief(moved.poses, sample.log_w, moved.log_target)
         self.k += 1
-        Wn = np.exp(log_w - logsumexp(log_w))
-        diag = {
-            "k": self.k, "phase": phase, "num_particles": int(n), "alpha": float(alpha),
-            "ess_pre_resample": ess_pre, "ess": float(1.0 / np.sum((Wn / Wn.sum()) ** 2)),
-            "resampled": bool(resampled), "log_evidence": log_evidence,
-            "mh_sweeps": int(sweeps), "mh_acceptance": acc,
-            "mh_acceptance_mean": float(np.mean(acc)) if acc else None,
-            "mh_likelihood_evals": evals,
-            "explored_fraction": float(np.mean(draw.explored)),
-            "likelihood_bad": n_bad, "degenerate": degenerate,
-            "unique_particles": int(len(np.unique(poses, axis=0))),
-            "timings": t,
-        }
+        diag = self._diagnostics(step, draw, sample, stats, moved, degenerate, timings)
         self.history.append(diag)
         return diag
 
-    def _mh(self, poses, log_L, log_prior, prev, sigma, log_L_of, sweeps, log_prior_fn=None):
-        cfg, bounds = self.cfg, self.bounds
-        posterior = (cfg.mh_target == "posterior" and prev is not None) or log_prior_fn is not None
+    def _weigh(self, draw: ProposalDraw, prev, obs, action, step: StepSettings,
+               timings: dict[str, float]) -> WeightedParticles:
+        """β·L of the draws and their log-weights (eq. 16 / 19) under the step's prior: the
+        full target's, else p_0 for b_0 and b̂_{k-1} on X (π_k's mixture term) afterwards."""
+        with _timed(timings, "likelihood"):
+            log_L, n_bad = step.log_likelihood(draw.poses, obs, action)
+        log_p0 = self.bounds.log_density(draw.poses)
+        if step.log_prior_fn is not None:
+            log_prior = step.log_prior_fn(draw.poses)
+        else:
+            log_prior = log_p0 if prev is None else draw.log_mix + _on_support(log_p0)
+        log_w = log_weights(log_L, log_prior, draw.log_pi, log_p0, self.cfg.weight_correction)
+        return WeightedParticles(draw.poses, log_L, log_prior, log_w, n_bad)
 
-        def log_prior_of(x):
-            if log_prior_fn is not None:
-                return log_prior_fn(x)
-            lp0 = bounds.log_density(x)
-            if not posterior:
-                return lp0
-            return kernel_mixture_log_density(x, prev[0], prev[1], sigma) + np.where(np.isfinite(lp0), 0.0, -np.inf)
+    def _reexplore(self, failed: WeightedParticles, obs, action, step: StepSettings,
+                   timings: dict[str, float]) -> tuple[WeightedParticles, str]:
+        """Degenerate weights: N uniform draws over X weighted by L (prior p_0 = U), or by
+        L·p/U for the full target; if those are degenerate too, equal weights (L := 0)."""
+        n, bounds = step.num_particles, self.bounds
+        _degenerate(f"SMC {step.phase} update k={self.k + 1}: all {n} importance weights are "
+                    f"zero or NaN ({failed.n_bad} NaN/+inf from {step.likelihood_name}); "
+                    "re-exploring from the uniform over the bounds (α = 1)")
+        poses = bounds.sample(n, self._rng)
+        with _timed(timings, "likelihood"):
+            log_L, n_bad = step.log_likelihood(poses, obs, action)
+        log_prior = bounds.log_density(poses)
+        log_w = log_L.copy()  # log p_0 - log U = 0 on the support
+        if step.log_prior_fn is not None:  # full contact target: its prior over the uniform draws
+            log_prior = step.log_prior_fn(poses)
+            log_w = _nan_to_neginf(log_L + log_prior - bounds.log_density(poses))
+        degenerate = "reexplored"
+        if not np.any(np.isfinite(log_w)):
+            _degenerate(f"SMC {step.phase} update k={self.k + 1}: re-exploration is degenerate "
+                        "too; the belief is reset to uniform draws over the bounds with equal "
+                        "weights")
+            degenerate = "reset_to_prior"
+            log_w, log_L = np.zeros(n), np.zeros(n)
+        return WeightedParticles(poses, log_L, log_prior, log_w, failed.n_bad + n_bad), degenerate
 
-        lp0 = log_prior if posterior else bounds.log_density(poses)
-        x, _, _, acc, evals = mh_rejuvenate_delayed(poses, log_L_of, log_prior_of, cfg.mh_step, sweeps,
-                                                    self._rng, log_l=log_L, log_p=lp0,
-                                                    yaw_jumps=cfg.mh_yaw_jumps, jump_prob=cfg.mh_jump_prob)
-        return x, acc, evals
+    def _resample(self, sample: WeightedParticles) -> tuple[WeightedParticles, dict]:
+        """Evidence and ESS of the weighted set, then resampling (always, or when ESS/N is below
+        ``ess_threshold``): the offspring carry their parent's L and prior, equal weights."""
+        n, cfg = len(sample.log_w), self.cfg
+        W = normalise_log_weights(sample.log_w)
+        ess = float(1.0 / np.sum(W * W))
+        stats = {"ess_pre_resample": ess,
+                 "log_evidence": float(logsumexp(sample.log_w) - np.log(n)),
+                 "resampled": bool(cfg.resample_when == "always" or ess < cfg.ess_threshold * n)}
+        if stats["resampled"]:
+            A = resampling.resample(cfg.resampling, W, n, self._rng)
+            sample = WeightedParticles(sample.poses[A], sample.log_L[A], sample.log_prior[A],
+                                       np.zeros(n), sample.n_bad)
+        return sample, stats
+
+    def _rejuvenate(self, sample: WeightedParticles, prev, obs, action,
+                    step: StepSettings) -> _Rejuvenated:
+        """``step.mh_sweeps`` sweeps of MH (eq. 17-18, with the yaw jumps) on the step's
+        posterior L + log p (``mh_target: posterior``, always for the full target) or on
+        L + log p_0 (``likelihood``: eq. 18 as written; also when the prior is p_0 anyway)."""
+        cfg = self.cfg
+        posterior = (cfg.mh_target == "posterior" and prev is not None) or (
+            step.log_prior_fn is not None)
+        if step.log_prior_fn is not None:
+            log_prior_of = step.log_prior_fn
+        else:
+            log_prior_of = smoothed_log_prior(self.bounds, prev if posterior else None,
+                                              step.kernel_sigma)
+        log_p = sample.log_prior if posterior else self.bounds.log_density(sample.poses)
+        x, log_l, log_p, acc, evals = mh_rejuvenate_delayed(
+            sample.poses, lambda p: step.log_likelihood(p, obs, action)[0], log_prior_of,
+            cfg.mh_step, step.mh_sweeps, self._rng, log_l=sample.log_L, log_p=log_p,
+            yaw_jumps=cfg.mh_yaw_jumps, jump_prob=cfg.mh_jump_prob)
+        return _Rejuvenated(x, log_l + log_p, acc, evals)
+
+    def _diagnostics(self, step: StepSettings, draw: ProposalDraw, sample: WeightedParticles,
+                     stats: dict, moved: _Rejuvenated, degenerate: str | None,
+                     timings: dict[str, float]) -> dict:
+        acc = moved.acceptance
+        return {
+            "k": self.k, "phase": step.phase, "num_particles": int(step.num_particles),
+            "alpha": float(step.alpha), "ess_pre_resample": stats["ess_pre_resample"],
+            "ess": self._belief.ess, "resampled": stats["resampled"],
+            "log_evidence": stats["log_evidence"],
+            "mh_sweeps": int(step.mh_sweeps), "mh_acceptance": acc,
+            "mh_acceptance_mean": float(np.mean(acc)) if acc else None,
+            "mh_likelihood_evals": moved.likelihood_evals,
+            "explored_fraction": float(np.mean(draw.explored)),
+            "likelihood_bad": sample.n_bad, "degenerate": degenerate,
+            "unique_particles": int(len(np.unique(moved.poses, axis=0))),
+            "timings": timings,
+        }
 
     def _require_reset(self):
         if self.bounds is None:
-            raise BctoolkitError(f"{type(self).__name__}: call reset(bounds, rng) before using the estimator")
+            raise BctoolkitError(f"{type(self).__name__}: call reset(bounds, rng) before using "
+                                 "the estimator")
 
 
 @register("estimator", "pf")
@@ -567,4 +654,6 @@ class PFEstimator(SMCEstimator):
     """BCv-PF: the BayesContact SMC without MH moves."""
 
     Config = PFConfig
-    _use_mh = False
+
+    def _mh_sweeps(self, phase: str) -> int:
+        return 0
