@@ -1,9 +1,9 @@
 """BayesContact SMC and information-gain probing: wall times with the real likelihoods.
 
-Records (bench/results/smc.json, DESIGN.md format; unit s, medians after a warm-up):
+Records (bench/results/smc.json; unit s, medians after a warm-up):
 - ``smc_vision_phase`` {N, frames, sweeps, beta_depth}: γ = 3 depth frames (the batched
   renderer's image of the default ``rectangle_teeth`` scenario at a fixed pose, plus 1 mm
-  noise), SIR + 10 MH sweeps each, depth likelihood (Eq. 3-4). Baseline ``pf``: the same
+  noise), SIR + 10 MH sweeps each, depth likelihood (eq. 6-7). Baseline ``pf``: the same
   update without MH (same N, same frames). Extra: position / yaw error of the estimate.
 - ``smc_contact_update`` {N}: one contact-phase SIR update with the joint likelihood
   (quasistatic contact model) from a belief around the pose, observation synthesised from the
@@ -11,7 +11,7 @@ Records (bench/results/smc.json, DESIGN.md format; unit s, medians after a warm-
   hypotheses (ratio = SMC overhead).
 - ``ig_select`` {K, A, contact_model}: Alg. 1 selection over |A| = 25 candidates. Baseline
   ``pairwise_only``: the |A| pairwise_log_likelihood calls alone (ratio = policy overhead).
-Each record has ``target_s`` (the issue's target on this 2-core machine, for the largest N/K).
+Each record has ``target_s`` (the wall-time target on a 2-core machine, for the largest N/K).
 
 Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep).
 """
@@ -63,16 +63,9 @@ def local_belief(n, rng, yaw_modes=(0.0, np.pi)):
     return ParticleBelief.uniform(p)
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args()
-    reps = 1 if args.quick else 3
-    task, depth, joint, frames = setup()
-    b = Bench("smc")
-
-    # ------------------------------------------------------------------ vision phase
-    for N in ((500, 2000) if args.quick else (500, 1000, 2000)):
+def bench_vision_phase(b: Bench, task, depth, frames, quick: bool, reps: int) -> None:
+    """``smc_vision_phase``: 3 frames of SIR + 10 MH sweeps vs the same without MH (``pf``)."""
+    for N in ((500, 2000) if quick else (500, 1000, 2000)):
         errs = {}
 
         def run(kind, N=N, errs=errs):
@@ -85,8 +78,8 @@ def main():
             for o in frames:
                 d = est.update(o)
             e = est.estimate()
-            errs[kind] = (float(np.linalg.norm(e[:2] - X_TRUE[:2])), float(abs(wrap_yaw(e[2] - X_TRUE[2]))),
-                          d.get("mh_acceptance_mean"))
+            errs[kind] = (float(np.linalg.norm(e[:2] - X_TRUE[:2])),
+                          float(abs(wrap_yaw(e[2] - X_TRUE[2]))), d.get("mh_acceptance_mean"))
 
         t_pf = median_time(lambda: run("pf"), repeats=reps, warmup=0 if N > 500 else 1)
         t_smc = median_time(lambda: run("smc"), repeats=reps, warmup=0)
@@ -96,10 +89,12 @@ def main():
                  yaw_err_rad=errs["smc"][1], mh_acceptance=errs["smc"][2],
                  pf_pos_err_m=errs["pf"][0], pf_yaw_err_rad=errs["pf"][1])
 
-    # ------------------------------------------------------------------ contact update
+
+def bench_contact_update(b: Bench, task, joint, quick: bool, reps: int) -> None:
+    """``smc_contact_update``: one contact SIR update vs the joint likelihood alone."""
     a = hypothesis_action(task, X_TRUE + np.array([0.002, 0.0, 0.0]))
     obs = synthetic_observation(task, joint.model.simulate(X_TRUE[None], a), 0, a)
-    for N in ((125, 500) if args.quick else (125, 250, 500)):
+    for N in ((125, 500) if quick else (125, 250, 500)):
         rng = np.random.default_rng(N)
         prior = local_belief(N, rng)
         est = build("estimator", {"kind": "smc", "num_particles": N}, task)
@@ -111,24 +106,41 @@ def main():
             est.update(obs, a)
 
         t_upd = median_time(update, repeats=reps + 2)
-        t_lik = median_time(lambda prior=prior: joint.log_likelihood(prior.poses, obs, a), repeats=reps + 2)
+        t_lik = median_time(lambda prior=prior: joint.log_likelihood(prior.poses, obs, a),
+                            repeats=reps + 2)
         b.record("smc_contact_update", {"N": N, "contact_model": "quasistatic"}, t_upd, "s",
-                 baseline="joint_likelihood", baseline_value=t_lik, target_s=1.0 if N == 500 else None)
+                 baseline="joint_likelihood", baseline_value=t_lik,
+                 target_s=1.0 if N == 500 else None)
 
-    # ------------------------------------------------------------------ IG selection
+
+def bench_ig_select(b: Bench, task, joint, quick: bool, reps: int) -> None:
+    """``ig_select``: Alg. 1 over 25 candidates vs the pairwise likelihood calls alone."""
     belief = local_belief(2000, np.random.default_rng(7))
     cands = candidate_actions(belief, task, CandidateConfig(center="mean"))
     assert len(cands) == 25
-    for K in ((16, 64) if args.quick else (16, 32, 64)):
+    for K in ((16, 64) if quick else (16, 32, 64)):
         pol = build("policy", {"kind": "info_gain", "top_k": K}, task)
         pol._lik = joint
-        t_ig = median_time(lambda pol=pol: pol.select(belief, cands, np.random.default_rng(0)), repeats=reps + 2)
+        t_ig = median_time(lambda pol=pol: pol.select(belief, cands, np.random.default_rng(0)),
+                           repeats=reps + 2)
         top = belief.top_k(K).poses
         t_pair = median_time(lambda top=top: [joint.pairwise_log_likelihood(top, c) for c in cands],
                              repeats=reps + 2)
         b.record("ig_select", {"K": K, "A": len(cands), "contact_model": "quasistatic"}, t_ig, "s",
                  baseline="pairwise_only", baseline_value=t_pair, target_s=2.0 if K == 64 else None,
                  ig_max_nats=float(np.max(pol.last_scores)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    reps = 1 if args.quick else 3
+    task, depth, joint, frames = setup()
+    b = Bench("smc")
+    bench_vision_phase(b, task, depth, frames, args.quick, reps)
+    bench_contact_update(b, task, joint, args.quick, reps)
+    bench_ig_select(b, task, joint, args.quick, reps)
     b.write()
 
 

@@ -86,3 +86,19 @@ def test_gaussian_belief_sample_entropy():
     assert g.entropy() == pytest.approx(0.5 * np.log(np.linalg.det(2 * np.pi * np.e * g.cov)))
     with pytest.raises(ObservationError, match="cov"):
         GaussianBelief([0, 0, 0], np.eye(2))
+
+
+def test_map_uses_the_log_posterior_when_weights_are_equal():
+    """After resampling all weights are equal; ``log_posterior`` (NaN -> -inf) still picks the
+    mode, travels with ``top_k``, and without a finite entry the weights decide."""
+    P = _poses(6)
+    lp = np.array([0.0, 3.0, np.nan, 1.0, -np.inf, 2.0])
+    b = ParticleBelief(P, np.zeros(6), lp)
+    np.testing.assert_array_equal(b.map(), b.poses[1])
+    assert b.log_posterior[2] == -np.inf and not b.log_posterior.flags.writeable
+    np.testing.assert_array_equal(b.top_k(3).log_posterior, [0.0, 3.0, -np.inf])
+    assert ParticleBelief(P, np.zeros(6)).top_k(2).log_posterior is None
+    lw = np.log([0.1, 0.1, 0.5, 0.1, 0.1, 0.1])
+    np.testing.assert_array_equal(ParticleBelief(P, lw, np.full(6, -np.inf)).map(), b.poses[2])
+    with pytest.raises(ObservationError, match=r"log_posterior: expected shape \(6,\)"):
+        ParticleBelief(P, np.zeros(6), np.zeros(5))

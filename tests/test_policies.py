@@ -20,7 +20,8 @@ REF = np.array([0.55, 0.01, 0.3])
 
 def task(symmetry=(0.0,), reference=REF):
     return SimpleNamespace(reference=np.asarray(reference, float),
-                           geometry=SimpleNamespace(symmetry=np.asarray(symmetry)))
+                           geometry=SimpleNamespace(symmetry=np.asarray(symmetry),
+                                                    clearance=5e-4))
 
 
 class SlotProbe:
@@ -39,7 +40,8 @@ class SlotProbe:
 
     def log_lik_of(self, o, poses, action):
         with np.errstate(divide="ignore"):
-            return np.where(self.simulate(poses, action) == o, np.log1p(-self.eps), np.log(self.eps))
+            hit = self.simulate(poses, action) == o
+            return np.where(hit, np.log1p(-self.eps), np.log(self.eps))
 
     def log_likelihood(self, poses, obs, action=None):
         return self.log_lik_of(obs, poses, action)
@@ -99,7 +101,7 @@ def test_noise_free_information_gain_is_the_observation_entropy():
     lik = SlotProbe(t, eps=0.0)
     cands = candidate_actions(b, t, CandidateConfig(dxy=[-0.002, 0.0, 0.002]))
     ig = InfoGainPolicy(InfoGainPolicy.Config(top_k=30), t, likelihood=lik).scores(b, cands)
-    for a, g in zip(cands, ig):
+    for a, g in zip(cands, ig, strict=True):
         o = lik.simulate(b.poses, a)
         p = np.array([b.weights[o].sum(), b.weights[~o].sum()])
         p = p[p > 0]
@@ -179,7 +181,8 @@ def test_candidate_set_grid_around_the_belief():
     targets = np.array([compose(REF, a.as_array()) for a in cands])
     c = b.map()
     off = relative(np.broadcast_to(c, targets.shape), targets)
-    assert np.allclose(np.sort(np.unique(np.round(off[:, 0], 9))), [-0.004, -0.002, 0, 0.002, 0.004])
+    assert np.allclose(np.sort(np.unique(np.round(off[:, 0], 9))),
+                       [-0.004, -0.002, 0, 0.002, 0.004])
     assert np.allclose(off[:, 2], 0.0, atol=1e-12)
     more = candidate_actions(b, t, CandidateConfig(dxy=[0.0], dtheta=[0.0, 0.3], top_particles=3))
     assert len(more) == 5
@@ -190,7 +193,8 @@ def test_candidate_set_grid_around_the_belief():
 def test_concentration_stop_is_symmetry_aware():
     rng = np.random.default_rng(5)
     n = 200
-    tight = np.column_stack([rng.normal(0.55, 1e-4, n), rng.normal(0, 1e-4, n), rng.normal(0, 0.005, n)])
+    tight = np.column_stack([rng.normal(0.55, 1e-4, n), rng.normal(0, 1e-4, n),
+                             rng.normal(0, 0.005, n)])
     b = ParticleBelief.uniform(tight)
     assert is_concentrated(b, task())[0]
     flipped = tight.copy()
@@ -236,7 +240,8 @@ def test_policies_accept_a_gaussian_belief_and_an_estimator_without_joint():
     assert len(cands) == 25 and pol.select(g, cands, np.random.default_rng(0)) in cands
     a = MAPPolicy(MAPPolicy.Config(), t).select(g, cands, np.random.default_rng(0))
     assert np.allclose(compose(REF, a.as_array()), g.mean())
-    assert isinstance(ThompsonPolicy(ThompsonPolicy.Config(), t).select(g, cands, np.random.default_rng(0)), ProbeAction)
+    thompson = ThompsonPolicy(ThompsonPolicy.Config(), t)
+    assert isinstance(thompson.select(g, cands, np.random.default_rng(0)), ProbeAction)
 
 
 def test_map_and_top_k_merge_resampled_duplicates():

@@ -28,7 +28,6 @@ from bctoolkit.estimators.smc import (
     DegenerateWeightsWarning,
     PFEstimator,
     SMCEstimator,
-    mh_rejuvenate,
     mh_rejuvenate_delayed,
 )
 
@@ -37,7 +36,10 @@ INTR = CameraIntrinsics.from_fov(4, 4, 0.6)
 DEPTH = DepthObservation(np.ones((4, 4)), INTR, np.eye(4))
 
 
-def contact_obs(action=ProbeAction(0.0, 0.0, 0.0)):
+ORIGIN = ProbeAction(0.0, 0.0, 0.0)
+
+
+def contact_obs(action=ORIGIN):
     return ContactObservation(np.array([0.0]), np.zeros((1, 6)), np.eye(4)[None],
                               StopReason.MAX_DISPLACEMENT, action)
 
@@ -52,7 +54,8 @@ class GaussVM:
     def log_likelihood(self, poses, obs, action=None):
         self.calls.append((len(poses), obs, action))
         d = poses[:, :2] - self.mu
-        return -0.5 * np.sum(d * d, axis=1) / self.s**2 + self.kappa * np.cos(poses[:, 2] - self.theta0)
+        log_vm = self.kappa * np.cos(poses[:, 2] - self.theta0)
+        return -0.5 * np.sum(d * d, axis=1) / self.s**2 + log_vm
 
 
 def make(cls=SMCEstimator, lik=None, joint=None, seed=0, **cfg):
@@ -84,7 +87,8 @@ def test_mixture_density_matches_direct_sum():
     x[:3, 2], c[:3, 2] = np.pi - 1e-3, -np.pi + 1e-3  # across the yaw cut
     for sig in ([1e-3, 2e-3, 0.05], [3e-3, 3e-3, 1.2]):
         ref = logsumexp(kernel_log_density(x[:, None], c[None], sig) + np.log(W), axis=1)
-        assert np.allclose(kernel_mixture_log_density(x, c, W, sig), ref, atol=2e-5)  # float32 blocks
+        # float32 blocks
+        assert np.allclose(kernel_mixture_log_density(x, c, W, sig), ref, atol=2e-5)
     # duplicates are merged with their weights summed
     assert np.allclose(kernel_mixture_log_density(x, np.repeat(c, 3, axis=0), np.repeat(W, 3), sig),
                        ref, atol=2e-5)
@@ -147,12 +151,14 @@ def test_first_update_matches_exact_posterior_both_variants():
 def test_sir_step_matches_exact_grid_posterior_and_uncorrected_fails():
     """One SIR step from a known weighted belief with α = 0.5. The target is
     L(x) b̂_{k-1}(x) on X; the uncorrected variant targets L π instead and must fail."""
-    prev = ParticleBelief(np.array([[-0.006, -0.005, 0.5], [-0.002, 0.006, -2.0], [0.004, 0.0, 2.8]]),
+    prev = ParticleBelief(np.array([[-0.006, -0.005, 0.5], [-0.002, 0.006, -2.0],
+                                    [0.004, 0.0, 2.8]]),
                           np.log([0.5, 0.3, 0.2]))
     sigma = [3e-3, 3e-3, 0.6]
     lik = GaussVM(mu=(0.005, -0.004), s=0.003, theta0=1.5, kappa=1.5)
     X = _grid(EB)
-    log_p = lik.log_likelihood(X, None) + kernel_mixture_log_density(X, prev.poses, prev.weights, sigma)
+    log_p = (lik.log_likelihood(X, None)
+             + kernel_mixture_log_density(X, prev.poses, prev.weights, sigma))
     tv = {}
     for corr in (True, False):
         est = make(PFEstimator, lik, num_particles=60_000, alpha=0.5, kernel_sigma=sigma,
@@ -171,8 +177,8 @@ def test_gaussian_recursion_known_variance():
     s, sk = 0.002, 0.001
     lik = GaussVM(mu=(0.0, 0.0), s=s, kappa=0.0)
     wide = PoseBounds(np.array([-0.02, -0.02, -np.pi]), np.array([0.02, 0.02, np.pi]))
-    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, beta_depth=1.0, kernel_sigma=[sk, sk, 0.1],
-                                         point_estimate="mean"),
+    est = PFEstimator(PFEstimator.Config(num_particles=10_000, alpha=0.0, beta_depth=1.0,
+                                         kernel_sigma=[sk, sk, 0.1], point_estimate="mean"),
                       None, depth_likelihood=lik)
     est.reset(wide, np.random.default_rng(5))
     v = s**2
@@ -186,17 +192,25 @@ def test_gaussian_recursion_known_variance():
 
 
 # ----------------------------------------------------------------------------- MH
+def _flat(p):
+    return np.zeros(len(p))
+
+
 def test_mh_leaves_known_target_invariant():
+    """Flat prior, Gaussian × von Mises likelihood: every proposal passes the prior stage, so
+    this is plain random-walk MH on L (eq. 18); the chains keep the target."""
     rng = np.random.default_rng(7)
     mu, s, th0, kappa = np.array([0.001, -0.002]), 0.001, 3.0, 2.0  # θ0 near the yaw cut
     lik = GaussVM(mu=mu, s=s, theta0=th0, kappa=kappa)
     n = 20_000
     x0 = np.column_stack([rng.normal(mu[0], s, n), rng.normal(mu[1], s, n),
                           wrap_yaw(rng.vonmises(th0, kappa, n))])
-    x, lt, acc = mh_rejuvenate(x0, lambda p: lik.log_likelihood(p, None), [8e-4, 8e-4, 0.5], 15, rng)
+    x, ll, lp, acc, evals = mh_rejuvenate_delayed(
+        x0, lambda p: lik.log_likelihood(p, None), _flat, [8e-4, 8e-4, 0.5], 15, rng)
+    assert evals == [n] * 15  # a flat prior screens nothing out
     assert 0.2 < np.mean(acc) < 0.9
     assert np.mean(np.any(x != x0, axis=1)) > 0.9  # the chain moved
-    assert np.allclose(lt, lik.log_likelihood(x, None))
+    assert np.allclose(ll, lik.log_likelihood(x, None)) and np.all(lp == 0.0)
     assert np.allclose(x[:, :2].mean(0), mu, atol=4 * s / np.sqrt(n) * 3)
     assert np.allclose(x[:, :2].std(0), s, rtol=0.03)
     z = np.mean(np.exp(1j * x[:, 2]))
@@ -230,7 +244,8 @@ def test_delayed_acceptance_mh_leaves_factorised_target_invariant():
     assert np.allclose(x[:, :2].std(0), s, rtol=0.03)
     z = np.mean(np.exp(1j * x[:, 2]))
     from scipy.special import i0, i1
-    assert abs(wrap_yaw(np.angle(z) - th0)) < 0.03 and abs(np.abs(z) - i1(kappa) / i0(kappa)) < 0.015
+    assert abs(wrap_yaw(np.angle(z) - th0)) < 0.03
+    assert abs(np.abs(z) - i1(kappa) / i0(kappa)) < 0.015
 
 
 def test_yaw_jumps_mix_between_modes_with_the_right_masses():
@@ -240,7 +255,8 @@ def test_yaw_jumps_mix_between_modes_with_the_right_masses():
     k = 200.0
 
     def lp(p):
-        return np.logaddexp(np.log(0.7) + k * np.cos(p[:, 2] - 0.5), np.log(0.3) + k * np.cos(p[:, 2] - 0.5 - np.pi))
+        return np.logaddexp(np.log(0.7) + k * np.cos(p[:, 2] - 0.5),
+                            np.log(0.3) + k * np.cos(p[:, 2] - 0.5 - np.pi))
 
     def ll(p):
         return -0.5 * np.sum(p[:, :2] ** 2, axis=1) / 0.001**2
@@ -262,10 +278,8 @@ def test_mh_converges_from_wrong_start_and_respects_support():
     rng = np.random.default_rng(8)
     lik = GaussVM(mu=(0.008, 0.0), s=0.002, kappa=0.0)
 
-    def log_t(p):
-        return lik.log_likelihood(p, None) + BOUNDS.log_density(p)
-
-    x, _, _ = mh_rejuvenate(BOUNDS.sample(4000, rng), log_t, [2e-3, 2e-3, 0.3], 150, rng)
+    x, *_ = mh_rejuvenate_delayed(BOUNDS.sample(4000, rng), lambda p: lik.log_likelihood(p, None),
+                                  BOUNDS.log_density, [2e-3, 2e-3, 0.3], 150, rng)
     assert np.all(BOUNDS.contains(x))
     # truncated normal mean on [-0.01, 0.01] with mu = 0.008, s = 0.002
     from scipy.stats import truncnorm
@@ -346,7 +360,8 @@ def test_partial_nan_gets_zero_weight():
             out = super().log_likelihood(poses, obs, action)
             return np.where(poses[:, 0] > 0, np.nan, out)
 
-    est = make(PFEstimator, HalfNaN(s=0.005), num_particles=2000, resample_when="ess", ess_threshold=0.0)
+    est = make(PFEstimator, HalfNaN(s=0.005), num_particles=2000, resample_when="ess",
+               ess_threshold=0.0)
     d = est.update(DEPTH)
     b = est.belief()
     assert d["likelihood_bad"] > 0 and d["degenerate"] is None
@@ -394,6 +409,31 @@ def test_likelihood_scale_beta():
         ref = beta * lik.log_likelihood(b.poses, None)
         assert np.allclose(b.log_w - b.log_w.max(), ref - ref.max())
     assert SMCEstimator.Config().beta_depth == 32.0 and SMCEstimator.Config().beta_contact == 1.0
+
+
+def test_map_after_resampling_is_the_highest_posterior_particle():
+    """A resampled belief (all weights equal) from b_0 with a Gaussian-bump likelihood: the
+    prior is uniform, so the MAP is the resampled particle of highest L, next to the bump;
+    particle 0 (the old answer, a random draw) is not it."""
+    mu, th0 = np.array([0.003, -0.002]), 1.0
+    lik = GaussVM(mu=mu, s=0.001, theta0=th0, kappa=20.0)
+    est = make(PFEstimator, lik, num_particles=4000, point_estimate="map", seed=4)
+    d = est.update(DEPTH)
+    b = est.belief()
+    assert d["resampled"] and np.all(b.log_w == 0.0)
+    log_L = lik.log_likelihood(b.poses, None)
+    np.testing.assert_allclose(b.log_posterior, log_L + BOUNDS.log_density(b.poses))
+    e = est.estimate()
+    np.testing.assert_array_equal(e, b.poses[np.argmax(log_L)])
+    assert np.linalg.norm(e[:2] - mu) < 6e-4 and abs(wrap_yaw(e[2] - th0)) < 0.15
+    assert log_L.max() > lik.log_likelihood(b.poses[:1], None)[0] + 1.0  # not particle 0
+    # MH moves the particles and their log posterior with them
+    smc = make(SMCEstimator, lik, num_particles=2000, mh_sweeps=3, point_estimate="map")
+    smc.update(DEPTH)
+    bs = smc.belief()
+    np.testing.assert_allclose(bs.log_posterior, lik.log_likelihood(bs.poses, None)
+                               + BOUNDS.log_density(bs.poses))
+    np.testing.assert_array_equal(smc.estimate(), bs.poses[np.argmax(bs.log_posterior)])
 
 
 def test_point_estimate_map_and_mean():
@@ -476,12 +516,13 @@ class _GaussX:
 def test_contact_target_static_pose_variance(target):
     """Vision: Gaussian s in xy (v = s²); then k probes informative in x only (s_c). The full
     target is b̂_γ Π L_i: var y stays s² + σ_K² (smoothed once), var x = 1/(1/(s²+σ_K²) + k/s_c²).
-    The recursion of Eq. 16 re-smooths at every probe: var y grows by σ_K² per probe."""
+    The recursion of eq. 19 re-smooths at every probe: var y grows by σ_K² per probe."""
     s, sk, sc = 0.002, 0.001, 0.002
     wide = PoseBounds(np.array([-0.02, -0.02, -np.pi]), np.array([0.02, 0.02, np.pi]))
     joint = _GaussX(s=sc)
-    est = PFEstimator(PFEstimator.Config(num_particles=6000, alpha=0.0, alpha_contact=0.0, beta_depth=1.0,
-                                         kernel_sigma=[sk, sk, 0.1], kernel_sigma_contact=[sk, sk, 0.1],
+    est = PFEstimator(PFEstimator.Config(num_particles=6000, alpha=0.0, alpha_contact=0.0,
+                                         beta_depth=1.0, kernel_sigma=[sk, sk, 0.1],
+                                         kernel_sigma_contact=[sk, sk, 0.1],
                                          contact_target=target),
                       None, depth_likelihood=GaussVM(s=s, kappa=0.0), joint_likelihood=joint)
     est.reset(wide, np.random.default_rng(3))
@@ -518,7 +559,8 @@ def test_mode_mean_picks_the_heavier_yaw_mode():
     est = make(SMCEstimator)
     est.set_belief(ParticleBelief(P, np.log(W)))
     assert np.allclose(est.estimate(), m)
-    assert abs(ParticleBelief(P, np.log(W)).mean()[0] - 0.001) > 3e-4  # the plain mean is dragged between
+    # the plain mean is dragged between the modes
+    assert abs(ParticleBelief(P, np.log(W)).mean()[0] - 0.001) > 3e-4
     m1 = mode_mean_pose(a, np.full(600, 1 / 600), [1e-3, 1e-3, 0.05], [2e-3, 2e-3, 0.2])
     assert np.allclose(m1, ParticleBelief(a, np.zeros(600)).mean(), atol=1e-6)
 

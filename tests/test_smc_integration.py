@@ -22,7 +22,8 @@ def world():
     depth.renderer.set_camera(task.intrinsics, X_WC)
     img = depth.renderer.render(X_TRUE[None])[0]
     rng = np.random.default_rng(0)
-    frames = [DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0), task.intrinsics, X_WC)
+    frames = [DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0),
+                                        task.intrinsics, X_WC)
               for _ in range(2)]
     return task, depth, frames
 
@@ -56,7 +57,8 @@ def test_vision_then_contact_with_real_likelihoods(world):
         cands = pol.candidates(b)
         a = pol.select(b, cands, rng)
         assert a in cands and np.all(np.isfinite(pol.last_scores)) and len(pol.last_scores) == 9
-        obs = synthetic_observation(task, est.joint_likelihood.model.simulate(X_TRUE[None], a), 0, a)
+        pred = est.joint_likelihood.model.simulate(X_TRUE[None], a)
+        obs = synthetic_observation(task, pred, 0, a)
         d = est.update(obs, a)
         assert d["phase"] == "contact" and d["num_particles"] == 200 and d["degenerate"] is None
     e = est.estimate()
@@ -82,8 +84,8 @@ def test_ig_probing_resolves_a_vision_flip(world):
         if pol.should_stop(b):
             break
         a = pol.select(b, pol.candidates(b), rng)
-        obs = synthetic_observation(task, est.joint_likelihood.model.simulate(X_TRUE[None], a), 0, a,
-                                    rng=rng, f_noise=0.2, t_noise=0.005)
+        pred = est.joint_likelihood.model.simulate(X_TRUE[None], a)
+        obs = synthetic_observation(task, pred, 0, a, rng=rng, f_noise=0.2, t_noise=0.005)
         est.update(obs, a)
     e = est.estimate()
     assert np.linalg.norm(e[:2] - X_TRUE[:2]) < 1e-3 and sym_yaw_err(task, e) < 0.05

@@ -1,4 +1,4 @@
-"""Explore–exploit proposal of Eq. 12 with its exact log-density.
+"""Explore–exploit proposal of eq. 15 with its exact log-density.
 
     π_k(x) = α U(X) + (1 - α) Σ_j w_{k-1}^(j) K(x | x_{k-1}^(j))
 
@@ -33,7 +33,8 @@ _CHUNK = 1 << 16  # entries of one (n_x, n_centres) block (cache-sized)
 def _sigma(sigma) -> np.ndarray:
     s = np.asarray(sigma, dtype=np.float64).reshape(-1)
     if s.shape != (3,) or not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise ConfigError(f"kernel sigma: expected 3 positive numbers (σ_x [m], σ_y [m], σ_θ [rad]), got {sigma}")
+        raise ConfigError("kernel sigma: expected 3 positive numbers "
+                          f"(σ_x [m], σ_y [m], σ_θ [rad]), got {sigma}")
     return s
 
 
@@ -43,9 +44,11 @@ def wrapped_normal_log_density(d_theta, sigma_theta: float) -> np.ndarray:
     norm = -0.5 * _LOG_2PI - np.log(sigma_theta)
     if sigma_theta <= 0.7:
         # |d| <= π: the two nearest images are d and d - 2π sign(d); their log-ratio is
-        # -2π(π - |d|)/σ². The next image, d + 2π sign(d), is smaller by at least exp(-2π²/σ²) < 4e-18.
+        # -2π(π - |d|)/σ². The next image, d + 2π sign(d), is smaller by at least
+        # exp(-2π²/σ²) < 4e-18.
         z = d / sigma_theta
-        return -0.5 * z * z + np.log1p(np.exp(-2.0 * np.pi * (np.pi - np.abs(d)) / sigma_theta**2)) + norm
+        second_image = np.exp(-2.0 * np.pi * (np.pi - np.abs(d)) / sigma_theta**2)
+        return -0.5 * z * z + np.log1p(second_image) + norm
     n_w = int(np.ceil(4.0 * sigma_theta / np.pi)) + 1
     n = np.arange(-n_w, n_w + 1, dtype=np.float64)
     z = (d[..., None] + 2.0 * np.pi * n) / sigma_theta
@@ -122,7 +125,8 @@ def kernel_mixture_log_density(x, centres, W, sigma) -> np.ndarray:
         E = np.exp(D, out=D)
         far = np.abs(dth) > band
         if np.any(far):
-            E[far] *= 1.0 + np.exp(-2.0 * np.pi * (np.pi - np.abs(dth[far].astype(np.float64))) / s[2] ** 2)
+            d_far = np.abs(dth[far].astype(np.float64))
+            E[far] *= 1.0 + np.exp(-2.0 * np.pi * (np.pi - d_far) / s[2] ** 2)
         out[b] = -0.5 * m.astype(np.float64) + np.log((E @ w32).astype(np.float64)) + norm
     return out
 
@@ -139,7 +143,7 @@ class ProposalDraw:
 
 
 class ExploreExploitProposal:
-    """π_k of Eq. 12 over ``bounds`` with kernel std ``sigma`` (σ_x, σ_y, σ_θ) and exploration
+    """π_k of eq. 15 over ``bounds`` with kernel std ``sigma`` (σ_x, σ_y, σ_θ) and exploration
     probability ``alpha`` ∈ [0, 1]."""
 
     def __init__(self, bounds: PoseBounds, sigma, alpha: float):

@@ -335,6 +335,8 @@ class WeightedParticles:
 
 @dataclass(frozen=True)
 class _Rejuvenated:
+    """Particles after the MH sweeps, with their log target and the per-sweep statistics."""
+
     poses: np.ndarray
     log_target: np.ndarray  # L + log p of the chains' target (N,)
     acceptance: list[float]
@@ -628,6 +630,7 @@ class SMCEstimator(Estimator):
     def _diagnostics(self, step: StepSettings, draw: ProposalDraw, sample: WeightedParticles,
                      stats: dict, moved: _Rejuvenated, degenerate: str | None,
                      timings: dict[str, float]) -> dict:
+        """The JSON-able per-step record ``update`` returns (timings in s)."""
         acc = moved.acceptance
         return {
             "k": self.k, "phase": step.phase, "num_particles": int(step.num_particles),

@@ -19,11 +19,11 @@ from bctoolkit.core.config import PluginConfig, StrictModel
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Policy
 from bctoolkit.core.pose import compose, relative
+from bctoolkit.estimators.proposal import compress_particles
 
-__all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action", "point_of",
-           "merged_particles",
-           "particles_of",
-           "candidate_actions", "symmetry_order", "is_concentrated"]
+__all__ = ["CandidateConfig", "StopConfig", "PolicyConfig", "ProbePolicy", "hypothesis_action",
+           "point_of", "merged_particles", "particles_of", "candidate_actions", "symmetry_order",
+           "is_concentrated"]
 
 
 _Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -33,19 +33,25 @@ class CandidateConfig(StrictModel):
     """A_dip: a grid of offsets (Δx, Δy in the centre's frame, Δθ) around a belief centre,
     plus optionally the probe-the-hypothesis actions of the top particles."""
 
-    center: Literal["map", "mean", "reference"] = Field("map", description="grid centre: MAP or mean particle, or X_WR")
-    dxy: list[_Finite] = Field(default_factory=lambda: [-0.004, -0.002, 0.0, 0.002, 0.004],
-                               description="offsets along the centre's x and y axes, m (grid = dxy × dxy)")
+    center: Literal["map", "mean", "reference"] = Field(
+        "map", description="grid centre: MAP or mean particle, or X_WR")
+    dxy: list[_Finite] = Field(
+        default_factory=lambda: [-0.004, -0.002, 0.0, 0.002, 0.004],
+        description="offsets along the centre's x and y axes, m (grid = dxy × dxy)")
     dtheta: list[_Finite] = Field(default_factory=lambda: [0.0], description="yaw offsets, rad")
-    top_particles: int = Field(0, ge=0, description="also add a = relative(X_WR, x_i) for the top-k particles")
+    top_particles: int = Field(
+        0, ge=0, description="also add a = relative(X_WR, x_i) for the top-k particles")
 
 
 class StopConfig(StrictModel):
     """Stop probing when the belief is concentrated (besides the probe budget)."""
 
     enabled: bool = True
-    position_spread: float | None = Field(None, gt=0, description="weighted RMS position spread threshold, m; null: the geometry's clearance (else 0.5 mm)")
-    yaw_spread: float = Field(0.03, gt=0, description="circular yaw spread threshold modulo the symmetry, rad")
+    position_spread: float | None = Field(
+        None, gt=0, description="weighted RMS position spread threshold, m; "
+        "null: the geometry's clearance")
+    yaw_spread: float = Field(
+        0.03, gt=0, description="circular yaw spread threshold modulo the symmetry, rad")
 
 
 class PolicyConfig(PluginConfig):
@@ -53,43 +59,35 @@ class PolicyConfig(PluginConfig):
     stop: StopConfig = Field(default_factory=StopConfig)
 
 
-def merged_particles(belief) -> tuple[np.ndarray, np.ndarray]:
+def merged_particles(belief: ParticleBelief) -> tuple[np.ndarray, np.ndarray]:
     """Unique particles (C, 3) and their summed normalised weights (C,), heaviest first.
 
     After resampling every particle has the same weight and a state's mass is its number of
-    copies, so the highest-*weight* particle (``ParticleBelief.map``) is just particle 0 (a
-    random draw) and ``top_k`` the first k slots (possibly k copies of one state). Merging
-    duplicates gives the belief's actual top states."""
-    from bctoolkit.estimators.proposal import compress_particles
-
-    lw = np.asarray(belief.log_w, dtype=np.float64)
-    W = np.exp(lw - np.max(lw))
-    C, Wc = compress_particles(np.asarray(belief.poses, dtype=np.float64), W / W.sum())
+    copies, so the highest-*weight* particle is just a random draw and ``top_k`` the first k
+    slots (possibly k copies of one state). Merging duplicates gives the belief's actual top
+    states."""
+    C, Wc = compress_particles(belief.poses, belief.weights)
     order = np.argsort(-Wc, kind="stable")
     return C[order], Wc[order]
 
 
 def point_of(belief, which: str = "map") -> np.ndarray:
-    """The MAP state (``which="map"``, particle beliefs: the unique particle with the most
+    """The MAP state (``which="map"``; for a particle belief the unique particle with the most
     mass, duplicates merged) or the mean; a Gaussian belief's MAP is its mean."""
-    if which == "map" and hasattr(belief, "log_w") and hasattr(belief, "poses"):
+    if which != "map":
+        return np.asarray(belief.mean(), dtype=np.float64)
+    if isinstance(belief, ParticleBelief):
         return merged_particles(belief)[0][0].copy()
-    if which == "map" and hasattr(belief, "map"):
-        return np.asarray(belief.map(), dtype=np.float64)
-    return np.asarray(belief.mean(), dtype=np.float64)
+    return np.asarray(belief.map(), dtype=np.float64)
 
 
 def particles_of(belief, k: int, rng) -> ParticleBelief:
     """The top-k unique particles (duplicates merged, renormalised) of a particle belief, or k
     draws of another belief."""
-    from bctoolkit.core.belief import ParticleBelief
-
-    if hasattr(belief, "log_w") and hasattr(belief, "poses"):
+    if isinstance(belief, ParticleBelief):
         C, Wc = merged_particles(belief)
         C, Wc = C[:int(k)], Wc[:int(k)]
         return ParticleBelief(C, np.log(Wc))
-    if hasattr(belief, "top_k"):
-        return belief.top_k(k)
     return ParticleBelief.uniform(belief.sample(k, rng))
 
 
@@ -107,18 +105,18 @@ def candidate_actions(belief, task, cfg: CandidateConfig | None = None) -> list[
     dx, dy, dt = np.meshgrid(cfg.dxy, cfg.dxy, cfg.dtheta, indexing="ij")
     offs = np.stack([dx.ravel(), dy.ravel(), dt.ravel()], axis=1)
     targets = compose(np.broadcast_to(c, offs.shape), offs)
-    if cfg.top_particles and hasattr(belief, "top_k"):
+    if cfg.top_particles and isinstance(belief, ParticleBelief):
         targets = np.concatenate([targets, particles_of(belief, cfg.top_particles, None).poses])
     acts = relative(np.broadcast_to(ref, targets.shape), targets)
     if len(acts) == 0:
-        raise ConfigError("policy.candidates: the candidate set is empty; give dxy and dtheta at least one value")
+        raise ConfigError("policy.candidates: the candidate set is empty; "
+                          "give dxy and dtheta at least one value")
     return [ProbeAction.from_array(a) for a in acts]
 
 
 def symmetry_order(task) -> int:
     """C_n order of the pocket from ``task.geometry.symmetry`` (n angles in [0, 2π))."""
-    sym = getattr(getattr(task, "geometry", None), "symmetry", None)
-    return max(1, len(np.atleast_1d(sym))) if sym is not None else 1
+    return max(1, len(np.atleast_1d(task.geometry.symmetry)))
 
 
 def is_concentrated(belief, task, cfg: StopConfig | None = None) -> tuple[bool, dict]:
@@ -128,7 +126,7 @@ def is_concentrated(belief, task, cfg: StopConfig | None = None) -> tuple[bool, 
     ps, ys = float(belief.position_spread()), float(belief.yaw_spread(n))
     p_thr = cfg.position_spread
     if p_thr is None:
-        p_thr = float(getattr(getattr(task, "geometry", None), "clearance", 5e-4))
+        p_thr = float(task.geometry.clearance)
     stop = bool(cfg.enabled and ps < p_thr and ys < cfg.yaw_spread)
     return stop, {"position_spread": ps, "yaw_spread": ys, "symmetry_order": n,
                   "position_threshold": p_thr, "yaw_threshold": cfg.yaw_spread}

@@ -2,7 +2,7 @@
 
 With the belief truncated to its top-K particles and renormalised (w_i, x_i), for each action a
 and each particle i the observation õ_i = S(x_i, a) is simulated once, all K weights are
-updated with the joint weight function (Eq. 16 with the particles kept: ŵ_j ∝ w_j
+updated with the joint weight function (eq. 19 with the particles kept: ŵ_j ∝ w_j
 L(õ_i | x_j, a)), and
 
     H_0 = -Σ_i w_i log w_i,   H̄(a) = Σ_i w_i H(ŵ^(i)),   IG(a) = H_0 - H̄(a),   a* = argmax IG.
@@ -20,8 +20,10 @@ import numpy as np
 from pydantic import Field
 from scipy.special import logsumexp
 
+from bctoolkit.core.belief import normalise_log_weights
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ConfigError, ObservationError
+from bctoolkit.core.interfaces import HasJointLikelihood
 from bctoolkit.core.registry import register
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
 
@@ -53,10 +55,11 @@ def predicted_entropies(log_w: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 def information_gain(log_w, P) -> np.ndarray:
-    """IG(a) = H_0 - Σ_i w_i H(ŵ^(i)) for P (A, K, K) (or (K, K)); log_w (K,) normalised or not."""
+    """IG(a) = H_0 - Σ_i w_i H(ŵ^(i)) for P (A, K, K) (or (K, K)); log_w (K,) normalised
+    or not."""
     log_w = np.asarray(log_w, dtype=np.float64)
-    log_w = log_w - logsumexp(log_w)
-    w = np.exp(log_w)
+    log_w = log_w - logsumexp(log_w)  # log w_i, the entropies' prior term
+    w = normalise_log_weights(log_w)
     H0 = _entropy_rows(log_w[None, :])[0]
     Hi = predicted_entropies(log_w, np.asarray(P, dtype=np.float64))
     return H0 - Hi @ w
@@ -69,8 +72,9 @@ class InfoGainPolicy(ProbePolicy):
     class Config(PolicyConfig):
         kind: Literal["info_gain"] = "info_gain"
         top_k: int = Field(64, gt=0, description="K: particles kept for Alg. 1")
-        likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"},
-                                           description="joint likelihood used when not bound to an estimator")
+        likelihood: dict[str, Any] = Field(
+            default_factory=lambda: {"kind": "joint"},
+            description="joint likelihood used when not bound to an estimator")
 
     def __init__(self, cfg, task, likelihood=None):
         super().__init__(cfg, task)
@@ -81,9 +85,8 @@ class InfoGainPolicy(ProbePolicy):
         """Use the estimator's joint likelihood (the same weight function as its updates);
         estimators without one (baselines) leave the policy's own ``likelihood``."""
         super().bind(estimator)
-        lik = getattr(estimator, "joint_likelihood", None)
-        if lik is not None:
-            self._lik = lik
+        if isinstance(estimator, HasJointLikelihood) and estimator.joint_likelihood is not None:
+            self._lik = estimator.joint_likelihood
 
     @property
     def likelihood(self):
@@ -92,17 +95,20 @@ class InfoGainPolicy(ProbePolicy):
         return self._lik
 
     def scores(self, belief, candidates, rng=None) -> np.ndarray:
-        """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's Gaussian)
-        is represented by K equally weighted draws (needs ``rng``)."""
+        """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's
+        Gaussian) is represented by K equally weighted draws (``rng``, default seed 0)."""
         if not candidates:
             raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
-        b = particles_of(belief, self.cfg.top_k, rng if rng is not None else np.random.default_rng(0))
+        rng = rng if rng is not None else np.random.default_rng(0)
+        b = particles_of(belief, self.cfg.top_k, rng)
         K = len(b)
         P = np.empty((len(candidates), K, K))
         for m, a in enumerate(candidates):
-            Pm = np.asarray(self.likelihood.pairwise_log_likelihood(b.poses, a), dtype=np.float64)
+            Pm = np.asarray(self.likelihood.pairwise_log_likelihood(b.poses, a),
+                            dtype=np.float64)
             if Pm.shape != (K, K):
-                raise ObservationError(f"pairwise_log_likelihood: expected shape ({K}, {K}), got {Pm.shape}")
+                raise ObservationError(f"pairwise_log_likelihood: expected shape ({K}, {K}), "
+                                       f"got {Pm.shape}")
             P[m] = Pm
         return information_gain(b.log_w, P)
 

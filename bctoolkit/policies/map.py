@@ -1,4 +1,4 @@
-"""MAP probing: probe the highest-weight particle's hypothesis."""
+"""MAP probing: probe the hypothesis of the belief's MAP state (``base.point_of``)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from typing import Literal
 
 import numpy as np
 
+from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, hypothesis_action, point_of
 
@@ -14,8 +15,6 @@ __all__ = ["MAPPolicy", "nearest_candidate"]
 
 def nearest_candidate(action, candidates):
     """The candidate closest to ``action`` (metres plus radians, yaw wrapped)."""
-    from bctoolkit.core.pose import wrap_yaw
-
     A = np.array([c.as_array() for c in candidates])
     d = A - action.as_array()
     d[:, 2] = wrap_yaw(d[:, 2])
@@ -24,7 +23,8 @@ def nearest_candidate(action, candidates):
 
 @register("policy", "map")
 class MAPPolicy(ProbePolicy):
-    """Probe the MAP particle's hypothesis: a = relative(X_WR, argmax_i w_i x_i)."""
+    """Probe the MAP state's hypothesis: a = relative(X_WR, x_MAP), x_MAP the unique particle
+    with the most mass (duplicates merged) or a Gaussian's mean."""
 
     class Config(PolicyConfig):
         kind: Literal["map"] = "map"
