@@ -468,6 +468,9 @@ class SMCEstimator(Estimator):
     def set_belief(self, belief: ParticleBelief) -> None:
         """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
         self._require_reset()
+        if not isinstance(belief, ParticleBelief):
+            raise ConfigError("SMC.set_belief: expected a ParticleBelief, "
+                              f"got {type(belief).__name__}")
         self._belief = belief
         self._vision_prior, self._probes = None, []
 
