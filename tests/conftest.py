@@ -2,3 +2,225 @@ import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+# --- shared helpers (experiments) ---
+# Small fake plugins (geometry, world adapter, estimator, policy, likelihood) for the
+# experiment-runner tests: they implement bctoolkit.core.interfaces with trivial physics, so
+# runner, sweep, resume and report tests are fast and independent of the Drake world. Sweep
+# tests import this file in their workers through ``plugin_modules`` (by path, FAKE_FILE), so
+# the plugins register there too. ``fake_episode`` is an episode config dict on the fakes.
+import time  # noqa: E402
+from typing import Literal  # noqa: E402
+
+import numpy as np  # noqa: E402
+from pydantic import Field  # noqa: E402
+
+from bctoolkit.core.actions import ProbeAction  # noqa: E402
+from bctoolkit.core.belief import ParticleBelief  # noqa: E402
+from bctoolkit.core.config import PluginConfig  # noqa: E402
+from bctoolkit.core.interfaces import Estimator, Policy, RobotAdapter  # noqa: E402
+from bctoolkit.core.observations import (  # noqa: E402
+    ContactObservation,
+    DepthObservation,
+    StopReason,
+)
+from bctoolkit.core.pose import to_se3, wrap_yaw  # noqa: E402
+from bctoolkit.core.registry import register  # noqa: E402
+from bctoolkit.metrics.insertion import InsertionResult  # noqa: E402
+
+FAKE_FILE = os.path.abspath(__file__)
+HALF = 0.01  # m, half side of the fake square peg
+
+
+@register("geometry", "fake_square")
+class FakeSquare:
+    """Fake 2 cm square block (C2 symmetry declared) for runner tests."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_square"] = "fake_square"
+        block_height: float = 0.03
+
+    def __init__(self, cfg=None):
+        self.cfg = cfg or self.Config()
+        self.name = "fake_square"
+        self.block_height = self.cfg.block_height
+        self.symmetry = np.array([0.0, np.pi])
+        self.clearance = 5e-4
+
+    def model_points(self, n, rng):
+        """Points on the square's outline at z = 0, in O (asymmetric marker at +x)."""
+        t = rng.uniform(0, 4, size=n)
+        side = np.floor(t).astype(int)
+        u = (t - side) * 2 * HALF - HALF
+        xy = np.zeros((n, 2))
+        xy[side == 0] = np.c_[np.full((side == 0).sum(), HALF), u[side == 0]]
+        xy[side == 1] = np.c_[u[side == 1], np.full((side == 1).sum(), HALF)]
+        xy[side == 2] = np.c_[np.full((side == 2).sum(), -HALF), u[side == 2]]
+        xy[side == 3] = np.c_[u[side == 3], np.full((side == 3).sum(), -HALF)]
+        return np.c_[xy, np.zeros(n)]
+
+
+@register("adapter", "fake_world")
+class FakeWorld(RobotAdapter):
+    """Fake world: depth pixels encode a noisy (x, y, θ mod π) reading; probes a precise one."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_world"] = "fake_world"
+        sigma_xy: float = 0.003
+        sigma_theta: float = 0.3
+        contact_sigma_xy: float = 0.0005
+        contact_sigma_theta: float = 0.02
+        sleep_s: float = 0.0
+        fail_on: Literal["none", "vision", "probe", "insert"] = "none"
+
+    def __init__(self, cfg, scenario, task, rng):
+        self.cfg, self.task, self.rng = cfg, task, rng
+        if scenario.hole_pose is not None:
+            self.gt = np.asarray(scenario.hole_pose, float)
+        else:
+            self.gt = task.bounds.sample(1, rng)[0]
+        self.closed = False
+
+    def _maybe(self, where):
+        if self.cfg.sleep_s:
+            time.sleep(self.cfg.sleep_s)
+        if self.cfg.fail_on == where:
+            raise RuntimeError(f"fake world failure in {where}")
+
+    def observe_depth(self):
+        self._maybe("vision")
+        sigma = [self.cfg.sigma_xy, self.cfg.sigma_xy, self.cfg.sigma_theta]
+        z = self.gt + self.rng.normal(0, sigma)
+        d = np.ones((4, 4))
+        d[0, :3] = [z[0] + 1.0, z[1] + 1.0, np.mod(z[2], np.pi) + 1.0]
+        return DepthObservation(d, self.task.intrinsics.scaled(4, 4), self.task.observe_X_WC())
+
+    def probe(self, action):
+        self._maybe("probe")
+        z = self.gt + self.rng.normal(0, [self.cfg.contact_sigma_xy, self.cfg.contact_sigma_xy,
+                                          self.cfg.contact_sigma_theta])
+        w = np.zeros((2, 6))
+        w[:, :3] = z
+        X = to_se3(np.tile(self.task.probe_tool_pose(action), (2, 1)), self.task.hole_z + 0.01)
+        return ContactObservation(np.array([0.0, 0.1]), w, X, StopReason.FORCE_THRESHOLD, action)
+
+    def insert(self, pose):
+        self._maybe("insert")
+        d = np.asarray(pose) - self.gt
+        dth = np.min(np.abs(wrap_yaw(d[2] - np.array([0.0, np.pi]))))
+        ok = bool(np.hypot(d[0], d[1]) < 0.002 and dth < 0.1)
+        return InsertionResult(ok, 0.02 if ok else 0.0, 1.0)
+
+    def ground_truth(self):
+        return self.gt.copy()
+
+    def close(self):
+        self.closed = True
+
+
+@register("estimator", "fake_pf")
+class FakePF(Estimator):
+    """Fake particle filter with Gaussian likelihoods on the fake world's readings."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_pf"] = "fake_pf"
+        num_particles: int = Field(400, ge=1)
+        vision_only: bool = False
+        crash: bool = False
+
+    def __init__(self, cfg, task):
+        self.cfg, self.task = cfg, task
+        self.uses_contact = not cfg.vision_only
+
+    def reset(self, bounds, rng):
+        if self.cfg.crash:
+            os._exit(7)  # a worker process dying mid-episode
+        self.rng = rng
+        self.poses = bounds.sample(self.cfg.num_particles, rng)
+        self.log_w = np.zeros(len(self.poses))
+
+    def update(self, obs, action=None):
+        p = self.poses
+        if isinstance(obs, DepthObservation):
+            z = obs.depth[0, :3] - 1.0
+            dth = np.abs(wrap_yaw(2 * (p[:, 2] - z[2]))) / 2  # θ mod π
+            ll = -0.5 * (((p[:, 0] - z[0]) / 0.003) ** 2 + ((p[:, 1] - z[1]) / 0.003) ** 2
+                         + (dth / 0.3) ** 2)
+        else:
+            z = obs.wrench_S[0, :3]
+            dth = np.abs(wrap_yaw(p[:, 2] - z[2]))
+            ll = -0.5 * (((p[:, 0] - z[0]) / 0.001) ** 2 + ((p[:, 1] - z[1]) / 0.001) ** 2
+                         + (dth / 0.05) ** 2)
+        self.log_w = self.log_w + ll
+        b = ParticleBelief(self.poses, self.log_w)
+        ess = b.ess
+        # resample + jitter so the set keeps resolution
+        idx = self.rng.choice(len(p), size=len(p), p=b.weights)
+        self.poses = p[idx] + self.rng.normal(0, [3e-4, 3e-4, 0.01], size=p.shape)
+        self.poses[:, 2] = wrap_yaw(self.poses[:, 2])
+        self.log_w = np.zeros(len(p))
+        return {"ess": ess}
+
+    def belief(self):
+        return ParticleBelief(self.poses, self.log_w)
+
+    def estimate(self):
+        return self.belief().mean()
+
+
+@register("policy", "fake_first")
+class FakeFirst(Policy):
+    """Fake policy: a random candidate of a 3x3 grid."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_first"] = "fake_first"
+
+    def __init__(self, cfg, task):
+        self.cfg = cfg
+        self.bound = None
+
+    def bind(self, estimator):
+        self.bound = estimator
+
+    def candidates(self, belief):
+        return [ProbeAction(dx, dy, 0.0) for dx in (-0.005, 0, 0.005) for dy in (-0.005, 0, 0.005)]
+
+    def select(self, belief, candidates, rng):
+        return candidates[int(rng.integers(len(candidates)))]
+
+
+@register("likelihood", "fake_reading")
+class FakeReadingLikelihood:
+    """Fake likelihood: Gaussian on the fake world's encoded readings (depth or probe)."""
+
+    class Config(PluginConfig):
+        kind: Literal["fake_reading"] = "fake_reading"
+        flip: bool = False  # a deliberately wrong model (reads θ + π)
+
+    def __init__(self, cfg, task):
+        self.cfg = cfg
+
+    def log_likelihood(self, poses, obs, action=None):
+        p = np.asarray(poses, dtype=np.float64)
+        z = obs.depth[0, :3] - 1.0 if isinstance(obs, DepthObservation) else obs.wrench_S[0, :3]
+        th = z[2] + (np.pi if self.cfg.flip else 0.0)
+        if isinstance(obs, DepthObservation):
+            dth = np.abs(wrap_yaw(2 * (p[:, 2] - th))) / 2
+        else:
+            dth = np.abs(wrap_yaw(p[:, 2] - th))
+        return -0.5 * (((p[:, 0] - z[0]) / 0.002) ** 2 + ((p[:, 1] - z[1]) / 0.002) ** 2
+                       + (dth / 0.2) ** 2)
+
+
+def fake_episode(**over) -> dict:
+    """An episode config dict on the fakes."""
+    d = {"seed": 0, "scenario": {"geometry": {"kind": "fake_square"},
+                                 "world": {"kind": "fake_world"},
+                                 "hole_pose": [0.551, -0.002, 0.4]},
+         "estimator": {"kind": "fake_pf", "num_particles": 300}, "policy": {"kind": "fake_first"},
+         "vision": {"frames": 2}, "budget": {"probes": 3}}
+    for k, v in over.items():
+        d[k] = v
+    return d
+# --- end shared helpers (experiments) ---

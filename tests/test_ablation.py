@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_episode_fakes import FAKE_FILE, fake_episode
+from conftest import FAKE_FILE, fake_episode
 
 from bctoolkit.core.config import EpisodeConfig, validate
 from bctoolkit.experiments.ablation import SweepConfig, expand, run_sweep

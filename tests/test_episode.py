@@ -8,11 +8,12 @@ import math
 import numpy as np
 import pytest
 import yaml
-from test_episode_fakes import fake_episode  # registers the fakes
+from conftest import fake_episode  # the fakes are registered by conftest
 
 from bctoolkit.core.config import EpisodeConfig, validate
 from bctoolkit.core.pose import wrap_yaw
-from bctoolkit.experiments.episode import SUMMARY_KEYS, run_episode, seed_streams
+from bctoolkit.experiments.episode import run_episode
+from bctoolkit.experiments.summary import SUMMARY_KEYS, seed_streams
 
 
 def _cfg(**over):
@@ -118,7 +119,7 @@ def test_diagnose_likelihood_at_truth(tmp_path):
 @pytest.mark.parametrize("kind", ["fake_square", "ellipse", "rectangle_teeth"])
 def test_add_s_is_zero_for_symmetric_flips(kind):
     from bctoolkit.core.config import build
-    from bctoolkit.experiments.episode import Scorer
+    from bctoolkit.experiments.summary import Scorer
 
     g = build("geometry", {"kind": kind})
     sc = Scorer(g, g.block_height, np.random.default_rng(0))

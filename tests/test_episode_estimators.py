@@ -12,7 +12,8 @@ import pytest
 from bctoolkit.core import registry
 from bctoolkit.core.config import EpisodeConfig, validate
 from bctoolkit.core.errors import NotAvailableError
-from bctoolkit.experiments.episode import SUMMARY_KEYS, run_episode
+from bctoolkit.experiments.episode import run_episode
+from bctoolkit.experiments.summary import SUMMARY_KEYS
 
 REFUSE_HERE = {"foundationpose"}  # needs CUDA + weights from no package registry
 
@@ -34,7 +35,13 @@ def reduced(estimator: str) -> EpisodeConfig:
     })
 
 
-@pytest.mark.parametrize("estimator", registry.names("estimator"))
+def _package_estimators() -> list[str]:
+    """The estimators this package ships (not the test fakes registered by conftest)."""
+    return [n for n in registry.names("estimator")
+            if registry.get("estimator", n).__module__.startswith("bctoolkit.")]
+
+
+@pytest.mark.parametrize("estimator", _package_estimators())
 def test_reduced_episode_every_estimator(estimator, tmp_path):
     cfg = reduced(estimator)
     if estimator in REFUSE_HERE:

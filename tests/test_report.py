@@ -176,10 +176,13 @@ def test_report_compares_methods_on_complete_scenarios_only(tmp_path):
 
 
 def test_probes_to_threshold_from_steps():
-    from bctoolkit.experiments.report import probes_to
+    from bctoolkit.experiments.summary import probes_to
 
-    rec = {"steps": _steps(3.0, 2)}  # prior 20 mm, vision 4.5 mm, probes 4.5 then 3 mm
-    assert probes_to(rec, 5.0) == 0
-    assert probes_to(rec, 3.0) == 2
-    assert probes_to(rec, 2.0) is None
-    assert probes_to({"steps": _steps(3.0, 0)}, 3.0) == 0
+    steps = _steps(3.0, 2)  # prior 20 mm, vision 4.5 mm, probes 4.5 then 3 mm
+    assert probes_to(steps, 5.0, scale=1e3) == 0
+    assert probes_to(steps, 3.0, scale=1e3) == 2
+    assert probes_to(steps, 2.0, scale=1e3) is None
+    assert probes_to(_steps(3.0, 0), 3.0, scale=1e3) == 0
+    # in the recorded unit (m), and on another key
+    assert probes_to(steps, 0.0031) == 2
+    assert probes_to(steps, 0.0046, key="add_m") == 0

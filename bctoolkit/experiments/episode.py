@@ -32,28 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
-from bctoolkit.core.belief import GaussianBelief, ParticleBelief
+from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import EpisodeConfig, build, load_config, write_resolved
-from bctoolkit.core.errors import BctoolkitError
+from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
 from bctoolkit.core.task import TaskModel
 from bctoolkit.experiments.store import to_jsonable
+from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary, seed_streams
+from bctoolkit.metrics.insertion import InsertionResult
+from bctoolkit.policies.base import candidate_actions
 
-__all__ = ["EpisodeResult", "run_episode", "cli_run", "seed_streams", "ADD_S_THRESHOLD_M",
-           "SUMMARY_KEYS"]
-
-ADD_S_THRESHOLD_M = 0.002  # "probes to ADD-S <= 2 mm" (paper Fig. 6)
-MODEL_POINTS = 1024  # model points for ADD/ADD-S (closed under the symmetry group)
-SUMMARY_KEYS = ("add_s_m", "pos_err_m", "rot_err_rad", "rot_err_sym_rad", "inserted",
-                "num_probes", "probes_to_add_s_2mm", "wall_s", "estimator", "policy",
-                "geometry", "seed")
-
-
-def seed_streams(seed: int) -> dict[str, np.random.Generator]:
-    """Independent generators for the world, the estimator and the policy."""
-    ss = np.random.SeedSequence(int(seed))
-    w, e, p, m = ss.spawn(4)
-    return {"world": np.random.default_rng(w), "estimator": np.random.default_rng(e),
-            "policy": np.random.default_rng(p), "metrics": np.random.default_rng(m)}
+__all__ = ["EpisodeResult", "run_episode", "cli_run"]
 
 
 @dataclass
@@ -64,98 +52,202 @@ class EpisodeResult:
     particles: dict = field(default_factory=dict, repr=False)
 
 
-# ----------------------------------------------------------------------------- scoring
-class Scorer:
-    """Pose errors of estimates against the ground truth, symmetry-aware where asked."""
+# ----------------------------------------------------------------------------- the episode
+def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record: bool = True,
+                figures: bool = True, particles_k: int = 64, log=None) -> EpisodeResult:
+    """Run one episode; write its outputs under ``out_dir`` (if given) and return them.
 
-    def __init__(self, geometry, hole_z: float, rng: np.random.Generator, n_points: int = MODEL_POINTS):
-        import importlib
-
-        # the module (bctoolkit.metrics re-exports a function of the same name)
-        self.pe = importlib.import_module("bctoolkit.metrics.pose_errors")
-        self.geometry = geometry
-        self.hole_z = float(hole_z)
-        self.symmetry = np.asarray(getattr(geometry, "symmetry", [0.0]), dtype=np.float64).reshape(-1)
-        if self.symmetry.size == 0:
-            self.symmetry = np.zeros(1)
-        # The model M, closed under the object's symmetry group: a pose that differs from the
-        # truth by a symmetry maps M exactly onto itself, so its ADD-S is 0 and not the
-        # nearest-neighbour spacing of a random sample (mm for a few hundred points).
-        S = len(self.symmetry)
-        base = np.asarray(geometry.model_points(max(1, n_points // S), rng), dtype=np.float64)
-        self.points = self._close(base)
-        self.points_coarse = self._close(base[::4])  # a cheaper subset, on request
-
-    def _close(self, P: np.ndarray) -> np.ndarray:
-        c, s = np.cos(self.symmetry), np.sin(self.symmetry)
-        R = np.zeros((len(self.symmetry), 3, 3))
-        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
-        return np.einsum("sij,mj->smi", R, P).reshape(-1, 3)
-
-    def errors(self, est, gt, coarse: bool = False) -> dict[str, np.ndarray]:
-        """est (K, 3) or (3,), gt (3,) planar poses -> dict of (K,) arrays [m, rad];
-        ``coarse`` uses a quarter of the model points (cheaper, with a higher sampling floor)."""
-        P = self.points_coarse if coarse else self.points
-        pe = self.pe
-        est = np.atleast_2d(np.asarray(est, dtype=np.float64))
-        G = np.asarray(gt, dtype=np.float64).reshape(1, 3)
-
-        def arr(v):
-            return np.asarray(v, dtype=np.float64).reshape(-1)
-
-        return {
-            "add_s_m": arr(pe.add_s(est, G, P)),
-            "add_m": arr(pe.add(est, G, P)),
-            "pos_err_m": arr(pe.translation_error(est, G)),
-            "rot_err_rad": arr(pe.rotation_error(est, G)),
-            "rot_err_sym_rad": arr(pe.symmetric_rotation_error(est, G, self.symmetry)),
-        }
-
-    def one(self, est, gt) -> dict[str, float]:
-        return {k: float(v[0]) for k, v in self.errors(est, gt).items()}
-
-
-def belief_stats(belief, symmetry_order: int) -> dict:
-    """JSON-able summary of a belief: type, size, ESS, spreads, entropy."""
-    d: dict = {"type": type(belief).__name__}
+    ``particles_k``: how many of the highest-weight particles are kept per step for figures.
+    ``log``: optional callable(str) for progress lines.
+    """
+    t_start = time.perf_counter()
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_resolved(cfg, out)
+    episode = _Episode(cfg, log)
     try:
-        if isinstance(belief, ParticleBelief):
-            d.update(n=len(belief), ess=belief.ess, entropy=belief.entropy(),
-                     position_spread_m=belief.position_spread(),
-                     yaw_spread_rad=belief.yaw_spread(symmetry_order))
-        elif isinstance(belief, GaussianBelief):
-            d.update(entropy=belief.entropy(), position_spread_m=belief.position_spread(),
-                     yaw_spread_rad=belief.yaw_spread(), std=np.sqrt(np.clip(np.diag(belief.cov), 0, None)))
-        else:
-            for name in ("position_spread", "yaw_spread", "entropy"):
-                fn = getattr(belief, name, None)
-                if callable(fn):
-                    d[name] = fn()
-    except Exception as e:  # noqa: BLE001 - statistics must not kill an episode
-        d["error"] = repr(e)
-    return to_jsonable(d)
+        episode.start_scoring(out / "recording.h5" if record and out is not None else None,
+                              particles_k)
+        belief = episode.prior()
+        belief = episode.vision_phase(belief)
+        num_probes, stop_reason = episode.contact_phase(belief)
+        estimate, insertion = episode.insertion()
+    finally:
+        episode.close()
+    summary = episode_summary(cfg, episode.steps, episode.true_pose, estimate, insertion,
+                              num_probes, stop_reason, episode.timings,
+                              time.perf_counter() - t_start)
+    result = EpisodeResult(summary, episode.steps, out, episode.particle_log.arrays())
+    if out is not None:
+        _write_outputs(result, episode.recording, figures,
+                       title=f"{cfg.name}: {summary['geometry']}")
+    return result
+
+
+class _Episode:
+    """One running episode: its plugins and world, the scoring against the ground truth, and
+    the steps (one per measurement) and timings [s] recorded so far."""
+
+    def __init__(self, cfg: EpisodeConfig, log=None):
+        self._t_build = time.perf_counter()
+        self.cfg = cfg
+        self.say = log or (lambda s: None)
+        self.rngs = seed_streams(cfg.seed)
+        self.timings: dict[str, float] = {}
+        self.steps: list[dict] = []
+        self.recording: _Recording | None = None
+        self.task = TaskModel.from_config(cfg.scenario)
+        # estimator and policy first: one that refuses to run here fails before the world is built
+        self.estimator = build("estimator", cfg.estimator, self.task)
+        self.policy = build("policy", cfg.policy, self.task)
+        self.policy.bind(self.estimator)
+        self.adapter = build("adapter", cfg.scenario.world, cfg.scenario, self.task,
+                             self.rngs["world"])
+
+    def _add_time(self, name: str, dt: float) -> None:
+        self.timings[name] = self.timings.get(name, 0.0) + dt
+
+    def _tic(self, name: str, t0: float) -> None:
+        self._add_time(name, time.perf_counter() - t0)
+
+    def start_scoring(self, recording_path: Path | None, particles_k: int) -> None:
+        """Wrap the world in a recorder (if ``recording_path``), read the ground truth
+        (x, y, θ) [m, rad] and set up the scorer and the particle log."""
+        if recording_path is not None:
+            self.adapter, self.recording = _open_recorder(self.adapter, recording_path, self.cfg)
+        self.true_pose = np.asarray(self.adapter.ground_truth(), dtype=np.float64).reshape(3)
+        self.scorer = Scorer(self.task.geometry, self.task.hole_z, self.rngs["metrics"])
+        self.symmetry_order = max(1, len(self.scorer.symmetry))
+        self._tic("build_s", self._t_build)
+        self.particle_log = _ParticleLog(particles_k, self.scorer, self.true_pose)
+
+    def score(self, phase: str, **extra):
+        """Score the current estimate against the truth and record the step; returns the
+        belief."""
+        t0 = time.perf_counter()
+        belief = self.estimator.belief()
+        estimate = np.asarray(self.estimator.estimate(), dtype=np.float64).reshape(3)
+        step = {"index": len(self.steps), "phase": phase}
+        step.update(self.scorer.one(estimate, self.true_pose))
+        step["estimate"] = estimate
+        step["belief"] = belief_stats(belief, self.symmetry_order)
+        step.update(extra)
+        self.steps.append(to_jsonable(step))
+        self.particle_log.add(belief)
+        self._tic("metrics_s", t0)
+        return belief
+
+    def prior(self):
+        """Measurement index 0: the estimator's prior over the pose bounds."""
+        t0 = time.perf_counter()
+        self.estimator.reset(self.task.bounds, self.rngs["estimator"])
+        self._tic("reset_s", t0)
+        return self.score("prior")
+
+    def vision_phase(self, belief):
+        """γ = ``vision.frames`` depth frames with the robot still, one update each."""
+        frames = self.cfg.vision.frames
+        last_depth = None
+        for frame in range(1, frames + 1):
+            obs, t_obs = _timed(self.adapter.observe_depth)
+            diag, t_update = _timed(self.estimator.update, obs)
+            self._add_time("vision_obs_s", t_obs)
+            self._add_time("vision_update_s", t_update)
+            last_depth = obs
+            belief = self.score("vision", frame=frame, obs_s=t_obs, update_s=t_update,
+                                diag=_diag(diag))
+            self.say(f"vision {frame}/{frames}: ADD-S {self.steps[-1]['add_s_m'] * 1e3:.2f} mm")
+        self.particle_log.mark_vision(last_depth, self.task)
+        return belief
+
+    def contact_phase(self, belief) -> tuple[int, str]:
+        """Probes until the budget or the stopping criterion; returns (probes taken, why the
+        phase ended)."""
+        if not self.estimator.uses_contact:
+            return 0, "vision_only_estimator"
+        if self.cfg.budget.probes == 0:
+            return 0, "no_probe_budget"
+        num_probes = 0
+        for probe in range(1, self.cfg.budget.probes + 1):
+            if _should_stop(self.policy, self.estimator, belief):
+                return num_probes, "belief_concentrated"
+            belief = self.probe(probe, belief)
+            num_probes += 1
+        return num_probes, "budget"
+
+    def probe(self, probe: int, belief):
+        """One probe: the policy picks a ∈ A_dip, the world probes, the estimator updates."""
+        t0 = time.perf_counter()
+        candidates = _candidates(self.policy, belief, self.task)
+        action = self.policy.select(belief, candidates, self.rngs["policy"])
+        t_select = time.perf_counter() - t0
+        obs, t_obs = _timed(self.adapter.probe, action)
+        diag, t_update = _timed(self.estimator.update, obs, action)
+        for name, dt in (("select_s", t_select), ("probe_s", t_obs),
+                         ("contact_update_s", t_update)):
+            self._add_time(name, dt)
+        belief = self.score("contact", probe=probe, action=action.as_array(),
+                            in_contact=bool(obs.in_contact), stop_reason=obs.stop_reason.value,
+                            num_candidates=len(candidates), select_s=t_select, obs_s=t_obs,
+                            update_s=t_update, diag=_diag(diag))
+        budget = self.cfg.budget.probes
+        self.say(f"probe {probe}/{budget}: ADD-S {self.steps[-1]['add_s_m'] * 1e3:.2f} mm")
+        return belief
+
+    def insertion(self) -> tuple[np.ndarray, dict | None]:
+        """The final estimate (3,), and the insertion there (when ``insert`` is set)."""
+        estimate = np.asarray(self.estimator.estimate(), dtype=np.float64).reshape(3)
+        if not self.cfg.insert:
+            return estimate, None
+        t0 = time.perf_counter()
+        res = self.adapter.insert(estimate)
+        self._tic("insert_s", t0)
+        return estimate, res.to_dict() if isinstance(res, InsertionResult) else dict(res)
+
+    def close(self) -> None:
+        """Release the world (and the recording); never masks the episode's own error."""
+        if not isinstance(self.adapter, Closable):
+            return
+        try:
+            self.adapter.close()
+        except Exception:  # noqa: BLE001 - closing must not mask the episode's own error
+            pass
+
+
+def _timed(fn, *args):
+    """(fn(*args), its wall time [s])."""
+    t0 = time.perf_counter()
+    res = fn(*args)
+    return res, time.perf_counter() - t0
 
 
 # ----------------------------------------------------------------------------- plugin glue
-def _candidates(policy, belief, task: TaskModel, rng):
-    """The policy's finite candidate set A_dip (policies package's generator)."""
-    own = getattr(policy, "candidates", None)
-    if callable(own):
-        return list(own(belief))
-    from bctoolkit.policies.base import candidate_actions
-
+def _candidates(policy, belief, task: TaskModel) -> list:
+    """The policy's finite candidate set A_dip (its own, else the policies package's)."""
+    if isinstance(policy, HasCandidates):
+        return list(policy.candidates(belief))
     return list(candidate_actions(belief, task))
 
 
 def _should_stop(policy, estimator, belief) -> bool:
-    """The stopping criterion besides the budget (belief concentrated), if the policy has one."""
+    """The stopping criterion besides the budget (belief concentrated), if the policy (else
+    the estimator) has one."""
     for obj in (policy, estimator):
-        fn = getattr(obj, "should_stop", None)
-        if callable(fn):
-            return bool(fn(belief))
+        if isinstance(obj, HasStopTest):
+            return bool(obj.should_stop(belief))
     return False
 
 
+def _diag(d) -> dict:
+    """The JSON-able part of an update's diagnostics (arrays of at most 16 entries)."""
+    if not isinstance(d, dict):
+        return {}
+    return to_jsonable({k: v for k, v in d.items()
+                        if not isinstance(v, np.ndarray) or v.size <= 16})
+
+
+# ----------------------------------------------------------------------------- recording
 class _Recording:
     """Records every observation and action of any adapter through the world's HDF5
     ``Recorder`` (``bctoolkit.sim.replay``), so ``replay`` can play the episode back."""
@@ -192,7 +284,7 @@ class _Recording:
 def _open_recorder(adapter, path: Path, cfg: EpisodeConfig):
     """Wrap the adapter in a recorder; returns (adapter, recording or None). Skipped when the
     world records by itself (``scenario.world.record`` set)."""
-    if getattr(cfg.scenario.world, "record", None):
+    if getattr(cfg.scenario.world, "record", None):  # only some world configs have the field
         return adapter, None
     try:
         from bctoolkit.sim.replay import Recorder
@@ -202,204 +294,14 @@ def _open_recorder(adapter, path: Path, cfg: EpisodeConfig):
     return rec, rec
 
 
-# ----------------------------------------------------------------------------- the episode
-def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record: bool = True,
-                figures: bool = True, particles_k: int = 64, log=None) -> EpisodeResult:
-    """Run one episode; write its outputs under ``out_dir`` (if given) and return them.
-
-    ``particles_k``: how many of the highest-weight particles are kept per step for figures.
-    ``log``: optional callable(str) for progress lines.
-    """
-    t_start = time.perf_counter()
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        write_resolved(cfg, out)
-    say = log or (lambda s: None)
-    rngs = seed_streams(cfg.seed)
-    timings: dict[str, float] = {}
-
-    def tic(name, t0):
-        timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0)
-
-    t0 = time.perf_counter()
-    task = TaskModel.from_config(cfg.scenario)
-    # estimator and policy first: one that refuses to run here fails before the world is built
-    estimator = build("estimator", cfg.estimator, task)
-    policy = build("policy", cfg.policy, task)
-    policy.bind(estimator)
-    adapter = build("adapter", cfg.scenario.world, cfg.scenario, task, rngs["world"])
-    recorder = None
-    try:
-        if record and out is not None:
-            adapter, recorder = _open_recorder(adapter, out / "recording.h5", cfg)
-        gt = np.asarray(adapter.ground_truth(), dtype=np.float64).reshape(3)
-        scorer = Scorer(task.geometry, task.hole_z, rngs["metrics"])
-        sym_order = max(1, len(scorer.symmetry))
-        tic("build_s", t0)
-
-        steps: list[dict] = []
-        part = _ParticleLog(particles_k, scorer, gt)
-
-        def score(phase: str, **extra):
-            t1 = time.perf_counter()
-            belief = estimator.belief()
-            est = np.asarray(estimator.estimate(), dtype=np.float64).reshape(3)
-            step = {"index": len(steps), "phase": phase}
-            step.update(scorer.one(est, gt))
-            step["estimate"] = est
-            step["belief"] = belief_stats(belief, sym_order)
-            step.update(extra)
-            steps.append(to_jsonable(step))
-            part.add(belief)
-            tic("metrics_s", t1)
-            return belief
-
-        t0 = time.perf_counter()
-        estimator.reset(task.bounds, rngs["estimator"])
-        tic("reset_s", t0)
-        belief = score("prior")
-
-        # vision phase
-        last_depth = None
-        for k in range(cfg.vision.frames):
-            t0 = time.perf_counter()
-            obs = adapter.observe_depth()
-            t_obs = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            diag = estimator.update(obs)
-            t_upd = time.perf_counter() - t0
-            timings["vision_obs_s"] = timings.get("vision_obs_s", 0.0) + t_obs
-            timings["vision_update_s"] = timings.get("vision_update_s", 0.0) + t_upd
-            last_depth = obs
-            belief = score("vision", frame=k + 1, obs_s=t_obs, update_s=t_upd, diag=_diag(diag))
-            say(f"vision {k + 1}/{cfg.vision.frames}: ADD-S {steps[-1]['add_s_m'] * 1e3:.2f} mm")
-        part.mark_vision(last_depth, task)
-
-        # contact phase
-        stop_reason = "budget"
-        num_probes = 0
-        if not getattr(estimator, "uses_contact", True):
-            stop_reason = "vision_only_estimator"
-        elif cfg.budget.probes == 0:
-            stop_reason = "no_probe_budget"
-        else:
-            for j in range(cfg.budget.probes):
-                if _should_stop(policy, estimator, belief):
-                    stop_reason = "belief_concentrated"
-                    break
-                t0 = time.perf_counter()
-                cands = _candidates(policy, belief, task, rngs["policy"])
-                a = policy.select(belief, cands, rngs["policy"])
-                t_sel = time.perf_counter() - t0
-                t0 = time.perf_counter()
-                obs = adapter.probe(a)
-                t_obs = time.perf_counter() - t0
-                t0 = time.perf_counter()
-                diag = estimator.update(obs, a)
-                t_upd = time.perf_counter() - t0
-                for name, dt in (("select_s", t_sel), ("probe_s", t_obs), ("contact_update_s", t_upd)):
-                    timings[name] = timings.get(name, 0.0) + dt
-                num_probes += 1
-                belief = score("contact", probe=j + 1, action=a.as_array(),
-                               in_contact=bool(getattr(obs, "in_contact", False)),
-                               stop_reason=getattr(getattr(obs, "stop_reason", None), "value", None),
-                               num_candidates=len(cands), select_s=t_sel, obs_s=t_obs,
-                               update_s=t_upd, diag=_diag(diag))
-                say(f"probe {j + 1}/{cfg.budget.probes}: ADD-S {steps[-1]['add_s_m'] * 1e3:.2f} mm")
-
-        # insertion
-        estimate = np.asarray(estimator.estimate(), dtype=np.float64).reshape(3)
-        insertion = None
-        if cfg.insert:
-            t0 = time.perf_counter()
-            res = adapter.insert(estimate)
-            tic("insert_s", t0)
-            insertion = res.to_dict() if hasattr(res, "to_dict") else dict(res)
-    finally:
-        try:
-            adapter.close()
-        except Exception:  # noqa: BLE001 - closing must not mask the episode's own error
-            pass
-    wall = time.perf_counter() - t_start
-
-    final = steps[-1]
-    vision_last = [s for s in steps if s["phase"] in ("prior", "vision")][-1]
-    summary = {
-        "name": cfg.name,
-        "estimator": cfg.estimator.kind,
-        "policy": cfg.policy.kind,
-        "geometry": cfg.scenario.geometry.kind,
-        "seed": cfg.seed,
-        "hole_pose": gt,
-        "estimate": estimate,
-        "add_s_m": final["add_s_m"],
-        "add_m": final["add_m"],
-        "pos_err_m": final["pos_err_m"],
-        "rot_err_rad": final["rot_err_rad"],
-        "rot_err_sym_rad": final["rot_err_sym_rad"],
-        "vision_add_s_m": vision_last["add_s_m"],
-        "inserted": None if insertion is None else bool(insertion.get("success")),
-        "insertion": insertion,
-        "num_probes": num_probes,
-        "vision_frames": cfg.vision.frames,
-        "stop_reason": stop_reason,
-        "probes_to_add_s_2mm": _probes_to(steps, "add_s_m", ADD_S_THRESHOLD_M),
-        "probes_to_add_2mm": _probes_to(steps, "add_m", ADD_S_THRESHOLD_M),
-        "belief": final["belief"],
-        "timings": timings,
-        "wall_s": wall,
-    }
-    summary = to_jsonable(summary)
-    result = EpisodeResult(summary, steps, out, part.arrays())
-    if out is not None:
-        _write_json(out / "episode.json", {"summary": summary, "steps": steps,
-                                           "recording": str(recorder_path(recorder)) if recorder else None})
-        _write_json(out / "summary.json", summary)
-        part.save(out / "particles.npz")
-        if figures:
-            try:
-                from bctoolkit.experiments import report
-
-                report.episode_figures(out, steps, result.particles, title=f"{cfg.name}: {summary['geometry']}")
-            except Exception as e:  # noqa: BLE001 - a figure must not lose the results
-                (out / "figures_error.txt").write_text("".join(traceback.format_exception(e)))
-    return result
-
-
-def recorder_path(recorder):
-    return getattr(recorder, "path", None)
-
-
-def _diag(d) -> dict:
-    if not isinstance(d, dict):
-        return {}
-    return to_jsonable({k: v for k, v in d.items() if not isinstance(v, np.ndarray) or v.size <= 16})
-
-
-def _probes_to(steps: list[dict], key: str, thr: float):
-    """Contact probes taken when ``key`` first falls to ``thr`` or below (0: after vision);
-    None if it never does."""
-    for s in steps:
-        if s["phase"] == "prior":
-            continue
-        v = s.get(key)
-        if v is not None and v <= thr:
-            return int(s.get("probe", 0)) if s["phase"] == "contact" else 0
-    return None
-
-
-def _write_json(path: Path, obj) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(to_jsonable(obj), indent=1))
-    tmp.replace(path)
-
-
+# ----------------------------------------------------------------------------- outputs
 class _ParticleLog:
     """Top-K particles per step with their errors, for the convergence and belief figures."""
 
-    def __init__(self, k: int, scorer: Scorer, gt: np.ndarray):
-        self.k, self.scorer, self.gt = int(k), scorer, gt
+    ERRORS = ("add_s_m", "add_m", "pos_err_m", "rot_err_rad", "rot_err_sym_rad")
+
+    def __init__(self, k: int, scorer: Scorer, true_pose: np.ndarray):
+        self.k, self.scorer, self.true_pose = int(k), scorer, true_pose
         self.rows: list[dict] = []
         self.vision: dict = {}
 
@@ -409,47 +311,77 @@ class _ParticleLog:
             return
         top = belief.top_k(self.k)
         # weights of the kept particles within the full belief
-        W = np.exp(top.log_w - np.max(belief.log_w)) / np.sum(np.exp(belief.log_w - np.max(belief.log_w)))
-        e = self.scorer.errors(top.poses, self.gt)  # same model points as the estimate's
-        self.rows.append({"poses": top.poses, "w": W, **e})
+        log_w_max = np.max(belief.log_w)
+        w = np.exp(top.log_w - log_w_max) / np.sum(np.exp(belief.log_w - log_w_max))
+        errors = self.scorer.errors(top.poses, self.true_pose)  # the estimate's model points
+        self.rows.append({"poses": top.poses, "w": w, **errors})
 
     def mark_vision(self, obs, task: TaskModel) -> None:
+        """The step that ends the vision phase, and its last depth image (for the figures)."""
         self.vision["step"] = len(self.rows) - 1
         if obs is not None:
-            self.vision.update(depth=np.asarray(obs.depth, np.float32), valid=np.asarray(obs.valid),
-                               K=obs.intrinsics.K, X_WC=np.asarray(obs.X_WC))
+            self.vision.update(depth=np.asarray(obs.depth, np.float32),
+                               valid=np.asarray(obs.valid), K=obs.intrinsics.K,
+                               X_WC=np.asarray(obs.X_WC))
         self.vision["hole_z"] = task.hole_z
 
     def arrays(self) -> dict:
-        S, K = len(self.rows), self.k
-        out: dict = {"gt": self.gt}
-        if K > 0 and any(self.rows):
-            for name in ("poses", "w", "add_s_m", "add_m", "pos_err_m", "rot_err_rad", "rot_err_sym_rad"):
-                shape = (S, K, 3) if name == "poses" else (S, K)
+        """``particles_<name>`` (steps, K[, 3]) arrays (NaN-padded), ``vision_*``, ``gt``."""
+        n_steps, k = len(self.rows), self.k
+        out: dict = {"gt": self.true_pose}
+        if k > 0 and any(self.rows):
+            for name in ("poses", "w", *self.ERRORS):
+                shape = (n_steps, k, 3) if name == "poses" else (n_steps, k)
                 a = np.full(shape, np.nan)
-                for i, r in enumerate(self.rows):
-                    if r:
-                        v = np.asarray(r[name])
+                for i, row in enumerate(self.rows):
+                    if row:
+                        v = np.asarray(row[name])
                         a[i, : len(v)] = v
                 out["particles_" + name] = a
-        for k, v in self.vision.items():
-            out["vision_" + k] = np.asarray(v)
+        for name, v in self.vision.items():
+            out["vision_" + name] = np.asarray(v)
         return out
 
-    def save(self, path: Path) -> None:
-        np.savez_compressed(path, **self.arrays())
+
+def _write_outputs(result: EpisodeResult, recording, figures: bool, title: str) -> None:
+    """``episode.json``, ``summary.json``, ``particles.npz`` and (``figures``) the figures."""
+    out = result.out_dir
+    _write_json(out / "episode.json", {
+        "summary": result.summary, "steps": result.steps,
+        "recording": str(recording.path) if recording else None})
+    _write_json(out / "summary.json", result.summary)
+    np.savez_compressed(out / "particles.npz", **result.particles)
+    if figures:
+        try:
+            from bctoolkit.experiments import plots
+
+            plots.episode_figures(out, result.steps, result.particles, title=title)
+        except Exception as e:  # noqa: BLE001 - a figure must not lose the results
+            (out / "figures_error.txt").write_text("".join(traceback.format_exception(e)))
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(to_jsonable(obj), indent=1))
+    tmp.replace(path)
 
 
 # ----------------------------------------------------------------------------- CLI
 def _fmt_summary(s: dict) -> str:
-    mm = lambda v: "n/a" if v is None else f"{v * 1e3:.2f} mm"  # noqa: E731
-    deg = lambda v: "n/a" if v is None else f"{math.degrees(v):.1f}°"  # noqa: E731
+    def mm(v):
+        return "n/a" if v is None else f"{v * 1e3:.2f} mm"
+
+    def deg(v):
+        return "n/a" if v is None else f"{math.degrees(v):.1f}°"
+
     ins = s.get("inserted")
+    to_2mm = s["probes_to_add_s_2mm"]
     return (f"{s['name']}: {s['estimator']}/{s['policy']} on {s['geometry']} (seed {s['seed']})\n"
-            f"  ADD-S {mm(s['add_s_m'])} (after vision {mm(s['vision_add_s_m'])}), position {mm(s['pos_err_m'])}, "
+            f"  ADD-S {mm(s['add_s_m'])} (after vision {mm(s['vision_add_s_m'])}), "
+            f"position {mm(s['pos_err_m'])}, "
             f"rotation {deg(s['rot_err_rad'])} (symmetry-aware {deg(s['rot_err_sym_rad'])})\n"
             f"  probes {s['num_probes']} ({s['stop_reason']}), probes to ADD-S <= 2 mm: "
-            f"{'never' if s['probes_to_add_s_2mm'] is None else s['probes_to_add_s_2mm']}, "
+            f"{'never' if to_2mm is None else to_2mm}, "
             f"inserted: {'not tried' if ins is None else ins}, wall {s['wall_s']:.1f} s")
 
 
@@ -462,10 +394,7 @@ def cli_run(config_path, overrides: list[str], out_dir) -> Path:
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         out_dir = Path("runs") / f"{cfg.name}-{stamp}"
     out = Path(out_dir)
-    try:
-        res = run_episode(cfg, out, log=lambda s: typer.echo("  " + s, err=True))
-    except BctoolkitError:
-        raise
+    res = run_episode(cfg, out, log=lambda s: typer.echo("  " + s, err=True))
     typer.echo(_fmt_summary(res.summary))
     typer.echo(f"outputs in {out}/ (summary.json, episode.json, resolved_config.yaml, figures)")
     return out

@@ -1,0 +1,421 @@
+"""Figures of an episode and of a sweep's report (matplotlib, Agg backend).
+
+- per episode: ``convergence.png`` (Fig. 4-style) and ``belief_depth.png`` (the particle
+  belief over the last vision-phase depth image), :func:`episode_figures`;
+- per sweep: ``fig4_convergence.png``, ``belief_depth.png``, ``fig5_ig_vs_map.png``,
+  ``convergence_mean.png`` and ``fig6_probes_insertion.png``, :func:`report_figures`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from bctoolkit.experiments.summary import Scorer, probes_to, seed_streams
+
+__all__ = ["episode_figures", "report_figures", "plot_convergence", "plot_belief_depth",
+           "project_to_image", "load_particles"]
+
+ERROR_ROWS = (("add_s_m", 1e3, "ADD-S (mm)"), ("pos_err_m", 1e3, "position (mm)"),
+              ("rot_err_rad", 180 / math.pi, "orientation (°)"))
+MEAN_ROWS = (("add_s_m", 1e3, "ADD-S (mm)"), ("pos_err_m", 1e3, "position (mm)"),
+             ("rot_err_sym_rad", 180 / math.pi, "orientation, sym-aware (°)"))
+HEADING_M = 0.003  # length of the heading arrows in the belief figure [m]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# ----------------------------------------------------------------------------- particles
+def load_particles(rec: dict) -> dict | None:
+    """The ``particles.npz`` of a sweep record's episode directory, rescored; None if absent."""
+    d = rec.get("episode_dir")
+    if not d:
+        return None
+    p = Path(d) / "particles.npz"
+    if not p.is_file():
+        return None
+    with np.load(p) as z:
+        out = {k: z[k] for k in z.files}
+    _rescore_particles(out, Path(d))
+    return out
+
+
+def _rescore_particles(parts: dict, episode_dir: Path) -> None:
+    """Recompute the per-particle errors with the episode's own model points (the ones its
+    estimate was scored with: same geometry, same metrics stream), so particles and estimate
+    share one ADD-S sampling floor whatever subset the particles were scored on."""
+    cfg_path = episode_dir / "resolved_config.yaml"
+    if "particles_poses" not in parts or not cfg_path.is_file():
+        return
+    try:
+        from bctoolkit.core.config import EpisodeConfig, build, validate
+
+        cfg = validate(EpisodeConfig, yaml.safe_load(cfg_path.read_text()))
+        geometry = build("geometry", cfg.scenario.geometry)
+        scorer = Scorer(geometry, geometry.block_height, seed_streams(cfg.seed)["metrics"])
+        poses, true_pose = parts["particles_poses"], parts["gt"]
+        for i in range(poses.shape[0]):
+            ok = np.all(np.isfinite(poses[i]), axis=1)
+            if ok.any():
+                for k, v in scorer.errors(poses[i][ok], true_pose).items():
+                    parts["particles_" + k][i, ok] = v
+    except Exception:  # noqa: BLE001 - keep the stored errors
+        return
+
+
+# ----------------------------------------------------------------------------- convergence
+def _curve(steps, key, scale):
+    """(measurement indices, ``key`` × ``scale`` per step, NaN where missing)."""
+    return np.array([s["index"] for s in steps]), np.array(
+        [np.nan if s.get(key) is None else s[key] * scale for s in steps])
+
+
+def _particle_scatter(ax, particles, key, scale) -> None:
+    """The top-K particles' errors per step, shaded by weight (darker = heavier)."""
+    errors = particles["particles_" + key] * scale
+    w_all = particles["particles_w"]
+    n_steps, k = errors.shape
+    x = np.repeat(np.arange(n_steps)[:, None], k, axis=1)
+    ok = np.isfinite(errors) & np.isfinite(w_all)
+    if ok.any():
+        w = w_all[ok] / np.nanmax(w_all[ok]) if np.nanmax(w_all[ok]) > 0 else w_all[ok]
+        jitter = np.random.default_rng(0).uniform(-0.15, 0.15, ok.sum())
+        ax.scatter(x[ok] + jitter, errors[ok], s=6, c=w, cmap="Greys", vmin=-0.2, vmax=1.0,
+                   alpha=0.6, linewidths=0)
+
+
+def plot_convergence(axes, steps, particles=None, label=None, color=None, show_particles=True):
+    """Rows ADD-S [mm], position [mm], orientation [deg] over measurement index, with the
+    top-K particles' errors as a weight-shaded scatter (paper Fig. 4)."""
+    n_vis = max([s["index"] for s in steps if s["phase"] in ("prior", "vision")] or [0])
+    for ax, (key, scale, ylabel) in zip(axes, ERROR_ROWS):
+        if show_particles and particles is not None and ("particles_" + key) in particles:
+            _particle_scatter(ax, particles, key, scale)
+        i, y = _curve(steps, key, scale)
+        ax.plot(i, y, "-o", ms=3, lw=1.5, label=label, color=color)
+        ax.axvline(n_vis + 0.5, color="0.6", ls=":", lw=1)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("measurement index (vision | contact)")
+
+
+# ----------------------------------------------------------------------------- belief
+def project_to_image(points_W, K, X_WC):
+    """(M, 3) world points -> (M, 2) pixel coordinates (u, v) and (M,) camera depth."""
+    X_CW = np.linalg.inv(np.asarray(X_WC))
+    P = np.c_[np.asarray(points_W, float), np.ones(len(points_W))] @ X_CW.T
+    z = P[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = K[0, 0] * P[:, 0] / z + K[0, 2]
+        v = K[1, 1] * P[:, 1] / z + K[1, 2]
+    return np.c_[u, v], z
+
+
+def _belief_panels(particles, steps) -> list[tuple[str, int]]:
+    """(title, measurement index) of the belief figure's panels: ``steps`` (negative indices
+    count from the end), else after the vision phase and the last step."""
+    step_v = int(particles["vision_step"])
+    poses = particles.get("particles_poses")
+    n_steps = poses.shape[0] if poses is not None else step_v + 1
+    if steps:
+        idx = sorted({(int(k) % n_steps) for k in steps})
+        return [(("after vision " if k == step_v else "") + f"(step {k})", k) for k in idx]
+    panels = [(f"after vision (step {step_v})", step_v)]
+    if n_steps - 1 != step_v:
+        panels.append((f"final (step {n_steps - 1})", n_steps - 1))
+    return panels
+
+
+def _particles_on_image(ax, p, w, hole_z, K, X_WC):
+    """Particle positions at the block-top height, sized by weight, with heading arrows
+    coloured by yaw (orientation modes show as colours); returns (scatter, (M, 2) pixels)."""
+    ok = np.all(np.isfinite(p), axis=1) & np.isfinite(w)
+    uv, _ = project_to_image(np.c_[p[ok, :2], np.full(ok.sum(), hole_z)], K, X_WC)
+    ww = w[ok] / w[ok].max() if ok.any() and w[ok].max() > 0 else w[ok]
+    heading = np.c_[np.cos(p[ok, 2]), np.sin(p[ok, 2])]
+    tip = np.c_[p[ok, :2] + HEADING_M * heading, np.full(ok.sum(), hole_z)]
+    uv_tip, _ = project_to_image(tip, K, X_WC)
+    yaw_deg = np.degrees(p[ok, 2])
+    sc = ax.scatter(uv[:, 0], uv[:, 1], s=6 + 30 * ww, c=yaw_deg, cmap="twilight",
+                    vmin=-180, vmax=180, alpha=0.9, linewidths=0.3, edgecolors="k")
+    ax.quiver(uv[:, 0], uv[:, 1], uv_tip[:, 0] - uv[:, 0], uv_tip[:, 1] - uv[:, 1], yaw_deg,
+              cmap="twilight", clim=(-180, 180), angles="xy", scale_units="xy", scale=1,
+              width=0.004)
+    return sc, uv
+
+
+def _truth_on_image(ax, true_pose, hole_z, K, X_WC):
+    """The ground truth as a red cross with a yaw arrow; returns its (1, 2) pixel."""
+    x, y, yaw = true_pose
+    g_uv, _ = project_to_image(np.array([[x, y, hole_z]]), K, X_WC)
+    tip = [[x + HEADING_M * np.cos(yaw), y + HEADING_M * np.sin(yaw), hole_z]]
+    g_tip, _ = project_to_image(np.array(tip), K, X_WC)
+    ax.annotate("", xy=g_tip[0], xytext=g_uv[0],
+                arrowprops={"arrowstyle": "->", "color": "r", "lw": 2})
+    ax.plot(g_uv[0, 0], g_uv[0, 1], "r+", ms=12, mew=2, label="ground truth (arrow: yaw)")
+    return g_uv
+
+
+def _zoom(ax, pts, image_shape) -> None:
+    """Zoom on ``pts`` (the belief and the truth), at least 24 px wide, inside the image."""
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    c = 0.5 * (pts.min(0) + pts.max(0))
+    half = max(12.0, 0.5 * float(np.max(pts.max(0) - pts.min(0))) + 6.0)
+    ax.set_xlim(max(-0.5, c[0] - half), min(image_shape[1] - 0.5, c[0] + half))
+    ax.set_ylim(min(image_shape[0] - 0.5, c[1] + half), max(-0.5, c[1] - half))
+
+
+def plot_belief_depth(fig, particles, title="", steps=None):
+    """The particle belief over the depth image: positions of the top-K particles projected at
+    the block-top height, shaded by weight; at measurement indices ``steps`` (default: after
+    the vision phase and the last step; negative indices count from the end)."""
+    depth = particles.get("vision_depth")
+    if depth is None or depth.ndim != 2:
+        return False
+    K, X_WC = particles["vision_K"], particles["vision_X_WC"]
+    hole_z = float(particles["vision_hole_z"])
+    poses, w = particles.get("particles_poses"), particles.get("particles_w")
+    panels = _belief_panels(particles, steps)
+    axs = fig.subplots(1, len(panels), squeeze=False)[0]
+    valid = particles.get("vision_valid")
+    img = np.where(valid, depth, np.nan) if valid is not None else depth
+    for ax, (name, s) in zip(axs, panels):
+        ax.imshow(img, cmap="viridis")
+        if poses is not None:
+            sc, uv = _particles_on_image(ax, poses[s], w[s], hole_z, K, X_WC)
+        g_uv = _truth_on_image(ax, particles["gt"], hole_z, K, X_WC)
+        ax.set_title(name, fontsize=9)
+        _zoom(ax, np.vstack([uv, g_uv]) if poses is not None else g_uv, depth.shape)
+        ax.legend(loc="lower right", fontsize=7)
+    if poses is not None:
+        fig.colorbar(sc, ax=list(axs), shrink=0.8, label="particle yaw (°); size: weight")
+    fig.suptitle(title or "particle belief over the depth image", fontsize=10)
+    return True
+
+
+# ----------------------------------------------------------------------------- per episode
+def episode_figures(out_dir, steps, particles, title=""):
+    """Per-episode figures: convergence (Fig. 4-style) and belief over the depth image."""
+    plt = _plt()
+    out = Path(out_dir)
+    fig, axes = plt.subplots(3, 1, figsize=(6, 7), sharex=True)
+    plot_convergence(axes, steps, particles)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "convergence.png", dpi=110)
+    plt.close(fig)
+    if particles and particles.get("vision_depth") is not None:
+        fig = plt.figure(figsize=(8, 4))
+        if plot_belief_depth(fig, particles, title):
+            fig.savefig(out / "belief_depth.png", dpi=110)
+        plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- per sweep
+def report_figures(data: dict, rows: list[dict]) -> list[tuple[str, str]]:
+    """Draw the sweep report's figures into ``data["dir"]``; returns (file, caption) pairs in
+    the report's order."""
+    plt = _plt()
+    made: list[tuple[str, str]] = []
+    example = _example_scenario(data)
+    if example is not None:
+        parts = load_particles(example)
+        made += _fig4_convergence(plt, data["dir"], example, parts)
+        made += _fig_belief_depth(plt, data, example, parts)
+        made += _fig5_ig_vs_map(plt, data, example, parts)
+    if data["ok"]:
+        made += _fig_convergence_mean(plt, data)
+    made += _fig6_probes_insertion(plt, data, rows)
+    return made
+
+
+def _example_scenario(data: dict) -> dict | None:
+    """The example episode: ``ours`` (else the first method) on the report's example geometry
+    (else the first one), lowest pose and seed, preferring one that kept its particles."""
+    rep = data["report"]
+    geometry = rep.get("example_geometry")
+    if geometry not in data["geometries"]:
+        geometry = None
+    if any(r["method"] == rep["ours"] for r in data["ok"]):
+        method = rep["ours"]
+    else:
+        method = (data["methods"] or [None])[0]
+    if not method:
+        return None
+    cands = [r for r in data["ok"]
+             if r["method"] == method and (geometry is None or r["geometry"] == geometry)]
+    if not cands:
+        return None
+    cands.sort(key=lambda r: (load_particles(r) is None, data["geometries"].index(r["geometry"]),
+                              r.get("pose_index", 0), r.get("seed", 0)))
+    return cands[0]
+
+
+def _fig4_convergence(plt, d: Path, ex: dict, parts) -> list[tuple[str, str]]:
+    """Fig. 4: pose convergence of the example scenario."""
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    plot_convergence(axes, ex["steps"], parts, label=ex["method"])
+    fig.suptitle(f"{ex['method']} on {ex['geometry']} (pose {ex['pose_index']}, seed "
+                 f"{ex['seed']}): estimate (line) and top particles (dots, darker = heavier)",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(d / "fig4_convergence.png", dpi=120)
+    plt.close(fig)
+    return [("fig4_convergence.png",
+             f"Fig. 4-style pose convergence, {ex['method']} on {ex['geometry']}")]
+
+
+def _fig_belief_depth(plt, data: dict, ex: dict, parts) -> list[tuple[str, str]]:
+    """The example's particle belief over its last vision-phase depth image."""
+    if parts is None or parts.get("vision_depth") is None:
+        return []
+    made = []
+    fig = plt.figure(figsize=(9, 4.2))
+    title = f"{ex['method']} on {ex['geometry']}: particle belief over the depth image"
+    if plot_belief_depth(fig, parts, title, steps=data["report"].get("belief_steps")):
+        fig.savefig(data["dir"] / "belief_depth.png", dpi=120)
+        made.append(("belief_depth.png", "Particle belief (top particles, heading ticks) over "
+                                         "the last vision-phase depth image"))
+    plt.close(fig)
+    return made
+
+
+def _fig5_ig_vs_map(plt, data: dict, ex: dict, parts) -> list[tuple[str, str]]:
+    """Fig. 5: ``ours`` vs the MAP-probing variant on the example scenario."""
+    same = [r for r in data["ok"]
+            if r["method"] == data["report"]["map_variant"] and r["geometry"] == ex["geometry"]
+            and r.get("pose_index") == ex.get("pose_index") and r.get("seed") == ex.get("seed")]
+    if not same:
+        return []
+    other = same[0]
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7.5), sharex=True, sharey="row")
+    plot_convergence(axes[:, 0], ex["steps"], parts, label=ex["method"], color="C0")
+    plot_convergence(axes[:, 1], other["steps"], load_particles(other), label=other["method"],
+                     color="C3")
+    axes[0, 0].set_title(ex["method"], fontsize=10)
+    axes[0, 1].set_title(other["method"], fontsize=10)
+    fig.suptitle(f"{ex['method']} vs {other['method']} from the same vision belief "
+                 f"({ex['geometry']}, pose {ex['pose_index']}, seed {ex['seed']})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(data["dir"] / "fig5_ig_vs_map.png", dpi=120)
+    plt.close(fig)
+    return [("fig5_ig_vs_map.png",
+             f"Fig. 5-style {ex['method']} vs {other['method']} on one scenario")]
+
+
+def _mean_curves(axes_col, data: dict, geometry: str) -> None:
+    """Mean ± std error curves of every method on one geometry (one column of axes)."""
+    for mi, m in enumerate(data["methods"]):
+        rs = [r for r in data["ok"]
+              if r["method"] == m and r["geometry"] == geometry and r.get("steps")]
+        if not rs:
+            continue
+        n_steps = max(len(r["steps"]) for r in rs)
+        for ax, (key, scale, _) in zip(axes_col, MEAN_ROWS):
+            curves = np.full((len(rs), n_steps), np.nan)
+            for j, r in enumerate(rs):
+                _, y = _curve(r["steps"], key, scale)
+                curves[j, : len(y)] = y
+            mu = np.nanmean(curves, axis=0)
+            sd = np.nanstd(curves, axis=0)
+            x = np.arange(n_steps)
+            ax.plot(x, mu, "-", color=f"C{mi}", label=m)
+            ax.fill_between(x, mu - sd, mu + sd, color=f"C{mi}", alpha=0.12)
+
+
+def _fig_convergence_mean(plt, data: dict) -> list[tuple[str, str]]:
+    """Mean convergence over measurement index, per geometry (columns) and method (colours)."""
+    geoms = data["geometries"]
+    fig, axes = plt.subplots(3, len(geoms), figsize=(4 * len(geoms), 7.5), sharex=True,
+                             squeeze=False)
+    for gi, g in enumerate(geoms):
+        _mean_curves(axes[:, gi], data, g)
+        axes[0, gi].set_title(g, fontsize=10)
+        for ri, (_, _, ylabel) in enumerate(MEAN_ROWS):
+            axes[ri, gi].grid(alpha=0.3)
+            if gi == 0:
+                axes[ri, gi].set_ylabel(ylabel)
+        axes[-1, gi].set_xlabel("measurement index")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("mean ± std over poses × seeds", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(data["dir"] / "convergence_mean.png", dpi=110)
+    plt.close(fig)
+    return [("convergence_mean.png",
+             "Mean convergence over measurement index per geometry and method (± std band)")]
+
+
+def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
+    """Mean probes to ADD-S <= ``thr`` mm per geometry and contact method (✗: never)."""
+    geoms = data["geometries"]
+    x = np.arange(len(geoms))
+    wd = 0.8 / max(1, len(methods))
+    for mi, m in enumerate(methods):
+        vals, never = [], []
+        for g in geoms:
+            v = [probes_to(r.get("steps") or [], thr, scale=1e3)
+                 for r in data["ok"] if r["method"] == m and r["geometry"] == g]
+            reached = [t for t in v if t is not None]
+            vals.append(np.mean(reached) if reached else np.nan)
+            never.append(len(v) - len(reached))
+        bars = ax.bar(x + (mi - (len(methods) - 1) / 2) * wd, vals, wd, label=m,
+                      color=f"C{data['methods'].index(m)}")
+        for b, ne in zip(bars, never):
+            if ne:
+                ax.annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center",
+                            va="bottom", fontsize=7)
+    top = max([r["summary"].get("num_probes", 0) for r in data["ok"]] or [1])
+    ax.set_ylim(0, max(1, top) + 0.5)
+    ax.set_ylabel(f"probes to ADD-S ≤ {thr:g} mm")
+    ax.set_xticks(x, geoms)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+
+
+def _insertion_bars(ax, data: dict, rows: list[dict], methods: list) -> None:
+    """Successful insertions per geometry and method."""
+    geoms = data["geometries"]
+    x = np.arange(len(geoms))
+    wd = 0.8 / max(1, len(methods))
+    by = {(r["geometry"], r["method"]): r for r in rows}
+    for mi, m in enumerate(methods):
+        k = [by[(g, m)]["insert_success"] if (g, m) in by else np.nan for g in geoms]
+        ax.bar(x + (mi - (len(methods) - 1) / 2) * wd, k, wd, label=m,
+               color=f"C{data['methods'].index(m)}")
+    nmax = max([r["insert_n"] for r in rows] or [1])
+    ax.axhline(nmax, color="0.5", ls=":", lw=1)
+    ax.set_ylabel(f"successful insertions (of {nmax})")
+    ax.set_xticks(x, geoms)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+
+
+def _fig6_probes_insertion(plt, data: dict, rows: list[dict]) -> list[tuple[str, str]]:
+    """Fig. 6: probes to the report's ADD-S threshold, and insertion successes."""
+    contact_methods = [m for m in data["methods"]
+                       if any(r["method"] == m and r["summary"].get("num_probes", 0) > 0
+                              for r in data["ok"])]
+    ins_methods = [m for m in data["methods"] if any(r["method"] == m for r in rows)]
+    if not (data["ok"] and ins_methods):
+        return []
+    thr = float(data["report"].get("probes_threshold_mm") or 2.0)
+    width = min(14.0, max(7.0, 2.4 * len(data["geometries"])))
+    fig, axes = plt.subplots(2, 1, figsize=(width, 6.5))
+    _probes_bars(axes[0], data, thr, contact_methods)
+    _insertion_bars(axes[1], data, rows, ins_methods)
+    fig.tight_layout()
+    fig.savefig(data["dir"] / "fig6_probes_insertion.png", dpi=120)
+    plt.close(fig)
+    return [("fig6_probes_insertion.png",
+             f"Fig. 6-style probes to ADD-S ≤ {thr:g} mm (✗: episodes that never reached it) "
+             f"and insertion successes")]
