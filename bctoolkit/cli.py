@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -15,18 +15,17 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-SetOpt = typer.Option(None, "--set", help="Override a config key: --set a.b=VALUE (VALUE parsed as YAML); repeatable.")
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a config key: --set a.b=VALUE (VALUE parsed as YAML); repeatable.")]
+KIND_HELP = ("Plugin kind (estimator, likelihood, renderer, contact_model, policy, geometry, "
+             "adapter, executor); all when omitted.")
+RUN_CONFIG_HELP = ("Episode YAML (e.g. configs/episode.yaml), or a scripted-probe YAML with a "
+                   "top-level `script:` key.")
 
 
 def _fail(msg: str, code: int = 1):
     typer.echo(f"error: {msg}", err=True)
     raise typer.Exit(code)
-
-
-def _not_available(what: str, module: str):
-    if importlib.util.find_spec(module) is None:
-        typer.echo(f"{what} is not available yet (module {module} is not part of this build).", err=True)
-        raise typer.Exit(2)
 
 
 def _guard(fn, *args, **kwargs):
@@ -40,7 +39,7 @@ def _guard(fn, *args, **kwargs):
 
 
 @app.command("list")
-def list_plugins(kind: str = typer.Argument(None, help="Plugin kind (estimator, likelihood, renderer, contact_model, policy, geometry, adapter, executor); all when omitted.")):
+def list_plugins(kind: Annotated[str | None, typer.Argument(help=KIND_HELP)] = None):
     """List registered plugins by kind, with a one-line description each."""
     from bctoolkit.core import registry
 
@@ -59,9 +58,10 @@ def list_plugins(kind: str = typer.Argument(None, help="Plugin kind (estimator, 
 
 
 @app.command("run")
-def run(config: Path = typer.Argument(..., help="Episode YAML (e.g. configs/episode.yaml), or a scripted-probe YAML with a top-level `script:` key."),
-        set_: list[str] = SetOpt,
-        out: Path = typer.Option(None, "--out", help="Output directory (default: runs/<name>-<timestamp>)."),
+def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
+        set_: SetOpt = None,
+        out: Annotated[Path | None, typer.Option(
+            "--out", help="Output directory (default: runs/<name>-<timestamp>).")] = None,
         ):
     """Run one episode (vision phase, probing, insertion) and write its results and recording.
 
@@ -73,44 +73,46 @@ def run(config: Path = typer.Argument(..., help="Episode YAML (e.g. configs/epis
     overrides = set_ or []
     data = _guard(load_yaml, config)
     if "script" in data:  # scripted probes on the world, before/without an estimator
-        _not_available("scripted world runs", "bctoolkit.sim.scripted")
         from bctoolkit.sim import scripted
 
         path = _guard(scripted.run_scripted, config, overrides, out)
         typer.echo(f"recording written to {path}")
         return
     _guard(load_config, EpisodeConfig, config, overrides)  # fail fast, with a readable message
-    _not_available("`bctoolkit run`", "bctoolkit.experiments.episode")
     from bctoolkit.experiments import episode
 
     _guard(episode.cli_run, config, overrides, out)
 
 
 @app.command("ablate")
-def ablate(config: Path = typer.Argument(..., help="Sweep YAML (e.g. configs/demo.yaml)."),
-           set_: list[str] = SetOpt,
-           out: Path = typer.Option(None, "--out", help="Sweep directory (results.jsonl, report)."),
-           executor: str = typer.Option(None, "--executor", help="local | ray (overrides the config)."),
-           address: str = typer.Option(None, "--address", help="Ray cluster address to join."),
-           workers: int = typer.Option(None, "--workers", help="Parallel episodes (local executor)."),
+def ablate(config: Annotated[Path, typer.Argument(help="Sweep YAML (e.g. configs/demo.yaml).")],
+           set_: SetOpt = None,
+           out: Annotated[Path | None, typer.Option(
+               "--out", help="Sweep directory (results.jsonl, report).")] = None,
+           executor: Annotated[str | None, typer.Option(
+               "--executor", help="local | ray (overrides the config).")] = None,
+           address: Annotated[str | None, typer.Option(
+               "--address", help="Ray cluster address to join.")] = None,
+           workers: Annotated[int | None, typer.Option(
+               "--workers", help="Parallel episodes (local executor).")] = None,
            ):
     """Run a resumable sweep of episodes and write the report."""
-    _not_available("`bctoolkit ablate`", "bctoolkit.experiments.ablation")
     from bctoolkit.experiments import ablation
 
     _guard(ablation.cli_ablate, config, set_ or [], out, executor, address, workers)
 
 
 @app.command("report")
-def report(directory: Path = typer.Argument(..., help="Sweep directory holding results.jsonl.")):
+def report(directory: Annotated[Path, typer.Argument(
+        help="Sweep directory holding results.jsonl.")]):
     """Write report.md, table1.csv, headline.json and figures from a sweep's results."""
-    _not_available("`bctoolkit report`", "bctoolkit.experiments.report")
     from bctoolkit.experiments import report as rep
 
     _guard(rep.cli_report, directory)
 
 
 def _bench_dir() -> Path | None:
+    """``bench/`` of the source checkout (the working directory's, else the package's)."""
     for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
         d = base / "bench"
         if d.is_dir():
@@ -119,14 +121,16 @@ def _bench_dir() -> Path | None:
 
 
 @app.command("bench")
-def bench(name: str = typer.Argument(None, help="Benchmark name (bench/<name>.py); all when omitted.")):
+def bench(name: Annotated[str | None, typer.Argument(
+        help="Benchmark name (bench/<name>.py); all when omitted.")] = None):
     """Run benchmarks under bench/ (each writes bench/results/<name>.json)."""
     import subprocess
 
     d = _bench_dir()
     scripts = sorted(p for p in d.glob("*.py") if not p.name.startswith("_")) if d else []
-    if not scripts:
-        typer.echo("benchmarks are not available yet (no bench/*.py found).", err=True)
+    if not scripts:  # an installed package without its source checkout
+        typer.echo("no benchmarks found (bench/*.py ships with the source checkout only).",
+                   err=True)
         raise typer.Exit(2)
     if name is not None:
         scripts = [p for p in scripts if p.stem == name]
@@ -135,7 +139,8 @@ def bench(name: str = typer.Argument(None, help="Benchmark name (bench/<name>.py
 
             valid = sorted(p.stem for p in d.glob("*.py") if not p.name.startswith("_"))
             close = difflib.get_close_matches(name, valid, n=1)
-            _fail(f"unknown benchmark {name!r}; valid: {', '.join(valid)}" + (f". Did you mean {close[0]!r}?" if close else ""))
+            _fail(f"unknown benchmark {name!r}; valid: {', '.join(valid)}"
+                  + (f". Did you mean {close[0]!r}?" if close else ""))
     failed = []
     for p in scripts:
         typer.echo(f"== bench {p.stem}")

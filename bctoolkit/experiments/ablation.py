@@ -53,6 +53,7 @@ from bctoolkit.core.config import (
     validate,
 )
 from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.interfaces import Closable
 from bctoolkit.experiments.store import ResultsStore, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
@@ -73,7 +74,8 @@ class PosesConfig(StrictModel):
     seed: int = 2026
     half_xy: float | None = Field(None, gt=0, description="m; default 0.8 × the prior's half_xy")
     half_theta: float = Field(math.pi, gt=0, le=math.pi)
-    explicit: list[list[float]] | None = Field(None, description="explicit [[x, y, theta], ...] (overrides count/seed)")
+    explicit: list[list[float]] | None = Field(
+        None, description="explicit [[x, y, theta], ...] (overrides count/seed)")
 
     @field_validator("explicit")
     @classmethod
@@ -107,8 +109,11 @@ class ReportConfig(StrictModel):
     example_geometry: str | None = None
     insert_target: float = 0.9
     reduction_target: float = 0.3
-    probes_threshold_mm: float = Field(2.0, gt=0, description="ADD-S threshold of the probes-to-threshold figure (paper: 2 mm)")
-    belief_steps: list[int] | None = Field(None, description="measurement indices of the belief-over-depth figure (default: after vision, last)")
+    probes_threshold_mm: float = Field(
+        2.0, gt=0, description="ADD-S threshold of the probes-to-threshold figure (paper: 2 mm)")
+    belief_steps: list[int] | None = Field(
+        None, description="measurement indices of the belief-over-depth figure "
+                          "(default: after vision, last)")
 
 
 class SweepConfig(StrictModel):
@@ -124,10 +129,13 @@ class SweepConfig(StrictModel):
     figures: bool = Field(False, description="per-episode figures (the report draws its own)")
     particles_k: int = Field(64, ge=0, description="top-K particles kept per step")
     keep_episode_dirs: bool = True
-    plugin_modules: list[str] = Field(default_factory=list,
-                                      description="modules or .py files to import in every worker (user plugins)")
+    plugin_modules: list[str] = Field(
+        default_factory=list,
+        description="modules or .py files to import in every worker (user plugins)")
     retry_failed: bool = True
-    episode_timeout_s: float | None = Field(1800.0, gt=0, description="wall-clock limit per episode (a hung episode is failed); null: none")
+    episode_timeout_s: float | None = Field(
+        1800.0, gt=0,
+        description="wall-clock limit per episode (a hung episode is failed); null: none")
     protocol: ProtocolConfig = Field(default_factory=ProtocolConfig)
     report: ReportConfig = Field(default_factory=ReportConfig)
 
@@ -206,7 +214,8 @@ def _safe(s: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.+-]+", "_", s)
 
 
-def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path | None = None) -> list[dict]:
+def expand(sweep: SweepConfig, base_dir: str | Path = ".",
+           out_dir: str | Path | None = None) -> list[dict]:
     """The sweep's jobs: one plain-data dict per episode, with its resolved config and key."""
     base_dir = Path(base_dir)
     base = _base_episode(sweep, base_dir)
@@ -219,41 +228,55 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".", out_dir: str | Path |
         vision_only = bool(v.pop("vision_only", False))
         for gi, g in enumerate(geoms):
             gspec = {"kind": g} if isinstance(g, str) else dict(g)
-            # validate once per (variant, geometry); poses and seeds only change two leaves
-            data = merge_layers(base, v)
-            data = merge_layers(data, {"seed": int(sweep.seeds[0]), "name": method,
-                                 "scenario": {"geometry": gspec, "hole_pose": [float(x) for x in poses[0]]}})
-            if vision_only:
-                data = merge_layers(data, {"budget": {"probes": 0}})
-            try:
-                template = json.dumps(validate(EpisodeConfig, data).model_dump(mode="json"))
-            except ConfigError as e:
-                raise ConfigError(f"variant {method!r}, geometry {gspec.get('kind')!r}: {e}") from None
+            template = _template(base, v, method, gspec, vision_only, sweep.seeds[0], poses[0])
             gname = json.loads(template)["scenario"]["geometry"]["kind"]
             for pi, pose in enumerate(poses):
                 for seed in sweep.seeds:
                     resolved = json.loads(template)
                     resolved["seed"] = int(seed)
                     resolved["scenario"]["hole_pose"] = [float(x) for x in pose]
-                    key = config_key(resolved)
-                    ep_dir = None
-                    if out_dir is not None and sweep.keep_episode_dirs:
-                        ep_dir = str(Path(out_dir) / "episodes" /
-                                     f"{_safe(method)}_{_safe(gname)}_p{pi:02d}_s{seed}_{key[:8]}")
-                    jobs.append({
-                        "key": key, "method": method, "geometry": gname, "geometry_index": gi, "pose_index": pi,
-                        "seed": int(seed), "vision_only": vision_only, "config": resolved,
-                        "episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
-                        "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
-                        "timeout_s": sweep.episode_timeout_s,
-                        "plugin_base": str(base_dir.resolve()),
-                    })
+                    job = {"key": config_key(resolved), "method": method, "geometry": gname,
+                           "geometry_index": gi, "pose_index": pi, "seed": int(seed),
+                           "vision_only": vision_only, "config": resolved}
+                    jobs.append(job | _job_options(sweep, job, base_dir, out_dir))
+    _check_distinct(jobs)
+    return jobs
+
+
+def _template(base: dict, variant: dict, method: str, gspec: dict, vision_only: bool,
+              seed: int, pose) -> str:
+    """The resolved episode config (JSON) of one (variant, geometry), validated once: poses
+    and seeds only change two leaves."""
+    data = merge_layers(base, variant)
+    data = merge_layers(data, {"seed": int(seed), "name": method,
+                               "scenario": {"geometry": gspec,
+                                            "hole_pose": [float(x) for x in pose]}})
+    if vision_only:
+        data = merge_layers(data, {"budget": {"probes": 0}})
+    try:
+        return json.dumps(validate(EpisodeConfig, data).model_dump(mode="json"))
+    except ConfigError as e:
+        raise ConfigError(f"variant {method!r}, geometry {gspec.get('kind')!r}: {e}") from None
+
+
+def _job_options(sweep: SweepConfig, job: dict, base_dir: Path, out_dir) -> dict:
+    """What a worker needs besides the config: the episode directory, outputs, plugins."""
+    ep_dir = None
+    if out_dir is not None and sweep.keep_episode_dirs:
+        name = (f"{_safe(job['method'])}_{_safe(job['geometry'])}_p{job['pose_index']:02d}"
+                f"_s{job['seed']}_{job['key'][:8]}")
+        ep_dir = str(Path(out_dir) / "episodes" / name)
+    return {"episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
+            "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
+            "timeout_s": sweep.episode_timeout_s, "plugin_base": str(base_dir.resolve())}
+
+
+def _check_distinct(jobs: list[dict]) -> None:
     keys = [j["key"] for j in jobs]
     if len(set(keys)) != len(keys):
         dup = sorted({k for k in keys if keys.count(k) > 1})
         raise ConfigError(f"two jobs resolve to the same episode config ({dup[:3]}...); "
                           f"give every variant a different estimator/policy/budget")
-    return jobs
 
 
 # ----------------------------------------------------------------------------- worker side
@@ -265,7 +288,8 @@ def code_version() -> str:
     dirty = uncommitted changes under bctoolkit/), or the package version outside a checkout."""
     global _CODE_VERSION
     if _CODE_VERSION is None and os.environ.get("BCTOOLKIT_CODE_VERSION"):
-        _CODE_VERSION = os.environ["BCTOOLKIT_CODE_VERSION"]  # e.g. a `git archive` snapshot's commit
+        # e.g. the commit of a `git archive` snapshot
+        _CODE_VERSION = os.environ["BCTOOLKIT_CODE_VERSION"]
     if _CODE_VERSION is None:
         import subprocess
 
@@ -273,11 +297,13 @@ def code_version() -> str:
 
         root = Path(bctoolkit.__file__).resolve().parent.parent
         try:
-            h = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+            git = ["git", "-C", str(root)]
+            h = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True,
                                text=True, timeout=10).stdout.strip()
-            dirty = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "bctoolkit"],
+            dirty = subprocess.run([*git, "diff", "--quiet", "HEAD", "--", "bctoolkit"],
                                    capture_output=True, timeout=10).returncode != 0
-            _CODE_VERSION = (h + ("-dirty" if dirty else "")) if h else getattr(bctoolkit, "__version__", "?")
+            version = getattr(bctoolkit, "__version__", "?")  # module introspection
+            _CODE_VERSION = (h + ("-dirty" if dirty else "")) if h else version
         except Exception:  # noqa: BLE001 - no git: the package version
             _CODE_VERSION = str(getattr(bctoolkit, "__version__", "?"))
     return _CODE_VERSION
@@ -300,9 +326,11 @@ def run_job(job: dict) -> dict:
 
         cfg = validate(EpisodeConfig, job["config"])
         res = run_episode(cfg, job.get("episode_dir"), record=job.get("record", False),
-                          figures=job.get("figures", False), particles_k=job.get("particles_k", 64))
+                          figures=job.get("figures", False),
+                          particles_k=job.get("particles_k", 64))
         rec.update(status="ok", summary=res.summary,
-                   steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s) for s in res.steps])
+                   steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s)
+                          for s in res.steps])
     except BaseException as e:  # noqa: BLE001 - recorded, the sweep goes on
         if isinstance(e, (KeyboardInterrupt, SystemExit)):
             raise
@@ -326,7 +354,8 @@ class _Alarm:
         import signal
         import threading
 
-        self.on = bool(seconds) and hasattr(signal, "SIGALRM") and threading.current_thread() is threading.main_thread()
+        in_main = threading.current_thread() is threading.main_thread()
+        self.on = bool(seconds) and hasattr(signal, "SIGALRM") and in_main  # platform check
         if not self.on:
             return
         self.seconds = float(seconds)
@@ -348,7 +377,8 @@ class _Alarm:
 
 def _belief_compact(step: dict) -> dict:
     b = step.get("belief") or {}
-    return {"belief": {k: b[k] for k in ("type", "ess", "position_spread_m", "yaw_spread_rad", "entropy") if k in b}}
+    keep = ("type", "ess", "position_spread_m", "yaw_spread_rad", "entropy")
+    return {"belief": {k: b[k] for k in keep if k in b}}
 
 
 # ----------------------------------------------------------------------------- driver
@@ -360,63 +390,88 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
     out.mkdir(parents=True, exist_ok=True)
     import_plugin_modules(sweep.plugin_modules, base_dir)
     jobs = expand(sweep, base_dir, out)
-    (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
-    # the jobs of this sweep (the report counts only these, by complete scenario)
-    tmp = out / (JOBS_FILE + ".tmp")
-    tmp.write_text(json.dumps([_meta(j) | {"geometry_index": j["geometry_index"]} for j in jobs]))
-    tmp.replace(out / JOBS_FILE)
+    _write_sweep_files(out, sweep, base_dir, jobs)
     store = ResultsStore(out)
-    done = store.finished_keys(include_failed=not sweep.retry_failed)
-    # scenario-major order (seed, pose, geometry, then method): a sweep stopped early holds
-    # complete method comparisons on the scenarios it reached
-    methods = list(sweep.variants)
-    seeds = list(sweep.seeds)
-    order = sorted(range(len(jobs)), key=lambda i: (seeds.index(jobs[i]["seed"]), jobs[i]["pose_index"],
-                                                    jobs[i]["geometry_index"],
-                                                    methods.index(jobs[i]["method"])))
-    todo = [jobs[i] for i in order if jobs[i]["key"] not in done]
-    n_total, n_skip = len(jobs), len(jobs) - len(todo)
+    todo = _scenario_major(sweep, jobs, store.finished_keys(include_failed=not sweep.retry_failed))
     ex = executor if executor is not None else build("executor", sweep.executor)
-    counts = {"total": n_total, "skipped": n_skip, "ok": 0, "failed": 0}
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_total, initial=n_skip, desc=sweep.name, unit="ep", dynamic_ncols=True,
-                   file=sys.stderr, smoothing=0.1)
-        bar.set_postfix(failed=0, skipped=n_skip)
+    tracker = _Progress(sweep.name, len(jobs), len(jobs) - len(todo), progress)
     results = ex.map_unordered(run_job, todo)
     with store:
         try:
             for job, res in results:
-                if isinstance(res, BaseException):
-                    rec = _meta(job)
-                    rec.update(status="error", error=f"{type(res).__name__}: {res}",
-                               traceback="".join(traceback.format_exception(res))[-8000:],
-                               episode_dir=job.get("episode_dir"), finished_at=time.time())
-                    rec = to_jsonable(rec)
-                else:
-                    rec = res
+                rec = _error_record(job, res) if isinstance(res, BaseException) else res
                 store.append(rec)
-                if rec.get("status") == "ok":
-                    counts["ok"] += 1
-                else:
-                    counts["failed"] += 1
-                    if bar is not None:
-                        bar.write(f"[{job['method']} {job['geometry']} p{job['pose_index']} s{job['seed']}] "
-                                  f"failed: {rec.get('error', '?')[:200]}")
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(failed=counts["failed"], skipped=n_skip)
+                tracker.add(job, rec)
                 if on_record is not None:
                     on_record(rec)
         finally:
-            close = getattr(results, "close", None)
-            if close is not None:  # stop the executor now (Ctrl-C, a failing callback)
-                close()
-            if bar is not None:
-                bar.close()
-    return counts
+            if isinstance(results, Closable):  # stop the executor now (Ctrl-C, a failing callback)
+                results.close()
+            tracker.close()
+    return tracker.counts
+
+
+def _write_sweep_files(out: Path, sweep: SweepConfig, base_dir, jobs: list[dict]) -> None:
+    """``sweep.yaml`` (the resolved sweep) and ``jobs.json`` (this sweep's jobs: the report
+    counts only these, by complete scenario)."""
+    (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
+    tmp = out / (JOBS_FILE + ".tmp")
+    tmp.write_text(json.dumps([_meta(j) | {"geometry_index": j["geometry_index"]} for j in jobs]))
+    tmp.replace(out / JOBS_FILE)
+
+
+def _scenario_major(sweep: SweepConfig, jobs: list[dict], done: set[str]) -> list[dict]:
+    """The jobs not done yet in scenario-major order (seed, pose, geometry, then method): a
+    sweep stopped early holds complete method comparisons on the scenarios it reached."""
+    methods = list(sweep.variants)
+    seeds = list(sweep.seeds)
+
+    def scenario(i):
+        j = jobs[i]
+        return (seeds.index(j["seed"]), j["pose_index"], j["geometry_index"],
+                methods.index(j["method"]))
+
+    return [jobs[i] for i in sorted(range(len(jobs)), key=scenario) if jobs[i]["key"] not in done]
+
+
+def _error_record(job: dict, exc: BaseException) -> dict:
+    """The record of a job whose worker raised (or died) instead of returning a record."""
+    rec = _meta(job)
+    rec.update(status="error", error=f"{type(exc).__name__}: {exc}",
+               traceback="".join(traceback.format_exception(exc))[-8000:],
+               episode_dir=job.get("episode_dir"), finished_at=time.time())
+    return to_jsonable(rec)
+
+
+class _Progress:
+    """A sweep's counts (total, skipped, ok, failed) and, when ``show``, a progress bar on
+    stderr that also prints each failure."""
+
+    def __init__(self, name: str, total: int, skipped: int, show: bool):
+        self.counts = {"total": total, "skipped": skipped, "ok": 0, "failed": 0}
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=skipped, desc=name, unit="ep",
+                            dynamic_ncols=True, file=sys.stderr, smoothing=0.1)
+            self.bar.set_postfix(failed=0, skipped=skipped)
+
+    def add(self, job: dict, rec: dict) -> None:
+        if rec.get("status") == "ok":
+            self.counts["ok"] += 1
+        else:
+            self.counts["failed"] += 1
+            if self.bar is not None:
+                self.bar.write(f"[{job['method']} {job['geometry']} p{job['pose_index']} "
+                               f"s{job['seed']}] failed: {rec.get('error', '?')[:200]}")
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(failed=self.counts["failed"], skipped=self.counts["skipped"])
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
@@ -458,7 +513,8 @@ def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None 
                    f"run the same command again to resume", err=True)
         raise typer.Exit(130) from None
     typer.echo(f"{sweep.name}: {counts['ok']} episodes run, {counts['skipped']} already done, "
-               f"{counts['failed']} failed, {counts['total']} in the sweep; results in {out / 'results.jsonl'}")
+               f"{counts['failed']} failed, {counts['total']} in the sweep; "
+               f"results in {out / 'results.jsonl'}")
     from bctoolkit.experiments import report
 
     path = report.write_report(out)

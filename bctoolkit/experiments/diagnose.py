@@ -44,7 +44,8 @@ def likelihood_at_truth(episode_dir, n: int = 2000, seed: int = 0, depth_cfg: di
 
     d = Path(episode_dir)
     if not (d / "recording.h5").is_file() or not (d / "resolved_config.yaml").is_file():
-        raise ConfigError(f"{d}: needs resolved_config.yaml and recording.h5 (run with recording on)")
+        raise ConfigError(
+            f"{d}: needs resolved_config.yaml and recording.h5 (run with recording on)")
     cfg = validate(EpisodeConfig, yaml.safe_load((d / "resolved_config.yaml").read_text()))
     task = TaskModel.from_config(cfg.scenario)
     rec = read_recording(d / "recording.h5")

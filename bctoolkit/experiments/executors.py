@@ -74,7 +74,16 @@ def _terminate(pool) -> None:
         p.join(timeout=5)
 
 
+def _worker_env(threads_per_worker: int) -> dict[str, str]:
+    """Environment of every worker: BLAS/OpenMP threads, the non-interactive plot backend."""
+    t = str(threads_per_worker)
+    env = {k: t for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
 def _top_up(pool, futs: dict, pending, fn, jobs, limit: int) -> None:
+    """Submit pending jobs until ``limit`` are in flight."""
     while pending and len(futs) < limit:
         i = pending.popleft()
         futs[pool.submit(fn, jobs[i])] = i
@@ -90,7 +99,9 @@ class LocalExecutor(Executor):
         start_method: Literal["spawn", "forkserver", "fork", "inline"] = Field(
             "spawn", description="'inline' runs jobs one by one in this process (debugging)")
         threads_per_worker: int = Field(1, ge=1, description="OMP/BLAS threads in each worker")
-        max_crashes: int = Field(1, ge=1, description="times a job may kill its worker when run alone before it is failed")
+        max_crashes: int = Field(
+            1, ge=1,
+            description="times a job may kill its worker when run alone before it is failed")
 
     def __init__(self, cfg: Config | None = None):
         self.cfg = cfg if cfg is not None else self.Config()
@@ -113,78 +124,101 @@ class LocalExecutor(Executor):
         yield from self._pool_map(fn, jobs)
 
     def _pool(self, n, ctx, env):
+        """A process pool of ``n`` workers, each started by :func:`_worker_init`."""
         from concurrent.futures import ProcessPoolExecutor
 
         return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
                                    initargs=(os.getpid(), env))
 
     def _pool_map(self, fn, jobs):
+        """Pool rounds over the pending jobs; the jobs in flight when a worker died (suspects)
+        are rerun one at a time, and failed after ``max_crashes`` deaths of their own."""
         import multiprocessing as mp
         from collections import deque
-        from concurrent.futures import FIRST_COMPLETED, wait
-        from concurrent.futures.process import BrokenProcessPool
 
-        t = str(self.cfg.threads_per_worker)
-        env = {k: t for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-        env["MPLBACKEND"] = "Agg"
         ctx = mp.get_context(self.cfg.start_method)
+        env = _worker_env(self.cfg.threads_per_worker)
         pending = deque(range(len(jobs)))
         suspects: deque[int] = deque()  # in flight when a worker died: rerun one by one
         crashes = [0] * len(jobs)
         while pending or suspects:
-            if suspects:
-                i = suspects.popleft()
-                pool = self._pool(1, ctx, env)
-                try:
-                    res = pool.submit(fn, jobs[i]).result()
-                except BrokenProcessPool:
-                    crashes[i] += 1
-                    if crashes[i] < self.cfg.max_crashes:
+            if not suspects:
+                yield from self._pool_round(fn, jobs, pending, suspects, ctx, env)
+                continue
+            i = suspects.popleft()
+            res, died = self._run_alone(fn, jobs[i], ctx, env)
+            if died:
+                crashes[i] += 1
+                if crashes[i] < self.cfg.max_crashes:
+                    suspects.append(i)
+                    continue
+                res = WorkerDied(f"the worker process died while running this job alone "
+                                 f"({crashes[i]} times)")
+            yield jobs[i], res
+
+    def _run_alone(self, fn, job, ctx, env):
+        """One job in a fresh single-worker pool: (result or exception, whether the worker
+        died)."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        pool = self._pool(1, ctx, env)
+        try:
+            res, died = pool.submit(fn, job).result(), False
+        except BrokenProcessPool:
+            res, died = None, True
+        except Exception as e:  # noqa: BLE001 - reported to the caller
+            res, died = e, False
+        except BaseException:
+            _terminate(pool)
+            raise
+        pool.shutdown(wait=False, cancel_futures=True)
+        return res, died
+
+    def _pool_round(self, fn, jobs, pending, suspects, ctx, env):
+        """One pool over the pending jobs, yielding (job, result) until they are done or a
+        worker dies; then the finished results are yielded and the jobs in flight are moved to
+        ``suspects``."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        n = min(self.workers, len(pending))
+        pool = self._pool(n, ctx, env)
+        futs: dict = {}
+        broken = False
+        try:
+            # at most 2 jobs per worker queued: a worker death then touches few jobs
+            _top_up(pool, futs, pending, fn, jobs, 2 * n)
+            while futs:
+                done, _ = wait(list(futs), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = futs.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        broken = True
                         suspects.append(i)
                         continue
-                    res = WorkerDied(f"the worker process died while running this job alone "
-                                     f"({crashes[i]} times)")
-                except Exception as e:  # noqa: BLE001
-                    res = e
-                except BaseException:
-                    _terminate(pool)
-                    raise
-                pool.shutdown(wait=False, cancel_futures=True)
-                yield jobs[i], res
-                continue
-            n = min(self.workers, len(pending))
-            pool = self._pool(n, ctx, env)
-            futs: dict = {}
-            broken = False
-            try:
-                # at most 2 jobs per worker queued: a worker death then touches few jobs
+                    except Exception as e:  # noqa: BLE001 - reported to the caller
+                        res = e
+                    yield jobs[i], res
+                if broken:
+                    yield from _salvage(futs, jobs, suspects)
+                    break
                 _top_up(pool, futs, pending, fn, jobs, 2 * n)
-                while futs:
-                    done, _ = wait(list(futs), return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        i = futs.pop(fut)
-                        try:
-                            res = fut.result()
-                        except BrokenProcessPool:
-                            broken = True
-                            suspects.append(i)
-                            continue
-                        except Exception as e:  # noqa: BLE001
-                            res = e
-                        yield jobs[i], res
-                    if broken:
-                        for fut, i in list(futs.items()):
-                            if fut.done() and not fut.cancelled() and fut.exception() is None:
-                                yield jobs[i], fut.result()
-                            else:
-                                suspects.append(i)
-                        futs.clear()
-                        break
-                    _top_up(pool, futs, pending, fn, jobs, 2 * n)
-            except BaseException:  # Ctrl-C, or the consumer stopped iterating
-                _terminate(pool)
-                raise
-            pool.shutdown(wait=not broken, cancel_futures=True)
+        except BaseException:  # Ctrl-C, or the consumer stopped iterating
+            _terminate(pool)
+            raise
+        pool.shutdown(wait=not broken, cancel_futures=True)
+
+
+def _salvage(futs: dict, jobs, suspects):
+    """After a worker death: yield the jobs that finished cleanly, queue the rest as suspects."""
+    for fut, i in list(futs.items()):
+        if fut.done() and not fut.cancelled() and fut.exception() is None:
+            yield jobs[i], fut.result()
+        else:
+            suspects.append(i)
+    futs.clear()
 
 
 @register("executor", "ray")
@@ -193,10 +227,13 @@ class RayExecutor(Executor):
 
     class Config(PluginConfig):
         kind: Literal["ray"] = "ray"
-        address: str | None = Field(None, description="cluster to join (ray://host:10001 or 'auto'); None = start a local instance")
+        address: str | None = Field(
+            None, description="cluster to join (ray://host:10001 or 'auto'); "
+                              "None = start a local instance")
         num_cpus: int = Field(0, ge=0, description="CPUs of a local instance; 0 = all cores")
         cpus_per_job: float = Field(1.0, gt=0)
-        max_in_flight: int = Field(0, ge=0, description="tasks submitted at once; 0 = 2 x cluster CPUs")
+        max_in_flight: int = Field(
+            0, ge=0, description="tasks submitted at once; 0 = 2 x cluster CPUs")
         shutdown: bool = Field(True, description="shut a local instance down when the sweep ends")
 
     def __init__(self, cfg: Config | None = None):
@@ -206,7 +243,8 @@ class RayExecutor(Executor):
         try:
             import ray
         except ImportError as e:  # pragma: no cover - ray is in the 'dist' extra
-            raise NotAvailableError("the ray executor needs Ray: pip install 'bctoolkit[dist]'") from e
+            raise NotAvailableError(
+                "the ray executor needs Ray: pip install 'bctoolkit[dist]'") from e
         jobs = list(jobs)
         if not jobs:
             return
@@ -221,7 +259,9 @@ class RayExecutor(Executor):
                 started = True
         try:
             remote = ray.remote(num_cpus=self.cfg.cpus_per_job, max_retries=1)(fn)
-            limit = self.cfg.max_in_flight or max(2, int(2 * ray.cluster_resources().get("CPU", 1)))
+            limit = self.cfg.max_in_flight
+            if not limit:
+                limit = max(2, int(2 * ray.cluster_resources().get("CPU", 1)))
             queue = list(range(len(jobs)))
             refs: dict = {}
             while queue or refs:

@@ -98,7 +98,7 @@ def plot_convergence(axes, steps, particles=None, label=None, color=None, show_p
     """Rows ADD-S [mm], position [mm], orientation [deg] over measurement index, with the
     top-K particles' errors as a weight-shaded scatter (paper Fig. 4)."""
     n_vis = max([s["index"] for s in steps if s["phase"] in ("prior", "vision")] or [0])
-    for ax, (key, scale, ylabel) in zip(axes, ERROR_ROWS):
+    for ax, (key, scale, ylabel) in zip(axes, ERROR_ROWS, strict=False):
         if show_particles and particles is not None and ("particles_" + key) in particles:
             _particle_scatter(ax, particles, key, scale)
         i, y = _curve(steps, key, scale)
@@ -189,7 +189,7 @@ def plot_belief_depth(fig, particles, title="", steps=None):
     axs = fig.subplots(1, len(panels), squeeze=False)[0]
     valid = particles.get("vision_valid")
     img = np.where(valid, depth, np.nan) if valid is not None else depth
-    for ax, (name, s) in zip(axs, panels):
+    for ax, (name, s) in zip(axs, panels, strict=True):
         ax.imshow(img, cmap="viridis")
         if poses is not None:
             sc, uv = _particles_on_image(ax, poses[s], w[s], hole_z, K, X_WC)
@@ -321,7 +321,7 @@ def _mean_curves(axes_col, data: dict, geometry: str) -> None:
         if not rs:
             continue
         n_steps = max(len(r["steps"]) for r in rs)
-        for ax, (key, scale, _) in zip(axes_col, MEAN_ROWS):
+        for ax, (key, scale, _) in zip(axes_col, MEAN_ROWS, strict=False):
             curves = np.full((len(rs), n_steps), np.nan)
             for j, r in enumerate(rs):
                 _, y = _curve(r["steps"], key, scale)
@@ -370,7 +370,7 @@ def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
             never.append(len(v) - len(reached))
         bars = ax.bar(x + (mi - (len(methods) - 1) / 2) * wd, vals, wd, label=m,
                       color=f"C{data['methods'].index(m)}")
-        for b, ne in zip(bars, never):
+        for b, ne in zip(bars, never, strict=True):
             if ne:
                 ax.annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center",
                             va="bottom", fontsize=7)

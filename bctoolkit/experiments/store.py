@@ -17,6 +17,7 @@ import json
 import math
 import os
 from collections.abc import Iterable, Iterator
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +46,8 @@ def to_jsonable(obj: Any) -> Any:
         return f if math.isfinite(f) else None
     if isinstance(obj, Path):
         return str(obj)
-    if hasattr(obj, "value") and type(obj).__module__ != "builtins" and hasattr(type(obj), "__members__"):
-        return to_jsonable(obj.value)  # Enum
+    if isinstance(obj, Enum):
+        return to_jsonable(obj.value)
     return obj
 
 
