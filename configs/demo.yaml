@@ -1,5 +1,5 @@
-# `make demo`: a small end-to-end sweep and its report (1.5-2 minutes on this 2-core machine
-# under a load average of ~6; well under 10 minutes).
+# `make demo`: a small end-to-end sweep and its report, a few minutes on 2 cores
+# (see docs/decisions.md, 'Demo sweep: 18 episodes').
 # BC-IG (SMC + information-gain probing) vs BCv-SMC (the same SMC, vision only) vs Man-UKF
 # on the two visually ambiguous geometries, 3 hole poses, 1 inference seed: 18 episodes.
 #   bctoolkit ablate configs/demo.yaml --out runs/demo    -> runs/demo/report.md

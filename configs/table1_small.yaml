@@ -37,5 +37,5 @@ report:
   others: [GTSAM, ICP, KISS-ICP]
   map_variant: BC-MAP
   example_geometry: ellipse_teeth
-  # the vision phase alone already reaches the paper's 2 mm here: Fig. 6 uses 1 mm
+  # why 1 mm: see docs/decisions.md, 'Report: Fig. 6 counts probes to 1 mm in table1_small'
   probes_threshold_mm: 1.0

@@ -1,4 +1,4 @@
-# Contact-phase tuning (issue 9 contact-phase work): the TUNING set only (pose seed 7,
+# Contact-phase tuning: the TUNING set only (pose seed 7,
 # seeds 100-102), BC-IG alone: each episode's summary carries vision_add_s_m (the BCv-SMC
 # vision phase with the same streams) and the final add_s_m after probing.
 #   bctoolkit ablate configs/tuning_contact.yaml --set poses.count=2 --set 'seeds=[100]' --workers 1

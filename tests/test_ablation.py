@@ -33,7 +33,8 @@ def sweep_dict(**over) -> dict:
         "name": "tiny",
         "base": base,
         "variants": {
-            "FAKE-C": {"estimator": {"kind": "fake_pf", "num_particles": 150}, "policy": {"kind": "fake_first"}},
+            "FAKE-C": {"estimator": {"kind": "fake_pf", "num_particles": 150},
+                       "policy": {"kind": "fake_first"}},
             "FAKE-V": {"estimator": {"kind": "fake_pf", "num_particles": 150}, "vision_only": True},
         },
         "geometries": ["fake_square", {"kind": "fake_square", "block_height": 0.04}],
@@ -93,7 +94,8 @@ def test_local_sweep_with_failures_then_resume_repeats_nothing(tmp_path):
     sw = sweep_dict(geometries=["fake_square"])
     sw["variants"]["FAKE-BAD"] = {"estimator": {"kind": "fake_pf", "num_particles": 150},
                                   "policy": {"kind": "fake_first"},
-                                  "scenario": {"world": {"kind": "fake_world", "fail_on": "insert"}}}
+                                  "scenario": {"world": {"kind": "fake_world",
+                                                         "fail_on": "insert"}}}
     sweep = validate(SweepConfig, sw)
     counts = run_sweep(sweep, tmp_path, progress=False)
     assert counts == {"total": 12, "skipped": 0, "ok": 8, "failed": 4}
@@ -164,9 +166,11 @@ def test_kill_9_loses_only_in_flight_and_workers_exit(tmp_path):
     cfg.write_text(yaml.safe_dump(sw))
     out = tmp_path / "out"
     res = out / "results.jsonl"
-    cmd = [sys.executable, "-c", "from bctoolkit.cli import app; app()", "ablate", str(cfg), "--out", str(out)]
+    cmd = [sys.executable, "-c", "from bctoolkit.cli import app; app()", "ablate", str(cfg),
+           "--out", str(out)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
     try:
         t0 = time.time()
         while time.time() - t0 < 120:
@@ -198,7 +202,8 @@ def test_kill_9_loses_only_in_flight_and_workers_exit(tmp_path):
 def test_dying_worker_is_recorded_and_others_finish(tmp_path):
     sw = sweep_dict()
     sw["variants"] = {"OK": {"estimator": {"kind": "fake_pf", "num_particles": 100}},
-                      "CRASH": {"estimator": {"kind": "fake_pf", "num_particles": 100, "crash": True}}}
+                      "CRASH": {"estimator": {"kind": "fake_pf", "num_particles": 100,
+                                              "crash": True}}}
     sw["geometries"] = ["fake_square"]
     sw["poses"] = {"count": 1, "seed": 3}
     sw["seeds"] = [0, 1]
@@ -269,8 +274,10 @@ def test_episode_yaml_is_bc_ig_on_rectangle_teeth():
     cfg = load_config(EpisodeConfig, REPO / "configs" / "episode.yaml",
                       ["budget.probes=2", "estimator.num_particles=300", "seed=4",
                        "scenario.hole_pose=[0.55, 0.001, 0.2]", "vision.frames=1"])
-    assert (cfg.estimator.kind, cfg.policy.kind, cfg.scenario.geometry.kind) == ("smc", "info_gain", "rectangle_teeth")
-    assert (cfg.budget.probes, cfg.estimator.num_particles, cfg.seed, cfg.vision.frames) == (2, 300, 4, 1)
+    kinds = (cfg.estimator.kind, cfg.policy.kind, cfg.scenario.geometry.kind)
+    assert kinds == ("smc", "info_gain", "rectangle_teeth")
+    budgets = (cfg.budget.probes, cfg.estimator.num_particles, cfg.seed, cfg.vision.frames)
+    assert budgets == (2, 300, 4, 1)
     assert cfg.scenario.hole_pose == [0.55, 0.001, 0.2]
 
 
@@ -281,7 +288,8 @@ def test_ctrl_c_stops_promptly_keeps_finished_and_stops_workers(tmp_path):
     cfg.write_text(yaml.safe_dump(sw))
     out = tmp_path / "out"
     res = out / "results.jsonl"
-    cmd = [sys.executable, "-c", "from bctoolkit.cli import app; app()", "ablate", str(cfg), "--out", str(out)]
+    cmd = [sys.executable, "-c", "from bctoolkit.cli import app; app()", "ablate", str(cfg),
+           "--out", str(out)]
     proc = subprocess.Popen(cmd, cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -307,10 +315,13 @@ def test_ctrl_c_stops_promptly_keeps_finished_and_stops_workers(tmp_path):
 
 def test_sweep_runs_scenario_major(tmp_path):
     seen = []
-    run_sweep(_sweep(), tmp_path, progress=False, executor=_inline(), on_record=lambda r: seen.append(r))
+    run_sweep(_sweep(), tmp_path, progress=False, executor=_inline(),
+              on_record=lambda r: seen.append(r))
     jobs = {j["key"]: j for j in expand(_sweep(), ".", None)}
-    order = [(r["seed"], r["pose_index"], jobs[r["key"]]["geometry_index"], r["method"]) for r in seen]
-    assert order == sorted(order, key=lambda t: (t[0], t[1], t[2], ["FAKE-C", "FAKE-V"].index(t[3])))
+    order = [(r["seed"], r["pose_index"], jobs[r["key"]]["geometry_index"], r["method"])
+             for r in seen]
+    methods = ["FAKE-C", "FAKE-V"]
+    assert order == sorted(order, key=lambda t: (t[0], t[1], t[2], methods.index(t[3])))
     assert [r["method"] for r in seen[:2]] == ["FAKE-C", "FAKE-V"]
 
 

@@ -26,7 +26,8 @@ def test_list_prints_every_kind():
                  "adapter:", "executor:"):
         assert kind in r.output
     bad = runner.invoke(app, ["list", "estimatr"])
-    assert bad.exit_code == 1 and "Did you mean 'estimator'" in bad.output and "Traceback" not in bad.output
+    assert bad.exit_code == 1 and "Did you mean 'estimator'" in bad.output
+    assert "Traceback" not in bad.output
 
 
 def test_unknown_plugin_in_config_is_a_clean_error(tmp_path):
@@ -53,7 +54,8 @@ def test_cli_import_and_list_stay_light():
     code = ("import sys; from typer.testing import CliRunner; from bctoolkit.cli import app; "
             "r = CliRunner().invoke(app, ['list']); assert r.exit_code == 0, r.output; "
             f"print([m for m in {HEAVY!r} if m in sys.modules])")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
     assert out.strip() == "[]", f"heavy modules imported by `bctoolkit list`: {out}"
 
 

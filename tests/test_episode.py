@@ -28,10 +28,12 @@ def test_episode_outputs_and_known_answers(tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     for k in SUMMARY_KEYS:
         assert k in s, k
-    assert (s["estimator"], s["policy"], s["geometry"], s["seed"]) == ("fake_pf", "fake_first", "fake_square", 0)
+    plugins = (s["estimator"], s["policy"], s["geometry"], s["seed"])
+    assert plugins == ("fake_pf", "fake_first", "fake_square", 0)
     # steps: prior + 2 frames + 3 probes
     steps = json.loads((tmp_path / "episode.json").read_text())["steps"]
-    assert [st["phase"] for st in steps] == ["prior", "vision", "vision", "contact", "contact", "contact"]
+    assert [st["phase"] for st in steps] == ["prior", "vision", "vision",
+                                             "contact", "contact", "contact"]
     assert s["num_probes"] == 3
     # known answers: position and rotation errors of the final estimate
     est, gt = np.array(s["estimate"]), np.array(s["hole_pose"])
@@ -70,7 +72,8 @@ def test_seed_streams_independent():
 
 
 def test_vision_only_and_zero_budget_skip_contact():
-    s = run_episode(_cfg(estimator={"kind": "fake_pf", "num_particles": 200, "vision_only": True})).summary
+    vision_only = {"kind": "fake_pf", "num_particles": 200, "vision_only": True}
+    s = run_episode(_cfg(estimator=vision_only)).summary
     assert s["num_probes"] == 0 and s["stop_reason"] == "vision_only_estimator"
     s = run_episode(_cfg(budget={"probes": 0})).summary
     assert s["num_probes"] == 0 and s["stop_reason"] == "no_probe_budget"
@@ -79,7 +82,8 @@ def test_vision_only_and_zero_budget_skip_contact():
 
 def test_world_failure_raises_and_closes():
     with pytest.raises(RuntimeError, match="fake world failure in probe"):
-        run_episode(_cfg(scenario={**fake_episode()["scenario"], "world": {"kind": "fake_world", "fail_on": "probe"}}))
+        run_episode(_cfg(scenario={**fake_episode()["scenario"],
+                                   "world": {"kind": "fake_world", "fail_on": "probe"}}))
 
 
 def test_cli_run_with_overrides(tmp_path):
@@ -90,8 +94,8 @@ def test_cli_run_with_overrides(tmp_path):
     cfg = tmp_path / "ep.yaml"
     cfg.write_text(yaml.safe_dump(fake_episode()))
     out = tmp_path / "out"
-    r = CliRunner().invoke(app, ["run", str(cfg), "--set", "budget.probes=1", "--set", "vision.frames=1",
-                                 "--set", "seed=5", "--out", str(out)])
+    r = CliRunner().invoke(app, ["run", str(cfg), "--set", "budget.probes=1",
+                                 "--set", "vision.frames=1", "--set", "seed=5", "--out", str(out)])
     assert r.exit_code == 0, r.output
     s = json.loads((out / "summary.json").read_text())
     assert s["num_probes"] == 1 and s["vision_frames"] == 1 and s["seed"] == 5

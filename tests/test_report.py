@@ -28,14 +28,15 @@ GEOMS = ("rect", "arch")
 
 def _steps(final_mm, probes):
     vis = final_mm * 1.5 if probes else final_mm
-    out = [{"index": 0, "phase": "prior", "add_s_m": 0.02, "add_m": 0.03, "pos_err_m": 0.01, "rot_err_rad": 1.5,
-            "rot_err_sym_rad": 1.0},
+    out = [{"index": 0, "phase": "prior", "add_s_m": 0.02, "add_m": 0.03, "pos_err_m": 0.01,
+            "rot_err_rad": 1.5, "rot_err_sym_rad": 1.0},
            {"index": 1, "phase": "vision", "frame": 1, "add_s_m": vis * 1e-3, "add_m": vis * 1e-3,
-            "pos_err_m": vis * 5e-4, "rot_err_rad": math.radians(10 * vis), "rot_err_sym_rad": math.radians(5 * vis)}]
+            "pos_err_m": vis * 5e-4, "rot_err_rad": math.radians(10 * vis),
+            "rot_err_sym_rad": math.radians(5 * vis)}]
     for j in range(probes):
         v = final_mm if j == probes - 1 else vis
-        out.append({"index": 2 + j, "phase": "contact", "probe": j + 1, "add_s_m": v * 1e-3, "add_m": v * 1e-3,
-                    "pos_err_m": v * 5e-4, "rot_err_rad": math.radians(10 * v),
+        out.append({"index": 2 + j, "phase": "contact", "probe": j + 1, "add_s_m": v * 1e-3,
+                    "add_m": v * 1e-3, "pos_err_m": v * 5e-4, "rot_err_rad": math.radians(10 * v),
                     "rot_err_sym_rad": math.radians(5 * v)})
     return out
 
@@ -49,14 +50,17 @@ def write_fixture(d):
                 ins = INSERTED.get(m, [True, True, True])[i]
                 recs.append({"key": f"{g}-{m}-{i}", "status": "ok", "method": m, "geometry": g,
                              "pose_index": i, "seed": 0, "episode_dir": None,
-                             "summary": {"add_s_m": a * 1e-3, "add_m": a * 1e-3, "pos_err_m": a * 5e-4,
-                                         "rot_err_rad": math.radians(10 * a), "rot_err_sym_rad": math.radians(5 * a),
+                             "summary": {"add_s_m": a * 1e-3, "add_m": a * 1e-3,
+                                         "pos_err_m": a * 5e-4,
+                                         "rot_err_rad": math.radians(10 * a),
+                                         "rot_err_sym_rad": math.radians(5 * a),
                                          "inserted": ins, "num_probes": probes,
                                          "probes_to_add_s_2mm": None, "wall_s": 1.0, "timings": {}},
                              "steps": _steps(a, probes)})
     # a method that never ran (refuses) and a superseded failure of a key that later succeeded
     recs.append({"key": "rect-FP-0", "status": "error", "method": "FP", "geometry": "rect",
-                 "pose_index": 0, "seed": 0, "error": "NotAvailableError: FoundationPose needs CUDA"})
+                 "pose_index": 0, "seed": 0,
+                 "error": "NotAvailableError: FoundationPose needs CUDA"})
     recs.insert(0, {"key": "rect-BC-IG-0", "status": "error", "method": "BC-IG", "geometry": "rect",
                     "pose_index": 0, "seed": 0, "error": "RuntimeError: transient"})
     with ResultsStore(d) as st:
@@ -64,7 +68,8 @@ def write_fixture(d):
             st.append(r)
     sweep = {"name": "fixture", "seeds": [0], "poses": {"count": 3, "seed": 2026},
              "protocol": {"tuning": {"pose_seed": 7, "count": 2, "seeds": [100]}},
-             "resolved": {"methods": list(ADD_S) + ["FP"], "table_poses": [[0.55, 0, 0], [0.551, 0, 1], [0.552, 0, 2]],
+             "resolved": {"methods": list(ADD_S) + ["FP"],
+                          "table_poses": [[0.55, 0, 0], [0.551, 0, 1], [0.552, 0, 2]],
                           "tuning_poses": [[0.549, 0.001, 0.3], [0.548, 0.0, 0.1]]}}
     (d / "sweep.yaml").write_text(yaml.safe_dump(sweep))
 
@@ -76,7 +81,7 @@ def test_report_from_fixture(tmp_path):
     with open(tmp_path / "table1.csv") as f:
         r = csv.reader(f)
         header = next(r)
-        rows = [dict(zip(header, x)) for x in r]
+        rows = [dict(zip(header, x, strict=True)) for x in r]
     assert tuple(header) == TABLE1_COLUMNS
     assert len(rows) == len(GEOMS) * len(ADD_S)  # FP never ran: no numeric row
     ig = next(x for x in rows if x["geometry"] == "rect" and x["method"] == "BC-IG")
@@ -99,7 +104,8 @@ def test_report_from_fixture(tmp_path):
     assert t["add_s_reduction_vs_vision"]["met"] is True
     assert t["beats_on_add_s_every_geometry"]["Man-UKF"]["met"] is True
     assert t["beats_on_add_s_every_geometry"]["ICP"]["met"] is True
-    assert t["insertion_rate"] == {"target": 0.9, "value": pytest.approx(4 / 6), "k": 4, "n": 6, "met": False}
+    assert t["insertion_rate"] == {"target": 0.9, "value": pytest.approx(4 / 6), "k": 4, "n": 6,
+                                   "met": False}
 
     md = path.read_text()
     assert "not run: NotAvailableError: FoundationPose needs CUDA" in md
@@ -107,7 +113,8 @@ def test_report_from_fixture(tmp_path):
     assert "pose seed 2026" in md and "pose seed 7" in md
     assert "33.3%" in md  # headline ADD-S over BCv-SMC
     assert "**not met**" in md  # insertion
-    for fig in ("fig5_ig_vs_map.png", "fig6_probes_insertion.png", "convergence_mean.png", "fig4_convergence.png"):
+    for fig in ("fig5_ig_vs_map.png", "fig6_probes_insertion.png", "convergence_mean.png",
+                "fig4_convergence.png"):
         assert (tmp_path / fig).is_file(), fig
         assert f"]({fig})" in md
 
@@ -140,7 +147,8 @@ def test_cli_report(tmp_path):
 
 
 def _jobs(methods=tuple(ADD_S)):
-    return [{"key": f"{g}-{m}-{i}", "method": m, "geometry": g, "geometry_index": gi, "pose_index": i, "seed": 0}
+    return [{"key": f"{g}-{m}-{i}", "method": m, "geometry": g, "geometry_index": gi,
+             "pose_index": i, "seed": 0}
             for gi, g in enumerate(GEOMS) for m in methods for i in range(3)]
 
 
@@ -169,7 +177,8 @@ def test_report_compares_methods_on_complete_scenarios_only(tmp_path):
     assert all(v == 2 for (g, _), v in n.items() if g == "arch") and n[("rect", "BC-IG")] == 3
     arch_ig = next(x for x in rows if x["geometry"] == "arch" and x["method"] == "BC-IG")
     assert float(arch_ig["add_s_mm_mean"]) == pytest.approx(4.0)  # episodes 0 and 2: 3 and 5 mm
-    assert "1 scenarios (geometry, pose, seed) that not every method has finished" in (tmp_path / "report.md").read_text()
+    md = (tmp_path / "report.md").read_text()
+    assert "1 scenarios (geometry, pose, seed) that not every method has finished" in md
     write_report(tmp_path, figures=False, complete_only=False)
     with open(tmp_path / "table1.csv") as f:
         assert all(int(x["n"]) == 3 for x in csv.DictReader(f))

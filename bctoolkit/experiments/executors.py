@@ -63,6 +63,7 @@ def _worker_init(ppid: int, env: dict[str, str]) -> None:
 def _terminate(pool) -> None:
     """Stop a pool now: cancel queued jobs and terminate its workers (in-flight jobs are lost,
     which the results store tolerates)."""
+    # the pool's worker processes (a private attribute of the stdlib pool, hence getattr)
     procs = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
