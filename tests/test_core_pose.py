@@ -101,3 +101,15 @@ def test_as_poses_errors():
         P.as_poses(np.zeros((4, 2)))
     with pytest.raises(ObservationError, match="NaN"):
         P.as_poses([[0, np.nan, 0]])
+
+
+def test_rodrigues_known_answers():
+    t = 0.7
+    R = P.rodrigues(np.array([0.0, 0.0, 1.0]), np.sin(t), np.cos(t))
+    np.testing.assert_allclose(R, P.rotz(t), atol=1e-15)
+    k = np.array([1.0, 2.0, -2.0]) / 3.0
+    R = P.rodrigues(k, np.sin(1.1), np.cos(1.1))
+    np.testing.assert_allclose(R @ k, k, atol=1e-15)  # the axis is fixed
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+    assert np.isclose(np.linalg.det(R), 1.0)
+    assert np.isclose(np.trace(R), 1 + 2 * np.cos(1.1))  # the rotation angle

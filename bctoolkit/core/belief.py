@@ -115,10 +115,14 @@ class ParticleBelief:
         W = self._W[self._W > 0]
         return float(-np.sum(W * np.log(W)))
 
+    def top_indices(self, k: int) -> np.ndarray:
+        """Indices (k,) of the k highest-weight particles, heaviest first (1 <= k <= N)."""
+        k = int(min(max(k, 1), len(self)))
+        return np.argsort(-self._W, kind="stable")[:k]
+
     def top_k(self, k: int) -> ParticleBelief:
         """The k highest-weight particles, renormalised (Alg. 1's truncation)."""
-        k = int(min(max(k, 1), len(self)))
-        idx = np.argsort(-self._W, kind="stable")[:k]
+        idx = self.top_indices(k)
         lp = None if self.log_posterior is None else self.log_posterior[idx]
         return ParticleBelief(self.poses[idx], self.log_w[idx], lp)
 

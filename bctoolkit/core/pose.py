@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "rodrigues",
     "wrap_yaw",
     "yaw_distance",
     "circular_mean",
@@ -75,6 +76,14 @@ def weighted_mean_pose(poses, w=None) -> np.ndarray:
     w = w / np.sum(w)
     xy = w @ p[:, :2]
     return np.array([xy[0], xy[1], circular_mean(p[:, 2], w)])
+
+
+def rodrigues(k, sin_t: float, cos_t: float) -> np.ndarray:
+    """Rodrigues' formula R = I + sin θ K + (1 - cos θ) K² (3, 3) for the unit axis k (3,), K
+    its cross-product matrix; the package's one axis-angle rotation (hand-written, see
+    docs/decisions.md, 'Hand-written Rodrigues')."""
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + sin_t * K + (1 - cos_t) * K @ K
 
 
 def rotz(theta) -> np.ndarray:

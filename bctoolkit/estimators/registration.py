@@ -33,7 +33,7 @@ from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import StrictModel
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.observations import DepthObservation
-from bctoolkit.core.pose import compose, from_se3, rotz, wrap_yaw
+from bctoolkit.core.pose import compose, from_se3, rodrigues, rotz, wrap_yaw
 
 __all__ = ["RegistrationConfig", "PlanarRegistration", "RegistrationResult", "ModelCloud",
            "points_in_O", "segment_block_points", "fit_table_plane", "rotation_onto_z",
@@ -165,19 +165,12 @@ def fit_table_plane(near: np.ndarray, inlier_band: float,
 
 
 def rotation_onto_z(n: np.ndarray) -> np.ndarray:
-    """The rotation R (3, 3) with R n = e_z about the axis n × e_z (Rodrigues' formula
-    R = I + sin θ K + (1 - cos θ) K², K the cross-product matrix of the unit axis).
-
-    Kept by hand: scipy's ``Rotation.from_rotvec`` / ``align_vectors`` agree to 1 ulp but not
-    bit for bit, and the registration downstream would change (see docs/decisions.md,
-    'Registration: hand-written Rodrigues for the table levelling')."""
+    """The rotation R (3, 3) with R n = e_z about the axis n × e_z, for a unit normal n (3,)."""
     axis = np.cross(n, _E_Z)
     sin_t, cos_t = np.linalg.norm(axis), float(n[2])
     if sin_t < 1e-12:
         return np.eye(3)
-    k = axis / sin_t
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + sin_t * K + (1 - cos_t) * K @ K
+    return rodrigues(axis / sin_t, sin_t, cos_t)
 
 
 def align_to_table(p_W: np.ndarray, cfg: RegistrationConfig) -> tuple[np.ndarray, dict]:

@@ -309,12 +309,10 @@ class _ParticleLog:
         if self.k <= 0 or not isinstance(belief, ParticleBelief):
             self.rows.append({})
             return
-        top = belief.top_k(self.k)
-        # weights of the kept particles within the full belief
-        log_w_max = np.max(belief.log_w)
-        w = np.exp(top.log_w - log_w_max) / np.sum(np.exp(belief.log_w - log_w_max))
-        errors = self.scorer.errors(top.poses, self.true_pose)  # the estimate's model points
-        self.rows.append({"poses": top.poses, "w": w, **errors})
+        idx = belief.top_indices(self.k)
+        poses, w = belief.poses[idx], belief.weights[idx]  # w: within the full belief
+        errors = self.scorer.errors(poses, self.true_pose)  # the estimate's model points
+        self.rows.append({"poses": poses, "w": w, **errors})
 
     def mark_vision(self, obs, task: TaskModel) -> None:
         """The step that ends the vision phase, and its last depth image (for the figures)."""

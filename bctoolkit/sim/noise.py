@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.config import NonNegativeFloat, StrictModel
+from bctoolkit.core.pose import rodrigues
 
 __all__ = ["DepthNoiseConfig", "apply_depth_noise", "depth_sigma", "FTNoiseConfig",
            "FTSensorModel", "EncoderNoiseConfig", "HandEyeErrorConfig", "sample_hand_eye_error",
@@ -219,16 +220,12 @@ class HandEyeErrorConfig(StrictModel):
 
 
 def rotation_from_rotvec(r) -> np.ndarray:
-    """Rodrigues: rotation matrix (3, 3) of a rotation vector r [rad]. Hand-written on purpose:
-    scipy's ``Rotation.from_rotvec`` differs in the last bit, which would change every world's
-    calibration draw (see docs/decisions.md, 'World: hand-written Rodrigues')."""
+    """Rotation matrix (3, 3) of a rotation vector r [rad] (axis r/|r|, angle |r|)."""
     r = np.asarray(r, dtype=np.float64)
     th = np.linalg.norm(r)
     if th < 1e-15:
         return np.eye(3)
-    k = r / th
-    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
+    return rodrigues(r / th, np.sin(th), np.cos(th))
 
 
 def sample_hand_eye_error(cfg: HandEyeErrorConfig, rng: np.random.Generator) -> np.ndarray:
