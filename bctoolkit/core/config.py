@@ -31,6 +31,7 @@ from pydantic import (
     SerializeAsAny,
     ValidationError,
     field_validator,
+    model_validator,
 )
 
 from bctoolkit.core import registry
@@ -352,6 +353,23 @@ class ScenarioConfig(StrictModel):
     world: Plugin("adapter") = Field(default_factory=lambda: {"kind": "drake_iiwa"})
 
     _h = field_validator("hole_pose")(classmethod(lambda cls, v: _finite3(v)))
+
+    @model_validator(mode="after")
+    def _hole_pose_in_bounds(self):
+        """The TRUE hole pose must lie in the prior's support (1 µm / 1 µrad slack: sweeps round
+        poses to 1 µm); an estimator cannot find a hole its prior excludes."""
+        if self.hole_pose is None:
+            return self
+        b, (x, y, th) = self.bounds, self.hole_pose
+        cx, cy, cth = b.center
+        dth = abs((th - cth + math.pi) % (2 * math.pi) - math.pi)
+        if max(abs(x - cx), abs(y - cy)) > b.half_xy + 1e-6 or dth > b.half_theta + 1e-6:
+            raise ValueError(
+                f"scenario.hole_pose {[x, y, th]} lies outside scenario.bounds (center {b.center}"
+                f" ± {b.half_xy} m in x and y, ± {b.half_theta:.4g} rad in θ); put hole_pose "
+                f"inside the bounds, or move/widen scenario.bounds (center, half_xy, half_theta) "
+                f"to contain it, or set hole_pose: null to sample it in the bounds")
+        return self
 
 
 class VisionConfig(StrictModel):

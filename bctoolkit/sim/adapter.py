@@ -108,6 +108,7 @@ class DrakeIiwaAdapter(RobotAdapter):
                             else np.zeros(7))
         self.world = IiwaWorld(g, self.X_WO, self.X_TC_true, task.intrinsics, cfg.physics,
                                cfg.controller, cfg.hardware, cfg.wall_clock_limit)
+        self._check_workspace()
         self.X_TS = self.world.X_TS
         self.dt = cfg.physics.time_step
         #: TRUE state at the last probe's stop (experiment runner / benches only): X_WT, and
@@ -123,6 +124,31 @@ class DrakeIiwaAdapter(RobotAdapter):
             self.recorder = Recorder(cfg.record, scenario, self._x_true)
 
     # ------------------------------------------------------------------ helpers
+    def _check_workspace(self) -> None:
+        """WorkspaceError (world closed) unless IK reaches the insertion's start and bottom
+        poses at the TRUE hole pose and at the four xy corners of the prior bounds."""
+        from bctoolkit.core.pose import to_se3
+
+        ic, task = self.cfg.insert, self.task
+        z_top = task.hole_z + ic.approach_height
+        z_bottom = task.hole_z - ic.depth_fraction * task.geometry.pocket_depth - ic.overshoot
+        lo, hi, yaw = task.bounds.lo, task.bounds.hi, float(task.bounds.center[2])
+        checks = [("scenario.hole_pose", self._x_true)]
+        checks += [("scenario.bounds", np.array([x, y, yaw])) for x in (lo[0], hi[0])
+                   for y in (lo[1], hi[1])]
+        for field, pose in checks:
+            for z in (z_top, z_bottom):
+                try:
+                    self.world.solve_ik(to_se3(pose, z))
+                except WorkspaceError as e:
+                    self.world.close()
+                    what = ("the TRUE hole pose" if field == "scenario.hole_pose"
+                            else "a corner of the prior bounds (the estimate may lie there)")
+                    raise WorkspaceError(
+                        f"{field}: the arm cannot insert at {what}, planar pose "
+                        f"{np.round(pose, 4).tolist()}: {e}; move scenario.bounds.center (and "
+                        f"hole_pose) within reach or shrink scenario.bounds.half_xy") from None
+
     def _encoders(self, q: np.ndarray) -> np.ndarray:
         if not self._enc_on:
             return q.copy()
@@ -233,7 +259,7 @@ class DrakeIiwaAdapter(RobotAdapter):
     def insert(self, pose):
         """Insert the peg at the estimated planar hole pose under impedance control."""
         from bctoolkit.core.pose import as_poses, to_se3
-        from bctoolkit.metrics.insertion import InsertionResult
+        from bctoolkit.metrics.insertion import InsertionResult, insertion_outcome
 
         x = as_poses(pose, "insert(pose)")[0]
         ic, w, g = self.cfg.insert, self.world, self.task.geometry
@@ -261,7 +287,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             if np.linalg.norm(f_meas[:3]) > ic.force_limit:
                 return "force_limit"
             if stats["depth"] >= target:
-                return "success"
+                return "depth"
             return None
 
         travel = ic.approach_height + target + ic.overshoot
@@ -271,6 +297,9 @@ class DrakeIiwaAdapter(RobotAdapter):
             self._recover(f"insert({x.tolist()})", e, X0)
             raise
         reason = log.stop or "time_limit"
+        if reason == "depth":  # at depth: inside the pocket, or beside the block?
+            X_OT = np.linalg.inv(self.X_WO) @ w.X_WT_true()
+            reason = insertion_outcome(g, X_OT, ic.depth_fraction, ic.pocket_tolerance)
         res = InsertionResult(success=reason == "success", final_depth=float(stats["depth"]),
                               max_lateral_force=stats["lat"], max_force=stats["f"],
                               duration=float(w.root.get_time() - t0), reason=reason)

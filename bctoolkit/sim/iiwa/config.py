@@ -62,11 +62,20 @@ class ControllerConfig(StrictModel):
 
 
 class InsertConfig(StrictModel):
-    """Insertion under impedance control. Success: the peg tip reaches ``depth_fraction`` ×
+    """Insertion under impedance control. Success (``metrics.insertion.insertion_outcome``, on
+    the TRUE pose of the peg tip in the TRUE hole frame): the tip reaches ``depth_fraction`` ×
     pocket depth below the block top within ``time_limit`` without |f| exceeding
-    ``force_limit``; the setpoint is driven ``overshoot`` below that depth."""
+    ``force_limit``, with the peg's bottom face inside the pocket profile grown by
+    ``pocket_tolerance`` and the tip no more than ``pocket_tolerance`` below the pocket floor
+    (a peg that reaches the depth beside the block is ``outside_pocket``, not a success); the
+    setpoint is driven ``overshoot`` below that depth."""
 
-    depth_fraction: float = Field(0.6, gt=0, le=1.0)
+    depth_fraction: float = Field(0.6, gt=0, le=1.0,
+                                  description="fraction of the pocket depth the tip must reach")
+    pocket_tolerance: float = Field(
+        0.0005, ge=0, le=0.005, allow_inf_nan=False,
+        description="m the peg's bottom face may lie outside the pocket profile (contact "
+                    "compliance, tilt) and the tip below the pocket floor")
     overshoot: float = Field(0.005, ge=0, description="m")
     speed: float = Field(0.02, gt=0, description="m/s")
     force_limit: float = Field(25.0, gt=0, description="N")

@@ -35,6 +35,8 @@ from bctoolkit.sim.iiwa.controller import make_impedance_controller, rotation_er
 __all__ = ["IiwaWorld", "SegmentLog", "MODEL_SDF", "flange_height_at_zero", "X_FT_of"]
 
 MODEL_SDF = Path(__file__).resolve().parent / "models" / "iiwa14.sdf"
+#: centre (x, y) of the table top in W, m (its top is z = 0)
+TABLE_CENTER_XY = (0.5, 0.0)
 #: height of the flange above the base at q = 0 (sum of the public offsets), m
 FLANGE_HEIGHT_Q0 = 0.1575 + 0.2025 + 0.2045 + 0.2155 + 0.1845 + 0.2155 + 0.081 + 0.045
 
@@ -101,6 +103,7 @@ class IiwaWorld:
         self.peg_length = float(geometry.peg_length)
         self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length)
         self.X_TS = X_TS_of(self.peg_length)
+        self._check_block_on_table()
         self._tmp = Path(tempfile.mkdtemp(prefix="bctoolkit_world_"))
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._tmp), True)
         self._resync = False  # a failed AdvanceTo leaves the simulator stale: re-initialise
@@ -112,6 +115,23 @@ class IiwaWorld:
         self.build_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ construction
+    def _check_block_on_table(self) -> None:
+        """WorkspaceError unless the hole block's footprint at the TRUE pose X_WO lies on the
+        table top (a square of ``hardware.table_size`` around ``TABLE_CENTER_XY``)."""
+        corners_O = np.asarray(self.geometry.block_footprint.exterior.coords, float)[:, :2]
+        X = self.X_WO
+        xy = corners_O @ X[:2, :2].T + X[:2, 3] if np.isfinite(X).all() else np.full((1, 2), np.inf)
+        half = 0.5 * self.hw.table_size
+        if np.all(np.abs(xy - TABLE_CENTER_XY) <= half + 1e-9):
+            return
+        lo = [TABLE_CENTER_XY[0] - half, TABLE_CENTER_XY[1] - half]
+        hi = [TABLE_CENTER_XY[0] + half, TABLE_CENTER_XY[1] + half]
+        raise WorkspaceError(
+            f"the hole block at p_WO = {np.round(X[:2, 3], 4).tolist()} m is not on the table "
+            f"(x in [{lo[0]:.3g}, {hi[0]:.3g}] m, y in [{lo[1]:.3g}, {hi[1]:.3g}] m, W); move "
+            f"scenario.hole_pose and scenario.bounds.center onto the table within reach of the "
+            f"iiwa14 (the default prior is centred at [0.55, 0, 0])")
+
     def _contact_props(self, compliant: bool = False):
         from pydrake.geometry import (
             AddCompliantHydroelasticProperties,
@@ -267,7 +287,7 @@ class IiwaWorld:
         g = self.geometry
         world = plant.world_body()
         size = self.hw.table_size
-        X_W_table = RigidTransform([0.5, 0, -0.025])
+        X_W_table = RigidTransform([*TABLE_CENTER_XY, -0.025])
         plant.RegisterCollisionGeometry(world, X_W_table, Box(size, size, 0.05), "table",
                                         self._contact_props())
         plant.RegisterVisualGeometry(world, X_W_table, Box(size, size, 0.05), "table_visual",
