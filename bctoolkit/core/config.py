@@ -356,8 +356,7 @@ class ScenarioConfig(StrictModel):
 
     @model_validator(mode="after")
     def _hole_pose_in_bounds(self):
-        """The TRUE hole pose must lie in the prior's support (1 µm / 1 µrad slack: sweeps round
-        poses to 1 µm); an estimator cannot find a hole its prior excludes."""
+        """``hole_pose`` (m, m, rad) must lie in ``bounds`` (θ wrapped; 1 µm / 1 µrad slack)."""
         if self.hole_pose is None:
             return self
         b, (x, y, th) = self.bounds, self.hole_pose
