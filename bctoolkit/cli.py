@@ -24,7 +24,12 @@ RUN_CONFIG_HELP = ("Episode YAML (e.g. configs/episode.yaml), or a scripted-prob
 
 
 def _fail(msg: str, code: int = 1):
-    typer.echo(f"error: {msg}", err=True)
+    """Print ``error: msg`` as one line on stderr (a multi-line message is joined with "; ")
+    and exit with ``code``."""
+    lines = [ln.strip() for ln in str(msg).splitlines() if ln.strip()]
+    head, rest = (lines[0], lines[1:]) if lines else ("(no message)", [])
+    sep = " " if head.endswith(":") else "; "
+    typer.echo(f"error: {head}{sep if rest else ''}{'; '.join(rest)}", err=True)
     raise typer.Exit(code)
 
 
@@ -61,7 +66,12 @@ def list_plugins(kind: Annotated[str | None, typer.Argument(help=KIND_HELP)] = N
 def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
         set_: SetOpt = None,
         out: Annotated[Path | None, typer.Option(
-            "--out", help="Output directory (default: runs/<name>-<timestamp>).")] = None,
+            "--out", help="Output directory (default: runs/<name>-<timestamp>). A directory "
+                          "that already holds an episode's outputs is refused unless --force."
+        )] = None,
+        force: Annotated[bool, typer.Option(
+            "--force", help="Overwrite the episode outputs already in the --out directory.")
+        ] = False,
         ):
     """Run one episode (vision phase, probing, insertion) and write its results and recording.
 
@@ -73,15 +83,18 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
     overrides = set_ or []
     data = _guard(load_yaml, config)
     if "script" in data:  # scripted probes on the world, before/without an estimator
+        from bctoolkit.experiments.episode import prepare_out_dir
         from bctoolkit.sim import scripted
 
+        if out is not None:
+            _guard(prepare_out_dir, out, force)
         path = _guard(scripted.run_scripted, config, overrides, out)
         typer.echo(f"recording written to {path}")
         return
     _guard(load_config, EpisodeConfig, config, overrides)  # fail fast, with a readable message
     from bctoolkit.experiments import episode
 
-    _guard(episode.cli_run, config, overrides, out)
+    _guard(episode.cli_run, config, overrides, out, force)
 
 
 @app.command("ablate")
@@ -112,18 +125,20 @@ def report(directory: Annotated[Path, typer.Argument(
 
 
 def _bench_dir() -> Path | None:
-    """``bench/`` of the source checkout (the working directory's, else the package's)."""
-    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
-        d = base / "bench"
-        if d.is_dir():
-            return d
+    """``bench/`` of the source checkout this package was imported from (never the working
+    directory's: a ``bench/`` there is not this project's code), or None when installed alone."""
+    root = Path(__file__).resolve().parent.parent
+    d = root / "bench"
+    if d.is_dir() and (root / "pyproject.toml").is_file() and (root / "bctoolkit").is_dir():
+        return d
     return None
 
 
 @app.command("bench")
 def bench(name: Annotated[str | None, typer.Argument(
         help="Benchmark name (bench/<name>.py); all when omitted.")] = None):
-    """Run benchmarks under bench/ (each writes bench/results/<name>.json)."""
+    """Run benchmarks under the source checkout's bench/ (each writes bench/results/<name>.json);
+    the working directory's bench/ is never used."""
     import subprocess
 
     d = _bench_dir()

@@ -365,7 +365,7 @@ class BudgetConfig(StrictModel):
 class EpisodeConfig(StrictModel):
     """One episode: scenario + estimator + policy + budgets."""
 
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="episode seed (world, estimator, policy streams)")
     scenario: ScenarioConfig = Field(default_factory=ScenarioConfig)
     estimator: Plugin("estimator") = Field(default_factory=lambda: {"kind": "smc"})
     policy: Plugin("policy") = Field(default_factory=lambda: {"kind": "info_gain"})

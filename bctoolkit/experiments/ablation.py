@@ -36,6 +36,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -75,7 +76,7 @@ class PosesConfig(StrictModel):
     half_xy: float | None = Field(None, gt=0, description="m; default 0.8 × the prior's half_xy")
     half_theta: float = Field(math.pi, gt=0, le=math.pi)
     explicit: list[list[float]] | None = Field(
-        None, description="explicit [[x, y, theta], ...] (overrides count/seed)")
+        None, min_length=1, description="explicit [[x, y, theta], ...] (overrides count/seed)")
 
     @field_validator("explicit")
     @classmethod
@@ -123,7 +124,9 @@ class SweepConfig(StrictModel):
     variants: dict[str, dict] = Field(..., min_length=1)
     geometries: list[str | dict] | None = None
     poses: PosesConfig = Field(default_factory=PosesConfig)
-    seeds: list[int] = Field(default_factory=lambda: [0])
+    seeds: list[Annotated[int, Field(ge=0)]] = Field(
+        default_factory=lambda: [0], min_length=1,
+        description="inference seeds (each episode's `seed`), distinct, >= 0")
     executor: Plugin("executor") = Field(default_factory=lambda: {"kind": "local"})
     record: bool = Field(False, description="write each episode's HDF5 recording")
     figures: bool = Field(False, description="per-episode figures (the report draws its own)")
@@ -139,6 +142,49 @@ class SweepConfig(StrictModel):
     protocol: ProtocolConfig = Field(default_factory=ProtocolConfig)
     report: ReportConfig = Field(default_factory=ReportConfig)
 
+    @field_validator("seeds")
+    @classmethod
+    def _distinct_seeds(cls, v):
+        if len(set(v)) != len(v):
+            raise ValueError("the seeds must be distinct")
+        return v
+
+    @field_validator("episode")
+    @classmethod
+    def _episode_keeps_sweep_keys(cls, v):
+        _refuse_sweep_keys(v, "episode.", SWEEP_SET_KEYS[:2])
+        return v
+
+    @field_validator("variants")
+    @classmethod
+    def _variants_keep_sweep_keys(cls, v):
+        for method, variant in v.items():
+            _refuse_sweep_keys(variant, f"variants.{method}.", SWEEP_SET_KEYS)
+        return v
+
+
+SWEEP_SET_KEYS = (  # episode keys that the sweep itself sets, and where they belong
+    (("seed",), "every episode's seed comes from the sweep's `seeds:` list (e.g. seeds: [0, 1])"),
+    (("scenario", "hole_pose"), "every hole pose comes from the sweep's `poses:` "
+                                "(count/seed sampled in the prior bounds, or "
+                                "explicit: [[x, y, theta], ...])"),
+    (("scenario", "geometry"), "every geometry comes from the sweep's `geometries:` list"),
+)
+
+
+def _refuse_sweep_keys(section: dict, prefix: str, keys) -> None:
+    """Raise (ValueError, for pydantic) if ``section`` sets a key the sweep replaces."""
+    for path, belongs in keys:
+        node = section
+        for part in path:
+            node = node.get(part, _ABSENT) if isinstance(node, dict) else _ABSENT
+        if node is not _ABSENT:
+            raise ValueError(f"{prefix}{'.'.join(path)} would be replaced by the sweep: "
+                             f"{belongs}; remove it here")
+
+
+_ABSENT = object()
+
 
 def load_sweep(path, overrides: list[str] | None = None) -> tuple[SweepConfig, Path]:
     p = Path(path)
@@ -148,23 +194,48 @@ def load_sweep(path, overrides: list[str] | None = None) -> tuple[SweepConfig, P
 
 # ----------------------------------------------------------------------------- expansion
 def import_plugin_modules(mods: list[str], base_dir: str | Path | None = None) -> None:
-    """Import user plugin modules (dotted names, or paths to .py files) so they register."""
+    """Import user plugin modules (dotted names, or paths to .py files, relative to
+    ``base_dir``) so they register. This runs their code: see the README's "Security"."""
     for m in mods:
-        if m.endswith(".py"):
-            path = Path(m)
-            if not path.is_absolute() and base_dir is not None:
-                path = Path(base_dir) / path
-            name = path.stem
-            if name in sys.modules:
-                continue
-            spec = importlib.util.spec_from_file_location(name, path)
-            if spec is None or spec.loader is None:
-                raise ConfigError(f"plugin_modules: cannot import {m!r} (no such file {path})")
-            mod = importlib.util.module_from_spec(spec)
-            sys.modules[name] = mod
-            spec.loader.exec_module(mod)
-        else:
-            importlib.import_module(m)
+        try:
+            if m.endswith(".py"):
+                _import_file(m, base_dir)
+            else:
+                importlib.import_module(m)
+        except ConfigError:
+            raise
+        except ModuleNotFoundError as e:
+            if e.name is None or not (m == e.name or m.startswith(e.name + ".")):
+                raise ConfigError(f"plugin_modules: importing {m!r} failed: "
+                                  f"ModuleNotFoundError: {e}") from None
+            raise ConfigError(f"plugin_modules: no module named {m!r} on sys.path; install it, "
+                              f"or give the path of a .py file") from None
+        except Exception as e:  # noqa: BLE001 - the user's module is broken: say which, how
+            raise ConfigError(f"plugin_modules: importing {m!r} failed: "
+                              f"{type(e).__name__}: {e}") from None
+
+
+def _import_file(m: str, base_dir) -> None:
+    """Import the .py file ``m`` (relative to ``base_dir``) as a module named by its stem."""
+    path = Path(m)
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise ConfigError(f"plugin_modules: no such file {str(path)!r} (from {m!r}; a relative "
+                          f"path is relative to the sweep file's directory)")
+    name = path.stem
+    if name in sys.modules:
+        return
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ConfigError(f"plugin_modules: cannot import {m!r} ({path} is not a Python file)")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    try:
+        spec.loader.exec_module(mod)
+    except BaseException:
+        del sys.modules[name]  # a half-imported module must not look imported to a retry
+        raise
 
 
 def _base_episode(sweep: SweepConfig, base_dir: Path) -> dict:
@@ -487,13 +558,10 @@ def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
     return to_jsonable(d)
 
 
-def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None = None,
-               address: str | None = None, workers: int | None = None) -> Path:
-    """``bctoolkit ablate CONFIG [--set ...] [--out DIR] [--executor local|ray] [--address A]
-    [--workers N]``: run or resume the sweep, then write the report."""
-    import typer
-
-    sweep, base_dir = load_sweep(config_path, overrides)
+def _with_executor_flags(sweep: SweepConfig, executor: str | None, address: str | None,
+                         workers: int | None) -> SweepConfig:
+    """The sweep with ``--executor`` / ``--address`` / ``--workers`` applied to its executor
+    section, validated (a typed error names the flag)."""
     ex_cfg = sweep.executor.model_dump()
     if executor is not None and executor != ex_cfg.get("kind"):
         ex_cfg = {"kind": executor}
@@ -503,8 +571,28 @@ def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None 
         ex_cfg["address"] = address
     if workers is not None:
         ex_cfg["workers" if ex_cfg.get("kind") == "local" else "num_cpus"] = int(workers)
-    sweep.executor = ex_cfg
+    flags = [f for f, v in (("--executor", executor), ("--address", address),
+                            ("--workers", workers)) if v is not None]
+    if not flags:
+        return sweep
+    try:
+        return validate(SweepConfig, sweep.model_dump(mode="json") | {"executor": ex_cfg})
+    except ConfigError as e:
+        raise ConfigError(f"{' / '.join(flags)}: {e}") from None
+
+
+def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None = None,
+               address: str | None = None, workers: int | None = None) -> Path:
+    """``bctoolkit ablate CONFIG [--set ...] [--out DIR] [--executor local|ray] [--address A]
+    [--workers N]``: run or resume the sweep, then write the report."""
+    import typer
+
+    sweep, base_dir = load_sweep(config_path, overrides)
+    sweep = _with_executor_flags(sweep, executor, address, workers)
     out = Path(out_dir) if out_dir is not None else Path("runs") / sweep.name
+    from bctoolkit.experiments.episode import ensure_writable_dir
+
+    ensure_writable_dir(out, "--out")
     try:
         counts = run_sweep(sweep, out, base_dir)
     except KeyboardInterrupt:
@@ -517,6 +605,6 @@ def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None 
                f"results in {out / 'results.jsonl'}")
     from bctoolkit.experiments import report
 
-    path = report.write_report(out)
+    path = report.write_report_warning_lines(out)
     typer.echo(f"report: {path}")
     return path

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ import numpy as np
 
 from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import EpisodeConfig, build, load_config, write_resolved
+from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
 from bctoolkit.core.task import TaskModel
 from bctoolkit.experiments.store import to_jsonable
@@ -41,7 +43,8 @@ from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary,
 from bctoolkit.metrics.insertion import InsertionResult
 from bctoolkit.policies.base import candidate_actions
 
-__all__ = ["EpisodeResult", "run_episode", "cli_run"]
+__all__ = ["EpisodeResult", "run_episode", "cli_run", "prepare_out_dir", "ensure_writable_dir",
+           "EPISODE_OUTPUTS"]
 
 
 @dataclass
@@ -385,15 +388,60 @@ def _fmt_summary(s: dict) -> str:
             f"inserted: {'not tried' if ins is None else ins}, wall {s['wall_s']:.1f} s")
 
 
-def cli_run(config_path, overrides: list[str], out_dir) -> Path:
-    """``bctoolkit run CONFIG [--set ...] [--out DIR]``: one episode, outputs under DIR."""
+EPISODE_OUTPUTS = ("resolved_config.yaml", "episode.json", "summary.json", "particles.npz",
+                   "recording.h5", "convergence.png", "belief_depth.png", "figures_error.txt")
+
+
+def prepare_out_dir(path, force: bool = False, flag: str = "--out") -> Path:
+    """Create the output directory ``path``, refusing one that holds an episode's outputs
+    (:data:`EPISODE_OUTPUTS`) unless ``force``, which deletes those outputs first."""
+    out = Path(path)
+    ensure_writable_dir(out, flag)
+    present = [n for n in EPISODE_OUTPUTS if (out / n).exists()]
+    if present and not force:
+        raise ConfigError(f"{flag} {out}: the directory already holds an episode's outputs "
+                          f"({', '.join(present)}); pass --force to overwrite them, or choose "
+                          f"another {flag}")
+    for n in present:
+        (out / n).unlink()
+    return out
+
+
+def ensure_writable_dir(out: Path, flag: str = "--out") -> None:
+    """Create directory ``out`` (and its parents) or raise a :class:`ConfigError` saying why
+    not: a file in the way, or no permission."""
+    for p in (out, *out.parents):
+        if p.exists() and not p.is_dir():
+            where = "is a file" if p == out else f"is under {p}, which is a file"
+            raise ConfigError(f"{flag} {out}: {where}, not a directory; choose a directory path")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"{flag} {out}: cannot create the directory ({e.strerror or e}); "
+                          f"choose a writable place") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ConfigError(f"{flag} {out}: the directory is not writable; choose a writable "
+                          f"place")
+
+
+def _default_out_dir(name: str) -> Path:
+    """``runs/<name>-<UTC time>``, with ``-2``, ``-3``, ... when that directory exists."""
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    out = Path("runs") / f"{name}-{stamp}"
+    n = 2
+    while out.exists():
+        out = Path("runs") / f"{name}-{stamp}-{n}"
+        n += 1
+    return out
+
+
+def cli_run(config_path, overrides: list[str], out_dir, force: bool = False) -> Path:
+    """``bctoolkit run CONFIG [--set ...] [--out DIR] [--force]``: one episode, outputs under
+    DIR (refused when DIR holds an episode's outputs, unless ``force``)."""
     import typer
 
     cfg = load_config(EpisodeConfig, config_path, overrides)
-    if out_dir is None:
-        stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
-        out_dir = Path("runs") / f"{cfg.name}-{stamp}"
-    out = Path(out_dir)
+    out = prepare_out_dir(_default_out_dir(cfg.name) if out_dir is None else out_dir, force)
     res = run_episode(cfg, out, log=lambda s: typer.echo("  " + s, err=True))
     typer.echo(_fmt_summary(res.summary))
     typer.echo(f"outputs in {out}/ (summary.json, episode.json, resolved_config.yaml, figures)")

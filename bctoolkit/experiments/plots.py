@@ -9,6 +9,9 @@
 from __future__ import annotations
 
 import math
+import warnings
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +20,17 @@ import yaml
 from bctoolkit.experiments.summary import Scorer, probes_to, seed_streams
 
 __all__ = ["episode_figures", "report_figures", "plot_convergence", "plot_belief_depth",
-           "project_to_image", "load_particles"]
+           "project_to_image", "load_particles", "UnreadableParticlesWarning"]
 
 ERROR_ROWS = (("add_s_m", 1e3, "ADD-S (mm)"), ("pos_err_m", 1e3, "position (mm)"),
               ("rot_err_rad", 180 / math.pi, "orientation (°)"))
 MEAN_ROWS = (("add_s_m", 1e3, "ADD-S (mm)"), ("pos_err_m", 1e3, "position (mm)"),
              ("rot_err_sym_rad", 180 / math.pi, "orientation, sym-aware (°)"))
 HEADING_M = 0.003  # length of the heading arrows in the belief figure [m]
+
+
+class UnreadableParticlesWarning(UserWarning):
+    """An episode's ``particles.npz`` cannot be read; its figures are drawn without it."""
 
 
 def _plt():
@@ -37,15 +44,26 @@ def _plt():
 
 # ----------------------------------------------------------------------------- particles
 def load_particles(rec: dict) -> dict | None:
-    """The ``particles.npz`` of a sweep record's episode directory, rescored; None if absent."""
+    """The ``particles.npz`` of a sweep record's episode directory, rescored; None if absent or
+    unreadable (truncated, not a zip: warned with :class:`UnreadableParticlesWarning`)."""
     d = rec.get("episode_dir")
     if not d:
         return None
     p = Path(d) / "particles.npz"
     if not p.is_file():
         return None
-    with np.load(p) as z:
-        out = {k: z[k] for k in z.files}
+    try:
+        with open(p, "rb") as fh:
+            z = np.load(fh, allow_pickle=False)
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise ValueError("not an .npz archive")
+            with z:
+                out = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as e:
+        warnings.warn(f"{p} is unreadable ({type(e).__name__}: {e}); the report draws that "
+                      f"episode without its particles (rerun the episode to restore them)",
+                      UnreadableParticlesWarning, stacklevel=2)
+        return None
     _rescore_particles(out, Path(d))
     return out
 

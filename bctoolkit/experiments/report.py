@@ -56,13 +56,11 @@ def load(directory: str | Path, complete_only: bool = True) -> dict:
     if not path.is_file():
         raise ConfigError(f"{path} does not exist: run `bctoolkit ablate CONFIG --out {d}` first")
     recs = list(latest_by_key(read_records(path)).values())
-    sweep = {}
-    if (d / "sweep.yaml").is_file():
-        sweep = yaml.safe_load((d / "sweep.yaml").read_text()) or {}
+    sweep = _read_side_file(d / "sweep.yaml", yaml.safe_load, dict) or {}
     rep = dict(DEFAULT_REPORT)
     rep.update(sweep.get("report") or {})
     n_other = n_incomplete = 0
-    jobs = json.loads((d / "jobs.json").read_text()) if (d / "jobs.json").is_file() else None
+    jobs = _read_side_file(d / "jobs.json", json.loads, list)
     if jobs is not None:
         keep = {j["key"] for j in jobs}
         n_other = sum(1 for r in recs if r["key"] not in keep)
@@ -80,6 +78,23 @@ def load(directory: str | Path, complete_only: bool = True) -> dict:
             "failed": [r for r in recs if r.get("status") != "ok"], "sweep": sweep,
             "report": rep, "methods": methods, "geometries": geoms, "n_other": n_other,
             "n_incomplete": n_incomplete, "n_jobs": len(jobs) if jobs is not None else None}
+
+
+def _read_side_file(path: Path, parse, kind: type):
+    """``parse`` of the text of a sweep's ``sweep.yaml`` / ``jobs.json``; None if absent; a
+    :class:`ConfigError` naming the file and the fix if it is unreadable."""
+    if not path.is_file():
+        return None
+    try:
+        data = parse(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as e:
+        raise ConfigError(f"{path} is unreadable ({type(e).__name__}: {' '.join(str(e).split())})"
+                          f"; rerun the sweep's `bctoolkit ablate` command on this directory to "
+                          f"rewrite it (finished episodes are kept)") from None
+    if data is not None and not isinstance(data, kind):
+        raise ConfigError(f"{path} does not hold a sweep's {path.name}; rerun the sweep's "
+                          f"`bctoolkit ablate` command on this directory to rewrite it")
+    return data
 
 
 def _complete_scenarios(recs: list[dict], jobs: list[dict]) -> tuple[list[dict], int]:
@@ -494,10 +509,26 @@ def write_report(directory: str | Path, figures: bool = True, complete_only: boo
     return path
 
 
+def write_report_warning_lines(directory) -> Path:
+    """:func:`write_report`, printing each distinct warning it raises as one ``warning: ...``
+    line on stderr (e.g. an episode's unreadable ``particles.npz``: its figure is skipped)."""
+    import warnings
+
+    import typer
+
+    with warnings.catch_warnings(record=True) as caught:  # the filters in force still apply
+        try:
+            return write_report(directory)
+        finally:
+            lines = dict.fromkeys(" ".join(str(w.message).split()) for w in caught)
+            for line in lines:
+                typer.echo(f"warning: {line}", err=True)
+
+
 def cli_report(directory) -> Path:
     """``bctoolkit report DIR``."""
     import typer
 
-    path = write_report(directory)
+    path = write_report_warning_lines(directory)
     typer.echo(f"report: {path} (with table1.csv, headline.json and figures in {Path(directory)})")
     return path
