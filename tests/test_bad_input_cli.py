@@ -207,3 +207,15 @@ def test_bench_never_runs_a_script_from_the_working_directory(tmp_path):
     r = cli("bench", "planted", cwd=tmp_path)
     assert_one_line_error(r, "unknown benchmark 'planted'")
     assert not marker.exists()
+
+
+@pytest.mark.parametrize("name, text", [("jobs.json", '[{"key": "ab'),
+                                        ("sweep.yaml", "report: [\n")])
+def test_report_unreadable_sweep_side_file_is_a_typed_error(tmp_path, name, text):
+    from bctoolkit.core.errors import ConfigError
+    from bctoolkit.experiments.report import load
+
+    (tmp_path / "results.jsonl").write_text("")
+    (tmp_path / name).write_text(text)
+    with pytest.raises(ConfigError, match=f"{name} is unreadable.*bctoolkit ablate"):
+        load(tmp_path)
