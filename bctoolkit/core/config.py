@@ -17,9 +17,11 @@ section (they would not validate against the new plugin); ``kind`` overrides app
 from __future__ import annotations
 
 import copy
+import functools
 import math
+import types
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
 import numpy as np
 import yaml
@@ -30,6 +32,7 @@ from pydantic import (
     Field,
     SerializeAsAny,
     ValidationError,
+    ValidationInfo,
     field_validator,
 )
 
@@ -37,7 +40,8 @@ from bctoolkit.core import registry
 from bctoolkit.core.errors import ConfigError, UnknownPluginError
 
 __all__ = [
-    "PluginConfig", "Plugin", "build", "merge_layers", "plugin_class", "load_yaml",
+    "StrictModel", "PluginConfig", "Plugin", "PluginSection", "build", "merge_layers",
+    "plugin_class", "load_yaml",
     "parse_overrides", "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
     "format_validation_error", "PositiveFloat", "NonNegativeFloat",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
@@ -51,10 +55,46 @@ PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
-class StrictModel(BaseModel):
-    """Base for config sections: unknown keys are errors (a typo must not be ignored)."""
+def _leaf_types(tp) -> set:
+    """The value types a field annotation admits, through Annotated, unions and containers."""
+    origin = get_origin(tp)
+    if origin is Annotated:
+        return _leaf_types(get_args(tp)[0])
+    if origin is Literal:
+        return {type(a) for a in get_args(tp)}
+    if origin in (Union, types.UnionType, list, tuple, set, frozenset):
+        return set().union(*(_leaf_types(a) for a in get_args(tp) if a is not Ellipsis))
+    return {tp}
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True)
+
+@functools.cache
+def _numeric_not_bool(model: type, name: str) -> bool:
+    """Whether field ``name`` of ``model`` holds numbers (int/float) and never a bool."""
+    leaves = _leaf_types(model.model_fields[name].annotation)
+    return bool(leaves & {int, float}) and bool not in leaves
+
+
+def _has_bool(value) -> bool:
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(x) for x in value)
+    return isinstance(value, (bool, np.bool_))
+
+
+class StrictModel(BaseModel):
+    """Base for config sections: unknown keys are errors (a typo must not be ignored); numeric
+    fields refuse booleans (YAML ``true`` is not 1) and NaN/±inf (a field where infinity means
+    something opts in with ``Field(allow_inf_nan=True)`` and documents it)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True,
+                              allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_numbers(cls, value, info: ValidationInfo):
+        if info.field_name and _has_bool(value) and _numeric_not_bool(cls, info.field_name):
+            raise ValueError("expected a number, got a boolean (YAML reads "
+                             "true/false/yes/no/on/off as booleans): write the number")
+        return value
 
 
 class PluginConfig(StrictModel):
@@ -94,6 +134,33 @@ def _plugin_validator(kind: str):
 def Plugin(kind: str):  # noqa: N802 - reads like a type
     """Annotated type of a plugin section of the given registry kind."""
     return Annotated[SerializeAsAny[PluginConfig], BeforeValidator(_plugin_validator(kind))]
+
+
+def _section_validator(kind: str):
+    def validate_section(value: Any) -> dict:
+        if isinstance(value, str):
+            value = {"kind": value}
+        if isinstance(value, PluginConfig):
+            value = value.model_dump(mode="json")
+        if not isinstance(value, dict) or "kind" not in value:
+            raise ValueError(f"expected a {kind} plugin section with a 'kind' key, e.g. "
+                             f"{{kind: {(registry.names(kind) or ['NAME'])[0]}}}")
+        model = _config_model(kind, str(value["kind"]))  # unknown kind: the closest names
+        try:
+            model.model_validate(value)
+        except ValidationError as e:
+            errs = "; ".join(_error_lines(e, with_input=False))
+            raise ValueError(f"invalid {value['kind']!r} {kind} section: {errs}") from None
+        return copy.deepcopy(value)
+
+    return validate_section
+
+
+def PluginSection(kind: str):  # noqa: N802 - reads like a type
+    """A nested plugin section kept as the mapping it was written as (so it dumps unchanged
+    and is built later with :func:`build`), validated against the plugin's ``Config`` with
+    its parent: an unknown ``kind``, key or value fails when the parent config is validated."""
+    return Annotated[dict[str, Any], BeforeValidator(_section_validator(kind))]
 
 
 def build(kind: str, cfg: PluginConfig | dict | str, *args, **kwargs):
@@ -194,7 +261,8 @@ def apply_overrides(data: dict, overrides: list[tuple[list[str], Any]]) -> dict:
     return data
 
 
-def format_validation_error(err: ValidationError, data: dict | None = None) -> str:
+def _error_lines(err: ValidationError, with_input: bool = True) -> list[str]:
+    """``loc: message (got value)`` per error of ``err``."""
     lines = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"]
@@ -204,10 +272,17 @@ def format_validation_error(err: ValidationError, data: dict | None = None) -> s
             msg = msg[len("Value error, "):]
         if e["type"] == "extra_forbidden":
             msg = "unknown key (check the spelling; see the plugin's config with `bctoolkit list`)"
-        inp = e.get("input")
-        got = "" if e["type"] in ("missing",) else f" (got {_short(inp)})"
-        lines.append(f"  {loc or '<top>'}: {msg}{got}")
-    return "invalid configuration:\n" + "\n".join(lines)
+        if e["type"] == "finite_number":
+            msg = "must be a finite number (NaN and ±inf are not allowed here)"
+        shown = with_input and e["type"] != "missing"
+        got = f" (got {_short(e.get('input'))})" if shown else ""
+        lines.append(f"{loc or '<top>'}: {msg}{got}")
+    return lines
+
+
+def format_validation_error(err: ValidationError, data: dict | None = None) -> str:
+    lines = _error_lines(err)
+    return "invalid configuration:\n" + "\n".join("  " + line for line in lines)
 
 
 def _short(v: Any, n: int = 80) -> str:

@@ -55,7 +55,7 @@ from scipy.special import logsumexp
 
 from bctoolkit.core.actions import PoseBounds, ProbeAction
 from bctoolkit.core.belief import ParticleBelief, normalise_log_weights
-from bctoolkit.core.config import PluginConfig, build
+from bctoolkit.core.config import PluginConfig, PluginSection, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
 from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactObservation, DepthObservation
@@ -87,15 +87,6 @@ def _sigma3(v, name):
     if len(a) != 3 or not all(np.isfinite(x) and x > 0 for x in a):
         raise ValueError(f"{name}: expected 3 positive numbers [σ_x (m), σ_y (m), σ_θ (rad)]")
     return a
-
-
-def _plugin_dict(v):
-    if isinstance(v, str):
-        v = {"kind": v}
-    if not isinstance(v, dict) or "kind" not in v:
-        raise ValueError("expected a likelihood plugin section with a 'kind' key, "
-                         "e.g. {kind: depth}")
-    return v
 
 
 def _check_jumps(jumps):
@@ -149,13 +140,13 @@ class _BaseConfig(PluginConfig):
         "the kernel-smoothed previous belief, which adds the kernel variance once per probe) or "
         "'full' (prior = the vision posterior b̂_γ smoothed once, times every probe's likelihood "
         f"so far; {_SEE}, 'SMC: contact_target recursive, full optional')")
-    depth_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "depth"})
-    joint_likelihood: dict[str, Any] = Field(default_factory=lambda: {"kind": "joint"})
+    depth_likelihood: PluginSection("likelihood") = Field(
+        default_factory=lambda: {"kind": "depth"}, description="vision-phase likelihood")
+    joint_likelihood: PluginSection("likelihood") = Field(
+        default_factory=lambda: {"kind": "joint"}, description="contact-phase likelihood")
 
     _s = field_validator("kernel_sigma", "kernel_sigma_contact", "mode_bandwidth", "mode_radius")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
-    _p = field_validator("depth_likelihood", "joint_likelihood", mode="before")(
-        classmethod(lambda cls, v: _plugin_dict(v)))
 
     @field_validator("resampling")
     @classmethod

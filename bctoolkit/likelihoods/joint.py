@@ -45,7 +45,7 @@ import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
-from bctoolkit.core.config import build
+from bctoolkit.core.config import PluginSection, build
 from bctoolkit.core.interfaces import HasEntryAlternative, Likelihood
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
 from bctoolkit.core.pose import as_poses
@@ -94,8 +94,9 @@ class JointLikelihood(Likelihood):
             "docstring); None: off (the rigid model alone, Eq. 9 as written)")
         slip_width: float = Field(8e-5, gt=0,
                                   description="m, logistic width of P(slip | overhang d)")
-        depth: dict = Field(default_factory=lambda: {"kind": "depth"},
-                            description="config of the depth likelihood plugin (Eq. 3-4)")
+        depth: PluginSection("likelihood") = Field(
+            default_factory=lambda: {"kind": "depth"},
+            description="config of the depth likelihood plugin (Eq. 3-4)")
 
         def contact_config(self) -> ContactLikelihood.Config:
             """The contact likelihood's config with this config's contact parameters."""

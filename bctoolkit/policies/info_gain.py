@@ -14,14 +14,14 @@ once); the entropies are computed for all actions at once.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
 from scipy.special import logsumexp
 
 from bctoolkit.core.belief import normalise_log_weights
-from bctoolkit.core.config import build
+from bctoolkit.core.config import PluginSection, build
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.interfaces import HasJointLikelihood
 from bctoolkit.core.registry import register
@@ -72,7 +72,7 @@ class InfoGainPolicy(ProbePolicy):
     class Config(PolicyConfig):
         kind: Literal["info_gain"] = "info_gain"
         top_k: int = Field(64, gt=0, description="K: particles kept for Alg. 1")
-        likelihood: dict[str, Any] = Field(
+        likelihood: PluginSection("likelihood") = Field(
             default_factory=lambda: {"kind": "joint"},
             description="joint likelihood used when not bound to an estimator")
 
