@@ -32,9 +32,17 @@ def test_depth_rejects_nan_and_points_to_from_raw():
     )
 )
 def test_from_raw_accepts_any_float_image(d):
+    """Any float image gives missing returns for NaN/inf/<= 0 and out-of-range pixels, or,
+    when most returns lie outside the camera's working range (a wrong unit), a typed error."""
+    hit = np.isfinite(d) & (d > 0)
+    inside = hit & (d >= K.near) & (d <= K.far)
+    if 2 * np.count_nonzero(hit & ~inside) > np.count_nonzero(hit):
+        with pytest.raises(ObservationError, match="working range"):
+            DepthObservation.from_raw(d, K, np.eye(4))
+        return
     obs = DepthObservation.from_raw(d, K, np.eye(4))
     assert np.all(np.isfinite(obs.depth)) and np.all(obs.depth >= 0)
-    assert np.array_equal(obs.valid, np.isfinite(d) & (d > 0))
+    assert np.array_equal(obs.valid, inside)
 
 
 def test_depth_shape_dtype_and_pose_errors():
@@ -51,7 +59,7 @@ def test_depth_shape_dtype_and_pose_errors():
 def _contact(n=5, **kw):
     args = dict(
         t=np.linspace(0, 1, n),
-        wrench_S=np.zeros((n, 6)),
+        wrench_S=np.tile([0.0, 0.0, -5.0, 0.0, 0.0, 0.0], (n, 1)),
         X_WT=np.tile(np.eye(4), (n, 1, 1)),
         stop_reason="force_threshold",
         action=ProbeAction(0.0, 0.0, 0.0),

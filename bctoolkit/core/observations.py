@@ -7,8 +7,13 @@
   (N, N·m), the wrench *applied on the tool by the sensor*, expressed in S, about S's origin.
 
 Constructors reject NaN/inf, wrong shapes and wrong dtypes with an :class:`ObservationError`
-naming the field. Raw sensor images with NaN/inf/zero "no return" pixels go through
-:meth:`DepthObservation.from_raw`, which turns them into ``valid == False``.
+naming the field, and physically implausible values: intrinsics whose field of view is not
+below :data:`MAX_FOV` (a pinhole camera sees less than a half-space), depths outside the
+camera's working range ``[near, far]`` (:data:`DEPTH_NEAR`, :data:`DEPTH_FAR`, a wrist
+camera's; set them on :class:`CameraIntrinsics`), a force-threshold stop without any force,
+and tool poses farther than :data:`WORKSPACE_RADIUS` from the robot base (the world origin).
+Raw sensor images with NaN/inf/zero "no return" pixels, or in an integer encoding, go
+through :meth:`DepthObservation.from_raw`, which turns missing returns into ``valid == False``.
 """
 
 from __future__ import annotations
@@ -23,6 +28,12 @@ from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.errors import ObservationError
 
 __all__ = [
+    "DEPTH_NEAR",
+    "DEPTH_FAR",
+    "MAX_FOV",
+    "WORKSPACE_RADIUS",
+    "MIN_STOP_FORCE",
+    "DEPTH_ENCODINGS",
     "CameraIntrinsics",
     "DepthObservation",
     "StopReason",
@@ -34,9 +45,32 @@ __all__ = [
 ]
 
 
+#: default working range of the depth camera [m]: a wrist camera sees its scene from a few
+#: cm (RealSense D405 min-Z 7 cm) to a few metres; depths outside are not in metres
+DEPTH_NEAR, DEPTH_FAR = 0.05, 5.0
+#: largest field of view [rad] of a pinhole camera, on either axis (170°; 180° is f = 0)
+MAX_FOV = np.deg2rad(170.0)
+#: largest distance [m] of an observed tool (or wrist camera) pose from the robot base at the
+#: world origin: the iiwa14's 0.82 m reach from its shoulder (0.36 m above the base) plus the
+#: tool is at most ~1.25 m; anything beyond is a wrong frame or unit
+WORKSPACE_RADIUS = 1.5
+#: a force-threshold stop needs a force: the largest |f| [N] of its samples must exceed this
+MIN_STOP_FORCE = 1e-3
+#: raw depth encodings (ROS sensor_msgs/Image, REP 118) -> (dtype, metres per unit)
+DEPTH_ENCODINGS = {"32FC1": (np.float32, 1.0), "64FC1": (np.float64, 1.0),
+                   "16UC1": (np.uint16, 1e-3)}
+
+
+def _number(owner: str, name: str, val) -> float:
+    if isinstance(val, (bool, np.bool_)) or not isinstance(val, (int, float, np.number)):
+        raise ObservationError(f"{owner}.{name}: expected a number, got {val!r}")
+    return float(val)
+
+
 @dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole intrinsics: image size [px], focal lengths and principal point [px]."""
+    """Pinhole intrinsics: image size [px], focal lengths and principal point [px], and the
+    depth camera's working range ``near``-``far`` [m] that valid depths must lie in."""
 
     width: int
     height: int
@@ -44,6 +78,8 @@ class CameraIntrinsics:
     fy: float
     cx: float
     cy: float
+    near: float = DEPTH_NEAR
+    far: float = DEPTH_FAR
 
     def __post_init__(self):
         for name in ("width", "height"):
@@ -52,18 +88,39 @@ class CameraIntrinsics:
                 raise ObservationError(
                     f"CameraIntrinsics.{name}: expected a positive integer, got {val!r}")
             object.__setattr__(self, name, int(val))
-        for name in ("fx", "fy", "cx", "cy"):
-            val = float(getattr(self, name))
-            if not np.isfinite(val) or (name in ("fx", "fy") and val <= 0):
+        for name in ("fx", "fy", "cx", "cy", "near", "far"):
+            val = _number("CameraIntrinsics", name, getattr(self, name))
+            if not np.isfinite(val) or (name not in ("cx", "cy") and val <= 0):
                 raise ObservationError(f"CameraIntrinsics.{name}: expected a finite (positive "
-                                       f"for f) number, got {val}")
+                                       f"for f, near, far) number, got {val}")
             object.__setattr__(self, name, val)
+        for f, n, axis in ((self.fx, self.width, "x"), (self.fy, self.height, "y")):
+            fov = 2.0 * np.arctan(0.5 * n / f)
+            if fov >= MAX_FOV:
+                raise ObservationError(
+                    f"CameraIntrinsics.f{axis}: focal length {f:.3g} px gives a {axis} field of "
+                    f"view of {np.degrees(fov):.1f}° for {n} px, not a pinhole camera's (< "
+                    f"{np.degrees(MAX_FOV):.0f}°); focal lengths are in pixels: f = "
+                    f"0.5·size / tan(fov/2)")
+        if not 0.25 <= self.fx / self.fy <= 4.0:
+            raise ObservationError(f"CameraIntrinsics.fx/fy: pixel aspect {self.fx / self.fy:.3g}"
+                                   " is implausible (expected 0.25-4, ~1 for real cameras)")
+        if self.near >= self.far:
+            raise ObservationError(f"CameraIntrinsics.near: the working range needs near < far "
+                                   f"[m], got near={self.near}, far={self.far}")
 
     @classmethod
-    def from_fov(cls, width: int, height: int, fov_y: float) -> CameraIntrinsics:
+    def from_fov(cls, width: int, height: int, fov_y: float, near: float = DEPTH_NEAR,
+                 far: float = DEPTH_FAR) -> CameraIntrinsics:
         """Square pixels, principal point at the image centre, vertical field of view [rad]."""
-        f = 0.5 * height / np.tan(0.5 * fov_y)
-        return cls(width, height, f, f, 0.5 * (width - 1), 0.5 * (height - 1))
+        fov = _number("CameraIntrinsics.from_fov", "fov_y", fov_y)
+        if not 0.0 < fov < MAX_FOV:
+            raise ObservationError(
+                f"CameraIntrinsics.from_fov: fov_y must be in (0, {MAX_FOV:.3f}) rad "
+                f"(0-{np.degrees(MAX_FOV):.0f}°), got {fov_y!r}; it is the vertical field of "
+                f"view in radians (e.g. 0.6)")
+        f = 0.5 * height / np.tan(0.5 * fov)
+        return cls(width, height, f, f, 0.5 * (width - 1), 0.5 * (height - 1), near, far)
 
     @property
     def fov_y(self) -> float:
@@ -77,7 +134,8 @@ class CameraIntrinsics:
         """The same camera at another resolution (same field of view)."""
         sx, sy = width / self.width, height / self.height
         return CameraIntrinsics(width, height, self.fx * sx, self.fy * sy,
-                                (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5)
+                                (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5,
+                                self.near, self.far)
 
 
 @dataclass(frozen=True)
@@ -97,7 +155,13 @@ class DepthObservation:
     def __post_init__(self):
         if not isinstance(self.intrinsics, CameraIntrinsics):
             raise ObservationError("DepthObservation.intrinsics: expected a CameraIntrinsics")
-        H, W = self.intrinsics.height, self.intrinsics.width
+        K = self.intrinsics
+        H, W = K.height, K.width
+        kind = _dtype_kind(self.depth)
+        if kind in "biu":
+            raise ObservationError(
+                f"DepthObservation.depth: dtype {np.asarray(self.depth).dtype} is not depth in "
+                f"metres (float32/float64); {_ENCODING_FIX}")
         depth = v.array(self.depth, "DepthObservation.depth", (H, W),
                         fix="Use DepthObservation.from_raw(...) to mark NaN/inf/0 pixels as "
                         "missing")
@@ -112,6 +176,10 @@ class DepthObservation:
                 raise ObservationError(
                     "DepthObservation.valid: pixels marked valid have depth <= 0")
         depth = np.where(valid, depth, 0.0)
+        z = depth[valid]
+        outside = (z < K.near) | (z > K.far)
+        if np.any(outside):
+            raise ObservationError(_range_message(z, outside, K))
         X_WC = v.transform(self.X_WC, "DepthObservation.X_WC")
         t = float(self.t)
         if not np.isfinite(t):
@@ -124,17 +192,88 @@ class DepthObservation:
         object.__setattr__(self, "t", t)
 
     @classmethod
-    def from_raw(cls, depth, intrinsics: CameraIntrinsics, X_WC,
-                 t: float = 0.0) -> DepthObservation:
-        """Accept a raw sensor image: NaN, ±inf, 0 and negative pixels become missing."""
+    def from_raw(cls, depth, intrinsics: CameraIntrinsics, X_WC, t: float = 0.0, *,
+                 encoding: str | None = None,
+                 depth_scale: float | None = None) -> DepthObservation:
+        """Accept a raw sensor image: float metres, or ``encoding`` (ROS ``"32FC1"``,
+        ``"64FC1"`` metres, ``"16UC1"`` uint16 millimetres) / ``depth_scale`` [m per unit].
+        NaN, ±inf, 0, negative pixels and a minority outside ``[near, far]`` become missing;
+        most returns outside the working range mean a wrong unit: an ObservationError."""
+        if not isinstance(intrinsics, CameraIntrinsics):
+            raise ObservationError("DepthObservation.intrinsics: expected a CameraIntrinsics")
+        scale = _raw_scale(depth, encoding, depth_scale)
         d = v.array(depth, "DepthObservation.depth", (intrinsics.height, intrinsics.width),
-                    finite=False)
+                    finite=False) * scale
         valid = np.isfinite(d) & (d > 0)
+        outside = valid & ((d < intrinsics.near) | (d > intrinsics.far))
+        if np.count_nonzero(outside) * 2 > np.count_nonzero(valid):
+            raise ObservationError(_range_message(d[valid], outside[valid], intrinsics))
+        valid &= ~outside
         return cls(np.where(valid, d, 0.0), intrinsics, X_WC, valid, t)
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.depth.shape
+
+
+_ENCODING_FIX = ("give float32/float64 metres (ROS 32FC1/64FC1), or uint16 through "
+                 "DepthObservation.from_raw(img, K, X_WC, encoding='16UC1') (millimetres) or "
+                 "depth_scale=<metres per unit>; a boolean image is a mask, not depths")
+
+
+def _dtype_kind(value) -> str:
+    """numpy dtype kind of ``value`` ("" when it is not array-like: v.array reports that)."""
+    try:
+        return np.asarray(value).dtype.kind
+    except Exception:  # ragged lists etc.
+        return ""
+
+
+def _range_message(z: np.ndarray, outside: np.ndarray, K: CameraIntrinsics) -> str:
+    return (f"DepthObservation.depth: {np.count_nonzero(outside)} of {z.size} returns lie "
+            f"outside the camera's working range [{K.near:g}, {K.far:g}] m (found "
+            f"{z.min():.4g} to {z.max():.4g}); depth is camera-frame z in metres: millimetres "
+            f"need depth_scale=1e-3 in DepthObservation.from_raw (uint16: encoding='16UC1'), "
+            f"another camera CameraIntrinsics(..., near=, far=)")
+
+
+def _raw_scale(depth, encoding: str | None, depth_scale) -> float:
+    """Metres per unit of a raw depth image, from its dtype, ``encoding`` and ``depth_scale``."""
+    dtype = np.asarray(depth).dtype if _dtype_kind(depth) else None
+    unit = 1.0
+    if encoding is not None:
+        if encoding not in DEPTH_ENCODINGS:
+            raise ObservationError(f"DepthObservation.from_raw: encoding {encoding!r} is not "
+                                   f"one of {sorted(DEPTH_ENCODINGS)}")
+        want, unit = DEPTH_ENCODINGS[encoding]
+        if dtype != want:
+            raise ObservationError(f"DepthObservation.from_raw: encoding {encoding!r} is "
+                                   f"{np.dtype(want)}, but the image has dtype {dtype}")
+    elif dtype == np.uint16 and depth_scale is None:
+        raise ObservationError("DepthObservation.depth: a uint16 image needs its unit: pass "
+                               "encoding='16UC1' (ROS: millimetres) or depth_scale=<metres per "
+                               "unit> (e.g. 1e-4 for a RealSense D405's 0.1 mm unit)")
+    elif dtype is not None and dtype.kind in "biu" and dtype != np.uint16:
+        raise ObservationError(f"DepthObservation.depth: dtype {dtype} is not a depth "
+                               f"encoding; {_ENCODING_FIX}")
+    if depth_scale is None:
+        return unit
+    scale = _number("DepthObservation.from_raw", "depth_scale", depth_scale)
+    if not (np.isfinite(scale) and scale > 0):
+        raise ObservationError(f"DepthObservation.from_raw: depth_scale must be a finite number "
+                               f"> 0 [m per unit], got {depth_scale!r}")
+    return scale
+
+
+def _within_workspace(X: np.ndarray, field: str) -> None:
+    """Poses (N, 4, 4) must lie within WORKSPACE_RADIUS [m] of the robot base (world origin)."""
+    r = np.linalg.norm(X[:, :3, 3], axis=1)
+    if np.any(r > WORKSPACE_RADIUS):
+        i = int(np.argmax(r))
+        raise ObservationError(
+            f"{field}: pose {i} is {r[i]:.3g} m from the robot base (the world origin), beyond "
+            f"the arm's workspace ({WORKSPACE_RADIUS} m); poses are in the world frame W, in "
+            f"metres")
 
 
 class StopReason(str, Enum):  # noqa: UP042 - StrEnum would change str(member)
@@ -186,6 +325,15 @@ class ContactObservation:
             ) from None
         if not isinstance(self.action, ProbeAction):
             raise ObservationError("ContactObservation.action: expected a ProbeAction")
+        f_max = float(np.max(np.linalg.norm(wrench[:, :3], axis=1)))
+        if reason == StopReason.FORCE_THRESHOLD and f_max <= MIN_STOP_FORCE:
+            raise ObservationError(
+                f"ContactObservation.wrench_S: stop_reason is force_threshold but the largest "
+                f"|f| is {f_max:.3g} N (a force stop needs the force that stopped it); check "
+                f"the F/T channel and its units [N], or use stop_reason='max_displacement'")
+        _within_workspace(X_WT, "ContactObservation.X_WT")
+        if X_WC is not None:
+            _within_workspace(X_WC, "ContactObservation.X_WC")
         if self.depth is not None and not isinstance(self.depth, DepthObservation):
             raise ObservationError("ContactObservation.depth: expected a DepthObservation or None")
         for a in (t, wrench, X_WT, X_TS) + ((X_WC,) if X_WC is not None else ()):

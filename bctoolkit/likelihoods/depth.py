@@ -165,7 +165,7 @@ class DepthLikelihood(Likelihood):
         K, off = obs.intrinsics, (k - 1) // 2
         depth, valid = obs.depth[off::k, off::k], obs.valid[off::k, off::k]
         Ks = CameraIntrinsics(depth.shape[1], depth.shape[0], K.fx / k, K.fy / k,
-                              (K.cx - off) / k, (K.cy - off) / k)
+                              (K.cx - off) / k, (K.cy - off) / k, K.near, K.far)
         view = DepthObservation(depth, Ks, obs.X_WC, valid, obs.t)
         self._view_cache = (weakref.ref(obs), view)
         return view
