@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from bctoolkit.core import _validate as v
-from bctoolkit.core.errors import ObservationError
+from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.pose import compose, wrap_yaw
 
-__all__ = ["ProbeAction", "PoseBounds", "resample_descent"]
+__all__ = ["ProbeAction", "PoseBounds", "resample_descent", "check_reset_args"]
 
 
 @dataclass(frozen=True)
@@ -134,3 +134,14 @@ def resample_descent(X_WT: np.ndarray, max_displacement: float, K: int) -> np.nd
     reached = grid <= d[-1] + 1e-12
     out[reached, 2, 3] = X[0, 2, 3] - grid[reached]
     return out
+
+
+def check_reset_args(owner: str, bounds, rng) -> None:
+    """The arguments of ``Estimator.reset``: a :class:`PoseBounds` and a np.random.Generator
+    (a ConfigError naming the argument otherwise)."""
+    if not isinstance(bounds, PoseBounds):
+        raise ConfigError(f"{owner}.reset bounds: expected a PoseBounds (e.g. task.bounds), "
+                          f"got {type(bounds).__name__}")
+    if not isinstance(rng, np.random.Generator):
+        raise ConfigError(f"{owner}.reset rng: expected a np.random.Generator "
+                          f"(np.random.default_rng(seed)), got {type(rng).__name__}")

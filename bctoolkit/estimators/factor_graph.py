@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.actions import PoseBounds
+from bctoolkit.core.actions import PoseBounds, check_reset_args
 from bctoolkit.core.belief import GaussianBelief
 from bctoolkit.core.config import PluginConfig, PositiveFloat
 from bctoolkit.core.errors import ObservationError
@@ -131,6 +131,7 @@ class FactorGraphEstimator(Estimator):
     # --- state
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
         """An empty graph (plus the moment-matched prior factor if ``bounds_prior``)."""
+        check_reset_args("FactorGraphEstimator", bounds, rng)
         import gtsam
 
         self._bounds = bounds

@@ -33,7 +33,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.actions import PoseBounds
+from bctoolkit.core.actions import PoseBounds, check_reset_args
 from bctoolkit.core.belief import GaussianBelief
 from bctoolkit.core.config import PluginConfig, PositiveFloat
 from bctoolkit.core.errors import NotAvailableError, ObservationError
@@ -54,9 +54,10 @@ _HOW = ("FoundationPose needs a CUDA GPU, its compiled extensions (nvdiffrast, m
 
 def load_foundationpose(repo_path: str | None):
     """Import the upstream modules; returns (FoundationPose, ScorePredictor, PoseRefinePredictor,
-    nvdiffrast.torch) or raises ``NotAvailableError`` naming what is missing."""
+    nvdiffrast.torch) or raises ``NotAvailableError`` naming what is missing. ``repo_path`` is
+    appended to ``sys.path`` (code there runs; it cannot shadow installed modules)."""
     if repo_path is not None and repo_path not in sys.path:
-        sys.path.insert(0, repo_path)
+        sys.path.append(repo_path)
     missing = []
     mods = {}
     for name in ("torch", "nvdiffrast.torch", "estimater", "learning.training.predict_score",
@@ -87,7 +88,8 @@ class FoundationPoseEstimator(Estimator):
     class Config(PluginConfig):
         kind: Literal["foundationpose"] = "foundationpose"
         repo_path: str | None = Field(
-            None, description="path of a FoundationPose checkout (with weights)")
+            None, description="path of a FoundationPose checkout (with weights); appended to "
+                              "sys.path, so its modules are imported and run (trusted code)")
         iterations: int = Field(
             5, ge=1, description="FoundationPose register() refinement iterations")
         model_points: int = Field(
@@ -123,6 +125,7 @@ class FoundationPoseEstimator(Estimator):
         self._pose = None
 
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
+        check_reset_args("FoundationPoseEstimator", bounds, rng)
         self._bounds = bounds
         self._pose = None
 

@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.actions import PoseBounds
+from bctoolkit.core.actions import PoseBounds, check_reset_args
 from bctoolkit.core.belief import GaussianBelief
 from bctoolkit.core.config import PluginConfig, PositiveFloat
 from bctoolkit.core.errors import ObservationError
@@ -61,6 +61,7 @@ class _PointEstimator(Estimator):
         self._pose: np.ndarray | None = None
 
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
+        check_reset_args(type(self).__name__, bounds, rng)
         self._bounds = bounds
         self._points = []
         self._pose = None

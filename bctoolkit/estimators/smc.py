@@ -53,7 +53,7 @@ import numpy as np
 from pydantic import Field, field_validator
 from scipy.special import logsumexp
 
-from bctoolkit.core.actions import PoseBounds, ProbeAction
+from bctoolkit.core.actions import PoseBounds, ProbeAction, check_reset_args
 from bctoolkit.core.belief import ParticleBelief, normalise_log_weights
 from bctoolkit.core.config import PluginConfig, PluginSection, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
@@ -445,11 +445,7 @@ class SMCEstimator(Estimator):
 
     # -- Estimator API
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
-        if not isinstance(bounds, PoseBounds):
-            raise ConfigError("SMC.reset bounds: expected a PoseBounds (e.g. task.bounds)")
-        if not isinstance(rng, np.random.Generator):
-            raise ConfigError("SMC.reset rng: expected a np.random.Generator "
-                              "(np.random.default_rng(seed))")
+        check_reset_args("SMC", bounds, rng)
         self.bounds, self._rng = bounds, rng
         self._belief = None
         self.k = 0

@@ -39,7 +39,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.actions import PoseBounds
+from bctoolkit.core.actions import PoseBounds, check_reset_args
 from bctoolkit.core.belief import GaussianBelief
 from bctoolkit.core.config import NonNegativeFloat, PluginConfig, PositiveFloat
 from bctoolkit.core.errors import ObservationError
@@ -178,6 +178,7 @@ class ManifoldUKF(Estimator):
     # --- state
     def reset(self, bounds: PoseBounds, rng: np.random.Generator) -> None:
         """Moment-matched uniform prior: mean = support centre, var = width² / 12 per axis."""
+        check_reset_args("ManifoldUKF", bounds, rng)
         self._bounds = bounds
         self._rng = rng
         self.reg.reseed(rng)

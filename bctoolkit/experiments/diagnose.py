@@ -21,10 +21,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from bctoolkit.core.config import EpisodeConfig, build, validate
-from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.config import EpisodeConfig, build, load_yaml, validate
+from bctoolkit.core.errors import BctoolkitError, ConfigError
 from bctoolkit.core.task import TaskModel
 
 __all__ = ["likelihood_at_truth"]
@@ -46,9 +45,12 @@ def likelihood_at_truth(episode_dir, n: int = 2000, seed: int = 0, depth_cfg: di
     if not (d / "recording.h5").is_file() or not (d / "resolved_config.yaml").is_file():
         raise ConfigError(
             f"{d}: needs resolved_config.yaml and recording.h5 (run with recording on)")
-    cfg = validate(EpisodeConfig, yaml.safe_load((d / "resolved_config.yaml").read_text()))
+    cfg = validate(EpisodeConfig, load_yaml(d / "resolved_config.yaml"))
     task = TaskModel.from_config(cfg.scenario)
     rec = read_recording(d / "recording.h5")
+    if rec["ground_truth"] is None or np.size(rec["ground_truth"]) != 3:
+        raise ConfigError(f"{d / 'recording.h5'}: holds no ground truth (x, y, θ) to score; "
+                          f"diagnose needs a recording of a simulated episode")
     gt = np.asarray(rec["ground_truth"], dtype=np.float64).reshape(3)
     dflt_d, dflt_c = _likelihood_cfgs(cfg.estimator.model_dump())
     Ld = build("likelihood", depth_cfg or dflt_d, task)
@@ -75,13 +77,22 @@ def likelihood_at_truth(episode_dir, n: int = 2000, seed: int = 0, depth_cfg: di
     return rows
 
 
-def main(argv=None) -> int:  # pragma: no cover - thin CLI
+def main(argv=None) -> int:
+    """``python -m bctoolkit.experiments.diagnose EPISODE_DIR [n]``; a bad input is one line on
+    stderr and exit code 1."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(__doc__)
         return 2
-    n = int(argv[1]) if len(argv) > 1 else 2000
-    for r in likelihood_at_truth(argv[0], n):
+    try:
+        if len(argv) > 1 and (not argv[1].isdigit() or int(argv[1]) < 1):
+            raise ConfigError(f"diagnose: n must be a positive integer, got {argv[1]!r}")
+        n = int(argv[1]) if len(argv) > 1 else 2000
+        rows = likelihood_at_truth(argv[0], n)
+    except BctoolkitError as e:
+        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 1
+    for r in rows:
         print(json.dumps(r))
     return 0
 

@@ -10,7 +10,8 @@ Schema (``schema = "bctoolkit.recording"``, ``schema_version = 1``)::
     /events/000000 ...    one group per event, in order; attrs: type, index
       type "depth":   depth (H, W) f8 camera-frame z [m] (0 = no return), valid (H, W) bool,
                       X_WC (4, 4) f8 observed camera pose; attrs t [s],
-                      intrinsics [width, height, fx, fy, cx, cy]
+                      intrinsics [width, height, fx, fy, cx, cy], depth_range [near, far]
+                      [m] (the camera's working range; absent in older files: the default)
       type "probe":   action (3,) f8 (dx, dy, dθ); t (T,) f8 [s from the start of the dip];
                       wrench_S (T, 6) f8 [f; τ] on the tool in S [N, N·m]; X_WT (T, 4, 4) f8;
                       X_WC (T, 4, 4) f8 (optional); X_TS (4, 4) f8; attrs stop_reason;
@@ -38,7 +39,7 @@ import numpy as np
 from pydantic import Field
 
 from bctoolkit.core.config import PluginConfig
-from bctoolkit.core.errors import ConfigError, NotAvailableError
+from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationError
 from bctoolkit.core.interfaces import RobotAdapter
 from bctoolkit.core.registry import register
 
@@ -97,6 +98,7 @@ class Recorder:
         g.attrs["t"] = float(obs.t)
         g.attrs["intrinsics"] = np.array([K.width, K.height, K.fx, K.fy, K.cx, K.cy],
                                          dtype=np.float64)
+        g.attrs["depth_range"] = np.array([K.near, K.far], dtype=np.float64)
 
     def add_depth(self, obs) -> None:
         self._write_depth(self._new("depth"), obs)
@@ -141,55 +143,100 @@ class Recorder:
 
 
 def _read_depth(g):
-    from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
+    from bctoolkit.core.observations import (
+        DEPTH_FAR,
+        DEPTH_NEAR,
+        CameraIntrinsics,
+        DepthObservation,
+    )
 
     w, h, fx, fy, cx, cy = np.asarray(g.attrs["intrinsics"], dtype=np.float64)
-    K = CameraIntrinsics(int(w), int(h), fx, fy, cx, cy)
+    near_far = g.attrs.get("depth_range", (DEPTH_NEAR, DEPTH_FAR))  # absent before 2026-12
+    K = CameraIntrinsics(int(w), int(h), fx, fy, cx, cy, *map(float, near_far))
     return DepthObservation(g["depth"][()], K, g["X_WC"][()], g["valid"][()], float(g.attrs["t"]))
+
+
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_RERECORD = "record it again (world.record=<file.h5>, or `bctoolkit run` with recording on)"
+
+
+def _unreadable(p: Path, err: BaseException) -> str:
+    """What is wrong with a recording file h5py cannot read (empty, not HDF5, truncated)."""
+    size = p.stat().st_size
+    with p.open("rb") as fh:
+        head = fh.read(len(_HDF5_SIGNATURE))
+    if size == 0:
+        why = "the file is empty (0 bytes)"
+    elif head != _HDF5_SIGNATURE:
+        why = "it is not an HDF5 file (no HDF5 signature)"
+    else:
+        first = (str(err).splitlines() or [type(err).__name__])[0]
+        why = f"the HDF5 file is truncated or corrupt ({size} bytes; h5py: {first})"
+    return f"recording {str(p)!r} cannot be read: {why}; {_RERECORD}"
 
 
 def read_recording(path) -> dict:
     """Load a recording: ``{"attrs": {...}, "ground_truth": (3,) or None, "events":
     [(type, payload), ...]}`` with payloads DepthObservation, ContactObservation,
-    (pose, InsertionResult) or {"what", "message"}."""
+    (pose, InsertionResult) or {"what", "message"}. An empty, truncated or non-HDF5 file, or
+    one that breaks the schema, is a ConfigError naming the file."""
     import h5py
-
-    from bctoolkit.core.actions import ProbeAction
-    from bctoolkit.core.observations import ContactObservation, StopReason
-    from bctoolkit.metrics.insertion import InsertionResult
 
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"replay.path: recording {str(p)!r} does not exist; record one with "
                           f"world.record=<file.h5> or `bctoolkit run configs/scripted_probes.yaml`")
-    with h5py.File(p, "r") as f:
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        if attrs.get("schema") != SCHEMA:
-            raise ConfigError(f"replay.path: {p} is not a bctoolkit recording (schema "
-                              f"{attrs.get('schema')!r})")
-        gt = f["ground_truth"][()] if "ground_truth" in f else None
-        events = []
-        for name in sorted(f["events"]):
-            g = f["events"][name]
-            kind = g.attrs["type"]
-            if kind == "depth":
-                events.append(("depth", _read_depth(g)))
-            elif kind == "probe":
-                depth = _read_depth(g["depth"]) if "depth" in g else None
-                obs = ContactObservation(
-                    g["t"][()], g["wrench_S"][()], g["X_WT"][()],
-                    StopReason(g.attrs["stop_reason"]), ProbeAction.from_array(g["action"][()]),
-                    g["X_WC"][()] if "X_WC" in g else None, g["X_TS"][()], depth)
-                events.append(("probe", obs))
-            elif kind == "insert":
-                a = g.attrs
-                res = InsertionResult(bool(a["success"]), float(a["final_depth"]),
-                                      float(a["max_lateral_force"]), float(a["max_force"]),
-                                      float(a["duration"]), str(a["reason"]))
-                events.append(("insert", (g["pose"][()], res)))
-            else:
-                events.append(("error", {"what": str(g.attrs["what"]),
-                                         "message": str(g.attrs["message"])}))
+    try:
+        f = h5py.File(p, "r")
+    except (OSError, RuntimeError, ValueError) as e:
+        raise ConfigError(f"replay.path: {_unreadable(p, e)}") from None
+    try:
+        with f:
+            return _read_open(f, p)
+    except (ConfigError, ObservationError) as e:
+        msg = str(e)
+        raise type(e)(msg if str(p) in msg else f"replay.path: {p}: {msg}") from None
+    except (KeyError, OSError, RuntimeError, ValueError, TypeError, IndexError) as e:
+        if isinstance(e, (KeyError, TypeError, IndexError)):
+            raise ConfigError(f"replay.path: {p} does not follow the {SCHEMA} schema "
+                              f"v{SCHEMA_VERSION} ({type(e).__name__}: {e}); "
+                              f"{_RERECORD}") from None
+        raise ConfigError(f"replay.path: {_unreadable(p, e)}") from None
+
+
+def _read_open(f, p: Path) -> dict:
+    """The events of an open recording (see :func:`read_recording`)."""
+    from bctoolkit.core.actions import ProbeAction
+    from bctoolkit.core.observations import ContactObservation, StopReason
+    from bctoolkit.metrics.insertion import InsertionResult
+
+    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    if attrs.get("schema") != SCHEMA:
+        raise ConfigError(f"replay.path: {p} is not a bctoolkit recording (schema "
+                          f"{attrs.get('schema')!r})")
+    gt = f["ground_truth"][()] if "ground_truth" in f else None
+    events = []
+    for name in sorted(f["events"]):
+        g = f["events"][name]
+        kind = g.attrs["type"]
+        if kind == "depth":
+            events.append(("depth", _read_depth(g)))
+        elif kind == "probe":
+            depth = _read_depth(g["depth"]) if "depth" in g else None
+            obs = ContactObservation(
+                g["t"][()], g["wrench_S"][()], g["X_WT"][()],
+                StopReason(g.attrs["stop_reason"]), ProbeAction.from_array(g["action"][()]),
+                g["X_WC"][()] if "X_WC" in g else None, g["X_TS"][()], depth)
+            events.append(("probe", obs))
+        elif kind == "insert":
+            a = g.attrs
+            res = InsertionResult(bool(a["success"]), float(a["final_depth"]),
+                                  float(a["max_lateral_force"]), float(a["max_force"]),
+                                  float(a["duration"]), str(a["reason"]))
+            events.append(("insert", (g["pose"][()], res)))
+        else:
+            events.append(("error", {"what": str(g.attrs["what"]),
+                                     "message": str(g.attrs["message"])}))
     return {"attrs": attrs, "ground_truth": gt, "events": events}
 
 
