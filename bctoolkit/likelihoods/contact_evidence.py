@@ -59,7 +59,7 @@ class EvidenceConfig(StrictModel):
 
     n_candidates: int = Field(4096, ge=16,
                               description="candidate points sampled on the peg surface")
-    seed: int = Field(0, description="seed of the candidate sampling (fixed, cached)")
+    seed: int = Field(0, ge=0, description="seed of the candidate sampling (fixed, cached)")
     refine: bool = Field(True, description="add exact line-of-action / peg-surface intersections")
     sigma_rho_length: float = Field(1e-3, gt=0, description="ℓ_ρ [m]: σ_ρ = ℓ_ρ·||f||")
     sigma_rho: float | None = Field(None, gt=0, description="absolute σ_ρ [N·m]; overrides ℓ_ρ")

@@ -16,7 +16,7 @@ default cites the datasheet or paper it comes from. All randomness comes from an
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from bctoolkit.core.config import NonNegativeFloat, StrictModel
 
@@ -58,6 +58,13 @@ class DepthNoiseConfig(StrictModel):
     depth_units: float = Field(1e-4, ge=0, description="quantisation step, m (0 = off)")
     min_range: float = Field(0.07, ge=0, description="m (D405 min-Z)")
     max_range: float = Field(0.5, gt=0, description="m (D405 ideal range upper end)")
+
+    @model_validator(mode="after")
+    def _range_order(self):
+        if self.min_range >= self.max_range:
+            raise ValueError(f"min_range ({self.min_range} m) must be below max_range "
+                             f"({self.max_range} m)")
+        return self
 
 
 def depth_sigma(z: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
@@ -214,7 +221,7 @@ class HandEyeErrorConfig(StrictModel):
     enabled: bool = True
     sigma_translation: float = Field(0.0015, ge=0, description="m per axis")
     sigma_rotation: float = Field(0.005, ge=0, description="rad per axis (~0.3 deg)")
-    fixed: list[float] | None = Field(None,
+    fixed: list[float] | None = Field(None, min_length=6, max_length=6,
                                       description="[rx, ry, rz, tx, ty, tz] instead of a draw")
 
 
