@@ -229,7 +229,9 @@ def test_polygon_from_yaml_and_python(tmp_path):
     ([[0, 0], [np.nan, 0], [0, 0.01]], "NaN"),
 ])
 def test_bad_polygons_raise(outline, match):
-    with pytest.raises(GeometryError, match=match):
+    # a NaN vertex is refused by the config's finite-number check (ConfigError) before the
+    # geometry sees it (issue 17: every numeric config field refuses NaN/inf)
+    with pytest.raises((GeometryError, ConfigError), match=match):
         build("geometry", {"kind": "polygon", "outline": outline})
 
 
