@@ -300,3 +300,10 @@ def test_foundationpose_repo_path_is_appended_not_prepended(tmp_path):
         assert sys.path[-1] == str(tmp_path) and sys.path[0] != str(tmp_path)
     finally:
         sys.path[:] = before
+
+
+def test_depth_noise_range_must_be_ordered():
+    from bctoolkit.sim.noise import DepthNoiseConfig
+
+    with pytest.raises(ConfigError, match=r"min_range \(0.6 m\) must be below max_range"):
+        validate(DepthNoiseConfig, {"min_range": 0.6, "max_range": 0.5})

@@ -221,7 +221,7 @@ class HandEyeErrorConfig(StrictModel):
     enabled: bool = True
     sigma_translation: float = Field(0.0015, ge=0, description="m per axis")
     sigma_rotation: float = Field(0.005, ge=0, description="rad per axis (~0.3 deg)")
-    fixed: list[float] | None = Field(None, min_length=6, max_length=6,
+    fixed: list[float] | None = Field(None,
                                       description="[rx, ry, rz, tx, ty, tz] instead of a draw")
 
 
