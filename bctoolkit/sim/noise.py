@@ -16,7 +16,7 @@ default cites the datasheet or paper it comes from. All randomness comes from an
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from bctoolkit.core.config import NonNegativeFloat, StrictModel
 from bctoolkit.core.pose import rodrigues
@@ -59,6 +59,13 @@ class DepthNoiseConfig(StrictModel):
     depth_units: float = Field(1e-4, ge=0, description="quantisation step, m (0 = off)")
     min_range: float = Field(0.07, ge=0, description="m (D405 min-Z)")
     max_range: float = Field(0.5, gt=0, description="m (D405 ideal range upper end)")
+
+    @model_validator(mode="after")
+    def _range_order(self):
+        if self.min_range >= self.max_range:
+            raise ValueError(f"min_range ({self.min_range} m) must be below max_range "
+                             f"({self.max_range} m)")
+        return self
 
 
 def depth_sigma(z: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
