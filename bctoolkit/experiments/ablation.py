@@ -54,7 +54,8 @@ from bctoolkit.core.config import (
 )
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable
-from bctoolkit.experiments.store import ResultsStore, config_key, to_jsonable
+from bctoolkit.experiments.executors import retire_worker
+from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
            "run_job", "SWEEP_FILE"]
@@ -314,33 +315,54 @@ def _meta(job: dict) -> dict:
 
 
 def run_job(job: dict) -> dict:
-    """Run one episode job (in a worker); never raises: failures become error records."""
+    """Run one episode job (in a worker); never raises (a Ctrl-C of a process that takes it
+    excepted): anything the episode raises, ``SystemExit`` included, becomes an error record."""
     t0 = time.perf_counter()
     rec = _meta(job)
     rec.update(host=socket.gethostname(), pid=os.getpid(), episode_dir=job.get("episode_dir"),
                code=code_version())
-    alarm = _Alarm(job.get("timeout_s"))
+    timeout = job.get("timeout_s")
     try:
-        import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
-        from bctoolkit.experiments.episode import run_episode
-
-        cfg = validate(EpisodeConfig, job["config"])
-        res = run_episode(cfg, job.get("episode_dir"), record=job.get("record", False),
-                          figures=job.get("figures", False),
-                          particles_k=job.get("particles_k", 64))
+        with _Alarm(_setup_limit(timeout), "importing the worker's modules"):
+            import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
+            from bctoolkit.experiments.episode import run_episode
+        with _Alarm(timeout):
+            cfg = validate(EpisodeConfig, job["config"])
+            res = run_episode(cfg, job.get("episode_dir"), record=job.get("record", False),
+                              figures=job.get("figures", False),
+                              particles_k=job.get("particles_k", 64))
         rec.update(status="ok", summary=res.summary,
                    steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s)
                           for s in res.steps])
     except BaseException as e:  # noqa: BLE001 - recorded, the sweep goes on
-        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+        if isinstance(e, KeyboardInterrupt) and _takes_ctrl_c():
             raise
+        if isinstance(e, EpisodeTimeout) or not isinstance(e, Exception):
+            retire_worker()  # interrupted anywhere: this process's state is suspect
         rec.update(status="error", error=f"{type(e).__name__}: {e}",
                    traceback="".join(traceback.format_exception(e))[-8000:])
-    finally:
-        alarm.cancel()
     rec["wall_s"] = time.perf_counter() - t0
     rec["finished_at"] = time.time()
     return to_jsonable(rec)
+
+
+SETUP_TIMEOUT_S = 600.0  # s, least limit on a worker's imports (plugin modules, Drake)
+
+
+def _setup_limit(timeout_s):
+    """Wall-clock limit (s) on a job's imports: not the episode's, which they would eat on a
+    fresh worker, but never less than it; None: none."""
+    return None if not timeout_s else max(float(timeout_s), SETUP_TIMEOUT_S)
+
+
+def _takes_ctrl_c() -> bool:
+    """Whether a KeyboardInterrupt here can be the user's Ctrl-C (the main thread of a process
+    with Python's SIGINT handler; pool workers ignore SIGINT)."""
+    import signal
+    import threading
+
+    return (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
 
 
 class EpisodeTimeout(TimeoutError):
@@ -348,9 +370,10 @@ class EpisodeTimeout(TimeoutError):
 
 
 class _Alarm:
-    """SIGALRM-based wall-clock limit in the calling (main) thread; a no-op elsewhere."""
+    """SIGALRM-based wall-clock limit in the calling (main) thread; a no-op elsewhere. Use as a
+    context manager around what it limits (``what``: named in the error)."""
 
-    def __init__(self, seconds):
+    def __init__(self, seconds, what: str = "the episode"):
         import signal
         import threading
 
@@ -359,12 +382,19 @@ class _Alarm:
         if not self.on:
             return
         self.seconds = float(seconds)
+        name = "episode_timeout_s" if what == "the episode" else "the set-up limit"
 
         def handler(signum, frame):
-            raise EpisodeTimeout(f"the episode exceeded episode_timeout_s = {self.seconds:g} s")
+            raise EpisodeTimeout(f"{what} exceeded {name} = {self.seconds:g} s")
 
         self.prev = signal.signal(signal.SIGALRM, handler)
         signal.setitimer(signal.ITIMER_REAL, self.seconds)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.cancel()
 
     def cancel(self):
         if self.on:
@@ -385,9 +415,16 @@ def _belief_compact(step: dict) -> dict:
 def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".", executor=None,
               progress: bool = True, on_record=None) -> dict:
     """Run (or resume) a sweep into ``out_dir``; returns counts. ``on_record(rec)`` is called
-    after each record is durably stored (tests use it to interrupt)."""
+    after each record is durably stored (tests use it to interrupt). One sweep at a time may
+    run in ``out_dir`` (:class:`store.SweepLock`; another raises SweepLockedError)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    with SweepLock(out):
+        return _run_locked(sweep, out, base_dir, executor, progress, on_record)
+
+
+def _run_locked(sweep: SweepConfig, out: Path, base_dir, executor, progress, on_record) -> dict:
+    """:func:`run_sweep` in its locked directory."""
     import_plugin_modules(sweep.plugin_modules, base_dir)
     jobs = expand(sweep, base_dir, out)
     _write_sweep_files(out, sweep, base_dir, jobs)

@@ -5,17 +5,22 @@
   pool: the jobs that were in flight are rerun one at a time in a fresh single-worker pool,
   and a job that kills its worker alone ``max_crashes`` times is reported as failed
   (:class:`WorkerDied`); the other jobs are unaffected. Workers exit when their parent dies, so
-  a killed sweep leaves no orphans burning the cores.
+  a killed sweep leaves no orphans burning the cores. A worker whose job asked for it
+  (:func:`retire_worker`: a timeout or an abort may have left its state broken) is replaced:
+  the jobs it is handed afterwards come back unrun and go to a fresh pool.
 - ``ray``: Ray tasks, on an existing cluster (``address``) or a local instance started with
-  ``num_cpus`` workers.
+  ``num_cpus`` workers. A retired worker exits at its next task, which Ray then reruns on a
+  fresh worker.
 
 ``map_unordered(fn, jobs)`` yields ``(job, result_or_exception)`` in completion order; ``fn``
-must be a picklable module-level function and jobs plain data.
+must be a picklable module-level function and jobs plain data. An exception a job raises
+(any ``BaseException``, ``SystemExit`` included) is its result, never the sweep's end.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 from typing import Literal
@@ -27,11 +32,54 @@ from bctoolkit.core.errors import NotAvailableError
 from bctoolkit.core.interfaces import Executor
 from bctoolkit.core.registry import register
 
-__all__ = ["LocalExecutor", "RayExecutor", "WorkerDied", "default_workers"]
+__all__ = ["LocalExecutor", "RayExecutor", "WorkerDied", "default_workers",
+           "retire_worker"]
 
 
 class WorkerDied(RuntimeError):
     """The worker process running a job died (signal, segfault, out of memory)."""
+
+
+_RETIRED = False  # this worker process must not run another job
+
+
+def retire_worker() -> None:
+    """Ask for the calling worker process to be replaced after its current job (its state may
+    be broken: a timeout fired somewhere inside, or an abort was caught)."""
+    global _RETIRED
+    _RETIRED = True
+
+
+class _Unrun:
+    """The result of a job handed to a retired worker: not run, to be submitted again."""
+
+
+def _call(fn, job, on_retired: str = "return"):
+    """Run ``fn(job)`` in a worker: ``(result, retired)``. A retired worker returns
+    ``(_Unrun(), True)`` without running (``on_retired="return"``) or exits (``"exit"``)."""
+    if _RETIRED:
+        if on_retired == "exit":
+            os._exit(75)  # Ray reruns the task on a fresh worker
+        return _Unrun(), True
+    try:
+        res = fn(job)
+    except BaseException:
+        if not isinstance(sys.exc_info()[1], Exception):
+            retire_worker()  # SystemExit, KeyboardInterrupt, ...: the state is suspect
+        raise
+    return res, _RETIRED
+
+
+def _outcome(fut):
+    """A finished future's ``(result or exception, retired)``; BrokenProcessPool is raised."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    exc = fut.exception()
+    if isinstance(exc, BrokenProcessPool):
+        raise exc
+    if exc is not None:
+        return exc, not isinstance(exc, Exception)
+    return fut.result()
 
 
 def default_workers() -> int:
@@ -55,6 +103,8 @@ def _watch_parent(ppid: int, period_s: float = 1.0) -> None:
 def _worker_init(ppid: int, env: dict[str, str]) -> None:
     import signal
 
+    global _RETIRED
+    _RETIRED = False  # a forked worker does not inherit its parent's flag
     os.environ.update(env)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _watch_parent(ppid)
@@ -87,7 +137,7 @@ def _top_up(pool, futs: dict, pending, fn, jobs, limit: int) -> None:
     """Submit pending jobs until ``limit`` are in flight."""
     while pending and len(futs) < limit:
         i = pending.popleft()
-        futs[pool.submit(fn, jobs[i])] = i
+        futs[pool.submit(_call, fn, jobs[i])] = i
 
 
 @register("executor", "local")
@@ -118,9 +168,12 @@ class LocalExecutor(Executor):
         if self.cfg.start_method == "inline":
             for job in jobs:
                 try:
-                    yield job, fn(job)
-                except Exception as e:  # noqa: BLE001 - reported to the caller
-                    yield job, e
+                    res = fn(job)
+                except KeyboardInterrupt:  # Ctrl-C of this (the sweep's) process
+                    raise
+                except BaseException as e:  # noqa: BLE001 - SystemExit too: reported
+                    res = e
+                yield job, res
             return
         yield from self._pool_map(fn, jobs)
 
@@ -160,32 +213,36 @@ class LocalExecutor(Executor):
     def _run_alone(self, fn, job, ctx, env):
         """One job in a fresh single-worker pool: (result or exception, whether the worker
         died)."""
+        from concurrent.futures import wait
         from concurrent.futures.process import BrokenProcessPool
 
         pool = self._pool(1, ctx, env)
         try:
-            res, died = pool.submit(fn, job).result(), False
-        except BrokenProcessPool:
-            res, died = None, True
-        except Exception as e:  # noqa: BLE001 - reported to the caller
-            res, died = e, False
-        except BaseException:
+            fut = pool.submit(_call, fn, job)
+            wait([fut])
+        except BaseException:  # Ctrl-C, or the consumer stopped iterating
             _terminate(pool)
             raise
-        pool.shutdown(wait=False, cancel_futures=True)
+        try:
+            (res, _), died = _outcome(fut), False
+        except BrokenProcessPool:
+            res, died = None, True
+        _terminate(pool)  # the worker is not reused
         return res, died
 
     def _pool_round(self, fn, jobs, pending, suspects, ctx, env):
-        """One pool over the pending jobs, yielding (job, result) until they are done or a
-        worker dies; then the finished results are yielded and the jobs in flight are moved to
-        ``suspects``."""
+        """One pool over the pending jobs, yielding (job, result) until they are done, a
+        worker dies or a worker retires. After a death the finished results are yielded and
+        the jobs in flight are moved to ``suspects``; after a retirement no more jobs are
+        submitted, the ones in flight finish, and those the retired worker hands back unrun
+        return to ``pending`` for the next pool."""
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
         n = min(self.workers, len(pending))
         pool = self._pool(n, ctx, env)
         futs: dict = {}
-        broken = False
+        broken = retiring = False
         try:
             # at most 2 jobs per worker queued: a worker death then touches few jobs
             _top_up(pool, futs, pending, fn, jobs, 2 * n)
@@ -194,31 +251,39 @@ class LocalExecutor(Executor):
                 for fut in done:
                     i = futs.pop(fut)
                     try:
-                        res = fut.result()
+                        res, retired = _outcome(fut)
                     except BrokenProcessPool:
                         broken = True
                         suspects.append(i)
                         continue
-                    except Exception as e:  # noqa: BLE001 - reported to the caller
-                        res = e
+                    retiring |= retired
+                    if isinstance(res, _Unrun):
+                        pending.appendleft(i)
+                        continue
                     yield jobs[i], res
                 if broken:
                     yield from _salvage(futs, jobs, suspects)
                     break
-                _top_up(pool, futs, pending, fn, jobs, 2 * n)
+                if not retiring:
+                    _top_up(pool, futs, pending, fn, jobs, 2 * n)
         except BaseException:  # Ctrl-C, or the consumer stopped iterating
             _terminate(pool)
             raise
-        pool.shutdown(wait=not broken, cancel_futures=True)
+        if retiring:
+            _terminate(pool)
+        else:
+            pool.shutdown(wait=not broken, cancel_futures=True)
 
 
 def _salvage(futs: dict, jobs, suspects):
     """After a worker death: yield the jobs that finished cleanly, queue the rest as suspects."""
     for fut, i in list(futs.items()):
         if fut.done() and not fut.cancelled() and fut.exception() is None:
-            yield jobs[i], fut.result()
-        else:
-            suspects.append(i)
+            res, _ = fut.result()
+            if not isinstance(res, _Unrun):
+                yield jobs[i], res
+                continue
+        suspects.append(i)
     futs.clear()
 
 
@@ -259,7 +324,7 @@ class RayExecutor(Executor):
                          runtime_env=env, log_to_driver=False)
                 started = True
         try:
-            remote = ray.remote(num_cpus=self.cfg.cpus_per_job, max_retries=1)(fn)
+            remote = ray.remote(num_cpus=self.cfg.cpus_per_job, max_retries=1)(_call)
             limit = self.cfg.max_in_flight
             if not limit:
                 limit = max(2, int(2 * ray.cluster_resources().get("CPU", 1)))
@@ -268,16 +333,22 @@ class RayExecutor(Executor):
             while queue or refs:
                 while queue and len(refs) < limit:
                     i = queue.pop(0)
-                    refs[remote.remote(jobs[i])] = i
+                    refs[remote.remote(fn, jobs[i], "exit")] = i
                 done, _ = ray.wait(list(refs), num_returns=1)
                 for ref in done:
                     i = refs.pop(ref)
-                    try:
-                        res = ray.get(ref)
-                    except Exception as e:  # noqa: BLE001 - RayTaskError, WorkerCrashedError
-                        cause = getattr(e, "cause", None)
-                        res = cause if isinstance(cause, Exception) else e
-                    yield jobs[i], res
+                    yield jobs[i], _ray_result(ray, ref)
         finally:
             if started and self.cfg.shutdown:
                 ray.shutdown()
+
+
+def _ray_result(ray, ref):
+    """A finished Ray task's result, or the exception it raised (its cause when Ray wrapped
+    it), or the RayError that ended it (WorkerCrashedError, ...)."""
+    try:
+        res, _ = ray.get(ref)
+    except Exception as e:  # noqa: BLE001 - RayTaskError, WorkerCrashedError
+        cause = getattr(e, "cause", None)  # RayTaskError's original exception
+        res = cause if isinstance(cause, BaseException) else e
+    return res

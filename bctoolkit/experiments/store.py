@@ -12,10 +12,14 @@ never interleave.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import math
 import os
+import socket
+import time
+import warnings
 from collections.abc import Iterable, Iterator
 from enum import Enum
 from pathlib import Path
@@ -23,10 +27,21 @@ from typing import Any
 
 import numpy as np
 
+from bctoolkit.core.errors import WorkspaceError
+
 __all__ = ["config_key", "canonical_json", "to_jsonable", "ResultsStore", "read_records",
-           "latest_by_key"]
+           "latest_by_key", "ResultsWarning", "SweepLock", "SweepLockedError"]
 
 RESULTS_FILE = "results.jsonl"
+LOCK_FILE = ".sweep.lock"
+
+
+class ResultsWarning(UserWarning):
+    """Lines of a results file were skipped (damaged: not a record)."""
+
+
+class SweepLockedError(WorkspaceError):
+    """Another live sweep process holds the directory's lock."""
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -66,25 +81,43 @@ def config_key(resolved: dict) -> str:
 
 
 def read_records(path: str | Path) -> list[dict]:
-    """All complete records of a results file, in file order; a torn last line is skipped."""
+    """All complete records of a results file, in file order. A torn last line is skipped;
+    so, with a :class:`ResultsWarning`, is any other line that is not a record (NUL or
+    non-UTF-8 bytes, not JSON, no string ``key``)."""
     p = Path(path)
     if not p.is_file():
         return []
-    out = []
+    out, bad = [], []
     with p.open("rb") as f:
-        for raw in f:
+        for n, raw in enumerate(f, 1):
             if not raw.endswith(b"\n"):
                 break  # torn tail from a kill during the write
             line = raw.strip()
             if not line:
                 continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(rec, dict) and "key" in rec:
+            rec = _parse_line(line)
+            if rec is None:
+                bad.append(n)
+            else:
                 out.append(rec)
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (", ..." if len(bad) > 10 else "")
+        warnings.warn(f"{p}: skipped {len(bad)} unreadable line(s) (line {shown}): not a "
+                      f"UTF-8 JSON record with a 'key'", ResultsWarning, stacklevel=2)
     return out
+
+
+def _parse_line(line: bytes) -> dict | None:
+    """The record one line holds, or None when it holds none."""
+    if b"\0" in line:
+        return None
+    try:
+        rec = json.loads(line.decode("utf-8"))
+    except (ValueError, RecursionError):  # UnicodeDecodeError, JSONDecodeError, deep nesting
+        return None
+    if isinstance(rec, dict) and isinstance(rec.get("key"), str):
+        return rec
+    return None
 
 
 def latest_by_key(records: Iterable[dict]) -> dict[str, dict]:
@@ -182,3 +215,57 @@ class ResultsStore:
 
     def __iter__(self) -> Iterator[dict]:
         return iter(self.records())
+
+
+class SweepLock:
+    """Exclusive lock on a sweep directory: an ``fcntl`` lock on ``.sweep.lock``, which holds
+    the owner's pid, host and start time. The kernel drops it when its process dies, so a
+    killed sweep's stale lock file is simply taken over."""
+
+    def __init__(self, directory: str | Path):
+        self.path = Path(directory) / LOCK_FILE
+        self._fd: int | None = None
+
+    def acquire(self) -> SweepLock:
+        """Take the lock or raise :class:`SweepLockedError` naming its holder."""
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise WorkspaceError(f"cannot create the sweep lock {self.path}: "
+                                 f"{e.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _lock_holder(fd)
+            os.close(fd)
+            raise SweepLockedError(
+                f"{self.path.parent} is in use by another sweep ({holder}); wait for it to "
+                f"end, stop it, or choose another --out") from None
+        info = {"pid": os.getpid(), "host": socket.gethostname(), "since": time.time()}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        """Drop the lock (the file stays: deleting it would race with a waiting process)."""
+        if self._fd is not None:
+            os.ftruncate(self._fd, 0)
+            os.close(self._fd)  # closing the descriptor releases the flock
+            self._fd = None
+
+    def __enter__(self) -> SweepLock:
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _lock_holder(fd: int) -> str:
+    """'pid P on host H since T' from a lock file's contents, as far as they can be read."""
+    try:
+        info = json.loads(os.pread(fd, 4096, 0).decode("utf-8"))
+        since = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(float(info["since"])))
+        return f"pid {int(info['pid'])} on host {info['host']} since {since}"
+    except (ValueError, KeyError, TypeError, OSError):
+        return "its pid and host are not written yet"
