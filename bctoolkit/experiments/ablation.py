@@ -54,7 +54,7 @@ from bctoolkit.core.config import (
 )
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable
-from bctoolkit.experiments.executors import retire_worker
+from bctoolkit.experiments.executors import in_worker, retire_worker
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
@@ -335,7 +335,7 @@ def run_job(job: dict) -> dict:
                    steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s)
                           for s in res.steps])
     except BaseException as e:  # noqa: BLE001 - recorded, the sweep goes on
-        if isinstance(e, KeyboardInterrupt) and _takes_ctrl_c():
+        if isinstance(e, KeyboardInterrupt) and not in_worker():  # the user's Ctrl-C
             raise
         if isinstance(e, EpisodeTimeout) or not isinstance(e, Exception):
             retire_worker()  # interrupted anywhere: this process's state is suspect
@@ -353,16 +353,6 @@ def _setup_limit(timeout_s):
     """Wall-clock limit (s) on a job's imports: not the episode's, which they would eat on a
     fresh worker, but never less than it; None: none."""
     return None if not timeout_s else max(float(timeout_s), SETUP_TIMEOUT_S)
-
-
-def _takes_ctrl_c() -> bool:
-    """Whether a KeyboardInterrupt here can be the user's Ctrl-C (the main thread of a process
-    with Python's SIGINT handler; pool workers ignore SIGINT)."""
-    import signal
-    import threading
-
-    return (threading.current_thread() is threading.main_thread()
-            and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
 
 
 class EpisodeTimeout(TimeoutError):

@@ -9,8 +9,9 @@
   (:func:`retire_worker`: a timeout or an abort may have left its state broken) is replaced:
   the jobs it is handed afterwards come back unrun and go to a fresh pool.
 - ``ray``: Ray tasks, on an existing cluster (``address``) or a local instance started with
-  ``num_cpus`` workers. A retired worker exits at its next task, which Ray then reruns on a
-  fresh worker.
+  ``num_cpus`` workers: a pool of worker actors, one job each at a time. An actor that
+  retired is killed and replaced; one whose process died is replaced and its job rerun, and
+  failed (:class:`WorkerDied`) after ``max_crashes`` deaths.
 
 ``map_unordered(fn, jobs)`` yields ``(job, result_or_exception)`` in completion order; ``fn``
 must be a picklable module-level function and jobs plain data. An exception a job raises
@@ -20,7 +21,6 @@ must be a picklable module-level function and jobs plain data. An exception a jo
 from __future__ import annotations
 
 import os
-import sys
 import threading
 import time
 from typing import Literal
@@ -33,7 +33,7 @@ from bctoolkit.core.interfaces import Executor
 from bctoolkit.core.registry import register
 
 __all__ = ["LocalExecutor", "RayExecutor", "WorkerDied", "default_workers",
-           "retire_worker"]
+           "retire_worker", "in_worker"]
 
 
 class WorkerDied(RuntimeError):
@@ -41,6 +41,13 @@ class WorkerDied(RuntimeError):
 
 
 _RETIRED = False  # this worker process must not run another job
+_IN_WORKER = False  # this process runs jobs for a sweep in another process (pool or Ray)
+
+
+def in_worker() -> bool:
+    """Whether this process is an executor's worker, not the sweep's own (where a
+    KeyboardInterrupt is the user's Ctrl-C)."""
+    return _IN_WORKER
 
 
 def retire_worker() -> None:
@@ -54,19 +61,22 @@ class _Unrun:
     """The result of a job handed to a retired worker: not run, to be submitted again."""
 
 
-def _call(fn, job, on_retired: str = "return"):
-    """Run ``fn(job)`` in a worker: ``(result, retired)``. A retired worker returns
-    ``(_Unrun(), True)`` without running (``on_retired="return"``) or exits (``"exit"``)."""
+def _call(fn, job, raise_errors: bool = True):
+    """Run ``fn(job)`` in a worker: ``(result, retired)``; a retired worker returns
+    ``(_Unrun(), True)`` without running. What ``fn`` raises is raised, or with
+    ``raise_errors=False`` returned as the result."""
+    global _IN_WORKER
+    _IN_WORKER = True
     if _RETIRED:
-        if on_retired == "exit":
-            os._exit(75)  # Ray reruns the task on a fresh worker
         return _Unrun(), True
     try:
         res = fn(job)
-    except BaseException:
-        if not isinstance(sys.exc_info()[1], Exception):
+    except BaseException as e:  # noqa: BLE001 - reported to the caller
+        if not isinstance(e, Exception):
             retire_worker()  # SystemExit, KeyboardInterrupt, ...: the state is suspect
-        raise
+        if raise_errors:
+            raise
+        res = e
     return res, _RETIRED
 
 
@@ -289,7 +299,7 @@ def _salvage(futs: dict, jobs, suspects):
 
 @register("executor", "ray")
 class RayExecutor(Executor):
-    """Ray tasks on a cluster (``address``) or a local Ray instance."""
+    """Ray actors (one worker process each) on a cluster (``address``) or a local instance."""
 
     class Config(PluginConfig):
         kind: Literal["ray"] = "ray"
@@ -299,7 +309,10 @@ class RayExecutor(Executor):
         num_cpus: int = Field(0, ge=0, description="CPUs of a local instance; 0 = all cores")
         cpus_per_job: float = Field(1.0, gt=0)
         max_in_flight: int = Field(
-            0, ge=0, description="tasks submitted at once; 0 = 2 x cluster CPUs")
+            0, ge=0, description="jobs run at once (worker actors); 0 = cluster CPUs / "
+                                 "cpus_per_job")
+        max_crashes: int = Field(
+            2, ge=1, description="times a job may kill its worker before it is failed")
         shutdown: bool = Field(True, description="shut a local instance down when the sweep ends")
 
     def __init__(self, cfg: Config | None = None):
@@ -324,31 +337,61 @@ class RayExecutor(Executor):
                          runtime_env=env, log_to_driver=False)
                 started = True
         try:
-            remote = ray.remote(num_cpus=self.cfg.cpus_per_job, max_retries=1)(_call)
-            limit = self.cfg.max_in_flight
-            if not limit:
-                limit = max(2, int(2 * ray.cluster_resources().get("CPU", 1)))
-            queue = list(range(len(jobs)))
-            refs: dict = {}
-            while queue or refs:
-                while queue and len(refs) < limit:
-                    i = queue.pop(0)
-                    refs[remote.remote(fn, jobs[i], "exit")] = i
-                done, _ = ray.wait(list(refs), num_returns=1)
-                for ref in done:
-                    i = refs.pop(ref)
-                    yield jobs[i], _ray_result(ray, ref)
+            yield from self._actor_map(ray, fn, jobs)
         finally:
             if started and self.cfg.shutdown:
                 ray.shutdown()
 
+    def _actor_map(self, ray, fn, jobs):
+        """Jobs on a pool of worker actors, one job each at a time; an actor that died or
+        retired is replaced by a fresh one (its job is rerun up to ``max_crashes`` deaths)."""
+        from collections import deque
+
+        new_actor = ray.remote(num_cpus=self.cfg.cpus_per_job, max_restarts=0)(_RayWorker).remote
+        n = self.cfg.max_in_flight or int(ray.cluster_resources().get("CPU", 1)
+                                          // self.cfg.cpus_per_job)
+        idle = [new_actor() for _ in range(max(1, min(n, len(jobs))))]
+        queue, running = deque(range(len(jobs))), {}
+        crashes = [0] * len(jobs)
+        try:
+            while queue or running:
+                while queue and idle:
+                    i, actor = queue.popleft(), idle.pop()
+                    running[actor.run.remote(fn, jobs[i])] = (i, actor)
+                (ref,), _ = ray.wait(list(running), num_returns=1)
+                i, actor = running.pop(ref)
+                res, replace = _ray_result(ray, ref)
+                if replace:
+                    ray.kill(actor)
+                    actor = new_actor()
+                idle.append(actor)
+                if isinstance(res, WorkerDied):
+                    crashes[i] += 1
+                    if crashes[i] < self.cfg.max_crashes:
+                        queue.append(i)
+                        continue
+                    res = WorkerDied(f"the worker process died while running this job "
+                                     f"({crashes[i]} times): {res}")
+                yield jobs[i], res
+        finally:
+            for actor in idle + [a for _, a in running.values()]:
+                ray.kill(actor)
+
+
+class _RayWorker:
+    """A Ray actor running jobs one at a time (its process is replaced when it retires)."""
+
+    def run(self, fn, job):
+        return _call(fn, job, raise_errors=False)
+
 
 def _ray_result(ray, ref):
-    """A finished Ray task's result, or the exception it raised (its cause when Ray wrapped
-    it), or the RayError that ended it (WorkerCrashedError, ...)."""
+    """A finished actor call's ``(result or exception, whether to replace the actor)``: a dead
+    actor gives WorkerDied."""
     try:
-        res, _ = ray.get(ref)
-    except Exception as e:  # noqa: BLE001 - RayTaskError, WorkerCrashedError
+        return ray.get(ref)
+    except ray.exceptions.RayActorError as e:  # the actor's process died
+        return WorkerDied(str(e).splitlines()[0] if str(e) else type(e).__name__), True
+    except Exception as e:  # noqa: BLE001 - RayTaskError (e.g. an unpicklable result)
         cause = getattr(e, "cause", None)  # RayTaskError's original exception
-        res = cause if isinstance(cause, BaseException) else e
-    return res
+        return (cause if isinstance(cause, BaseException) else e), False
