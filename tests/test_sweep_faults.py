@@ -184,6 +184,26 @@ def test_ray_sweep_survives_exit_abort_and_hang_and_resumes_failed_only(tmp_path
     _check_faults_then_resume(tmp_path, {"kind": "ray", "num_cpus": 2})
 
 
+def test_inline_sweep_records_system_exit_and_base_exception(tmp_path):
+    sw, _ = _fault_sweep(tmp_path, {"kind": "local", "start_method": "inline"})
+    sw["variants"] = {k: sw["variants"][k] for k in ("OK-A", "SYSTEM_EXIT", "BASE_EXCEPTION")}
+    counts = run_sweep(validate(SweepConfig, sw), tmp_path / "out", progress=False)
+    assert counts == {"total": 3, "skipped": 0, "ok": 1, "failed": 2}
+    errors = sorted(r["error"] for r in read_records(tmp_path / "out" / "results.jsonl")
+                    if r["status"] != "ok")
+    assert errors == ["Abort: a bare BaseException", "SystemExit: 3"]
+
+
+def test_inline_ctrl_c_still_stops_the_sweep(tmp_path):
+    sw, _ = _fault_sweep(tmp_path, {"kind": "local", "start_method": "inline"})
+    sw["variants"] = {k: sw["variants"][k] for k in ("OK-A", "KEYBOARD_INTERRUPT", "OK-B")}
+    with pytest.raises(KeyboardInterrupt):  # in the sweep's own process: the user's Ctrl-C
+        run_sweep(validate(SweepConfig, sw), tmp_path / "out", progress=False)
+    assert [r["method"] for r in read_records(tmp_path / "out" / "results.jsonl")] == ["OK-A"]
+    with SweepLock(tmp_path / "out"):  # the interrupted sweep released its lock
+        pass
+
+
 def _slow_sweep(tmp_path: Path, slow_import: bool, executor: dict) -> dict:
     text = SLOW.format(parent=os.getpid(), mark=str(tmp_path / "mark-"), slow_import=slow_import)
     variants = {f"S{n}": {"estimator": {"kind": "slow_pf", "num_particles": n}}
