@@ -387,11 +387,12 @@ class _RayWorker:
 
 def _ray_result(ray, ref):
     """A finished actor call's ``(result or exception, whether to replace the actor)``: a dead
-    actor gives WorkerDied."""
+    actor gives WorkerDied; any other Ray failure also replaces the actor."""
     try:
         return ray.get(ref)
+    except ray.exceptions.RayTaskError as e:  # raised in the actor (e.g. an unpicklable result)
+        return (e.cause if isinstance(e.cause, BaseException) else e), False
     except ray.exceptions.RayActorError as e:  # the actor's process died
         return WorkerDied(str(e).splitlines()[0] if str(e) else type(e).__name__), True
-    except Exception as e:  # noqa: BLE001 - RayTaskError (e.g. an unpicklable result)
-        cause = getattr(e, "cause", None)  # RayTaskError's original exception
-        return (cause if isinstance(cause, BaseException) else e), False
+    except Exception as e:  # noqa: BLE001 - OutOfMemoryError, ...: the actor may be gone
+        return e, True
