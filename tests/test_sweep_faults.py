@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -32,6 +33,7 @@ REPO = Path(__file__).resolve().parents[1]
 # that the workers import through ``plugin_modules`` (after FAKE_FILE, whose FakePF they extend).
 FAULTS = '''
 import os
+import signal
 import time
 from typing import Literal
 
@@ -51,7 +53,7 @@ class FaultPF(FakePF):
     class Config(FakePF.Config):
         kind: Literal["fault_pf"] = "fault_pf"
         fault: Literal["none", "system_exit", "keyboard_interrupt", "base_exception",
-                       "os_exit", "hang"] = "none"
+                       "os_exit", "hang", "stuck"] = "none"
         cure_file: str = ""
 
     def update(self, obs, action=None):
@@ -65,6 +67,8 @@ class FaultPF(FakePF):
                 raise Abort("a bare BaseException")
             if f == "os_exit":
                 os._exit(1)  # a hard abort of the worker process
+            if f == "stuck":  # a hang the alarm cannot interrupt (as in native code)
+                signal.pthread_sigmask(signal.SIG_BLOCK, [signal.SIGALRM])
             time.sleep(3600)  # hang
         return super().update(obs, action)
 '''
@@ -202,6 +206,28 @@ def test_inline_ctrl_c_still_stops_the_sweep(tmp_path):
     assert [r["method"] for r in read_records(tmp_path / "out" / "results.jsonl")] == ["OK-A"]
     with SweepLock(tmp_path / "out"):  # the interrupted sweep released its lock
         pass
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", [{"kind": "local", "workers": 1},
+                                      {"kind": "ray", "num_cpus": 1}])
+def test_hang_the_alarm_cannot_stop_is_ended_by_the_watchdog(tmp_path, executor):
+    if executor["kind"] == "ray":
+        pytest.importorskip("ray")
+    sw, _ = _fault_sweep(tmp_path, executor)
+    sw["variants"]["STUCK"] = {"estimator": {"kind": "fault_pf", "num_particles": 100,
+                                             "fault": "stuck"}}
+    sw["variants"] = {k: sw["variants"][k] for k in ("OK-A", "STUCK", "OK-B")}
+    sw["episode_timeout_s"] = 4.0  # the watchdog ends the worker 5 s after it
+    t0 = time.time()
+    counts = run_sweep(validate(SweepConfig, sw), tmp_path / "out", progress=False)
+    assert counts == {"total": 3, "skipped": 0, "ok": 2, "failed": 1}
+    assert time.time() - t0 < 90
+    stuck = next(r for r in read_records(tmp_path / "out" / "results.jsonl")
+                 if r["method"] == "STUCK")
+    assert "WorkerDied" in stuck["error"]
+    log = Path(stuck["episode_dir"] + ".watchdog.txt").read_text()
+    assert "Timeout" in log and "in update" in log  # the hung episode's stack
 
 
 def _slow_sweep(tmp_path: Path, slow_import: bool, executor: dict) -> dict:

@@ -326,7 +326,7 @@ def run_job(job: dict) -> dict:
         with _Alarm(_setup_limit(timeout), "importing the worker's modules"):
             import_plugin_modules(job.get("plugin_modules") or [], job.get("plugin_base"))
             from bctoolkit.experiments.episode import run_episode
-        with _Alarm(timeout):
+        with _Alarm(timeout, log=_watchdog_log(job.get("episode_dir"))):
             cfg = validate(EpisodeConfig, job["config"])
             res = run_episode(cfg, job.get("episode_dir"), record=job.get("record", False),
                               figures=job.get("figures", False),
@@ -361,14 +361,17 @@ class EpisodeTimeout(TimeoutError):
 
 class _Alarm:
     """SIGALRM-based wall-clock limit in the calling (main) thread; a no-op elsewhere. Use as a
-    context manager around what it limits (``what``: named in the error)."""
+    context manager around what it limits (``what``: named in the error). In an executor's
+    worker a watchdog also ends the process ``_grace(seconds)`` later if the alarm could not
+    interrupt (native code), writing every thread's stack to the file ``log`` (else stderr)."""
 
-    def __init__(self, seconds, what: str = "the episode"):
+    def __init__(self, seconds, what: str = "the episode", log: str | None = None):
         import signal
         import threading
 
         in_main = threading.current_thread() is threading.main_thread()
         self.on = bool(seconds) and hasattr(signal, "SIGALRM") and in_main  # platform check
+        self.log = self.watchdog = None
         if not self.on:
             return
         self.seconds = float(seconds)
@@ -379,6 +382,18 @@ class _Alarm:
 
         self.prev = signal.signal(signal.SIGALRM, handler)
         signal.setitimer(signal.ITIMER_REAL, self.seconds)
+        if in_worker():
+            self._arm_watchdog(log)
+
+    def _arm_watchdog(self, log) -> None:
+        import faulthandler
+
+        if log is not None:
+            Path(log).parent.mkdir(parents=True, exist_ok=True)
+            self.log = open(log, "w")  # noqa: SIM115 - closed in cancel
+        faulthandler.dump_traceback_later(self.seconds + _grace(self.seconds), exit=True,
+                                          file=self.log if self.log is not None else sys.stderr)
+        self.watchdog = True
 
     def __enter__(self):
         return self
@@ -388,11 +403,27 @@ class _Alarm:
 
     def cancel(self):
         if self.on:
+            import faulthandler
             import signal
 
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, self.prev)
+            if self.watchdog:
+                faulthandler.cancel_dump_traceback_later()
+            if self.log is not None:
+                self.log.close()
+                Path(self.log.name).unlink(missing_ok=True)
             self.on = False
+
+
+def _watchdog_log(episode_dir) -> str | None:
+    """Where a worker's watchdog writes the stacks of a hung episode: beside its directory."""
+    return None if episode_dir is None else str(episode_dir) + ".watchdog.txt"
+
+
+def _grace(seconds: float) -> float:
+    """s a hung worker gets past its limit before the watchdog ends its process."""
+    return max(5.0, 0.25 * seconds)
 
 
 def _belief_compact(step: dict) -> dict:
