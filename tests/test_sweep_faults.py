@@ -312,6 +312,16 @@ def test_second_sweep_on_a_locked_directory_fails_naming_the_holder(tmp_path):
         pass
 
 
+def test_sweep_directory_that_is_a_file_is_a_workspace_error(tmp_path):
+    from bctoolkit.core.errors import WorkspaceError
+
+    sw, _ = _fault_sweep(tmp_path, {"kind": "local", "start_method": "inline"})
+    (tmp_path / "f").write_text("")
+    for out in (tmp_path / "f", tmp_path / "f" / "sub"):
+        with pytest.raises(WorkspaceError, match="cannot use .* as the sweep directory"):
+            run_sweep(validate(SweepConfig, sw), out, progress=False)
+
+
 def test_lock_is_exclusive_within_one_process_too(tmp_path):
     with SweepLock(tmp_path):
         with pytest.raises(SweepLockedError, match=f"pid {os.getpid()}"):

@@ -52,7 +52,7 @@ from bctoolkit.core.config import (
     parse_overrides,
     validate,
 )
-from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.errors import ConfigError, WorkspaceError
 from bctoolkit.core.interfaces import Closable
 from bctoolkit.experiments.executors import in_worker, retire_worker
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
@@ -439,7 +439,11 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
     after each record is durably stored (tests use it to interrupt). One sweep at a time may
     run in ``out_dir`` (:class:`store.SweepLock`; another raises SweepLockedError)."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:  # a file there or above, no permission
+        raise WorkspaceError(f"cannot use {out} as the sweep directory: {e.strerror}; "
+                             f"give --out a directory path you can write") from None
     with SweepLock(out):
         return _run_locked(sweep, out, base_dir, executor, progress, on_record)
 
