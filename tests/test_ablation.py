@@ -326,13 +326,14 @@ def test_sweep_runs_scenario_major(tmp_path):
 
 
 def test_hung_episode_is_failed_by_the_timeout(tmp_path):
-    sw = sweep_dict(geometries=["fake_square"], seeds=[0], episode_timeout_s=0.5)
+    # the timeout leaves the FAST episode a wide margin on a loaded machine (it takes ~0.1-0.5 s)
+    sw = sweep_dict(geometries=["fake_square"], seeds=[0], episode_timeout_s=2.0)
     sw["poses"] = {"count": 1, "seed": 3}
-    sw["variants"] = {"SLOW": {"scenario": {"world": {"kind": "fake_world", "sleep_s": 2.0}}},
+    sw["variants"] = {"SLOW": {"scenario": {"world": {"kind": "fake_world", "sleep_s": 8.0}}},
                       "FAST": {"estimator": {"kind": "fake_pf", "num_particles": 100}}}
     t0 = time.time()
     counts = run_sweep(validate(SweepConfig, sw), tmp_path, progress=False, executor=_inline())
-    assert time.time() - t0 < 6
+    assert time.time() - t0 < 7.5  # the SLOW episode was cut at 2 s, not run for its 8 s
     assert counts["ok"] == 1 and counts["failed"] == 1
     slow = next(r for r in read_records(tmp_path / "results.jsonl") if r["method"] == "SLOW")
     assert "EpisodeTimeout" in slow["error"] and "episode_timeout_s" in slow["error"]
