@@ -286,3 +286,29 @@ def fake_episode(**over) -> dict:
         d[k] = v
     return d
 # --- end shared helpers (experiments) ---
+
+
+# --- shared helpers (depth) ---
+def make_camera_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_theta=None):
+    """The depth tests' task: geometry ``kind``, prior ±half_xy [m] and ±half_theta [rad]
+    (default π) about (0.55, 0, 0), a w × h wrist camera 8 cm above and 6 cm behind the tip,
+    looking 12 cm below the tool."""
+    import math
+
+    import numpy as np
+
+    from bctoolkit.core.actions import PoseBounds
+    from bctoolkit.core.config import build
+    from bctoolkit.core.observations import CameraIntrinsics
+    from bctoolkit.core.task import TaskModel, look_at
+
+    half_theta = math.pi if half_theta is None else half_theta
+    g = build("geometry", {"kind": kind})
+    p_TC = np.array([0.0, -0.06, 0.08])
+    X_TC = np.eye(4)
+    X_TC[:3, 3] = p_TC
+    X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
+    return TaskModel(g, PoseBounds.around([0.55, 0.0, 0.0], half_xy, half_theta),
+                     CameraIntrinsics.from_fov(w, h, 0.6), X_TC, np.array([0.55, 0.0, 0.0]),
+                     0.01, 0.02, 5.0, 0.02, 0.12)
+# --- end shared helpers (depth) ---

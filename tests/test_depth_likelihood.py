@@ -4,36 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_camera_task as make_task
 
-from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
 from bctoolkit.core.pose import compose
-from bctoolkit.core.task import TaskModel, look_at
 from bctoolkit.likelihoods.depth import depth_log_likelihood, pixel_log_likelihood
 
 TRUE = np.array([0.553, -0.004, 0.35])
-
-
-def make_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_theta=np.pi):
-    g = build("geometry", {"kind": kind})
-    p_TC = np.array([0.0, -0.06, 0.08])
-    X_TC = np.eye(4)
-    X_TC[:3, 3] = p_TC
-    X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
-    return TaskModel(
-        g,
-        PoseBounds.around([0.55, 0.0, 0.0], half_xy, half_theta),
-        CameraIntrinsics.from_fov(w, h, 0.6),
-        X_TC,
-        np.array([0.55, 0.0, 0.0]),
-        0.01,
-        0.02,
-        5.0,
-        0.02,
-        0.12,
-    )
 
 
 def observe(task, pose, renderer="vtk", K=None):

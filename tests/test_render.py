@@ -3,34 +3,15 @@
 import numpy as np
 import pytest
 import shapely
+from conftest import make_camera_task as make_task
 
 from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationError
 from bctoolkit.core.observations import CameraIntrinsics, DepthObservation, depth_to_points
 from bctoolkit.core.pose import to_se3
-from bctoolkit.core.task import TaskModel, look_at
+from bctoolkit.core.task import look_at
 from bctoolkit.sim.render.base import roi_for_bounds, table_depth
-
-
-def make_task(kind="rectangle_teeth", w=48, h=48):
-    g = build("geometry", {"kind": kind})
-    p_TC = np.array([0.0, -0.06, 0.08])
-    X_TC = np.eye(4)
-    X_TC[:3, 3] = p_TC
-    X_TC[:3, :3] = look_at(p_TC, [0.0, 0.0, -0.12])
-    return TaskModel(
-        g,
-        PoseBounds.around([0.55, 0.0, 0.0], 0.015),
-        CameraIntrinsics.from_fov(w, h, 0.6),
-        X_TC,
-        np.array([0.55, 0.0, 0.0]),
-        0.01,
-        0.02,
-        5.0,
-        0.02,
-        0.12,
-    )
 
 
 def random_poses(task, n, seed):
