@@ -62,6 +62,7 @@ from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
+from bctoolkit.estimators.tempering import MoveSettings, StaticTargetSMC, symmetry_jumps
 from bctoolkit.estimators.proposal import (
     ExploreExploitProposal,
     ProposalDraw,
@@ -184,7 +185,41 @@ class SMCConfig(_BaseConfig):
     mh_yaw_jumps: list[float] = Field(default_factory=lambda: [np.pi / 2, np.pi, -np.pi / 2],
                                       description="yaw jumps [rad], closed under negation")
 
-    _m = field_validator("mh_step")(classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
+    sampler: Literal["sir", "tempered"] = Field(
+        "sir", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, with "
+        "the options above); tempered: adaptive tempering on the full static-pose target "
+        "p_0 Π L_i^β with full-target MH at every stage (estimators/tempering.py; "
+        f"{_SEE}, 'Exact SMC: adaptive tempering')")
+    ess_target: float = Field(0.5, gt=0, lt=1, description="tempered: the next exponent keeps "
+                              "the ESS at this fraction of N (bisection)")
+    tempered_sweeps: int = Field(3, ge=0, description="tempered: MH sweeps per tempering stage, "
+                                 "vision phase")
+    tempered_sweeps_contact: int = Field(3, ge=0, description="tempered: MH sweeps per "
+                                         "tempering stage, contact phase")
+    tempered_min_step: list[float] = Field(
+        default_factory=lambda: [2e-5, 2e-5, 5e-4], description="tempered: smallest random-walk "
+        "std (m, m, rad); the step is the population's within-mode spread times an adapted "
+        "factor")
+    independent_prob: float = Field(
+        0.3, ge=0, le=1, description="tempered: share of MH proposals drawn independently from a "
+        "Gaussian mixture fitted to the population (one component per yaw mode, covariance × "
+        "1.5², 5 % uniform), its density in the MH ratio; 0: random walk and jumps only")
+    tempered_max_stages: int = Field(100, ge=1, description="tempered: at most this many stages "
+                                     "per update (the last one jumps to λ = 1)")
+    mh_delayed: bool = Field(True, description="tempered: test the prior, then each "
+                             "observation's factor (newest first) in turn, so an early "
+                             "rejection saves the later likelihood evaluations (exact); false: "
+                             "one MH test on the whole target")
+    jump_group: Literal["near_symmetry", "symmetry", "list"] = Field(
+        "near_symmetry", description="tempered: yaw jumps from the part's near-symmetry group "
+        "(the largest C_n whose rotation maps the pocket profile onto itself within "
+        "near_symmetry_rtol), its exact group (task.geometry.symmetry), or mh_yaw_jumps "
+        f"({_SEE}, 'Exact SMC: yaw jumps')")
+    near_symmetry_rtol: float = Field(0.25, ge=0, lt=1, description="jump_group near_symmetry: "
+                                      "relative symmetric-difference area allowed")
+
+    _m = field_validator("mh_step", "tempered_min_step")(
+        classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
     _j = field_validator("mh_yaw_jumps")(classmethod(lambda cls, v: _check_jumps(v)))
 
 
@@ -437,6 +472,8 @@ class SMCEstimator(Estimator):
         self.history: list[dict] = []
         self._vision_prior: tuple[np.ndarray, np.ndarray] | None = None  # b̂_γ centres, weights
         self._probes: list[tuple] = []  # (obs, action) of the contact phase so far
+        self._tempered: StaticTargetSMC | None = None  # sampler: tempered
+        self._moves: dict[str, MoveSettings] = {}
 
     # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
     @property
@@ -464,6 +501,7 @@ class SMCEstimator(Estimator):
         self.k = 0
         self.history = []
         self._vision_prior, self._probes = None, []
+        self._tempered = None
 
     def set_belief(self, belief: ParticleBelief) -> None:
         """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
@@ -473,6 +511,7 @@ class SMCEstimator(Estimator):
                               f"got {type(belief).__name__}")
         self._belief = belief
         self._vision_prior, self._probes = None, []
+        self._tempered = None
 
     def belief(self) -> ParticleBelief:
         self._require_reset()
@@ -495,6 +534,8 @@ class SMCEstimator(Estimator):
 
     def update(self, obs, action: ProbeAction | None = None) -> dict:
         self._require_reset()
+        if getattr(self.cfg, "sampler", "sir") == "tempered":
+            return self._tempered_update(obs, action)
         if isinstance(obs, DepthObservation):
             self._vision_prior, self._probes = None, []  # a later image restarts the recursion
             return self._sir_step(obs, action, self._vision_settings())
@@ -648,6 +689,81 @@ class SMCEstimator(Estimator):
             "unique_particles": int(len(np.unique(moved.poses, axis=0))),
             "timings": timings,
         }
+
+    # -- the tempered sampler (sampler: tempered)
+    def _yaw_jumps(self) -> np.ndarray:
+        """The jump set of ``jump_group`` (mh_yaw_jumps without a task geometry)."""
+        cfg, geom = self.cfg, getattr(self.task, "geometry", None)
+        if cfg.jump_group == "list" or geom is None:
+            return np.asarray(cfg.mh_yaw_jumps, dtype=np.float64)
+        rtol = cfg.near_symmetry_rtol if cfg.jump_group == "near_symmetry" else 0.0
+        return symmetry_jumps(geom, rtol)
+
+    def _tempered_state(self) -> StaticTargetSMC:
+        """The sampler's state, created at the first update: prior p_0 (or the kernel-smoothed
+        belief given to ``set_belief``), one MoveSettings per phase."""
+        cfg, b = self.cfg, self.bounds
+        if self._belief is None:
+            log_prior, sample = b.log_density, b.sample
+        else:
+            given = self._belief
+            log_prior = smoothed_log_prior(b, (given.poses, given.weights), cfg.kernel_sigma)
+            sample = lambda n, rng: given.sample(n, rng)  # noqa: E731
+        jumps = self._yaw_jumps()
+        order = max(1, int(round(2 * np.pi / np.min(np.mod(jumps, 2 * np.pi))))) if len(
+            jumps) else 1
+        half = 0.5 * (b.hi - b.lo)
+        self._moves = {ph: MoveSettings(sw, np.asarray(cfg.tempered_min_step), half, jumps,
+                                        cfg.mh_jump_prob, cfg.mh_delayed, order,
+                                        cfg.independent_prob, 0.5 * (b.lo + b.hi))
+                       for ph, sw in (("vision", cfg.tempered_sweeps),
+                                      ("contact", cfg.tempered_sweeps_contact))}
+        return StaticTargetSMC(log_prior, sample, cfg.ess_target, cfg.tempered_max_stages)
+
+    def _tempered_update(self, obs, action) -> dict:
+        """One update of the tempered sampler: the observation's β·L joins the full target
+        p_0 Π L_i^β, brought in by adaptive tempering with full-target MH moves."""
+        cfg, t0 = self.cfg, time.perf_counter()
+        if isinstance(obs, DepthObservation):
+            phase, lik, beta, n = "vision", self.depth_likelihood, cfg.beta_depth, cfg.num_particles
+            name = "depth_likelihood"
+        elif isinstance(obs, ContactObservation):
+            action = obs.action if action is None else action
+            phase, lik, beta, name = "contact", self.joint_likelihood, cfg.beta_contact, (
+                "joint_likelihood")
+            n = cfg.num_particles_contact or cfg.num_particles
+        else:
+            raise ObservationError("SMC.update obs: expected a DepthObservation or "
+                                   f"ContactObservation, got {type(obs).__name__}")
+        if self._tempered is None:
+            self._tempered = self._tempered_state()
+        scaled = _Scaled(lik, beta)
+
+        def factor(p, o=obs, a=action):
+            return _clean(scaled.log_likelihood(p, o, a), len(p), name)[0]
+
+        mv = self._moves[phase]
+        evals0, acc0 = mv.stats["evals"], len(mv.stats["acceptance"])
+        rec = self._tempered.add(factor, n, mv, self._rng)
+        if rec["degenerate"]:
+            _degenerate(f"SMC {phase} update k={self.k + 1}: all {n} weights are zero or NaN "
+                        f"({name}); {rec['degenerate']} from the prior")
+        st = self._tempered
+        self._belief = ParticleBelief(st.tp.poses, np.zeros(n), st.log_target())
+        self.k += 1
+        acc = mv.stats["acceptance"][acc0:]
+        diag = {"k": self.k, "phase": phase, "sampler": "tempered", "num_particles": int(n),
+                "ess": self._belief.ess, "resampled": True, "log_evidence": rec["log_evidence"],
+                "stages": rec["stages"], "exponents": rec["exponents"],
+                "ess_stages": rec["ess_stages"], "degenerate": rec["degenerate"],
+                "mh_sweeps": int(mv.sweeps), "mh_acceptance_mean":
+                    float(np.mean(acc)) if acc else None, "mh_scale": mv.scale,
+                "likelihood_evals_total": int(mv.stats["evals"] - evals0),
+                "factors": len(st.factors), "yaw_jumps": mv.jumps.tolist(),
+                "unique_particles": int(len(np.unique(st.tp.poses, axis=0))),
+                "timings": {"total": time.perf_counter() - t0}}
+        self.history.append(diag)
+        return diag
 
     def _require_reset(self):
         if self.bounds is None:
