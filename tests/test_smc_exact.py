@@ -184,14 +184,15 @@ def check(out, two_mode_tol=0.05, tv_factor=2.0):
         assert r["tv"] <= tv_factor * r["floor"], (r["k"], r["tv"], r["floor"])
         if len(r["modes"]) == 2:
             assert abs(r["modes"][0] - r["exact_modes"][0]) <= two_mode_tol, (r["k"], r["modes"])
-        assert r["map_mode"] == int(np.argmax(r["exact_modes"])), (r["k"], r["modes"])
+        # the MAP lies in a heaviest mode (the C4 target has four, equally heavy)
+        assert r["exact_modes"][r["map_mode"]] >= 0.99 * max(r["exact_modes"]), (r["k"], r)
 
 
 # contact phase on a grid target: the twin's vision posterior, then two probes whose
-# likelihood is one broad bump on the lighter mode (the probes decide against the vision
-# favourite)
+# likelihood is one broad bump on the lighter mode (each probe multiplies the odds of the
+# vision favourite by exp(-π²/(2·2.5²)) ≈ 0.45: 60/40 -> 40/60 -> 23/77)
 PROBE_LIK = {"kind": "_grid_bumps", "modes": [TWIN["modes"][1]], "amplitudes": [1.0],
-             "sigma": [3e-3, 3e-3, 0.5]}
+             "sigma": [3e-3, 3e-3, 2.5]}
 
 
 @pytest.mark.parametrize("name", sorted(TARGETS))
@@ -223,3 +224,94 @@ def test_todays_sir_schedule_fails_the_grid_targets():
     least one of three seeds after one frame (the issue's measurement)."""
     splits = [run_target(TWIN, 500, s, TODAY, frames=1)[0]["modes"][0] for s in range(3)]
     assert max(abs(s - 0.6) for s in splits) > 0.05, splits
+
+
+# ----------------------------------------------------------------------------- the pieces
+def test_next_exponent_keeps_the_ess_at_its_target():
+    from bctoolkit.estimators.tempering import ess_of, next_exponent
+
+    rng = np.random.default_rng(0)
+    ell = -50.0 * rng.uniform(size=1000)
+    lam = next_exponent(np.zeros(1000), ell, 0.0, 0.5)
+    assert 0 < lam < 1
+    assert ess_of(lam * ell) == pytest.approx(500, rel=1e-3)
+    assert next_exponent(np.zeros(1000), ell * 1e-4, 0.0, 0.5) == 1.0  # flat: straight to 1
+
+
+def test_mixture_proposal_density_matches_its_samples():
+    from bctoolkit.estimators.tempering import MixtureProposal
+
+    rng = np.random.default_rng(1)
+    task = task_for(TWIN)
+    b = task.bounds
+    pop = np.concatenate([np.array(TWIN["modes"][0]) + rng.normal(0, [1e-3, 1e-3, 0.05],
+                                                                 (300, 3)),
+                          np.array(TWIN["modes"][1]) + rng.normal(0, [1e-3, 1e-3, 0.05],
+                                                                 (200, 3))])
+    pop[:, 2] = wrap_yaw(pop[:, 2])
+    q = MixtureProposal.fit(pop, b.lo, b.hi, [1e-5, 1e-5, 1e-4])
+    x = q.sample(200_000, rng)
+    G = fine_grid(b)
+    cell = np.prod((b.hi - b.lo) / np.array([60, 60, 360]))
+    p = coarse_probs(q.log_density(G))
+    h = coarse_hist(b, x[b.contains(x)], np.full(int(b.contains(x).sum()), 1.0 / len(x)))
+    assert float(np.exp(logsumexp(q.log_density(G))) * cell) == pytest.approx(1.0, abs=0.01)
+    assert tv(h / h.sum(), p) < 0.02
+
+
+def test_full_target_mh_leaves_the_tempered_target_invariant():
+    """Chains started in the exact twin target stay there after many sweeps (jumps,
+    independence proposals and delayed acceptance by factor all on)."""
+    from bctoolkit.estimators.tempering import MoveSettings, TemperedParticles, full_target_mh
+
+    task = task_for(TWIN)
+    b = task.bounds
+    lik = GridBumps(GridBumps.Config(**bumps_cfg(TWIN)), task)
+    G = fine_grid(b)
+    lp = 2 * lik.log_likelihood(G)
+    p = coarse_probs(lp)
+    rng = np.random.default_rng(2)
+    x = G[rng.choice(len(G), size=4000, p=np.exp(lp - logsumexp(lp)))]
+    x = x + rng.uniform(-0.5, 0.5, x.shape) * (b.hi - b.lo) / np.array([60, 60, 360])
+    tp = TemperedParticles(x, np.zeros(len(x)), b.log_density(x),
+                           np.column_stack([lik.log_likelihood(x)] * 2))
+    mv = MoveSettings(30, np.array([2e-5, 2e-5, 5e-4]), 0.5 * (b.hi - b.lo), np.array([np.pi]),
+                      0.2, True, 2, 0.3, 0.5 * (b.lo + b.hi))
+    full_target_mh(tp, [lik.log_likelihood] * 2, np.ones(2), b.log_density, mv, rng)
+    assert np.mean(mv.stats["acceptance"]) > 0.2
+    floor = iid_floor(p, len(x))
+    assert tv(coarse_hist(b, tp.poses, np.full(len(x), 1 / len(x))), p) < 2 * floor
+    m = mode_masses(tp.poses, np.ones(len(x)) / len(x), TWIN["modes"], SIGMA)
+    assert m[0] == pytest.approx(0.6**2 / (0.6**2 + 0.4**2), abs=0.03)
+
+
+def test_symmetry_jumps_follow_the_part():
+    from bctoolkit.estimators.tempering import symmetry_jumps
+
+    def jumps(kind, rtol):
+        g = build("geometry", {"kind": kind})
+        return sorted(np.round(np.mod(symmetry_jumps(g, rtol), 2 * np.pi), 4))
+
+    assert jumps("rectangle", 0.25) == [round(np.pi, 4)]  # C2: never ±90°
+    assert jumps("rectangle_teeth", 0.0) == []  # exact group C1
+    assert jumps("rectangle_teeth", 0.25) == [round(np.pi, 4)]  # near-C2 (teeth: 7 %)
+    assert len(jumps("ellipse_teeth", 0.25)) == 3  # near-C4 (20 % at 90°)
+
+
+def test_yaw_modes_modulo_the_symmetry_and_the_true_mode():
+    from bctoolkit.core.modes import mode_stats
+
+    rng = np.random.default_rng(3)
+    th = np.concatenate([rng.normal(0.3, 0.02, 700), rng.normal(0.3 + np.pi, 0.02, 250),
+                         rng.normal(0.3 + np.pi / 2, 0.02, 50)])
+    P = np.column_stack([np.zeros(1000), np.zeros(1000), wrap_yaw(th)])
+    W = np.full(1000, 1e-3)
+    c1 = mode_stats(P, W, 1, true_pose=[0, 0, 0.3 + np.pi])
+    assert c1["n_modes"] == 3 and c1["true_mode"] == 1 and c1["true_mode_kept"]
+    assert not c1["true_mode_heaviest"]
+    assert [round(m["mass"], 3) for m in c1["modes"]] == [0.7, 0.25, 0.05]
+    c2 = mode_stats(P, W, 2, true_pose=[0, 0, 0.3 + np.pi])  # C2: 0.3 and 0.3 + π are one
+    assert c2["n_modes"] == 2 and c2["true_mode_heaviest"]
+    assert c2["modes"][0]["mass"] == pytest.approx(0.95)
+    far = mode_stats(P, W, 1, true_pose=[0, 0, -1.0])
+    assert far["true_mode"] is None and not far["true_mode_kept"]

@@ -5,7 +5,8 @@ A belief over planar poses of a C_n part is reduced to yaw φ = wrap(n θ) / n �
 bins of ``bin_width``, bins with less than ``min_bin_mass`` of the mass count as empty, and
 each circular run of non-empty bins is one mode (particles in empty bins join the nearest
 run). Per mode: mass, mean pose (x, y and the circular mean of φ), position and yaw spread.
-The truth's mode (:func:`true_mode`) is the run whose bins hold the true reduced yaw; see
+The truth's mode (:func:`true_mode`) is the run whose bins (widened by 10°) hold the true
+reduced yaw; see
 docs/decisions.md, 'Exact SMC: mode diagnostics'.
 """
 
@@ -137,14 +138,22 @@ def yaw_modes(poses, W, order: int = 1, bin_width: float = np.deg2rad(5.0),
     return ModeSet([m for m, _ in modes], relabel[labels], int(order), float(bin_width))
 
 
-def true_mode(ms: ModeSet, true_theta: float) -> int | None:
-    """Index (heaviest first) of the mode whose bins hold the true reduced yaw; None if the
-    truth's bin is empty (below ``min_bin_mass``) and no mode's run reaches it."""
+def true_mode(ms: ModeSet, true_theta: float, tol: float = np.deg2rad(10.0)) -> int | None:
+    """Index (heaviest first) of the truth's mode: among the modes whose bin run, widened by
+    ``tol`` on each side, holds the true reduced yaw, the one whose mean is nearest to it; None
+    if there is none (the belief keeps no mass near the true yaw)."""
+    n_bins = _n_bins(ms.order, ms.bin_width)
     b = ms.bin_of(true_theta)
+    widen = int(np.ceil(tol / (2 * np.pi / max(ms.order, 1) / n_bins)))
+    best, best_d = None, np.inf
     for i, m in enumerate(ms.modes):
-        if b in m.bins:
-            return i
-    return None
+        d_bins = np.abs(np.asarray(m.bins) - b)
+        if np.min(np.minimum(d_bins, n_bins - d_bins)) > widen:
+            continue
+        d = abs(float(reduced_yaw(m.mean[2] - true_theta, ms.order)))
+        if d < best_d:
+            best, best_d = i, d
+    return best
 
 
 def mode_stats(poses, W, order: int, true_pose=None, recall_mass: float = 0.01,

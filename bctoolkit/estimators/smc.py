@@ -50,7 +50,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 from scipy.special import logsumexp
 
 from bctoolkit.core.actions import PoseBounds, ProbeAction
@@ -221,6 +221,14 @@ class SMCConfig(_BaseConfig):
     _m = field_validator("mh_step", "tempered_min_step")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
     _j = field_validator("mh_yaw_jumps")(classmethod(lambda cls, v: _check_jumps(v)))
+
+    @model_validator(mode="after")
+    def _move_mixture(self):
+        if self.sampler == "tempered" and self.mh_jump_prob + self.independent_prob > 1:
+            raise ValueError(f"independent_prob: mh_jump_prob ({self.mh_jump_prob}) + "
+                             f"independent_prob ({self.independent_prob}) must not exceed 1 "
+                             "(the shares of the tempered sampler's MH proposals)")
+        return self
 
 
 class PFConfig(_BaseConfig):

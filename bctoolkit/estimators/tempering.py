@@ -69,7 +69,7 @@ def next_exponent(log_w, ell, lam: float, ess_target: float, iters: int = 60) ->
     return lam + max(lo, 1e-12)
 
 
-def symmetry_jumps(geometry, rtol: float, max_order: int = 8) -> np.ndarray:
+def symmetry_jumps(geometry, rtol: float, max_order: int = 4) -> np.ndarray:
     """The non-zero yaw jumps 2πk/n of the largest C_n (n a multiple of the part's exact order,
     n <= max_order) whose rotation by 2π/n maps the pocket profile onto itself up to a
     symmetric-difference area of ``rtol`` (0: the exact group only); a set closed under

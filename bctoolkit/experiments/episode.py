@@ -131,7 +131,7 @@ class _Episode:
         step = {"index": len(self.steps), "phase": phase}
         step.update(self.scorer.one(estimate, self.true_pose))
         step["estimate"] = estimate
-        step["belief"] = belief_stats(belief, self.symmetry_order)
+        step["belief"] = belief_stats(belief, self.symmetry_order, self.true_pose)
         step.update(extra)
         self.steps.append(to_jsonable(step))
         self.particle_log.add(belief)

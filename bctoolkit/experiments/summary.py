@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from bctoolkit.core.belief import GaussianBelief, ParticleBelief
+from bctoolkit.core.modes import mode_stats
 from bctoolkit.experiments.store import to_jsonable
 from bctoolkit.metrics import (
     add,
@@ -91,15 +92,21 @@ class Scorer:
         return {k: float(v[0]) for k, v in self.errors(est, gt).items()}
 
 
-def belief_stats(belief, symmetry_order: int) -> dict:
-    """JSON-able summary of a belief: type, size, ESS, spreads [m, rad], entropy."""
+def belief_stats(belief, symmetry_order: int, true_pose=None) -> dict:
+    """JSON-able summary of a belief: type, size, ESS, spreads [m, rad], entropy; with
+    ``true_pose`` also its yaw modes (``modes``: :func:`bctoolkit.core.modes.mode_stats`, the
+    truth's mode kept / heaviest; a Gaussian has one mode, at its mean)."""
     d: dict = {"type": type(belief).__name__}
     try:
         if isinstance(belief, ParticleBelief):
             d.update(n=len(belief), ess=belief.ess, entropy=belief.entropy(),
                      position_spread_m=belief.position_spread(),
                      yaw_spread_rad=belief.yaw_spread(symmetry_order))
-        elif isinstance(belief, GaussianBelief):
+            if true_pose is not None:
+                d["modes"] = mode_stats(belief.poses, belief.weights, symmetry_order, true_pose)
+        elif isinstance(belief, GaussianBelief) and true_pose is not None:
+            d["modes"] = mode_stats(belief.mean()[None], np.ones(1), symmetry_order, true_pose)
+        if isinstance(belief, GaussianBelief):
             d.update(entropy=belief.entropy(), position_spread_m=belief.position_spread(),
                      yaw_spread_rad=belief.yaw_spread(),
                      std=np.sqrt(np.clip(np.diag(belief.cov), 0, None)))
