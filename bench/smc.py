@@ -5,6 +5,10 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   renderer's image of the default ``rectangle_teeth`` scenario at a fixed pose, plus 1 mm
   noise), SIR + 10 MH sweeps each, depth likelihood (eq. 6-7). Baseline ``pf``: the same
   update without MH (same N, same frames). Extra: position / yaw error of the estimate.
+- ``smc_vision_tempered`` {N, frames}: the same 3 frames with ``sampler: tempered`` (adaptive
+  tempering, full-target MH, symmetry jumps); baseline ``sir``: today's schedule (SIR + 5 MH
+  sweeps, the tuning sweeps' setting) in the same run. Extra: likelihood evaluations (poses
+  scored) per run of each, the tempering stages per frame, the estimate's errors.
 - ``smc_contact_update`` {N}: one contact-phase SIR update with the joint likelihood
   (quasistatic contact model) from a belief around the pose, observation synthesised from the
   model at the pose. Baseline ``joint_likelihood``: evaluating the joint likelihood alone on N
@@ -90,6 +94,48 @@ def bench_vision_phase(b: Bench, task, depth, frames, quick: bool, reps: int) ->
                  pf_pos_err_m=errs["pf"][0], pf_yaw_err_rad=errs["pf"][1])
 
 
+def _vision_run(task, depth, frames, cfg, seed):
+    est = build("estimator", cfg, task)
+    est._depth = depth  # share the renderer (its GL context and caches)
+    est.reset(task.bounds, np.random.default_rng(seed))
+    calls = []
+    inner = depth.log_likelihood
+
+    def counted(poses, obs, action=None):
+        calls.append(len(poses))
+        return inner(poses, obs, action)
+
+    depth.log_likelihood = counted
+    try:
+        diags = [est.update(o) for o in frames]
+    finally:
+        del depth.log_likelihood
+    e = est.estimate()
+    return diags, sum(calls), e
+
+
+def bench_vision_tempered(b: Bench, task, depth, frames, quick: bool, reps: int) -> None:
+    """``smc_vision_tempered``: sampler tempered vs today's SIR + 5 MH sweeps, same frames."""
+    for N in ((1000,) if quick else (500, 1000)):
+        info = {}
+
+        def run(sampler, N=N, info=info):
+            cfg = {"kind": "smc", "num_particles": N, "beta_depth": BETA_DEPTH, "mh_sweeps": 5,
+                   "sampler": sampler}
+            diags, evals, e = _vision_run(task, depth, frames, cfg, len(info))
+            info[sampler] = (evals, [d.get("stages") for d in diags], e)
+
+        t_sir = median_time(lambda: run("sir"), repeats=reps, warmup=0)
+        t_tmp = median_time(lambda: run("tempered"), repeats=reps, warmup=0)
+        e = info["tempered"][2]
+        b.record("smc_vision_tempered", {"N": N, "frames": 3, "beta_depth": BETA_DEPTH}, t_tmp,
+                 "s", baseline="sir", baseline_value=t_sir,
+                 likelihood_evals=info["tempered"][0], sir_likelihood_evals=info["sir"][0],
+                 stages=info["tempered"][1],
+                 pos_err_m=float(np.linalg.norm(e[:2] - X_TRUE[:2])),
+                 yaw_err_rad=float(abs(wrap_yaw(e[2] - X_TRUE[2]))))
+
+
 def bench_contact_update(b: Bench, task, joint, quick: bool, reps: int) -> None:
     """``smc_contact_update``: one contact SIR update vs the joint likelihood alone."""
     a = hypothesis_action(task, X_TRUE + np.array([0.002, 0.0, 0.0]))
@@ -134,11 +180,18 @@ def bench_ig_select(b: Bench, task, joint, quick: bool, reps: int) -> None:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--only", choices=["vision_tempered"], default=None,
+                    help="run one record only")
     args = ap.parse_args()
     reps = 1 if args.quick else 3
     task, depth, joint, frames = setup()
     b = Bench("smc")
+    if args.only == "vision_tempered":
+        bench_vision_tempered(b, task, depth, frames, args.quick, reps)
+        b.write()
+        return
     bench_vision_phase(b, task, depth, frames, args.quick, reps)
+    bench_vision_tempered(b, task, depth, frames, args.quick, reps)
     bench_contact_update(b, task, joint, args.quick, reps)
     bench_ig_select(b, task, joint, args.quick, reps)
     b.write()

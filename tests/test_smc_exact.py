@@ -1,4 +1,4 @@
-"""The SMC against exact grid posteriors (issue 14): Gaussian-bump likelihood plugins that
+"""The SMC against exact grid posteriors: Gaussian-bump likelihood plugins that
 ignore the image, the uniform prior on the bounds, the posterior after 1-3 frames (and probes)
 on a fine grid, total variation on coarse 10 × 10 × 36 bins.
 
@@ -176,7 +176,10 @@ def contact_obs():
 
 
 TODAY = {"sampler": "sir"}
-EXACT = {"sampler": "tempered"}
+# the tempered sampler at the setting that meets the thresholds on every target; its cheaper
+# defaults (independent_prob 0.3, 3 sweeps) fail the three-mode target (docs/decisions.md,
+# 'Exact SMC: adaptive tempering')
+EXACT = {"sampler": "tempered", "independent_prob": 0.6, "tempered_sweeps": 5}
 
 
 def check(out, two_mode_tol=0.05, tv_factor=2.0):

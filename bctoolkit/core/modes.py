@@ -1,4 +1,4 @@
-"""Yaw modes of a particle belief modulo the part's symmetry group (issue 14).
+"""Yaw modes of a particle belief modulo the part's symmetry group.
 
 A belief over planar poses of a C_n part is reduced to yaw φ = wrap(n θ) / n ∈ (-π/n, π/n]
 (poses related by the symmetry are the same hypothesis); the reduced yaw circle is cut into

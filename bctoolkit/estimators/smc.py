@@ -62,13 +62,13 @@ from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
-from bctoolkit.estimators.tempering import MoveSettings, StaticTargetSMC, symmetry_jumps
 from bctoolkit.estimators.proposal import (
     ExploreExploitProposal,
     ProposalDraw,
     compress_particles,
     kernel_mixture_log_density,
 )
+from bctoolkit.estimators.tempering import MoveSettings, StaticTargetSMC, symmetry_jumps
 
 __all__ = ["SMCEstimator", "PFEstimator", "SMCConfig", "PFConfig", "StepSettings",
            "WeightedParticles", "propose", "log_weights", "smoothed_log_prior",

@@ -1,4 +1,4 @@
-"""Adaptive-tempering SMC for the static-pose target p(x) · Π_i L_i(x)^β_i (issue 14).
+"""Adaptive-tempering SMC for the static-pose target p(x) · Π_i L_i(x)^β_i.
 
 The pose does not move, so after observations 1..m the posterior is the prior times every
 likelihood so far. One update adds L_m through a ladder 0 = λ_0 < λ_1 < ... < λ_S = 1 on the
@@ -250,7 +250,8 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
 def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveSettings,
                    rng) -> list[float]:
     """``mv.sweeps`` MH sweeps on the tempered full target; the scale factor adapts between
-    sweeps (towards 25 % acceptance of the random-walk proposals, population-level). Returns the acceptance rates."""
+    sweeps (towards 25 % acceptance of the random-walk proposals, population-level).
+    Returns the acceptance rates."""
     rates = []
     base = np.clip(within_mode_scale(tp.poses, mv.order), mv.min_step, mv.max_step)
     mixture = None

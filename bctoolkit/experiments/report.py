@@ -218,12 +218,12 @@ def _met(met):
 
 def _markdown(data, rows, head, figs) -> str:
     """report.md: overview, protocol, Table I (two layouts), Table II, headline, targets,
-    probes to threshold, wall times, failures, figures."""
+    probes to threshold, modes, wall times, failures, figures."""
     rep = data["report"]
     sections = [_md_overview(data), _md_protocol(data), _md_table1(data, rows),
                 _md_table1_paper_layout(data, rows), _md_table2(data, rows),
                 _md_headline(rep, head), _md_targets(rep, head), _md_probes_to(data, rep),
-                _md_wall_time(data), _md_failures(data), _md_figures(figs)]
+                _md_modes(data), _md_wall_time(data), _md_failures(data), _md_figures(figs)]
     return "\n".join(line for section in sections for line in section)
 
 
@@ -416,6 +416,31 @@ def _md_probes_to(data, rep) -> list[str]:
         lines.append(f"| {g} | {m} | " + " | ".join(cells) + " |")
     lines.append("")
     return lines
+
+
+def _md_modes(data) -> list[str]:
+    """Yaw modes (core/modes.py): true-mode recall after vision (the truth's mode holds >= 1 %),
+    the heaviest mode's accuracy after vision and at the end (insertion), and the wrong-mode
+    rate at the end, per geometry and method; episodes without mode records are not counted."""
+    rows = []
+    for (g, m), rs in _group(data["ok"]).items():
+        vis = [r["summary"]["vision_modes"] for r in rs if r["summary"].get("vision_modes")]
+        fin = [r["summary"]["final_modes"] for r in rs if r["summary"].get("final_modes")]
+        if not vis:
+            continue
+        kept = sum(bool(v["kept"]) for v in vis)
+        heavy_v = sum(bool(v["heaviest"]) for v in vis)
+        heavy_f = sum(bool(v["heaviest"]) for v in fin)
+        wrong = _pct((len(fin) - heavy_f) / len(fin)) if fin else "–"
+        rows.append(f"| {g} | {m} | {kept}/{len(vis)} | {heavy_v}/{len(vis)} | "
+                    f"{heavy_f}/{len(fin)} | {wrong} |")
+    if not rows:
+        return []
+    return ["## Modes (yaw modulo the part's symmetry; docs/decisions.md, 'Exact SMC: mode "
+            "diagnostics')", "",
+            "| geometry | method | true mode kept after vision | heaviest after vision | "
+            "heaviest at the end | wrong mode at the end |",
+            "|---|---|---|---|---|---|", *rows, ""]
 
 
 def _md_wall_time(data) -> list[str]:

@@ -115,6 +115,16 @@ def belief_stats(belief, symmetry_order: int, true_pose=None) -> dict:
     return to_jsonable(d)
 
 
+def mode_flags(step: dict) -> dict | None:
+    """The truth's yaw mode in a step's belief (``belief.modes``, see :func:`belief_stats`):
+    kept (>= 1 % of the mass), heaviest, its mass, the number of modes; None without modes."""
+    md = (step.get("belief") or {}).get("modes")
+    if not md or "true_mode_kept" not in md:
+        return None
+    return {"kept": md["true_mode_kept"], "heaviest": md["true_mode_heaviest"],
+            "mass": md["true_mode_mass"], "n_modes": md["n_modes"]}
+
+
 def probes_to(steps: list[dict], thr: float, key: str = "add_s_m", scale: float = 1.0):
     """Contact probes taken when ``step[key] * scale`` first falls to ``thr`` or below
     (0: already after the vision phase); None if it never does. ``scale = 1e3`` compares in
@@ -157,6 +167,8 @@ def episode_summary(cfg, steps: list[dict], hole_pose: np.ndarray, estimate: np.
         "probes_to_add_s_2mm": probes_to(steps, ADD_S_THRESHOLD_M, "add_s_m"),
         "probes_to_add_2mm": probes_to(steps, ADD_S_THRESHOLD_M, "add_m"),
         "belief": final["belief"],
+        "vision_modes": mode_flags(vision_last),
+        "final_modes": mode_flags(final),
         "timings": timings,
         "wall_s": wall_s,
     }
