@@ -17,7 +17,8 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   ``pairwise_only``: the |A| pairwise_log_likelihood calls alone (ratio = policy overhead).
 Each record has ``target_s`` (the wall-time target on a 2-core machine, for the largest N/K).
 
-Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep).
+Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep);
+``--only vision_tempered`` runs that record alone (bench/results/smc_vision_tempered.json).
 """
 
 from __future__ import annotations
@@ -185,11 +186,12 @@ def main():
     args = ap.parse_args()
     reps = 1 if args.quick else 3
     task, depth, joint, frames = setup()
-    b = Bench("smc")
-    if args.only == "vision_tempered":
+    if args.only == "vision_tempered":  # its own results file: smc.json stays whole
+        b = Bench("smc_vision_tempered")
         bench_vision_tempered(b, task, depth, frames, args.quick, reps)
         b.write()
         return
+    b = Bench("smc")
     bench_vision_phase(b, task, depth, frames, args.quick, reps)
     bench_vision_tempered(b, task, depth, frames, args.quick, reps)
     bench_contact_update(b, task, joint, args.quick, reps)

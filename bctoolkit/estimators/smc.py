@@ -37,6 +37,11 @@ point_estimate: mean`` give the literal algorithm, up to the step prior):
   'SMC: point_estimate = mode_mean');
 - ``contact_target: full`` is offered besides the default recursion of eq. 19 (see
   docs/decisions.md, 'SMC: contact_target recursive, full optional').
+
+``sampler: tempered`` replaces the whole SIR step by adaptive tempering on the full static-pose
+target p_0 Π L_i^β with full-target MH moves (:mod:`bctoolkit.estimators.tempering`; see
+docs/decisions.md, 'Exact SMC: adaptive tempering'); the default stays ``sir`` (see
+docs/decisions.md, 'Exact SMC: default sampler').
 """
 
 from __future__ import annotations
