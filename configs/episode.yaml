@@ -4,6 +4,8 @@
 # Budgets: --set budget.probes=N --set vision.frames=G --set estimator.num_particles=N
 #          --set seed=S --set 'scenario.hole_pose=[x, y, theta]'  (m, m, rad; null: sampled)
 # Swap the method: --set estimator.kind=manifold_ukf --set policy.kind=map
+# The SMC's sampler: --set estimator.sampler=tempered (default sir, the paper's SIR + MH;
+#   docs/decisions.md, 'Exact SMC: default sampler')
 name: episode
 seed: 0
 scenario:
