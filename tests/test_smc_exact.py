@@ -318,3 +318,43 @@ def test_yaw_modes_modulo_the_symmetry_and_the_true_mode():
     assert c2["modes"][0]["mass"] == pytest.approx(0.95)
     far = mode_stats(P, W, 1, true_pose=[0, 0, -1.0])
     assert far["true_mode"] is None and not far["true_mode_kept"]
+
+
+def test_belief_stats_record_the_true_mode():
+    from bctoolkit.core.belief import ParticleBelief
+    from bctoolkit.experiments.summary import belief_stats, mode_flags
+
+    th = np.r_[np.full(90, 0.5), np.full(10, 0.5 - np.pi)]
+    b = ParticleBelief(np.column_stack([np.zeros(100), np.zeros(100), th]), np.zeros(100))
+    step = {"belief": belief_stats(b, 1, np.array([0.0, 0.0, 0.5 - np.pi]))}
+    f = mode_flags(step)
+    assert f["kept"] and not f["heaviest"] and f["mass"] == pytest.approx(0.1)
+    assert f["n_modes"] == 2
+    assert mode_flags({"belief": belief_stats(b, 1)}) is None  # no truth: no mode record
+
+
+def test_tempered_warm_start_and_degenerate_weights():
+    """set_belief: the given belief (kernel-smoothed) is the prior; a likelihood that is -inf
+    at every particle re-explores from that prior with a DegenerateWeightsWarning."""
+    from bctoolkit.core.belief import ParticleBelief
+    from bctoolkit.estimators.smc import DegenerateWeightsWarning
+
+    task = task_for(TWIN)
+    est = build("estimator", {"kind": "smc", "num_particles": 300, "beta_depth": 1.0,
+                              "depth_likelihood": bumps_cfg(TWIN), **EXACT}, task)
+    est.reset(task.bounds, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    start = np.array(TWIN["modes"][0]) + rng.normal(0, [1e-3, 1e-3, 0.05], (300, 3))
+    est.set_belief(ParticleBelief.uniform(start))
+    d = est.update(FRAME)
+    assert d["sampler"] == "tempered" and d["degenerate"] is None
+    assert np.allclose(est.estimate()[:2], TWIN["modes"][0][:2], atol=1.5e-3)
+
+    class Nowhere:
+        def log_likelihood(self, poses, obs=None, action=None):
+            return np.full(len(poses), -np.inf)
+
+    est._depth = Nowhere()
+    with pytest.warns(DegenerateWeightsWarning):
+        d = est.update(FRAME)
+    assert d["degenerate"] == "reset_to_prior" and len(est.belief()) == 300
