@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from bctoolkit.core.belief import GaussianBelief, ParticleBelief
+from bctoolkit.core.modes import mode_stats
 from bctoolkit.experiments.store import to_jsonable
 from bctoolkit.metrics import (
     add,
@@ -91,21 +92,37 @@ class Scorer:
         return {k: float(v[0]) for k, v in self.errors(est, gt).items()}
 
 
-def belief_stats(belief, symmetry_order: int) -> dict:
-    """JSON-able summary of a belief: type, size, ESS, spreads [m, rad], entropy."""
+def belief_stats(belief, symmetry_order: int, true_pose=None) -> dict:
+    """JSON-able summary of a belief: type, size, ESS, spreads [m, rad], entropy; with
+    ``true_pose`` also its yaw modes (``modes``: :func:`bctoolkit.core.modes.mode_stats`, the
+    truth's mode kept / heaviest; a Gaussian has one mode, at its mean)."""
     d: dict = {"type": type(belief).__name__}
     try:
         if isinstance(belief, ParticleBelief):
             d.update(n=len(belief), ess=belief.ess, entropy=belief.entropy(),
                      position_spread_m=belief.position_spread(),
                      yaw_spread_rad=belief.yaw_spread(symmetry_order))
-        elif isinstance(belief, GaussianBelief):
+            if true_pose is not None:
+                d["modes"] = mode_stats(belief.poses, belief.weights, symmetry_order, true_pose)
+        elif isinstance(belief, GaussianBelief) and true_pose is not None:
+            d["modes"] = mode_stats(belief.mean()[None], np.ones(1), symmetry_order, true_pose)
+        if isinstance(belief, GaussianBelief):
             d.update(entropy=belief.entropy(), position_spread_m=belief.position_spread(),
                      yaw_spread_rad=belief.yaw_spread(),
                      std=np.sqrt(np.clip(np.diag(belief.cov), 0, None)))
     except Exception as e:  # noqa: BLE001 - statistics must not kill an episode
         d["error"] = repr(e)
     return to_jsonable(d)
+
+
+def mode_flags(step: dict) -> dict | None:
+    """The truth's yaw mode in a step's belief (``belief.modes``, see :func:`belief_stats`):
+    kept (>= 1 % of the mass), heaviest, its mass, the number of modes; None without modes."""
+    md = (step.get("belief") or {}).get("modes")
+    if not md or "true_mode_kept" not in md:
+        return None
+    return {"kept": md["true_mode_kept"], "heaviest": md["true_mode_heaviest"],
+            "mass": md["true_mode_mass"], "n_modes": md["n_modes"]}
 
 
 def probes_to(steps: list[dict], thr: float, key: str = "add_s_m", scale: float = 1.0):
@@ -150,6 +167,8 @@ def episode_summary(cfg, steps: list[dict], hole_pose: np.ndarray, estimate: np.
         "probes_to_add_s_2mm": probes_to(steps, ADD_S_THRESHOLD_M, "add_s_m"),
         "probes_to_add_2mm": probes_to(steps, ADD_S_THRESHOLD_M, "add_m"),
         "belief": final["belief"],
+        "vision_modes": mode_flags(vision_last),
+        "final_modes": mode_flags(final),
         "timings": timings,
         "wall_s": wall_s,
     }
