@@ -65,17 +65,19 @@ def _sweep_yaml(tmp_path: Path, seeds=(0,)) -> Path:
 
 def _unwritable(tmp_path: Path) -> Path:
     """A directory path that cannot be created: under a read-only directory, or (as root,
-    whom permissions do not stop) under /sys."""
+    whom permissions do not stop) under /sys or /proc, where mkdir fails for everyone."""
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
-    for target in (ro / "out", Path("/sys/bctoolkit-unwritable-test")):
+    candidates = (ro / "out", Path("/sys/bctoolkit-unwritable-test"),
+                  Path("/proc/bctoolkit-unwritable-test"))
+    for target in candidates:
         try:
             target.mkdir()
         except OSError:
             return target
         target.rmdir()
-    pytest.skip("no unwritable place on this machine")
+    raise AssertionError(f"expected one of {candidates} to be uncreatable")
 
 
 # ----------------------------------------------------------------------------- run --out

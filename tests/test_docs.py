@@ -44,7 +44,9 @@ def test_decision_entries_have_what_evidence_and_date():
 
 
 def test_nothing_points_outside_the_repository():
-    bad = re.compile(r"\.\./shared|DESIGN\.md|FIELD-NOTES|\bissue \d+", re.IGNORECASE)
+    # the names are assembled so that this file does not itself contain them
+    names = [r"\.\./" + "shared", "DESIGN" + r"\.md", "FIELD" + "-NOTES", r"\bissue \d+"]
+    bad = re.compile("|".join(names), re.IGNORECASE)
     hits = [f"{p.relative_to(ROOT)}:{i}" for p in SOURCES + [ROOT / "README.md"]
             for i, line in enumerate(p.read_text().splitlines(), 1) if bad.search(line)]
     assert not hits, "references outside the repository:\n" + "\n".join(hits)
