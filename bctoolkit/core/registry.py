@@ -32,7 +32,8 @@ KINDS = ("estimator", "likelihood", "renderer", "contact_model", "policy", "geom
 
 BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
     "geometry": ("bctoolkit.geometry.profiles",),
-    "renderer": ("bctoolkit.sim.render.batched", "bctoolkit.sim.render.vtk"),
+    "renderer": ("bctoolkit.sim.render.batched", "bctoolkit.sim.render.vtk",
+                 "bctoolkit.sim.render.profile"),
     "contact_model": ("bctoolkit.sim.contact.quasistatic", "bctoolkit.sim.contact.drake_model"),
     "likelihood": ("bctoolkit.likelihoods.depth", "bctoolkit.likelihoods.contact",
                    "bctoolkit.likelihoods.trajectory", "bctoolkit.likelihoods.joint"),
