@@ -160,7 +160,7 @@ class ProfileRenderer(DepthRendererBase):
         self._q0_32 = np.where(down[:, None], q0, 1e3).astype(np.float32)  # up rays: far away
         cut = np.where(down, self._L_floor + self._h, 0.0)
         self._floor_cut = (-cut).astype(np.float32)  # s < this: surely the floor
-        self._wall_cut = np.where(down, self._L_table, 0.0).astype(np.float32)
+        self._dqT_32 = np.where(down[:, None], self._dq_table, 0.0).astype(np.float32)
         bg = self.background().ravel().astype(np.float32)
         ok = (self._t_top >= self.cfg.near) & (self._t_top <= self.cfg.far) & down
         self._d_top = np.where(ok, self._t_top, bg).astype(np.float32)
@@ -185,13 +185,7 @@ class ProfileRenderer(DepthRendererBase):
         qy = Y * c
         qy -= X * s
         qy -= uy.astype(np.float32)[:, None]
-        ax = np.abs(qx)
-        ax -= np.float32(self._half[0])
-        ay = np.abs(qy)
-        ay -= np.float32(self._half[1])
-        m = np.maximum(ax, ay, out=ax)
-        inbox = m <= 0
-        walls = np.nonzero((m < self._wall_cut) ^ inbox)
+        inbox, walls = self._box_test(qx, qy, c, s)
         sd = self._lookup_nearest(qx, qy)
         floor = sd < self._floor_cut
         floor &= inbox
@@ -199,6 +193,27 @@ class ProfileRenderer(DepthRendererBase):
         cand &= inbox
         cand ^= floor
         return inbox, floor, np.nonzero(cand), walls
+
+    def _box_test(self, qx, qy, c, s):
+        """(inbox (n, P), outer-wall candidates (i, p)): the top crossing in the footprint
+        box; the segment top -> table crossing may enter the box (its table end is inside, or
+        both ends are outside but it spans a corner: its x and y extents reach the box)."""
+        hx, hy = np.float32(self._half[0]), np.float32(self._half[1])
+        ax = np.abs(qx) - hx
+        ay = np.abs(qy) - hy
+        inbox = np.maximum(ax, ay) <= 0
+        DX, DY = self._dqT_32[None, :, 0], self._dqT_32[None, :, 1]
+        t = qx + DX * c
+        t += DY * s
+        axT = np.abs(t, out=t)
+        axT -= hx
+        t = qy + DY * c
+        t -= DX * s
+        ayT = np.abs(t, out=t)
+        ayT -= hy
+        spans = np.minimum(ax, axT, out=ax) <= 0
+        spans &= np.minimum(ay, ayT, out=ay) <= 0
+        return inbox, np.nonzero(spans ^ inbox)
 
     def _lookup_nearest(self, qx, qy):
         """Nearest-node signed distance (float32) at (qx, qy) in O (clipped to the raster,
@@ -284,9 +299,24 @@ class ProfileRenderer(DepthRendererBase):
         ok = (t >= self.cfg.near) & (t <= self.cfg.far)
         return np.where(ok, t, self._bg[p])
 
-    def _chunks(self, N: int):
+    def _passes(self, poses, dense_fn):
+        """Dense pass chunk by chunk (``dense_fn(start, inbox, floor)`` consumes each chunk's
+        masks), then the sparse candidates of all chunks at once: (pocket (i, p, depth), outer
+        walls (i, p, depth) of the hits), i global hypothesis indices."""
         n = max(1, self.cfg.chunk_elements // max(1, len(self._bg)))
-        return range(0, N, n), n
+        ci, cp, wi, wp = [], [], [], []
+        for s0 in range(0, len(poses), n):
+            inbox, floor, (ic, pc), (iw, pw) = self._dense(poses[s0:s0 + n])
+            dense_fn(s0, inbox, floor)
+            ci.append(ic + s0)
+            cp.append(pc)
+            wi.append(iw + s0)
+            wp.append(pw)
+        ic, pc = np.concatenate(ci), np.concatenate(cp)
+        iw, pw = np.concatenate(wi), np.concatenate(wp)
+        dc = self._pocket_depths(poses, ic, pc)
+        hit, dw = self._wall_depths(poses, iw, pw)
+        return (ic, pc, dc), (iw[hit], pw[hit], dw[hit])
 
     # ------------------------------------------------------------------ interface
     def render(self, poses) -> np.ndarray:
@@ -295,18 +325,14 @@ class ProfileRenderer(DepthRendererBase):
         poses = self._check(poses)
         h, w = self.shape
         out = np.empty((len(poses), h * w), dtype=np.float32)
-        starts, n = self._chunks(len(poses))
-        for s0 in starts:
-            P = poses[s0:s0 + n]
-            inbox, floor, (ic, pc), (iw, pw) = self._dense(P)
-            o = np.where(inbox, self._d_top, self._bg)
+
+        def dense(s0, inbox, floor):
+            o = out[s0:s0 + len(inbox)]
+            np.copyto(o, np.where(inbox, self._d_top, self._bg))
             np.copyto(o, np.broadcast_to(self._d_floor, o.shape), where=floor)
-            if len(ic):
-                o[ic, pc] = self._pocket_depths(P, ic, pc)
-            if len(iw):
-                hit, d = self._wall_depths(P, iw, pw)
-                o[iw[hit], pw[hit]] = d[hit]
-            out[s0:s0 + len(P)] = o
+
+        for i, p, d in self._passes(poses, dense):
+            out[i, p] = d
         return out.reshape(len(poses), h, w)
 
     def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
@@ -319,38 +345,32 @@ class ProfileRenderer(DepthRendererBase):
         hw = self.shape
         obs = np.ascontiguousarray(obs_window, dtype=np.float32).ravel()
         bg_s = np.ascontiguousarray(bg_scores, dtype=np.float32).ravel()
+        if obs.size != bg_s.size or obs.size != hw[0] * hw[1]:
+            raise ValueError(f"render_scores: obs_window and bg_scores must be {hw}")
         occ = None
         if occluder is not None:
             occ = np.asarray(occluder, dtype=np.float32)
             if occ.shape != hw:
                 raise ValueError(f"render_scores: occluder must be {hw}, got {occ.shape}")
             occ = occ.ravel() if np.any(occ > 0) else None
-        if obs.size != bg_s.size or obs.size != hw[0] * hw[1]:
-            raise ValueError(f"render_scores: obs_window and bg_scores must be {hw}")
 
         def score(d, p=None):
-            return _stable_scores(obs if p is None else obs[p],
-                                  _composite(d, occ if occ is None or p is None else occ[p]),
-                                  A, inv_b, c)
+            o = obs if p is None else obs[p]
+            q = occ if occ is None or p is None else occ[p]
+            return _stable_scores(o, _composite(d, q), A, inv_b, c)
 
-        s_top, s_floor = score(self._d_top), score(self._d_floor)
+        s_top = score(self._d_top)
         v_top = (s_top - bg_s).astype(np.float32)
-        v_floor = (s_floor - s_top).astype(np.float32)
-        out = np.empty(len(poses), dtype=np.float64)
-        starts, n = self._chunks(len(poses))
-        for s0 in starts:
-            P = poses[s0:s0 + n]
-            inbox, floor, (ic, pc), (iw, pw) = self._dense(P)
+        v_floor = (score(self._d_floor) - s_top).astype(np.float32)
+        N = len(poses)
+        out = np.empty(N, dtype=np.float64)
+
+        def dense(s0, inbox, floor):
             tot = inbox.astype(np.float32) @ v_top
             tot += floor.astype(np.float32) @ v_floor
-            tot = tot.astype(np.float64)
-            if len(ic):
-                corr = score(self._pocket_depths(P, ic, pc), pc) - s_top[pc]
-                tot += np.bincount(ic, corr.astype(np.float64), minlength=len(P))
-            if len(iw):
-                hit, d = self._wall_depths(P, iw, pw)
-                k, q = iw[hit], pw[hit]
-                corr = score(d[hit], q) - bg_s[q]
-                tot += np.bincount(k, corr.astype(np.float64), minlength=len(P))
-            out[s0:s0 + len(P)] = tot
+            out[s0:s0 + len(inbox)] = tot
+
+        (ic, pc, dc), (iw, pw, dw) = self._passes(poses, dense)
+        out += np.bincount(ic, (score(dc, pc) - s_top[pc]).astype(np.float64), minlength=N)
+        out += np.bincount(iw, (score(dw, pw) - bg_s[pw]).astype(np.float64), minlength=N)
         return out + float(np.sum(bg_s, dtype=np.float64))
