@@ -1,6 +1,6 @@
 """Depth likelihood throughput (render + Eq. 3-4 score), batched vs Drake VTK, same run.
 
-    python bench/depth_likelihood.py [--quick]
+    python bench/depth_likelihood.py [--quick] [--profile]
 
 Records (bench/results/depth_likelihood.json):
 - ``depth_likelihood`` {renderer, N, H, W} in evals/s; batched records carry baseline "vtk"
@@ -19,7 +19,12 @@ Records (bench/results/depth_likelihood.json):
   take the plain shader.
   ``--self-occlusion`` runs only these (bench/results/depth_likelihood_self_occlusion.json).
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
-  1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction.
+  1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction;
+  records with ``renderer: profile`` compare the profile ray caster with VTK the same way.
+- ``depth_likelihood`` {renderer: profile}: the profile ray caster (fused scoring), baseline
+  VTK, with ``batched_value`` and ``ratio_to_batched`` from the same interleaved repeats.
+  ``--profile`` runs only the throughput records at N = 1024 (64x64 and 128x128) into
+  bench/results/depth_likelihood_profile.json.
 """
 
 from __future__ import annotations
@@ -118,21 +123,24 @@ def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
 
 
 def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likelihoods) -> None:
-    """Batched (fused), batched (NumPy scorer) and VTK evals/s on N prior hypotheses,
-    interleaved; the batched call's peak host memory; at N = 1024 the stride-2 approximation."""
-    Lb, Ln, Lv = likelihoods
+    """Batched (fused), batched (NumPy scorer), profile (fused) and VTK evals/s on N prior
+    hypotheses, interleaved; the batched call's peak host memory; at N = 1024 the stride-2
+    approximation."""
+    Lb, Ln, Lv, Lp = likelihoods
     res = task.intrinsics.width
     P = task.bounds.sample(N, rng)
     Pv = P[: min(N, 128)]
-    for L, Q in ((Lb, P), (Ln, P), (Lv, Pv)):  # warm-up (shaders, buffers, caches)
+    for L, Q in ((Lb, P), (Ln, P), (Lv, Pv), (Lp, P)):  # warm-up (shaders, buffers, caches)
         L.log_likelihood(Q, obs)
-    tb, tn, tv, cb, cv = [], [], [], [], []
+    tb, tn, tv, tp, cb, cv = [], [], [], [], [], []
     load = os.getloadavg()[0]
     for _ in range(repeats):  # interleaved
         tb.append(timed(partial(Lb.log_likelihood, P, obs), cb))
         tv.append(timed(partial(Lv.log_likelihood, Pv, obs), cv))
         tn.append(timed(partial(Ln.log_likelihood, P, obs)))
+        tp.append(timed(partial(Lp.log_likelihood, P, obs)))
     vb = N / float(np.median(tb))
+    vp = N / float(np.median(tp))
     vn = N / float(np.median(tn))
     vv = len(Pv) / float(np.median(tv))
     params = {"N": N, "H": res, "W": res}
@@ -146,6 +154,9 @@ def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likel
                  loadavg_1min=load)
     bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
                  baseline="vtk", baseline_value=vv)
+    bench.record("depth_likelihood", {"renderer": "profile", **params}, vp, "evals/s",
+                 baseline="vtk", baseline_value=vv, batched_value=vb,
+                 ratio_to_batched=vp / vb, loadavg_1min=load)
     tracemalloc.start()
     Lb.log_likelihood(P, obs)
     peak = tracemalloc.get_traced_memory()[1] / 2**20
@@ -160,25 +171,29 @@ def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likel
         vs = N / float(np.median(ts))
         bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs,
                      "evals/s", baseline="vtk", baseline_value=vv, loadavg_1min=load)
-    print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, vtk {vv:.0f}/s, "
+    print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, profile {vp:.0f}/s, "
+          f"vtk {vv:.0f}/s, "
           f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
 
 
-def agreement_records(bench: Bench) -> None:
-    """Agreement of the two renderers on random prior poses, every built-in geometry."""
+def agreement_records(bench: Bench, renderers=("batched", "profile")) -> None:
+    """Agreement of each renderer with VTK on random prior poses, every built-in geometry."""
     for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):
         task = make_task(64, g)
         n = 256 if g == "rectangle_teeth" else 64
         P = task.bounds.sample(n, np.random.default_rng(1))
-        a = build("renderer", {"kind": "batched"}, task).render(P)
         v = build("renderer", {"kind": "vtk"}, task).render(P)
-        both = (a > 0) & (v > 0)
-        frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
-        mism = float(np.mean((a > 0) != (v > 0)))
-        bench.record("depth_render_agreement",
-                     {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3},
-                     frac, "fraction", mask_mismatch_fraction=mism,
-                     median_abs_error_m=float(np.median(np.abs(a - v)[both])))
+        for kind in renderers:
+            a = build("renderer", {"kind": kind}, task).render(P)
+            both = (a > 0) & (v > 0)
+            frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
+            mism = float(np.mean((a > 0) != (v > 0)))
+            params = {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3}
+            if kind != "batched":
+                params["renderer"] = kind
+            bench.record("depth_render_agreement", params, frac, "fraction",
+                         mask_mismatch_fraction=mism,
+                         median_abs_error_m=float(np.median(np.abs(a - v)[both])))
 
 
 def main(quick: bool = False) -> None:
@@ -187,18 +202,24 @@ def main(quick: bool = False) -> None:
         self_occlusion_records(bench, np.random.default_rng(0), 5 if quick else 9)
         bench.write()
         return
-    bench = Bench("depth_likelihood")
+    profile_only = "--profile" in sys.argv
+    bench = Bench("depth_likelihood_profile" if profile_only else "depth_likelihood")
     rng = np.random.default_rng(0)
     repeats = 3 if quick else 7
     Ns = (256, 1024) if quick else (256, 1024, 4096)
     for res in (64, 128):
         task = make_task(res)
         obs = noisy_observation(task, rng)
-        likelihoods = (build("likelihood", {"kind": "depth"}, task),
-                       build("likelihood", {"kind": "depth", "fused": False}, task),
-                       build("likelihood", {"kind": "depth", "renderer": "vtk"}, task))
-        for N in Ns:
+        likelihoods = (build("likelihood", {"kind": "depth", "renderer": "batched"}, task),
+                       build("likelihood", {"kind": "depth", "renderer": "batched",
+                                            "fused": False}, task),
+                       build("likelihood", {"kind": "depth", "renderer": "vtk"}, task),
+                       build("likelihood", {"kind": "depth", "renderer": "profile"}, task))
+        for N in (1024,) if profile_only else Ns:
             throughput_records(bench, task, obs, rng, N, repeats, likelihoods)
+    if profile_only:
+        bench.write()
+        return
     self_occlusion_records(bench, rng, repeats)
     agreement_records(bench)
     bench.write()

@@ -256,3 +256,74 @@ def test_batched_survives_a_destroyed_vtk_engine():
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "EQUAL True" in out.stdout, out.stdout
+
+
+# ---------------------------------------------------------------- profile renderer
+
+
+@pytest.mark.parametrize("kind", ["rectangle", "ellipse", "rectangle_teeth", "ellipse_teeth",
+                                  "arch"])
+def test_profile_agrees_with_vtk(kind):
+    """Ray casting against the extruded profile vs Drake VTK: pixels within 1 mm where both
+    hit, hit masks equal except on silhouette edges (table off, so the block's mask shows)."""
+    task = make_task(kind, 48, 48)
+    P = random_poses(task, 16, seed=11)
+    for table in ("none", "analytic"):
+        a = build("renderer", {"kind": "profile", "table": table}, task).render(P)
+        v = build("renderer", {"kind": "vtk", "table": table}, task).render(P)
+        assert a.shape == v.shape == (16, 48, 48) and a.dtype == np.float32
+        both = (a > 0) & (v > 0)
+        assert np.mean(np.abs(a - v)[both] < 1e-3) >= 0.999
+        diff = (a > 0) != (v > 0)
+        assert np.mean(diff) < 1e-3
+        assert not np.any(diff & ~edge_pixels(v))
+
+
+def test_profile_known_depths_and_roi(task, vtk):
+    """Straight down over the pocket: floor, top and table depths; an ROI crop and a strided
+    camera equal the full render's pixels."""
+    g = task.geometry
+    r = build("renderer", {"kind": "profile"}, task)
+    K = CameraIntrinsics.from_fov(33, 33, 0.5)
+    pose = np.array([[0.5, 0.1, 0.3]])
+    r.set_camera(K, down_camera(task, pose[0, :2], 0.15))
+    assert r.render(pose)[0][16, 16] == pytest.approx(0.15 + g.pocket_depth, abs=1e-5)
+    assert r.render(pose + [1.0, 0, 0])[0][16, 16] == pytest.approx(0.15 + g.block_height,
+                                                                    abs=1e-5)
+    P = random_poses(task, 8, seed=4)
+    r.set_camera(task.intrinsics, task.observe_X_WC())
+    full = r.render(P)
+    r.set_camera(task.intrinsics, task.observe_X_WC(), roi=(3, 5, 40, 44))
+    assert np.array_equal(r.render(P), full[:, 5:44, 3:40])
+
+
+def test_profile_depth_likelihood_matches_batched():
+    """The depth likelihood on the profile renderer (fused hook and NumPy path, with the peg
+    occluder) against the batched renderer on a noisy VTK observation."""
+    task = make_task("rectangle_teeth", 48, 48)
+    vtk = build("renderer", {"kind": "vtk"}, task)
+    vtk.set_camera(task.intrinsics, task.observe_X_WC())
+    rng = np.random.default_rng(3)
+    d = vtk.render(np.array([0.553, -0.004, 0.35]))[0].astype(np.float64)
+    d = d + rng.laplace(0.0, 1e-3, d.shape)
+    d[rng.random(d.shape) < 0.03] = np.nan
+    obs = DepthObservation.from_raw(d, task.intrinsics, task.observe_X_WC())
+    P = random_poses(task, 64, seed=5)
+    out = {(r, f): build("likelihood", {"kind": "depth", "renderer": r, "fused": f},
+                         task).log_likelihood(P, obs)
+           for r in ("profile", "batched") for f in (True, False)}
+    np.testing.assert_allclose(out["profile", True], out["profile", False], atol=1e-5)
+    np.testing.assert_allclose(out["profile", True], out["batched", True], atol=5e-3)
+
+
+def test_profile_refuses_what_it_does_not_model(task):
+    from bctoolkit.core.task import TaskModel
+
+    g = build("geometry", {"kind": "rectangle", "chamfer": 0.0005})
+    t2 = TaskModel(g, task.bounds, task.intrinsics, task.X_TC, np.array([0.55, 0.0, 0.0]),
+                   0.01, 0.02, 5.0, 0.02, 0.12)
+    with pytest.raises(ConfigError, match="chamfer"):
+        build("renderer", {"kind": "profile"}, t2)
+    r = build("renderer", {"kind": "profile"}, task)
+    with pytest.raises(ObservationError, match="above the block top"):
+        r.set_camera(task.intrinsics, down_camera(task, (0.5, 0.0), -0.01))
