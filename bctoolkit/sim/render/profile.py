@@ -124,6 +124,7 @@ class ProfileRenderer(DepthRendererBase):
         h = float(cfg.resolution)
         sdf, (ox, oy), _ = pocket_sdf_raster(g.pocket_profile, h, 4 * h)
         self._sdf = sdf
+        self._sdf_flat = np.ascontiguousarray(sdf).ravel()
         self._sdf32 = np.ascontiguousarray(sdf, dtype=np.float32).ravel()
         self._org = np.array([ox, oy])
         self._h = h
@@ -236,15 +237,19 @@ class ProfileRenderer(DepthRendererBase):
     def _bilinear(self, q: np.ndarray) -> np.ndarray:
         """Bilinear signed distance at points q (M, 2) in O (float64)."""
         ny, nx = self._sdf.shape
-        f = (q - self._org) / self._h
-        fx = np.clip(f[:, 0], 0, nx - 1.000001)
-        fy = np.clip(f[:, 1], 0, ny - 1.000001)
+        f = (q - self._org) * (1.0 / self._h)
+        fx = np.minimum(np.maximum(f[:, 0], 0.0), nx - 1.000001)
+        fy = np.minimum(np.maximum(f[:, 1], 0.0), ny - 1.000001)
         ix, iy = fx.astype(np.int64), fy.astype(np.int64)
         wx, wy = fx - ix, fy - iy
-        S = self._sdf
-        top = S[iy, ix] * (1 - wx) + S[iy, ix + 1] * wx
-        bot = S[iy + 1, ix] * (1 - wx) + S[iy + 1, ix + 1] * wx
-        return top * (1 - wy) + bot * wy
+        S = self._sdf_flat
+        k = iy * nx + ix
+        a, b = S.take(k), S.take(k + 1)
+        top = a + (b - a) * wx
+        k += nx
+        a, b = S.take(k), S.take(k + 1)
+        bot = a + (b - a) * wx
+        return top + (bot - top) * wy
 
     def _to_O(self, poses, i, vec_W):
         """Rotate (M, 2) W vectors by -θ_i."""
@@ -267,15 +272,22 @@ class ProfileRenderer(DepthRendererBase):
         s = self._bilinear(q0)
         out_top = s >= 0
         active = np.flatnonzero(~out_top)
+        sa, q0a, dqa, La = s[active], q0[active], dq[active], L[active]
         tol = self.cfg.tolerance
-        for _ in range(self.cfg.max_steps):
+        for _ in range(self.cfg.max_steps):  # sphere tracing on the compacted active set
             if not len(active):
                 break
-            tau[active] += -s[active] / L[active]
-            np.minimum(tau, 1.0, out=tau)
-            a = active[tau[active] < 1.0]
-            s[a] = self._bilinear(q0[a] + tau[a, None] * dq[a])
-            active = a[s[a] < -tol]
+            ta = np.minimum(tau[active] - sa / La, 1.0)
+            tau[active] = ta
+            keep = ta < 1.0
+            if not keep.all():
+                active, ta, q0a, dqa, La = (active[keep], ta[keep], q0a[keep], dqa[keep],
+                                            La[keep])
+            sa = self._bilinear(q0a + ta[:, None] * dqa)
+            keep = sa < -tol
+            if not keep.all():
+                active, sa, q0a, dqa, La = (active[keep], sa[keep], q0a[keep], dqa[keep],
+                                            La[keep])
         t = self._t_top[p] + tau * (self._t_floor[p] - self._t_top[p])
         depth = np.where(tau >= 1.0, self._d_floor[p], self._clip(t, p))
         return np.where(out_top, self._d_top[p], depth).astype(np.float32)
