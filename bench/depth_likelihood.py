@@ -23,8 +23,8 @@ Records (bench/results/depth_likelihood.json):
   records with ``renderer: profile`` compare the profile ray caster with VTK the same way.
 - ``depth_likelihood`` {renderer: profile}: the profile ray caster (fused scoring), baseline
   VTK, with ``batched_value`` and ``ratio_to_batched`` from the same interleaved repeats.
-  ``--profile`` runs only the throughput records at N = 1024 (64x64 and 128x128) into
-  bench/results/depth_likelihood_profile.json.
+  ``--profile`` runs only the throughput records at N = 1024 (64x64 and 128x128) and the
+  profile renderer's agreement records into bench/results/depth_likelihood_profile.json.
 """
 
 from __future__ import annotations
@@ -218,6 +218,7 @@ def main(quick: bool = False) -> None:
         for N in (1024,) if profile_only else Ns:
             throughput_records(bench, task, obs, rng, N, repeats, likelihoods)
     if profile_only:
+        agreement_records(bench, ("profile",))
         bench.write()
         return
     self_occlusion_records(bench, rng, repeats)
