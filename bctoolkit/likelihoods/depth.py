@@ -4,8 +4,10 @@
     ℓ_{u,v} = log[ (1 - p_out) Lap(o_{u,v}; õ_{u,v}(x), b) + p_out exp(c_out) ]          (4)
     Lap(y; μ, b) = exp(-|y - μ| / b) / (2 b)
 
-õ = R(x) is the depth image rendered for hypothesis x (``renderer`` plugin: ``batched`` or
-``vtk``) from the observation's camera (intrinsics, X_WC); o is the observed image [m].
+õ = R(x) is the depth image rendered for hypothesis x (``renderer`` plugin: ``batched``, the
+default, ``vtk``, or ``profile``, a NumPy ray caster of the extruded profile with the fused hook,
+see docs/decisions.md 'Depth: profile ray caster') from the observation's camera (intrinsics,
+X_WC); o is the observed image [m].
 
 - **Stable form.** With A = log((1 - p_out)/(2b)), c = log(p_out) + c_out and
   t = A - |o - õ|/b - c: ℓ = c + max(t, 0) + log1p(exp(-|t|)), in float32 (|t| is at most a
@@ -127,7 +129,7 @@ class DepthLikelihood(Likelihood):
         roi_margin: float = Field(0.01, ge=0,
                                   description="m added to the prior support for the auto ROI")
         fused: bool = Field(True, description="score in the renderer's pass when it supports "
-                            "it (batched)")
+                            "it (batched, profile)")
         chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
         pixel_stride: int = Field(1, ge=1, le=16, description="score every k-th pixel in u and v "
                                   "(1: exact Eq. 3; k > 1: ~k² faster approximation, see "
