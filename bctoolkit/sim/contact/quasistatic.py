@@ -57,18 +57,23 @@ def apply_planar(X: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 def descent_trajectory(p_WT: np.ndarray, z0: float, stop_z: np.ndarray, max_displacement: float,
-                       K: int) -> np.ndarray:
+                       K: int, R_WT: np.ndarray | None = None) -> np.ndarray:
     """Simulated tool poses (N, K, 4, 4) on the descent grid of
-    :func:`bctoolkit.core.actions.resample_descent`: planar tool pose p_WT (3,),
-    tip heights max(z0 - d_i, stop_z)."""
+    :func:`bctoolkit.core.actions.resample_descent`: planar tool pose p_WT (3,) or one per
+    hypothesis (N, 3) (then ``R_WT`` (N, 3, 3), their rotations), tip heights
+    max(z0 - d_i, stop_z)."""
     stop_z = np.asarray(stop_z, float).reshape(-1)
     N = stop_z.shape[0]
     grid = np.linspace(0.0, max_displacement, K)
     z = np.maximum(z0 - grid[None, :], stop_z[:, None])
     X = np.zeros((N, K, 4, 4))
-    X[:, :, :3, :3] = rotz(p_WT[2])
-    X[:, :, 0, 3] = p_WT[0]
-    X[:, :, 1, 3] = p_WT[1]
+    p_WT = np.asarray(p_WT, float)
+    if p_WT.ndim == 1:
+        X[:, :, :3, :3] = rotz(p_WT[2])
+    else:
+        X[:, :, :3, :3] = R_WT[:, None]
+    X[:, :, 0, 3] = p_WT[..., 0, None]
+    X[:, :, 1, 3] = p_WT[..., 1, None]
     X[:, :, 2, 3] = z
     X[:, :, 3, 3] = 1.0
     return X
@@ -229,6 +234,16 @@ def extreme_points(pts: np.ndarray, mask: np.ndarray, U: int) -> tuple[np.ndarra
     return ext, np.isfinite(np.take_along_axis(sc, j[:, None, :], axis=1)[:, 0, :])
 
 
+def _inside_footprint(P_fixed: list, F_moving: list) -> np.ndarray:
+    """(N,) every vertex of the fixed pieces inside (or on) the moving pieces, per hypothesis."""
+    N = F_moving[0][0].shape[0]
+    ok = np.ones(N, bool)
+    for Pa, _, _, _ in P_fixed:
+        ok &= np.all(_inside_any(np.broadcast_to(Pa, (N,) + Pa.shape[1:]), F_moving, strict=False),
+                     axis=1)
+    return ok
+
+
 def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_outline: list):
     """Integrals of P ∩ F and P ∩ top (each (N, 3), as :func:`overlap_integrals`) and the
     vertices of P ∩ (F \\ top) as candidate points (N, C, 2) with a mask: ends of P's edges
@@ -239,9 +254,7 @@ def overlap_with_outline(P_fixed: list, F_moving: list, top_moving: list, top_ou
     I_F, I_top = np.zeros((N, 3)), np.zeros((N, 3))
     pts, oks = [], []
     # fast path: the whole peg inside the (convex) footprint for every hypothesis, the usual case
-    inside_F = all(
-        np.all(_inside_any(np.broadcast_to(Pa, (N,) + Pa.shape[1:]), F_moving, strict=False))
-        for Pa, _, _, _ in P_fixed) and len(F_moving) == 1
+    inside_F = bool(np.all(_inside_footprint(P_fixed, F_moving))) and len(F_moving) == 1
     for Pa, Pb, nP, cP in P_fixed:
         if inside_F:
             I_F += _clipped_integrals(Pa, Pb, np.zeros((1, 1, 2)), np.ones((1, 1)),
@@ -285,6 +298,31 @@ class _TopFaceOverlap:
     patch_ok: np.ndarray
     a_pocket: np.ndarray | None = None
     pegs: np.ndarray | None = None
+
+
+@dataclass
+class _ToolPoses:
+    """Per-hypothesis planar tool poses ``p`` (N, 3), their rotations ``R`` (N, 3, 3) and the
+    peg footprint's centroid in W ``c_W`` (N, 2)."""
+
+    p: np.ndarray
+    R: np.ndarray
+    c_W: np.ndarray
+
+    def take(self, idx: np.ndarray) -> _ToolPoses:
+        return _ToolPoses(self.p[idx], self.R[idx], self.c_W[idx])
+
+
+def _scatter_predictions(parts: list, groups: list, n: int) -> ContactPrediction:
+    """One prediction of n hypotheses from predictions of the index groups ``groups``."""
+    M = parts[0].points_W.shape[1]
+    T = parts[0].X_WT_traj.shape[1]
+    c, z, v = np.zeros(n, bool), np.zeros(n), np.zeros(n, bool)
+    pts, m, X = np.zeros((n, M, 3)), np.zeros((n, M), bool), np.zeros((n, T, 4, 4))
+    for pr, g in zip(parts, groups, strict=True):
+        c[g], z[g], v[g] = pr.in_contact, pr.stop_z, pr.valid
+        pts[g], m[g], X[g] = pr.points_W, pr.mask, pr.X_WT_traj
+    return ContactPrediction(c, z, pts, m, v, X)
 
 
 @register("contact_model", "quasistatic")
@@ -337,11 +375,28 @@ class QuasiStaticContactModel(ContactModel):
             "clip" if 2 * E * H <= cfg.clip_max_pairs else "shapely")
 
     # ------------------------------------------------------------------ geometry
+    def _tools(self, actions: list, n: int) -> _ToolPoses:
+        """The planar tool poses of ``actions``, each repeated for ``n`` hypotheses (action-major),
+        computed per action exactly as a single-action call does."""
+        pc = self._peg_centroid
+        p, R, c_W = [], [], []
+        for a in actions:
+            p_WT = self.task.probe_tool_pose(a)
+            c, s_ = np.cos(p_WT[2]), np.sin(p_WT[2])
+            p.append(p_WT)
+            R.append(rotz(p_WT[2]))
+            c_W.append([p_WT[0] + c * pc[0] - s_ * pc[1], p_WT[1] + s_ * pc[0] + c * pc[1]])
+        rep = (lambda x: np.repeat(np.asarray(x, float), n, axis=0))
+        return _ToolPoses(rep(p), rep(R), rep(c_W))
+
+    def _footprints(self, poses: np.ndarray, p_WT: np.ndarray) -> np.ndarray:
+        """Peg footprint vertex rings (N, V+1, 2) in O for tool poses p_WT (N, 3)."""
+        return apply_planar(relative(poses, p_WT), self._V[None])
+
     def footprints_O(self, poses: np.ndarray, action: ProbeAction) -> np.ndarray:
         """Peg footprint vertex rings (N, V+1, 2) in each hypothesis' O frame."""
         p_WT = self.task.probe_tool_pose(action)
-        X_OT = relative(poses, p_WT[None, :])  # (N, 3)
-        return apply_planar(X_OT, self._V[None])
+        return self._footprints(poses, p_WT[None, :])
 
     def entry_alternative(self, poses, action: ProbeAction, pred: ContactPrediction):
         """The outcome this rigid model rules out but a compliant world shows: a peg that
@@ -351,6 +406,17 @@ class QuasiStaticContactModel(ContactModel):
         prediction had the peg entered the pocket (floor contact at the peg's centroid, or the
         max displacement). The joint likelihood mixes the two (``slip_overhang``)."""
         poses = as_poses(poses)
+        return self._entry(poses, self._tools([action], len(poses)), pred)
+
+    def entry_alternative_actions(self, poses, actions: list, pred: ContactPrediction):
+        """:meth:`entry_alternative` for every action at once: ``pred`` is
+        :meth:`simulate_actions`' (A·K hypotheses, action-major); (d (A·K,), alt)."""
+        poses = as_poses(poses)
+        return self._entry(np.tile(poses, (len(actions), 1)), self._tools(actions, len(poses)),
+                           pred)
+
+    def _entry(self, poses, tools: _ToolPoses, pred: ContactPrediction):
+        """:meth:`entry_alternative` for hypotheses with their own tool poses."""
         N = poses.shape[0]
         task, g = self.task, self.task.geometry
         hole_z = task.hole_z
@@ -360,19 +426,17 @@ class QuasiStaticContactModel(ContactModel):
         d = np.full(N, np.inf)
         idx = np.flatnonzero(top)
         if len(idx):
-            ring = self.footprints_O(poses[idx], action)[:, :-1]  # (n, V, 2)
+            ring = self._footprints(poses[idx], tools.p[idx])[:, :-1]  # (n, V, 2)
             dist = shapely.distance(shapely.points(ring.reshape(-1, 2)), self._pocket)
             d[idx] = dist.reshape(ring.shape[:2]).max(axis=1)
-        p_WT = task.probe_tool_pose(action)
         z_floor = hole_z - float(g.pocket_depth)
         in_c = np.full(N, z_floor >= z_low)
         stop_z = np.maximum(np.where(in_c, z_floor - self.cfg.penetration, z_low), z_low)
-        c, s_ = np.cos(p_WT[2]), np.sin(p_WT[2])
-        pc = self._peg_centroid
         pts = np.zeros((N, 1, 3))
-        pts[:, 0] = [p_WT[0] + c * pc[0] - s_ * pc[1], p_WT[1] + s_ * pc[0] + c * pc[1], z_floor]
-        X_traj = descent_trajectory(p_WT, z0, stop_z, task.max_displacement,
-                                    self.cfg.traj_samples)
+        pts[:, 0, :2] = tools.c_W
+        pts[:, 0, 2] = z_floor
+        X_traj = descent_trajectory(tools.p, z0, stop_z, task.max_displacement,
+                                    self.cfg.traj_samples, tools.R)
         alt = ContactPrediction(in_c, stop_z, pts, in_c[:, None].copy(), pred.valid.copy(), X_traj)
         return d, alt
 
@@ -381,25 +445,49 @@ class QuasiStaticContactModel(ContactModel):
         height field, its stop height, and the contact points in W (point 0 the centre of
         pressure, 1..U the patch outline)."""
         poses = as_poses(poses)
+        return self._simulate(poses, self._tools([action], len(poses)))
+
+    def simulate_actions(self, poses, actions: list) -> ContactPrediction:
+        """Every hypothesis (K, 3) under every action in one batch: a prediction of A·K
+        hypotheses, action-major (rows a·K .. a·K + K - 1 are ``simulate(poses, actions[a])``,
+        bit for bit: an action whose footprints all lie inside the block takes the fast path
+        of :func:`overlap_with_outline` exactly as its own call would)."""
+        poses = as_poses(poses)
+        K, A = len(poses), len(actions)
+        P, tools = np.tile(poses, (A, 1)), self._tools(actions, K)
+        groups = [np.arange(A * K)]
+        if self.method == "clip" and self.cfg.patch_points:
+            X_OT = relative(P, tools.p)
+            inside = _inside_footprint(self._P_pieces.fixed(), self._F_pieces.to_frame(X_OT))
+            fast = np.repeat(inside.reshape(A, K).all(axis=1), K)
+            groups = [g for g in (np.flatnonzero(fast), np.flatnonzero(~fast)) if len(g)]
+        if len(groups) == 1:
+            return self._simulate(P, tools)
+        parts = [self._simulate(P[g], tools.take(g)) for g in groups]
+        return _scatter_predictions(parts, groups, A * K)
+
+    def _simulate(self, poses, tools: _ToolPoses) -> ContactPrediction:
+        """:meth:`simulate` for hypotheses with their own tool poses (N, 3)."""
         task, cfg = self.task, self.cfg
-        X_OT = relative(poses, task.probe_tool_pose(action)[None, :])
+        X_OT = relative(poses, tools.p)
         if self.method == "clip":
             top = self._top_face_overlap_clip(X_OT)
         else:
-            top = self._top_face_overlap_shapely(shapely.polygons(self.footprints_O(poses, action)))
-        h_O, cop_O = self._landing(poses, action, X_OT, top)
+            top = self._top_face_overlap_shapely(
+                shapely.polygons(self._footprints(poses, tools.p)))
+        h_O, cop_O = self._landing(poses, tools.p, X_OT, top)
         z0 = task.hole_z + task.approach_height
         z_low = z0 - task.max_displacement
         z_contact = task.hole_z + h_O
         in_contact = z_contact >= z_low
         stop_z = np.where(in_contact, z_contact - cfg.penetration, z_low)
         stop_z = np.maximum(stop_z, z_low)
-        pts_O, mask = self._contact_points_O(poses, action, top, h_O, cop_O, in_contact)
+        pts_O, mask = self._contact_points_O(poses, tools.p, top, h_O, cop_O, in_contact)
         pts_W = np.empty_like(pts_O)
         pts_W[..., :2] = apply_planar(poses, pts_O[..., :2])
         pts_W[..., 2] = pts_O[..., 2] + task.hole_z
-        X_traj = descent_trajectory(task.probe_tool_pose(action), z0, stop_z,
-                                    task.max_displacement, cfg.traj_samples)
+        X_traj = descent_trajectory(tools.p, z0, stop_z, task.max_displacement,
+                                    cfg.traj_samples, tools.R)
         return ContactPrediction(in_contact, stop_z, pts_W, mask, np.ones(len(poses), bool),
                                  X_traj)
 
@@ -449,7 +537,7 @@ class QuasiStaticContactModel(ContactModel):
             patch_O, patch_ok = extreme_points(cand, ok, U)
         return _TopFaceOverlap(on_top, cop_top_O, patch_O, patch_ok, pegs=pegs)
 
-    def _landing(self, poses, action, X_OT: np.ndarray, top: _TopFaceOverlap):
+    def _landing(self, poses, p_WT, X_OT: np.ndarray, top: _TopFaceOverlap):
         """Height h_O (N,) [m, O] where the peg lands and the centre of pressure cop_O (N, 2):
         the top face (0, the overlap's centroid), else the pocket floor when the whole
         footprint is inside the pocket, else the chamfer band (its highest footprint vertex),
@@ -471,7 +559,7 @@ class QuasiStaticContactModel(ContactModel):
             if self._band is not None and len(on_band):
                 pegs = top.pegs
                 if pegs is None:
-                    pegs = shapely.polygons(self.footprints_O(poses, action))
+                    pegs = shapely.polygons(self._footprints(poses, p_WT))
                 self._chamfer_landing(pegs[on_band], on_band, h_O, cop_O)
         if np.any(top.on_top):
             cop_O[top.on_top] = top.cop_top_O[top.on_top]
@@ -491,7 +579,7 @@ class QuasiStaticContactModel(ContactModel):
             h_O[which[k]] = min(0.0, float(d[j]) - self._c)
             cop_O[which[k]] = xy[j]
 
-    def _contact_points_O(self, poses, action, top: _TopFaceOverlap, h_O: np.ndarray,
+    def _contact_points_O(self, poses, p_WT, top: _TopFaceOverlap, h_O: np.ndarray,
                           cop_O: np.ndarray, in_contact: np.ndarray):
         """Contact points (N, 1 + U, 3) in O and their mask: the centre of pressure, then the
         patch outline: the overlap's on the top face, the whole footprint's on the floor or
@@ -507,7 +595,7 @@ class QuasiStaticContactModel(ContactModel):
             on_floor = (in_contact & ~top.on_top
                         & (h_O <= -float(self.task.geometry.pocket_depth) + 1e-12))
             if np.any(on_floor):
-                ring = self.footprints_O(poses[on_floor], action)[:, :-1]
+                ring = self._footprints(poses[on_floor], p_WT[on_floor])[:, :-1]
                 ext, ok = extreme_points(ring, np.ones(ring.shape[:2], bool), U)
                 patch_O[on_floor], patch_ok[on_floor] = ext, ok
             keep = in_contact & (top.on_top | on_floor)
