@@ -19,7 +19,8 @@ from bctoolkit.core.observations import ContactObservation, ContactPrediction, D
 
 __all__ = ["Likelihood", "ContactModel", "Renderer", "Estimator", "Policy", "RobotAdapter",
            "Executor", "HasCandidates", "HasStopTest", "HasJointLikelihood",
-           "PairwiseLikelihood", "FusedDepthScorer", "HasEntryAlternative", "Closable"]
+           "PairwiseLikelihood", "BatchedPairwiseLikelihood", "FusedDepthScorer",
+           "HasEntryAlternative", "BatchedContactModel", "BatchedEntryAlternative", "Closable"]
 
 
 class Likelihood(ABC):
@@ -155,6 +156,35 @@ class PairwiseLikelihood(Protocol):
     other: (K, 3) poses -> (K, K), entry [i, j] = log p(o_i | x_j, a) (Alg. 1)."""
 
     def pairwise_log_likelihood(self, poses: np.ndarray, action: ProbeAction) -> np.ndarray: ...
+
+
+@runtime_checkable
+class BatchedPairwiseLikelihood(Protocol):
+    """:class:`PairwiseLikelihood` for every candidate action at once: (K, 3) poses and |A|
+    actions -> (|A|, K, K), entry [m] = ``pairwise_log_likelihood(poses, actions[m])``."""
+
+    def pairwise_log_likelihoods(self, poses: np.ndarray,
+                                 actions: list[ProbeAction]) -> np.ndarray: ...
+
+
+@runtime_checkable
+class BatchedContactModel(Protocol):
+    """A contact model that simulates K hypotheses under |A| actions in one call: a prediction
+    of |A|·K hypotheses, action-major (rows m·K .. m·K + K - 1 are ``simulate(poses,
+    actions[m])``)."""
+
+    def simulate_actions(self, poses: np.ndarray,
+                         actions: list[ProbeAction]) -> ContactPrediction: ...
+
+
+@runtime_checkable
+class BatchedEntryAlternative(Protocol):
+    """:class:`HasEntryAlternative` for a :class:`BatchedContactModel` prediction of |A|·K
+    hypotheses (action-major)."""
+
+    def entry_alternative_actions(self, poses: np.ndarray, actions: list[ProbeAction],
+                                  pred: ContactPrediction
+                                  ) -> tuple[np.ndarray, ContactPrediction]: ...
 
 
 @runtime_checkable

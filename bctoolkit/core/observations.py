@@ -439,6 +439,25 @@ class ContactPrediction:
     def __len__(self) -> int:
         return self.in_contact.shape[0]
 
+    @classmethod
+    def concat(cls, preds: list[ContactPrediction]) -> ContactPrediction:
+        """One batch of the hypotheses of ``preds`` in order (contact points padded to the
+        widest; no trajectories unless every prediction has them, on one grid)."""
+        M = max(p.points_W.shape[1] for p in preds)
+
+        def pad(x, fill):
+            w = [(0, 0), (0, M - x.shape[1])] + [(0, 0)] * (x.ndim - 2)
+            return np.pad(x, w, constant_values=fill)
+
+        X = [p.X_WT_traj for p in preds]
+        keep_X = all(x is not None for x in X) and len({x.shape[1] for x in X}) == 1
+        return cls(np.concatenate([p.in_contact for p in preds]),
+                   np.concatenate([p.stop_z for p in preds]),
+                   np.concatenate([pad(p.points_W, 0.0) for p in preds]),
+                   np.concatenate([pad(p.mask, False) for p in preds]),
+                   np.concatenate([p.valid for p in preds]),
+                   np.concatenate(X) if keep_X else None)
+
     def take(self, idx) -> ContactPrediction:
         """Sub-batch by index array."""
         idx = np.asarray(idx)

@@ -51,7 +51,8 @@ from bctoolkit.core.registry import register
 from bctoolkit.likelihoods.contact_evidence import EvidenceConfig, extract_evidence
 
 __all__ = ["ContactLikelihood", "ContactTermConfig", "EvidenceCache", "ProbeLikelihoodConfig",
-           "chamfer_log_likelihood", "evidence_arrays", "patch_log_likelihood", "probe_action"]
+           "chamfer_log_likelihood", "chamfer_log_likelihood_blocks", "evidence_arrays",
+           "patch_log_likelihood", "patch_log_likelihood_blocks", "probe_action"]
 
 
 class ProbeLikelihoodConfig(PluginConfig):
@@ -178,6 +179,71 @@ def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: 
     return out
 
 
+def _block_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact):
+    """:func:`_contact_sets` of A blocks: P (A, N, M, 3), Q (A, Kq, Mq, 3) and their masks,
+    flattened over the blocks for the per-hypothesis work."""
+    A, N = P.shape[:2]
+    Kq = Q.shape[1]
+    p, p_mask, q, q_mask = _contact_sets(
+        np.reshape(P, (A * N,) + P.shape[2:]), np.reshape(P_mask, (A * N, -1)),
+        np.reshape(sim_contact, -1), np.reshape(Q, (A * Kq,) + Q.shape[2:]),
+        np.reshape(Q_mask, (A * Kq, -1)), np.reshape(obs_contact, -1))
+    return p, p_mask, q.reshape((A, Kq) + q.shape[1:]), q_mask.reshape(A, Kq, -1)
+
+
+def chamfer_log_likelihood_blocks(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
+                                  d_max: float, chunk: int = 4) -> np.ndarray:
+    """:func:`chamfer_log_likelihood` of A independent blocks at once: block m scores its N
+    hypotheses P[m] (A, N, M, 3) against its Kq observations Q[m] (A, Kq, Mq, 3) -> (A, Kq, N),
+    element for element the same arithmetic as A separate calls."""
+    A, N = P.shape[:2]
+    p, p_mask, q, q_mask = _block_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact)
+    p, p_mask = p.reshape((A, N) + p.shape[1:]), p_mask.reshape(A, N, -1)
+    predicted, observed = p_mask.any(axis=2), q_mask.any(axis=2)
+    cap = d_max ** 2
+    n_predicted = p_mask.sum(axis=2)
+    out = np.empty((A, q.shape[1], N))
+    for a0 in range(0, A, chunk):
+        s = slice(a0, a0 + chunk)
+        qc, qc_mask = q[s], q_mask[s]
+        d2 = np.sum((p[s, None, :, :, None, :] - qc[:, :, None, None, :, :]) ** 2, axis=-1)
+        d2 = np.where(qc_mask[:, :, None, None, :], d2, np.inf).min(axis=-1)  # (c, Kq, N, M)
+        d2 = np.minimum(d2, cap)
+        cost = np.where(p_mask[s, None], d2, 0.0).sum(axis=-1)  # (c, Kq, N)
+        obs_c, pred_c = observed[s, :, None], predicted[s, None, :]
+        cost = np.where(~obs_c & pred_c, n_predicted[s, None] * cap, cost)
+        cost = np.where(obs_c & ~pred_c, cap, cost)
+        cost = np.where(~obs_c & ~pred_c, 0.0, cost)
+        out[s] = -cost / (2.0 * sigma ** 2)
+    return out
+
+
+def patch_log_likelihood_blocks(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
+                                d_max: float, n_dirs: int = 32, chunk: int = 4) -> np.ndarray:
+    """:func:`patch_log_likelihood` of A independent blocks at once (shapes as
+    :func:`chamfer_log_likelihood_blocks`) -> (A, Kq, N)."""
+    A, N = P.shape[:2]
+    p, p_mask, q, q_mask = _block_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact)
+    predicted = p_mask.any(axis=1).reshape(A, N)
+    observed = q_mask.any(axis=2)
+    u, h, z = _patch_support(p, p_mask, n_dirs)
+    h, z = h.reshape(A, N, -1), z.reshape(A, N)
+    cap = d_max ** 2
+    out = np.empty((A, q.shape[1], N))
+    for a0 in range(0, A, chunk):
+        s = slice(a0, a0 + chunk)
+        qc, qc_mask = q[s], q_mask[s]
+        gap = (qc[..., :2] @ u.T)[:, :, :, None, :] - h[s, None, None]  # (c, Kq, Mq, N, U)
+        d_xy = np.maximum(gap.max(axis=-1), 0.0)
+        d2 = d_xy ** 2 + (qc[:, :, :, None, 2] - z[s, None, None]) ** 2
+        d2 = np.where(qc_mask[:, :, :, None], d2, np.inf).min(axis=2)  # (c, Kq, N)
+        d2 = np.minimum(d2, cap)
+        obs_c, sim_c = observed[s, :, None], predicted[s, None, :]
+        cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
+        out[s] = -cost / (2.0 * sigma ** 2)
+    return out
+
+
 def evidence_arrays(evs: list[ContactEvidence]):
     """Stack evidence point sets (padded) -> Q (Kq, Mq, 3), mask, in_contact."""
     Mq = max(1, max(len(e.points_W) for e in evs))
@@ -238,6 +304,31 @@ class ContactLikelihood(Likelihood):
         ``pred_obs`` of hypothesis i (``pairwise`` is ``cross(pred, pred)``)."""
         ll = self._ll(pred, pred_obs.points_W[:, :1], pred_obs.mask[:, :1], pred_obs.in_contact)
         return np.where(pred.valid[None, :], ll, -np.inf)
+
+    def cross_blocks(self, pred_obs: ContactPrediction, pred: ContactPrediction,
+                     n_blocks: int) -> np.ndarray:
+        """(A, K, K): :meth:`cross` of A = ``n_blocks`` action blocks at once (both predictions
+        hold A·K hypotheses, action-major; block m scores ``pred``'s block m against
+        ``pred_obs``'s block m)."""
+        cfg, A = self.cfg, n_blocks
+        K = len(pred) // A
+
+        def blk(x):
+            return x.reshape((A, -1) + x.shape[1:])
+
+        Q, Qm, oc = blk(pred_obs.points_W[:, :1]), blk(pred_obs.mask[:, :1]), blk(
+            pred_obs.in_contact)
+        cop, cop_mask, ic = blk(pred.points_W[:, :1]), blk(pred.mask[:, :1]), blk(pred.in_contact)
+        if cfg.mode == "centroid":
+            ll = chamfer_log_likelihood_blocks(cop, cop_mask, ic, Q, Qm, oc, cfg.sigma_c,
+                                               cfg.d_max)
+        else:
+            ll = patch_log_likelihood_blocks(blk(pred.points_W), blk(pred.mask), ic, Q, Qm, oc,
+                                             cfg.sigma_c, cfg.d_max)
+            if cfg.sigma_cop is not None:
+                ll = ll + chamfer_log_likelihood_blocks(cop, cop_mask, ic, Q, Qm, oc,
+                                                        cfg.sigma_cop, cfg.d_max)
+        return np.where(pred.valid.reshape(A, 1, K), ll, -np.inf)
 
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)

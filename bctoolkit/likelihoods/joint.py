@@ -46,7 +46,12 @@ from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import PluginSection, build
-from bctoolkit.core.interfaces import HasEntryAlternative, Likelihood
+from bctoolkit.core.interfaces import (
+    BatchedContactModel,
+    BatchedEntryAlternative,
+    HasEntryAlternative,
+    Likelihood,
+)
 from bctoolkit.core.observations import ContactEvidence, ContactObservation, ContactPrediction
 from bctoolkit.core.pose import as_poses
 from bctoolkit.core.registry import register
@@ -158,6 +163,15 @@ class JointLikelihood(Likelihood):
             terms[name] = lik.cross(pred_obs, pred)
         return terms
 
+    def _cross_blocks(self, pred_obs: ContactPrediction, pred: ContactPrediction,
+                      n_blocks: int) -> dict:
+        """:meth:`_cross_terms` of A = ``n_blocks`` action blocks at once: (A, K, K) each."""
+        terms = {}
+        for name in self._weights():
+            lik = self.contact if name == "contact" else self.trajectory
+            terms[name] = lik.cross_blocks(pred_obs, pred, n_blocks)
+        return terms
+
     def _weighted_sum(self, base: np.ndarray, terms: dict) -> np.ndarray:
         """base + w_c L_contact + w_t L_traj."""
         ll = base
@@ -184,6 +198,25 @@ class JointLikelihood(Likelihood):
         with np.errstate(over="ignore", divide="ignore"):
             log_p = -np.logaddexp(0.0, -z)  # log σ(z)
             log_q = -np.logaddexp(0.0, z)  # log(1 - σ(z))
+        return log_p, log_q, alt
+
+    def _slip_actions(self, poses, actions: list, pred: ContactPrediction):
+        """:meth:`_slip` of every action at once for a prediction of |A|·K hypotheses
+        (action-major): (log p, log(1-p)) (|A|·K,) and the alternatives, or None."""
+        if self.cfg.slip_overhang is None or not isinstance(self.model, HasEntryAlternative):
+            return None
+        if isinstance(self.model, BatchedEntryAlternative):
+            overhang, alt = self.model.entry_alternative_actions(poses, actions, pred)
+        else:
+            K = len(poses)
+            outs = [self.model.entry_alternative(poses, a, pred.take(np.arange(m * K, m * K + K)))
+                    for m, a in enumerate(actions)]
+            overhang = np.concatenate([o[0] for o in outs])
+            alt = ContactPrediction.concat([o[1] for o in outs])
+        z = (self.cfg.slip_overhang - overhang) / self.cfg.slip_width
+        with np.errstate(over="ignore", divide="ignore"):
+            log_p = -np.logaddexp(0.0, -z)
+            log_q = -np.logaddexp(0.0, z)
         return log_p, log_q, alt
 
     @staticmethod
@@ -249,4 +282,31 @@ class JointLikelihood(Likelihood):
             ll = self._mix(ll, ll_slip, log_p[None, :], log_q[None, :])
         ll = self._robust(ll)
         ll[~pred.valid, :] = -np.inf
+        return ll
+
+    def simulate_actions(self, poses, actions: list) -> ContactPrediction:
+        """The contact model's predictions of every hypothesis under every action (|A|·K,
+        action-major): one batched call when the model offers it, else one call per action."""
+        poses = as_poses(poses)
+        if isinstance(self.model, BatchedContactModel):
+            return self.model.simulate_actions(poses, actions)
+        return ContactPrediction.concat([self.model.simulate(poses, a) for a in actions])
+
+    def pairwise_log_likelihoods(self, poses, actions: list) -> np.ndarray:
+        """(|A|, K, K): :meth:`pairwise_log_likelihood` of every candidate action, with the
+        simulations of all |A|·K (particle, action) pairs in one batch and the pairwise scores
+        of all actions as array operations (the same values as |A| separate calls)."""
+        poses = as_poses(poses)
+        actions = list(actions)
+        A, K = len(actions), len(poses)
+        pred = self.simulate_actions(poses, actions)
+        base = _valid_base(pred).reshape(A, 1, K) * np.ones((1, K, 1))
+        ll = self._weighted_sum(base, self._cross_blocks(pred, pred, A))
+        slip = self._slip_actions(poses, actions, pred)
+        if slip is not None:  # hypothesis j may slip in: õ_i (rigid) scored against alt_j
+            log_p, log_q, alt = slip
+            ll_slip = self._weighted_sum(base, self._cross_blocks(pred, alt, A))
+            ll = self._mix(ll, ll_slip, log_p.reshape(A, 1, K), log_q.reshape(A, 1, K))
+        ll = self._robust(ll)
+        ll[~pred.valid.reshape(A, K), :] = -np.inf
         return ll

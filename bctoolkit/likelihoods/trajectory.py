@@ -26,6 +26,7 @@ from bctoolkit.core.registry import register
 from bctoolkit.likelihoods.contact import EvidenceCache, ProbeLikelihoodConfig, probe_action
 
 __all__ = ["TrajectoryLikelihood", "TrajectoryTermConfig", "trajectory_log_likelihood",
+           "trajectory_log_likelihood_blocks",
            "translation_distance_sq", "rotation_distance"]
 
 
@@ -74,6 +75,43 @@ def trajectory_log_likelihood(X_obs, X_sim, sigma_t: float, sigma_R: float,
         d_R = rotation_distance(R_obs, R_sim)
         out[i0:i0 + chunk] = -np.sum(d_t2 / (2 * sigma_t ** 2) + d_R ** 2 / (2 * sigma_R ** 2),
                                      axis=-1)
+    return out
+
+
+def _common_pose(X: np.ndarray) -> np.ndarray:
+    """(A,) whether every pose of block m of X (A, n, K, 4, 4) has the same rotation and the same
+    x, y as its first (a vertical dip under one action: only the heights differ)."""
+    ref = X[:, :1, :1]
+    same_R = np.all(X[..., :3, :3] == ref[..., :3, :3], axis=(1, 2, 3, 4))
+    return same_R & np.all(X[..., :2, 3] == ref[..., :2, 3], axis=(1, 2, 3))
+
+
+def trajectory_log_likelihood_blocks(X_obs, X_sim, sigma_t: float, sigma_R: float) -> np.ndarray:
+    """:func:`trajectory_log_likelihood` of A independent blocks: observed (A, Kq, K, 4, 4)
+    against simulated (A, N, K', 4, 4) -> (A, Kq, N), the same values as A separate calls.
+
+    A block whose trajectories all share one rotation and one x, y (the vertical dips of one
+    action) differs only in height: d_t² = Δz² exactly (the x, y differences are exact zeros)
+    and d_R is one value, the geodesic angle of that rotation with itself, so the (Kq, N, K)
+    rotation term is computed once per block. Other blocks take the general path."""
+    X_obs = np.asarray(X_obs, float)
+    A, Kq, K = X_obs.shape[:3]
+    X_sim = np.asarray(X_sim, float)
+    N = X_sim.shape[1]
+    X_sim = _match_k(X_sim.reshape((A * N,) + X_sim.shape[2:]), K).reshape(A, N, K, 4, 4)
+    out = np.empty((A, Kq, N))
+    fast = _common_pose(np.concatenate([X_obs, X_sim], axis=1))
+    for m in np.flatnonzero(~fast):
+        out[m] = trajectory_log_likelihood(X_obs[m], X_sim[m], sigma_t, sigma_R)
+    idx = np.flatnonzero(fast)
+    if len(idx):
+        R = X_obs[idx, :1, :1, :3, :3]  # (a, 1, 1, 3, 3): each block's one rotation
+        d_R = np.array([rotation_distance(r, r)[0, 0, 0] for r in R])
+        rot = (d_R ** 2 / (2 * sigma_R ** 2))[:, None, None, None]
+        for i0 in range(0, len(idx), 4):
+            s = idx[i0:i0 + 4]
+            d_t2 = (X_obs[s, :, None, :, 2, 3] - X_sim[s, None, :, :, 2, 3]) ** 2
+            out[s] = -np.sum(d_t2 / (2 * sigma_t ** 2) + rot[i0:i0 + 4], axis=-1)
     return out
 
 
@@ -126,6 +164,22 @@ class TrajectoryLikelihood(Likelihood):
             Xo, X = Xo @ self.task.X_TC, X @ self.task.X_TC
         ll = trajectory_log_likelihood(Xo, X, self.cfg.sigma_t, self.cfg.sigma_R)
         return np.where(pred.valid[None, :], ll, -np.inf)
+
+    def cross_blocks(self, pred_obs: ContactPrediction, pred: ContactPrediction,
+                     n_blocks: int) -> np.ndarray:
+        """(A, K, K): :meth:`cross` of A = ``n_blocks`` action blocks at once (both predictions
+        hold A·K hypotheses, action-major)."""
+        A = n_blocks
+        Xo, X = pred_obs.X_WT_traj, pred.X_WT_traj
+        valid = pred.valid.reshape(A, 1, -1)
+        if Xo is None or X is None:
+            return np.where(valid, 0.0, -np.inf) * np.ones((A, len(pred_obs) // A, 1))
+        if self.cfg.use_camera:
+            Xo, X = Xo @ self.task.X_TC, X @ self.task.X_TC
+        ll = trajectory_log_likelihood_blocks(Xo.reshape((A, -1) + Xo.shape[1:]),
+                                              X.reshape((A, -1) + X.shape[1:]),
+                                              self.cfg.sigma_t, self.cfg.sigma_R)
+        return np.where(valid, ll, -np.inf)
 
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)

@@ -23,7 +23,7 @@ from scipy.special import logsumexp
 from bctoolkit.core.belief import normalise_log_weights
 from bctoolkit.core.config import PluginSection, build
 from bctoolkit.core.errors import ConfigError, ObservationError
-from bctoolkit.core.interfaces import HasJointLikelihood
+from bctoolkit.core.interfaces import BatchedPairwiseLikelihood, HasJointLikelihood
 from bctoolkit.core.registry import register
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
 
@@ -76,6 +76,8 @@ class InfoGainPolicy(ProbePolicy):
             default_factory=lambda: {"kind": "joint"},
             description="joint likelihood used when not bound to an estimator")
 
+    batched = True  # one batched pairwise call for all candidates where the likelihood offers it
+
     def __init__(self, cfg, task, likelihood=None):
         super().__init__(cfg, task)
         self._lik = likelihood
@@ -94,23 +96,36 @@ class InfoGainPolicy(ProbePolicy):
             self._lik = build("likelihood", self.cfg.likelihood, self.task)
         return self._lik
 
-    def scores(self, belief, candidates, rng=None) -> np.ndarray:
-        """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's
-        Gaussian) is represented by K equally weighted draws (``rng``, default seed 0)."""
-        if not candidates:
-            raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
-        rng = rng if rng is not None else np.random.default_rng(0)
-        b = particles_of(belief, self.cfg.top_k, rng)
-        K = len(b)
-        P = np.empty((len(candidates), K, K))
+    def pairwise(self, poses: np.ndarray, candidates, batched: bool | None = None) -> np.ndarray:
+        """(|A|, K, K) pairwise log-likelihoods of every candidate: one batched call of the
+        likelihood's ``pairwise_log_likelihoods`` when it offers it (and ``batched``, default
+        :attr:`batched`), else one ``pairwise_log_likelihood`` call per action."""
+        lik, K, A = self.likelihood, len(poses), len(candidates)
+        batched = self.batched if batched is None else batched
+        if batched and isinstance(lik, BatchedPairwiseLikelihood):
+            P = np.asarray(lik.pairwise_log_likelihoods(poses, list(candidates)), np.float64)
+            if P.shape != (A, K, K):
+                raise ObservationError(f"pairwise_log_likelihoods: expected shape ({A}, {K}, "
+                                       f"{K}), got {P.shape}")
+            return P
+        P = np.empty((A, K, K))
         for m, a in enumerate(candidates):
-            Pm = np.asarray(self.likelihood.pairwise_log_likelihood(b.poses, a),
-                            dtype=np.float64)
+            Pm = np.asarray(lik.pairwise_log_likelihood(poses, a), dtype=np.float64)
             if Pm.shape != (K, K):
                 raise ObservationError(f"pairwise_log_likelihood: expected shape ({K}, {K}), "
                                        f"got {Pm.shape}")
             P[m] = Pm
-        return information_gain(b.log_w, P)
+        return P
+
+    def scores(self, belief, candidates, rng=None, batched: bool | None = None) -> np.ndarray:
+        """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's
+        Gaussian) is represented by K equally weighted draws (``rng``, default seed 0).
+        ``batched``: see :meth:`pairwise` (the per-action path is the reference)."""
+        if not candidates:
+            raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
+        rng = rng if rng is not None else np.random.default_rng(0)
+        b = particles_of(belief, self.cfg.top_k, rng)
+        return information_gain(b.log_w, self.pairwise(b.poses, candidates, batched))
 
     def select(self, belief, candidates, rng):
         ig = self.scores(belief, candidates, rng)
