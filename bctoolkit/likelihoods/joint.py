@@ -75,6 +75,33 @@ def _valid_base(pred: ContactPrediction) -> np.ndarray:
     return np.where(pred.valid, 0.0, -np.inf)
 
 
+def _distinct_columns(pred: ContactPrediction, n_blocks: int):
+    """Per action block (A = ``n_blocks`` blocks of K hypotheses, action-major), its distinct
+    predictions: ``sel`` (A, n) rows of ``pred`` (padded with the block's first row) and ``col``
+    (A, K) the position of each hypothesis' prediction among its block's; (None, None) when
+    deduplication would not save much. Rows are grouped by a random projection and verified
+    exactly."""
+    A, n = n_blocks, len(pred)
+    K = n // A
+    parts = [np.repeat(np.arange(A, dtype=float), K)[:, None], pred.points_W.reshape(n, -1),
+             pred.mask, pred.in_contact[:, None], pred.valid[:, None]]
+    if pred.X_WT_traj is not None:
+        parts.append(pred.X_WT_traj.reshape(n, -1))
+    rows = np.concatenate([np.asarray(p, float) for p in parts], axis=1)
+    key = rows @ np.random.default_rng(0).uniform(0.5, 1.5, rows.shape[1])
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    blk = first // K
+    counts = np.bincount(blk, minlength=A)
+    if counts.max() > K // 2 or not np.array_equal(rows[first][inv], rows, equal_nan=True):
+        return None, None
+    order = np.argsort(blk, kind="stable")
+    rank = np.empty(len(first), int)
+    rank[order] = np.arange(len(first)) - np.repeat(np.cumsum(counts) - counts, counts)
+    sel = np.repeat((np.arange(A) * K)[:, None], counts.max(), axis=1)
+    sel[blk, rank] = first
+    return sel, rank[inv].reshape(A, K)
+
+
 @register("likelihood", "joint")
 class JointLikelihood(Likelihood):
     """Eq. 9: weighted contact + depth + trajectory log-likelihood of a probe."""
@@ -165,11 +192,17 @@ class JointLikelihood(Likelihood):
 
     def _cross_blocks(self, pred_obs: ContactPrediction, pred: ContactPrediction,
                       n_blocks: int) -> dict:
-        """:meth:`_cross_terms` of A = ``n_blocks`` action blocks at once: (A, K, K) each."""
+        """:meth:`_cross_terms` of A = ``n_blocks`` action blocks at once: (A, K, K) each. Each
+        term's column j depends on hypothesis j's prediction alone, so a block's repeated
+        predictions (the slip-in alternatives of one action are all alike) are scored once."""
+        sel, col = _distinct_columns(pred, n_blocks)
+        if sel is not None:
+            pred = pred.take(sel.ravel())
         terms = {}
         for name in self._weights():
             lik = self.contact if name == "contact" else self.trajectory
-            terms[name] = lik.cross_blocks(pred_obs, pred, n_blocks)
+            t = lik.cross_blocks(pred_obs, pred, n_blocks)
+            terms[name] = t if sel is None else np.take_along_axis(t, col[:, None, :], axis=2)
         return terms
 
     def _weighted_sum(self, base: np.ndarray, terms: dict) -> np.ndarray:

@@ -107,12 +107,46 @@ def trajectory_log_likelihood_blocks(X_obs, X_sim, sigma_t: float, sigma_R: floa
     if len(idx):
         R = X_obs[idx, :1, :1, :3, :3]  # (a, 1, 1, 3, 3): each block's one rotation
         d_R = np.array([rotation_distance(r, r)[0, 0, 0] for r in R])
-        rot = (d_R ** 2 / (2 * sigma_R ** 2))[:, None, None, None]
-        for i0 in range(0, len(idx), 4):
-            s = idx[i0:i0 + 4]
-            d_t2 = (X_obs[s, :, None, :, 2, 3] - X_sim[s, None, :, :, 2, 3]) ** 2
-            out[s] = -np.sum(d_t2 / (2 * sigma_t ** 2) + rot[i0:i0 + 4], axis=-1)
+        out[idx] = _height_only_blocks(X_obs[idx, :, :, 2, 3], X_sim[idx, :, :, 2, 3],
+                                       d_R ** 2 / (2 * sigma_R ** 2), sigma_t)
     return out
+
+
+def _unique_rows(rows: np.ndarray):
+    """Distinct rows of ``rows`` (n, d) and each row's index among them, grouped by a random
+    projection and verified exactly (``(None, None)`` if two distinct rows share a key; an
+    exact duplicate may stay unmerged, which costs time, not accuracy)."""
+    key = rows @ np.random.default_rng(0).uniform(0.5, 1.5, rows.shape[1])
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    uniq = rows[first]
+    if not np.array_equal(uniq[inv], rows, equal_nan=True):
+        return None, None
+    return uniq, inv
+
+
+def _height_only_blocks(zo: np.ndarray, zs: np.ndarray, rot: np.ndarray,
+                        sigma_t: float) -> np.ndarray:
+    """-Σ_k (Δz² / (2σ_t²) + rot[m]) for heights zo (a, Kq, K) against zs (a, N, K) -> (a, Kq, N).
+    The dips of one action mostly share a few height profiles (one per landing level), so the
+    sum is computed once per pair of distinct profiles (tagged by block) and gathered: the same
+    arithmetic on the same numbers."""
+    a, Kq, K = zo.shape
+    N = zs.shape[1]
+    tag = np.broadcast_to(np.arange(a, dtype=float)[:, None, None], (a, Kq + N, 1))
+    rows = np.concatenate([tag, np.concatenate([zo, zs], axis=1)], axis=2).reshape(-1, K + 1)
+    uniq, inv = _unique_rows(rows)
+    if uniq is None or len(uniq) ** 2 > a * Kq * N:  # few repeats: compute directly
+        out = np.empty((a, Kq, N))
+        for i0 in range(0, a, 4):
+            s = slice(i0, i0 + 4)
+            d_t2 = (zo[s, :, None, :] - zs[s, None, :, :]) ** 2
+            out[s] = -np.sum(d_t2 / (2 * sigma_t ** 2) + rot[s, None, None, None], axis=-1)
+        return out
+    zu, ru = uniq[:, 1:], rot[uniq[:, 0].astype(int)]
+    d_t2 = (zu[:, None, :] - zu[None, :, :]) ** 2
+    M = -np.sum(d_t2 / (2 * sigma_t ** 2) + ru[:, None, None], axis=-1)
+    inv = inv.reshape(a, Kq + N)
+    return M[inv[:, :Kq, None], inv[:, None, Kq:]]
 
 
 @register("likelihood", "trajectory")

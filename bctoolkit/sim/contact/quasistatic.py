@@ -386,7 +386,9 @@ class QuasiStaticContactModel(ContactModel):
             p.append(p_WT)
             R.append(rotz(p_WT[2]))
             c_W.append([p_WT[0] + c * pc[0] - s_ * pc[1], p_WT[1] + s_ * pc[0] + c * pc[1]])
-        rep = (lambda x: np.repeat(np.asarray(x, float), n, axis=0))
+        def rep(x):
+            return np.repeat(np.asarray(x, float), n, axis=0)
+
         return _ToolPoses(rep(p), rep(R), rep(c_W))
 
     def _footprints(self, poses: np.ndarray, p_WT: np.ndarray) -> np.ndarray:
