@@ -13,12 +13,15 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   (quasistatic contact model) from a belief around the pose, observation synthesised from the
   model at the pose. Baseline ``joint_likelihood``: evaluating the joint likelihood alone on N
   hypotheses (ratio = SMC overhead).
-- ``ig_select`` {K, A, contact_model}: Alg. 1 selection over |A| = 25 candidates. Baseline
-  ``pairwise_only``: the |A| pairwise_log_likelihood calls alone (ratio = policy overhead).
+- ``ig_select`` {K, A, contact_model}: Alg. 1 selection over |A| = 25 candidates (the batched
+  pairwise pass). Baseline ``per_action``: the same selection with one pairwise_log_likelihood
+  call per candidate (the path before the batching), run alternately in the same process.
+  Extra: ``pairwise_only_s`` (the batched pairwise call alone), the 1-minute load average.
 Each record has ``target_s`` (the wall-time target on a 2-core machine, for the largest N/K).
 
 Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep);
-``--only vision_tempered`` runs that record alone (bench/results/smc_vision_tempered.json).
+``--only vision_tempered`` runs that record alone (bench/results/smc_vision_tempered.json),
+``--only ig_select`` likewise (bench/results/smc_ig_select.json).
 """
 
 from __future__ import annotations
@@ -52,7 +55,7 @@ def setup():
     X_WC = task.observe_X_WC()
     depth.renderer.set_camera(task.intrinsics, X_WC)
     img = depth.renderer.render(X_TRUE[None])[0]
-    rng = np.random.default_rng(0)
+    rng = np.random.default_np.random.default_rng(0)
     frames = [DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0),
                                         task.intrinsics, X_WC) for _ in range(3)]
     joint = build("likelihood", {"kind": "joint"}, task)
@@ -161,30 +164,58 @@ def bench_contact_update(b: Bench, task, joint, quick: bool, reps: int) -> None:
 
 
 def bench_ig_select(b: Bench, task, joint, quick: bool, reps: int) -> None:
-    """``ig_select``: Alg. 1 over 25 candidates vs the pairwise likelihood calls alone."""
+    """``ig_select``: Alg. 1 over 25 candidates, batched (one pairwise pass for all candidates)
+    vs the per-action path (one pairwise_log_likelihood call per candidate) in the same run."""
     belief = local_belief(2000, np.random.default_rng(7))
     cands = candidate_actions(belief, task, CandidateConfig(center="mean"))
     assert len(cands) == 25
     for K in ((16, 64) if quick else (16, 32, 64)):
         pol = build("policy", {"kind": "info_gain", "top_k": K}, task)
         pol._lik = joint
-        t_ig = median_time(lambda pol=pol: pol.select(belief, cands, np.random.default_rng(0)),
-                           repeats=reps + 2)
+
+        def per_action(pol=pol):
+            ig = pol.scores(belief, cands, np.random.default_rng(0), batched=False)
+            return cands[int(np.argmax(ig))]
+
+        def batched(pol=pol):
+            return pol.select(belief, cands, np.random.default_rng(0))
+
+        t_ig, t_old = _interleaved(batched, per_action, reps + 4)
+        assert per_action() == batched()
         top = belief.top_k(K).poses
-        t_pair = median_time(lambda top=top: [joint.pairwise_log_likelihood(top, c) for c in cands],
+        t_pair = median_time(lambda top=top: joint.pairwise_log_likelihoods(top, cands),
                              repeats=reps + 2)
         b.record("ig_select", {"K": K, "A": len(cands), "contact_model": "quasistatic"}, t_ig, "s",
-                 baseline="pairwise_only", baseline_value=t_pair, target_s=2.0 if K == 64 else None,
-                 ig_max_nats=float(np.max(pol.last_scores)))
+                 baseline="per_action", baseline_value=t_old,
+                 target_s=0.15 if K == 64 else None, pairwise_only_s=t_pair,
+                 ig_max_nats=float(np.max(pol.last_scores)), load_avg_1min=os.getloadavg()[0])
+
+
+def _interleaved(f, g, repeats: int) -> tuple[float, float]:
+    """Median wall times [s] of f and g, run alternately (a load change hits both alike)."""
+    f(), g()
+    tf, tg = [], []
+    for _ in range(repeats):
+        for fn, ts in ((f, tf), (g, tg)):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+    return float(np.median(tf)), float(np.median(tg))
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--only", choices=["vision_tempered"], default=None,
+    ap.add_argument("--only", choices=["vision_tempered", "ig_select"], default=None,
                     help="run one record only")
     args = ap.parse_args()
     reps = 1 if args.quick else 3
+    if args.only == "ig_select":  # its own results file, no renderer needed
+        task = TaskModel.from_config(ScenarioConfig())
+        b = Bench("smc_ig_select")
+        bench_ig_select(b, task, build("likelihood", {"kind": "joint"}, task), args.quick, reps)
+        b.write()
+        return
     task, depth, joint, frames = setup()
     if args.only == "vision_tempered":  # its own results file: smc.json stays whole
         b = Bench("smc_vision_tempered")
