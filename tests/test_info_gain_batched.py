@@ -94,3 +94,31 @@ def test_prediction_concat_pads_points():
                           np.ones(1, bool))
     c = ContactPrediction.concat([a, b])
     assert c.points_W.shape == (3, 3, 3) and c.mask.sum() == 5 and c.X_WT_traj is None
+
+
+class _PerActionModel:
+    """The quasi-static model without its batched hooks (simulate + entry_alternative only)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def simulate(self, poses, action):
+        return self.inner.simulate(poses, action)
+
+    def entry_alternative(self, poses, action, pred):
+        return self.inner.entry_alternative(poses, action, pred)
+
+
+def test_batched_pairwise_falls_back_to_per_action_simulations():
+    task = make_contact_task()
+    lik = build("likelihood", {"kind": "joint"}, task)
+    ref = lik.model
+    belief = _belief(task, 100, 5)
+    cands = candidate_actions(belief, task, CandidateConfig(center="mean", dxy=[-0.003, 0.003]))
+    poses = particles_of(belief, 24, None).poses
+    want = lik.pairwise_log_likelihoods(poses, cands)
+    lik.model = _PerActionModel(ref)
+    assert not isinstance(lik.model, BatchedContactModel)
+    got = lik.pairwise_log_likelihoods(poses, cands)
+    assert np.array_equal(got, want)
+    assert np.array_equal(got[1], lik.pairwise_log_likelihood(poses, cands[1]))
