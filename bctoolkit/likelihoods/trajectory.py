@@ -78,12 +78,16 @@ def trajectory_log_likelihood(X_obs, X_sim, sigma_t: float, sigma_R: float,
     return out
 
 
-def _common_pose(X: np.ndarray) -> np.ndarray:
-    """(A,) whether every pose of block m of X (A, n, K, 4, 4) has the same rotation and the same
-    x, y as its first (a vertical dip under one action: only the heights differ)."""
-    ref = X[:, :1, :1]
-    same_R = np.all(X[..., :3, :3] == ref[..., :3, :3], axis=(1, 2, 3, 4))
-    return same_R & np.all(X[..., :2, 3] == ref[..., :2, 3], axis=(1, 2, 3))
+def _common_pose(*Xs: np.ndarray) -> np.ndarray:
+    """(A,) whether every pose of block m of the arrays X (A, n, K, 4, 4) has the same rotation
+    and the same x, y as the first array's first (a vertical dip under one action: only the
+    heights differ)."""
+    ref = Xs[0][:, :1, :1]
+    ok = np.ones(len(ref), bool)
+    for X in Xs:
+        ok &= np.all(X[..., :3, :3] == ref[..., :3, :3], axis=(1, 2, 3, 4))
+        ok &= np.all(X[..., :2, 3] == ref[..., :2, 3], axis=(1, 2, 3))
+    return ok
 
 
 def trajectory_log_likelihood_blocks(X_obs, X_sim, sigma_t: float, sigma_R: float) -> np.ndarray:
@@ -100,7 +104,7 @@ def trajectory_log_likelihood_blocks(X_obs, X_sim, sigma_t: float, sigma_R: floa
     N = X_sim.shape[1]
     X_sim = _match_k(X_sim.reshape((A * N,) + X_sim.shape[2:]), K).reshape(A, N, K, 4, 4)
     out = np.empty((A, Kq, N))
-    fast = _common_pose(np.concatenate([X_obs, X_sim], axis=1))
+    fast = _common_pose(X_obs, X_sim)
     for m in np.flatnonzero(~fast):
         out[m] = trajectory_log_likelihood(X_obs[m], X_sim[m], sigma_t, sigma_R)
     idx = np.flatnonzero(fast)
@@ -209,7 +213,9 @@ class TrajectoryLikelihood(Likelihood):
         if Xo is None or X is None:
             return np.where(valid, 0.0, -np.inf) * np.ones((A, len(pred_obs) // A, 1))
         if self.cfg.use_camera:
-            Xo, X = Xo @ self.task.X_TC, X @ self.task.X_TC
+            same = Xo is X
+            X = X @ self.task.X_TC
+            Xo = X if same else Xo @ self.task.X_TC
         ll = trajectory_log_likelihood_blocks(Xo.reshape((A, -1) + Xo.shape[1:]),
                                               X.reshape((A, -1) + X.shape[1:]),
                                               self.cfg.sigma_t, self.cfg.sigma_R)
