@@ -9,7 +9,10 @@ L(õ_i | x_j, a)), and
 
 The K×K matrix [i, j] = L(õ_i | x_j, a) comes from the joint likelihood's
 ``pairwise_log_likelihood(poses (K, 3), action) -> (K, K)`` (each (particle, action) simulated
-once); the entropies are computed for all actions at once.
+once); where the likelihood offers ``pairwise_log_likelihoods(poses, actions) -> (|A|, K, K)``
+(the ``joint`` likelihood does) all candidates come from one batched pass (one contact-model
+call of |A|·K hypotheses), the same values bit for bit. The entropies are computed for all
+actions at once.
 """
 
 from __future__ import annotations
