@@ -26,6 +26,7 @@ from bctoolkit.core.registry import register
 from bctoolkit.likelihoods.contact import EvidenceCache, ProbeLikelihoodConfig, probe_action
 
 __all__ = ["TrajectoryLikelihood", "TrajectoryTermConfig", "trajectory_log_likelihood",
+           "trajectory_log_likelihood_blocks",
            "translation_distance_sq", "rotation_distance"]
 
 
@@ -77,6 +78,81 @@ def trajectory_log_likelihood(X_obs, X_sim, sigma_t: float, sigma_R: float,
     return out
 
 
+def _common_pose(*Xs: np.ndarray) -> np.ndarray:
+    """(A,) whether every pose of block m of the arrays X (A, n, K, 4, 4) has the same rotation
+    and the same x, y as the first array's first (a vertical dip under one action: only the
+    heights differ)."""
+    ref = Xs[0][:, :1, :1]
+    ok = np.ones(len(ref), bool)
+    for X in Xs:
+        ok &= np.all(X[..., :3, :3] == ref[..., :3, :3], axis=(1, 2, 3, 4))
+        ok &= np.all(X[..., :2, 3] == ref[..., :2, 3], axis=(1, 2, 3))
+    return ok
+
+
+def trajectory_log_likelihood_blocks(X_obs, X_sim, sigma_t: float, sigma_R: float) -> np.ndarray:
+    """:func:`trajectory_log_likelihood` of A independent blocks: observed (A, Kq, K, 4, 4)
+    against simulated (A, N, K', 4, 4) -> (A, Kq, N), the same values as A separate calls.
+
+    A block whose trajectories all share one rotation and one x, y (the vertical dips of one
+    action) differs only in height: d_t² = Δz² exactly (the x, y differences are exact zeros)
+    and d_R is one value, the geodesic angle of that rotation with itself, so the (Kq, N, K)
+    rotation term is computed once per block. Other blocks take the general path."""
+    X_obs = np.asarray(X_obs, float)
+    A, Kq, K = X_obs.shape[:3]
+    X_sim = np.asarray(X_sim, float)
+    N = X_sim.shape[1]
+    X_sim = _match_k(X_sim.reshape((A * N,) + X_sim.shape[2:]), K).reshape(A, N, K, 4, 4)
+    out = np.empty((A, Kq, N))
+    fast = _common_pose(X_obs, X_sim)
+    for m in np.flatnonzero(~fast):
+        out[m] = trajectory_log_likelihood(X_obs[m], X_sim[m], sigma_t, sigma_R)
+    idx = np.flatnonzero(fast)
+    if len(idx):
+        R = X_obs[idx, :1, :1, :3, :3]  # (a, 1, 1, 3, 3): each block's one rotation
+        d_R = np.array([rotation_distance(r, r)[0, 0, 0] for r in R])
+        out[idx] = _height_only_blocks(X_obs[idx, :, :, 2, 3], X_sim[idx, :, :, 2, 3],
+                                       d_R ** 2 / (2 * sigma_R ** 2), sigma_t)
+    return out
+
+
+def _unique_rows(rows: np.ndarray):
+    """Distinct rows of ``rows`` (n, d) and each row's index among them, grouped by a random
+    projection and verified exactly (``(None, None)`` if two distinct rows share a key; an
+    exact duplicate may stay unmerged, which costs time, not accuracy)."""
+    key = rows @ np.random.default_rng(0).uniform(0.5, 1.5, rows.shape[1])
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    uniq = rows[first]
+    if not np.array_equal(uniq[inv], rows, equal_nan=True):
+        return None, None
+    return uniq, inv
+
+
+def _height_only_blocks(zo: np.ndarray, zs: np.ndarray, rot: np.ndarray,
+                        sigma_t: float) -> np.ndarray:
+    """-Σ_k (Δz² / (2σ_t²) + rot[m]) for heights zo (a, Kq, K) against zs (a, N, K) -> (a, Kq, N).
+    The dips of one action mostly share a few height profiles (one per landing level), so the
+    sum is computed once per pair of distinct profiles (tagged by block) and gathered: the same
+    arithmetic on the same numbers."""
+    a, Kq, K = zo.shape
+    N = zs.shape[1]
+    tag = np.broadcast_to(np.arange(a, dtype=float)[:, None, None], (a, Kq + N, 1))
+    rows = np.concatenate([tag, np.concatenate([zo, zs], axis=1)], axis=2).reshape(-1, K + 1)
+    uniq, inv = _unique_rows(rows)
+    if uniq is None or len(uniq) ** 2 > a * Kq * N:  # few repeats: compute directly
+        out = np.empty((a, Kq, N))
+        for i0 in range(0, a, 4):
+            s = slice(i0, i0 + 4)
+            d_t2 = (zo[s, :, None, :] - zs[s, None, :, :]) ** 2
+            out[s] = -np.sum(d_t2 / (2 * sigma_t ** 2) + rot[s, None, None, None], axis=-1)
+        return out
+    zu, ru = uniq[:, 1:], rot[uniq[:, 0].astype(int)]
+    d_t2 = (zu[:, None, :] - zu[None, :, :]) ** 2
+    M = -np.sum(d_t2 / (2 * sigma_t ** 2) + ru[:, None, None], axis=-1)
+    inv = inv.reshape(a, Kq + N)
+    return M[inv[:, :Kq, None], inv[:, None, Kq:]]
+
+
 @register("likelihood", "trajectory")
 class TrajectoryLikelihood(Likelihood):
     """Translational + geodesic rotational mismatch of camera/tool poses along a probe
@@ -126,6 +202,24 @@ class TrajectoryLikelihood(Likelihood):
             Xo, X = Xo @ self.task.X_TC, X @ self.task.X_TC
         ll = trajectory_log_likelihood(Xo, X, self.cfg.sigma_t, self.cfg.sigma_R)
         return np.where(pred.valid[None, :], ll, -np.inf)
+
+    def cross_blocks(self, pred_obs: ContactPrediction, pred: ContactPrediction,
+                     n_blocks: int) -> np.ndarray:
+        """(A, K, K): :meth:`cross` of A = ``n_blocks`` action blocks at once (both predictions
+        hold A·K hypotheses, action-major)."""
+        A = n_blocks
+        Xo, X = pred_obs.X_WT_traj, pred.X_WT_traj
+        valid = pred.valid.reshape(A, 1, -1)
+        if Xo is None or X is None:
+            return np.where(valid, 0.0, -np.inf) * np.ones((A, len(pred_obs) // A, 1))
+        if self.cfg.use_camera:
+            same = Xo is X
+            X = X @ self.task.X_TC
+            Xo = X if same else Xo @ self.task.X_TC
+        ll = trajectory_log_likelihood_blocks(Xo.reshape((A, -1) + Xo.shape[1:]),
+                                              X.reshape((A, -1) + X.shape[1:]),
+                                              self.cfg.sigma_t, self.cfg.sigma_R)
+        return np.where(valid, ll, -np.inf)
 
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
         poses = as_poses(poses)
