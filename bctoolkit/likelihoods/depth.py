@@ -70,7 +70,12 @@ from bctoolkit.core.interfaces import FusedDepthScorer, Likelihood
 from bctoolkit.core.observations import CameraIntrinsics, DepthObservation
 from bctoolkit.core.pose import as_poses
 from bctoolkit.core.registry import register
-from bctoolkit.sim.render.base import mesh_depth, roi_for_bounds, table_depth
+from bctoolkit.sim.render.base import (
+    mesh_depth,
+    roi_for_bounds,
+    stable_pixel_scores,
+    table_depth,
+)
 
 __all__ = ["DepthLikelihood", "pixel_log_likelihood", "depth_log_likelihood"]
 
@@ -89,16 +94,7 @@ def pixel_log_likelihood(obs_depth: np.ndarray, rendered: np.ndarray, b: float, 
     r = np.asarray(rendered, dtype=np.float32)
     ok = np.isfinite(o) & (o > 0)
     o = np.where(ok, o, np.float32(0.0))
-    t = np.abs(o - r)
-    t *= np.float32(-inv_b)
-    t += np.float32(A - c)
-    s = np.maximum(t, np.float32(0.0))
-    np.abs(t, out=t)
-    np.negative(t, out=t)
-    np.exp(t, out=t)
-    np.log1p(t, out=t)
-    s += t
-    s += np.float32(c)
+    s = stable_pixel_scores(o, r, A, inv_b, c)
     hit = ok & (r > 0) & np.isfinite(r)
     return np.where(hit, s, np.float32(c))
 

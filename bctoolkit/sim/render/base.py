@@ -22,8 +22,28 @@ from bctoolkit.core.interfaces import Renderer
 from bctoolkit.core.observations import CameraIntrinsics
 from bctoolkit.core.pose import as_poses
 
-__all__ = ["RendererConfig", "DepthRendererBase", "roi_for_bounds", "table_depth", "mesh_depth"]
+__all__ = ["RendererConfig", "DepthRendererBase", "roi_for_bounds", "table_depth", "mesh_depth",
+           "stable_pixel_scores"]
 
+
+
+def stable_pixel_scores(o, r, A: float, inv_b: float, c: float) -> np.ndarray:
+    """The eq. 7 pixel score in its stable float32 form, c + max(t, 0) + log1p(exp(-|t|)) with
+    t = A - |o - r| / b - c, for observed o and rendered r depths [m], unmasked (callers set
+    the outlier-only score c where either is missing)."""
+    o = np.asarray(o, dtype=np.float32)
+    r = np.asarray(r, dtype=np.float32)
+    t = np.abs(o - r)
+    t *= np.float32(-inv_b)
+    t += np.float32(A - c)
+    s = np.maximum(t, np.float32(0.0))
+    np.abs(t, out=t)
+    np.negative(t, out=t)
+    np.exp(t, out=t)
+    np.log1p(t, out=t)
+    s += t
+    s += np.float32(c)
+    return s
 
 class RendererConfig(PluginConfig):
     near: float = Field(0.01, gt=0, description="near clipping plane, m")

@@ -39,7 +39,7 @@ from pydantic import Field
 
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.registry import register
-from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig
+from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig, stable_pixel_scores
 
 __all__ = ["ProfileRenderer", "pocket_sdf_raster"]
 
@@ -70,16 +70,7 @@ def _stable_scores(o, r, A: float, inv_b: float, c: float) -> np.ndarray:
     missing), r rendered (0 = no return); either missing -> c."""
     o = np.asarray(o, dtype=np.float32)
     r = np.asarray(r, dtype=np.float32)
-    t = np.abs(o - r)
-    t *= np.float32(-inv_b)
-    t += np.float32(A - c)
-    s = np.maximum(t, np.float32(0.0))
-    np.abs(t, out=t)
-    np.negative(t, out=t)
-    np.exp(t, out=t)
-    np.log1p(t, out=t)
-    s += t
-    s += np.float32(c)
+    s = stable_pixel_scores(o, r, A, inv_b, c)
     return np.where((o > 0) & (r > 0), s, np.float32(c))
 
 
