@@ -41,8 +41,9 @@ BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
                   "bctoolkit.estimators.factor_graph", "bctoolkit.estimators.icp",
                   "bctoolkit.estimators.foundationpose"),
     "policy": ("bctoolkit.policies.map", "bctoolkit.policies.thompson",
-               "bctoolkit.policies.info_gain", "bctoolkit.policies.random"),
-    "adapter": ("bctoolkit.sim.adapter", "bctoolkit.sim.replay"),
+               "bctoolkit.policies.info_gain", "bctoolkit.policies.random",
+               "bctoolkit.policies.recorded"),
+    "adapter": ("bctoolkit.sim.adapter", "bctoolkit.sim.replay", "bctoolkit.sim.rosbag"),
     "executor": ("bctoolkit.experiments.executors",),
 }
 

@@ -43,7 +43,8 @@ from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationErr
 from bctoolkit.core.interfaces import RobotAdapter
 from bctoolkit.core.registry import register
 
-__all__ = ["Recorder", "read_recording", "ReplayAdapter", "SCHEMA", "SCHEMA_VERSION"]
+__all__ = ["Recorder", "read_recording", "ReplayAdapter", "SCHEMA", "SCHEMA_VERSION",
+           "check_same_task"]
 
 SCHEMA = "bctoolkit.recording"
 SCHEMA_VERSION = 1
@@ -267,7 +268,7 @@ class ReplayAdapter(RobotAdapter):
         self.probes = [p for k, p in rec["events"] if k == "probe"]
         self.inserts = [p for k, p in rec["events"] if k == "insert"]
         if cfg.check_scenario and scenario is not None and self.attrs.get("scenario_yaml"):
-            _check_same_task(self.attrs["scenario_yaml"], scenario, cfg.path)
+            check_same_task(self.attrs["scenario_yaml"], scenario, cfg.path)
         self._next_depth = 0
         self._used_probes: set[int] = set()
         self._used_inserts: set[int] = set()
@@ -319,9 +320,10 @@ class ReplayAdapter(RobotAdapter):
 TASK_KEYS = ("geometry", "bounds", "camera", "probe")
 
 
-def _check_same_task(recorded_yaml: str, scenario, path) -> None:
+def check_same_task(recorded_yaml: str, scenario, path, owner: str = "replay") -> None:
     """The estimator's task must be the one the recording was made with (the world section
-    and the true hole pose may differ: they are not part of what the estimator knows)."""
+    and the true hole pose may differ: they are not part of what the estimator knows);
+    ``owner``: the adapter's config section, for the message."""
     import yaml
 
     rec = yaml.safe_load(recorded_yaml) or {}
@@ -329,10 +331,9 @@ def _check_same_task(recorded_yaml: str, scenario, path) -> None:
     diff = [k for k in TASK_KEYS if k in rec and rec[k] != now.get(k)]
     if diff:
         raise ConfigError(
-            f"replay.path: {path} was recorded with a different scenario.{'/'.join(diff)} "
+            f"{owner}.path: {path} was recorded with a different scenario.{'/'.join(diff)} "
             f"(recorded: {{{', '.join(f'{k}: {rec[k]}' for k in diff)}}}); use the recorded "
-            f"scenario (its YAML is in the file's 'scenario_yaml' attribute) or set "
-            f"replay.check_scenario=false")
+            f"scenario (its YAML is in the recording) or set {owner}.check_scenario=false")
 
 
 def _close_action(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
