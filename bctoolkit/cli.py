@@ -72,11 +72,20 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
         force: Annotated[bool, typer.Option(
             "--force", help="Overwrite the episode outputs already in the --out directory.")
         ] = False,
+        meshcat: Annotated[bool, typer.Option(
+            "--meshcat", help="Show the scene, the particle cloud, the probe, the estimate and "
+                              "the truth in Drake's Meshcat (http://localhost:7000), per step.")
+        ] = False,
+        meshcat_record: Annotated[Path | None, typer.Option(
+            "--meshcat-record", help="Save the Meshcat animation of the episode as a "
+                                     "self-contained HTML file (implies --meshcat).")] = None,
         ):
     """Run one episode (vision phase, probing, insertion) and write its results and recording.
 
     Override budgets with e.g. --set budget.probes=5 --set vision.frames=2
     --set estimator.num_particles=500 --set seed=3 --set 'scenario.hole_pose=[0.55, 0.0, 0.3]'.
+    On a recording (scenario.world.kind rosbag or replay) the episode is open-loop: the
+    recorded probes, in order (policy.kind=recorded).
     """
     from bctoolkit.core.config import EpisodeConfig, load_config, load_yaml
 
@@ -91,10 +100,69 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
         path = _guard(scripted.run_scripted, config, overrides, out)
         typer.echo(f"recording written to {path}")
         return
-    _guard(load_config, EpisodeConfig, config, overrides)  # fail fast, with a readable message
+    cfg = _guard(load_config, EpisodeConfig, config, overrides)  # fail fast, readably
     from bctoolkit.experiments import episode
+    from bctoolkit.experiments.export_bag import open_loop_overrides
 
-    _guard(episode.cli_run, config, overrides, out, force)
+    extra = _guard(open_loop_overrides, cfg)
+    if extra:
+        typer.echo(f"open-loop playback of {cfg.scenario.world.path}: {' '.join(extra)}",
+                   err=True)
+    view = None
+    if meshcat or meshcat_record is not None:
+        from bctoolkit.experiments.meshcat_view import MeshcatView
+
+        view = _guard(MeshcatView.for_config, load_config(EpisodeConfig, config,
+                                                         overrides + extra))
+        typer.echo(f"meshcat: {view.url}", err=True)
+        if meshcat_record is not None:
+            view.start_recording()
+    try:
+        _guard(episode.cli_run, config, overrides + extra, out, force, observer=view)
+    finally:
+        if view is not None and meshcat_record is not None:
+            typer.echo(f"meshcat recording written to {view.save_recording(meshcat_record)}")
+
+
+@app.command("export-bag")
+def export_bag(
+        config: Annotated[Path | None, typer.Argument(
+            help="Episode YAML to simulate (e.g. configs/episode.yaml); omit with --recording."
+        )] = None,
+        out: Annotated[Path, typer.Option(
+            "--out", help="The bag to write (a new directory: metadata.yaml + .mcap/.db3).")
+        ] = Path("episode_bag"),
+        recording: Annotated[Path | None, typer.Option(
+            "--recording", help="Export this HDF5 recording instead of simulating an episode.")
+        ] = None,
+        set_: SetOpt = None,
+        storage: Annotated[str, typer.Option(
+            "--storage", help="Bag storage: mcap | sqlite3.")] = "mcap",
+        depth_encoding: Annotated[str, typer.Option(
+            "--depth-encoding", help="Depth images: 32FC1 (m) | 64FC1 (m, lossless) | 16UC1 "
+                                     "(mm).")] = "32FC1",
+        episode_out: Annotated[Path | None, typer.Option(
+            "--episode-out", help="Keep the simulated episode's outputs here.")] = None,
+        ):
+    """Write an episode of the simulated world (or an HDF5 recording) as a ROS 2 bag with the
+    topics the `rosbag` adapter reads (configs/README.md): a template for your own robot."""
+    from bctoolkit.core.errors import ConfigError
+    from bctoolkit.experiments import export_bag as eb
+
+    if storage not in ("mcap", "sqlite3"):
+        _fail(f"--storage {storage!r}: expected mcap or sqlite3")
+    if depth_encoding not in ("32FC1", "64FC1", "16UC1"):
+        _fail(f"--depth-encoding {depth_encoding!r}: expected 32FC1, 64FC1 or 16UC1")
+    kw = {"storage": storage, "depth_encoding": depth_encoding}
+    if (config is None) == (recording is None):
+        _fail(str(ConfigError("export-bag: give an episode CONFIG to simulate or --recording "
+                              "FILE.h5, not both or neither")))
+    if recording is not None:
+        path = _guard(eb.export_recording_bag, recording, out, **kw)
+    else:
+        path, _ = _guard(eb.export_episode_bag, config, set_ or [], out, episode_out,
+                         lambda s: typer.echo("  " + s, err=True), **kw)
+    typer.echo(f"bag written to {path}")
 
 
 @app.command("ablate")

@@ -57,18 +57,20 @@ class EpisodeResult:
 
 # ----------------------------------------------------------------------------- the episode
 def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record: bool = True,
-                figures: bool = True, particles_k: int = 64, log=None) -> EpisodeResult:
+                figures: bool = True, particles_k: int = 64, log=None,
+                observer=None) -> EpisodeResult:
     """Run one episode; write its outputs under ``out_dir`` (if given) and return them.
 
     ``particles_k``: how many of the highest-weight particles are kept per step for figures.
-    ``log``: optional callable(str) for progress lines.
+    ``log``: optional callable(str) for progress lines. ``observer``: optional callable
+    called after each measurement (see ``_Episode.notify``), e.g. a live 3-D view.
     """
     t_start = time.perf_counter()
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_resolved(cfg, out)
-    episode = _Episode(cfg, log)
+    episode = _Episode(cfg, log, observer)
     try:
         episode.start_scoring(out / "recording.h5" if record and out is not None else None,
                               particles_k)
@@ -92,9 +94,10 @@ class _Episode:
     """One running episode: its plugins and world, the scoring against the ground truth, and
     the steps (one per measurement) and timings [s] recorded so far."""
 
-    def __init__(self, cfg: EpisodeConfig, log=None):
+    def __init__(self, cfg: EpisodeConfig, log=None, observer=None):
         self._t_build = time.perf_counter()
         self.cfg = cfg
+        self.observer = observer
         self.say = log or (lambda s: None)
         self.rngs = seed_streams(cfg.seed)
         self.timings: dict[str, float] = {}
@@ -139,7 +142,17 @@ class _Episode:
         self.steps.append(to_jsonable(step))
         self.particle_log.add(belief)
         self._tic("metrics_s", t0)
+        self.notify(phase, belief, extra.get("action"), estimate)
         return belief
+
+    def notify(self, phase: str, belief, action, estimate) -> None:
+        """Per-step observer hook: ``observer(phase=, belief=, action= (3,) or None,
+        estimate= (3,), truth= (3,), world=)`` after each update (``world``: the adapter,
+        unwrapped from the recorder)."""
+        if self.observer is not None:
+            world = self.recording.adapter if self.recording is not None else self.adapter
+            self.observer(phase=phase, belief=belief, action=action, estimate=estimate,
+                          truth=self.true_pose, world=world)
 
     def prior(self):
         """Measurement index 0: the estimator's prior over the pose bounds."""
@@ -433,14 +446,16 @@ def _default_out_dir(name: str) -> Path:
     return out
 
 
-def cli_run(config_path, overrides: list[str], out_dir, force: bool = False) -> Path:
+def cli_run(config_path, overrides: list[str], out_dir, force: bool = False,
+            observer=None) -> Path:
     """``bctoolkit run CONFIG [--set ...] [--out DIR] [--force]``: one episode, outputs under
-    DIR (refused when DIR holds an episode's outputs, unless ``force``)."""
+    DIR (refused when DIR holds an episode's outputs, unless ``force``); ``observer``: see
+    :func:`run_episode`."""
     import typer
 
     cfg = load_config(EpisodeConfig, config_path, overrides)
     out = prepare_out_dir(_default_out_dir(cfg.name) if out_dir is None else out_dir, force)
-    res = run_episode(cfg, out, log=lambda s: typer.echo("  " + s, err=True))
+    res = run_episode(cfg, out, log=lambda s: typer.echo("  " + s, err=True), observer=observer)
     typer.echo(_fmt_summary(res.summary))
     typer.echo(f"outputs in {out}/ (summary.json, episode.json, resolved_config.yaml, figures)")
     return out

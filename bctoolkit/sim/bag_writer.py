@@ -6,6 +6,8 @@ The bag keeps its own clock: depth frames and probes are laid out one after anot
 F/T sample and image with the tool pose on ``/tf`` at its stamp; the hand-eye mount X_TC and
 the sensor mount X_TS go on ``/tf_static``. A probe's end depth image is stamped 1 ms after
 its stop (so the tool pose it was taken at does not overwrite the probe's last sample).
+Sample stamps are whole nanoseconds, strictly increasing: samples less than 1 ns apart (a
+simulated segment's boundary repeats a sample 1e-16 s later) are spaced 1 ns apart.
 """
 
 from __future__ import annotations
@@ -55,7 +57,9 @@ class BagWriter:
         self._write_static(self.frames.camera, self.X_TC, self.cursor)
 
     # ------------------------------------------------------------------ messages
-    def _send(self, role: str, msg, ns: int) -> None:
+    def write_message(self, role: str, msg, ns: int) -> None:
+        """Write ``msg`` (a ``self.T`` message of the role's type) on the topic of ``role``
+        at log time ``ns``."""
         topic = getattr(self.topics, role)
         if topic is None:
             return
@@ -63,7 +67,8 @@ class BagWriter:
             self.conns[role] = self.w.add_connection(topic, MSGTYPES[role], typestore=self.ts)
         self.w.write(self.conns[role], int(ns), self.ts.serialize_cdr(msg, MSGTYPES[role]))
 
-    def _header(self, ns: int, frame: str):
+    def header(self, ns: int, frame: str):
+        """std_msgs/Header stamped ``ns`` [ns] in ``frame``."""
         sec, nsec = stamp_parts(ns)
         return self.T["std_msgs/msg/Header"](
             stamp=self.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame)
@@ -74,18 +79,18 @@ class BagWriter:
         tr = T["geometry_msgs/msg/Transform"](
             translation=T["geometry_msgs/msg/Vector3"](x=p[0], y=p[1], z=p[2]),
             rotation=T["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
-        return T["geometry_msgs/msg/TransformStamped"](header=self._header(ns, parent),
+        return T["geometry_msgs/msg/TransformStamped"](header=self.header(ns, parent),
                                                        child_frame_id=child, transform=tr)
 
     def _write_static(self, child: str, X: np.ndarray, ns: int) -> None:
         msg = self.T["tf2_msgs/msg/TFMessage"](
             transforms=[self._transform(ns, self.frames.tool, child, X)])
-        self._send("tf_static", msg, ns)
+        self.write_message("tf_static", msg, ns)
 
     def _write_tool(self, ns: int, X_WT: np.ndarray) -> None:
         msg = self.T["tf2_msgs/msg/TFMessage"](
             transforms=[self._transform(ns, self.frames.world, self.frames.tool, X_WT)])
-        self._send("tf", msg, ns)
+        self.write_message("tf", msg, ns)
 
     def _image(self, ns: int, depth: np.ndarray, valid: np.ndarray):
         enc = self.depth_encoding
@@ -95,7 +100,7 @@ class BagWriter:
             px = np.where(valid, depth, 0.0).astype("<f4" if enc == "32FC1" else "<f8")
         h, w = px.shape
         return self.T["sensor_msgs/msg/Image"](
-            header=self._header(ns, self.frames.camera), height=h, width=w, encoding=enc,
+            header=self.header(ns, self.frames.camera), height=h, width=w, encoding=enc,
             is_bigendian=0, step=w * px.itemsize,
             data=np.frombuffer(px.tobytes(), dtype=np.uint8))
 
@@ -106,7 +111,7 @@ class BagWriter:
         roi = T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0,
                                                     do_rectify=False)
         return T["sensor_msgs/msg/CameraInfo"](
-            header=self._header(ns, self.frames.camera), height=K.height, width=K.width,
+            header=self.header(ns, self.frames.camera), height=K.height, width=K.width,
             distortion_model="plumb_bob", d=np.zeros(5), k=k, r=np.eye(3).ravel(), p=p,
             binning_x=0, binning_y=0, roi=roi)
 
@@ -117,8 +122,8 @@ class BagWriter:
     def _depth_at(self, ns: int, obs) -> None:
         """Tool pose on /tf (X_WC ∘ X_TC⁻¹), the image and its CameraInfo, at ``ns``."""
         self._write_tool(ns, obs.X_WC @ np.linalg.inv(self.X_TC))
-        self._send("depth", self._image(ns, obs.depth, obs.valid), ns)
-        self._send("camera_info", self._camera_info(ns, obs.intrinsics), ns)
+        self.write_message("depth", self._image(ns, obs.depth, obs.valid), ns)
+        self.write_message("camera_info", self._camera_info(ns, obs.intrinsics), ns)
 
     def add_depth(self, obs) -> None:
         """A vision-phase depth frame (DepthObservation) at the next frame slot."""
@@ -132,27 +137,27 @@ class BagWriter:
             self._write_static(self.frames.sensor, obs.X_TS, self.cursor)
             self._static_sensor = True
         start = self.cursor
-        stamps = start + np.round(np.asarray(obs.t) * 1e9).astype(np.int64)
+        stamps = _unique_stamps(start + np.round(np.asarray(obs.t) * 1e9).astype(np.int64))
         V3 = self.T["geometry_msgs/msg/Vector3"]
         for ns, X_WT, f in zip(stamps, obs.X_WT, obs.wrench_S):
             self._write_tool(int(ns), X_WT)
             wrench = self.T["geometry_msgs/msg/Wrench"](force=V3(x=f[0], y=f[1], z=f[2]),
                                                         torque=V3(x=f[3], y=f[4], z=f[5]))
-            self._send("wrench", self.T["geometry_msgs/msg/WrenchStamped"](
-                header=self._header(int(ns), self.frames.sensor), wrench=wrench), int(ns))
+            self.write_message("wrench", self.T["geometry_msgs/msg/WrenchStamped"](
+                header=self.header(int(ns), self.frames.sensor), wrench=wrench), int(ns))
         stop = int(stamps[-1])
         marker = {"action": obs.action.as_array().tolist(), "start": start, "stop": stop,
                   "stop_reason": obs.stop_reason.value}
         if obs.depth is not None:
             marker["depth_stamp"] = stop + _MS
             self._depth_at(stop + _MS, obs.depth)
-        self._send("probe", self._string(json.dumps(marker)), stop)
+        self.write_message("probe", self._string(json.dumps(marker)), stop)
         self.cursor = stop + 10 * _MS
 
     def add_insert(self, pose, result) -> None:
         """A recorded insertion at planar ``pose`` with its InsertionResult."""
         d = {"pose": np.asarray(pose, float).tolist(), "result": result.to_dict()}
-        self._send("insert", self._string(json.dumps(d)), self.cursor)
+        self.write_message("insert", self._string(json.dumps(d)), self.cursor)
         self.cursor += self.gap
 
     def add_truth(self, x_true, hole_z: float) -> None:
@@ -164,19 +169,28 @@ class BagWriter:
         pose = T["geometry_msgs/msg/Pose"](
             position=T["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
             orientation=T["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
-        msg = T["geometry_msgs/msg/PoseStamped"](header=self._header(self.cursor,
+        msg = T["geometry_msgs/msg/PoseStamped"](header=self.header(self.cursor,
                                                                       self.frames.world),
                                                  pose=pose)
-        self._send("ground_truth", msg, self.cursor)
+        self.write_message("ground_truth", msg, self.cursor)
 
     def add_scenario(self, yaml_text: str) -> None:
         if yaml_text:
-            self._send("scenario", self._string(yaml_text), self.cursor)
+            self.write_message("scenario", self._string(yaml_text), self.cursor)
 
     def close(self) -> None:
         if self.w is not None:
             self.w.close()
             self.w = None
+
+
+def _unique_stamps(ns: np.ndarray) -> np.ndarray:
+    """Stamps [ns] made strictly increasing (a sample within 1 ns of the previous one, as at
+    a simulated segment's boundary, moves 1 ns later), so each has its own tf sample."""
+    out = ns.copy()
+    for i in range(1, out.size):
+        out[i] = max(out[i], out[i - 1] + 1)
+    return out
 
 
 def write_recording_bag(recording: dict, path, X_TC: np.ndarray, hole_z: float,

@@ -54,7 +54,7 @@ from bctoolkit.core.registry import register
 
 __all__ = ["BagTopics", "BagFrames", "RosbagConfig", "RosbagAdapter", "BagRecording", "read_bag",
            "MSGTYPES", "X_of_transform", "transform_of_X", "ns_of_stamp", "stamp_parts",
-           "is_bag"]
+           "is_bag", "bag_actions"]
 
 #: the message type of each topic role
 MSGTYPES = {"depth": "sensor_msgs/msg/Image", "camera_info": "sensor_msgs/msg/CameraInfo",
@@ -280,14 +280,20 @@ class _TfTree:
         return frame in self.static or frame in self.series
 
 
+def _check_encoding(topic: str, found: set) -> None:
+    """ObservationError for an image encoding that is not a depth encoding."""
+    bad = sorted(found - set(DEPTH_ENCODINGS))
+    if bad:
+        raise ObservationError(
+            f"rosbag: topic {topic!r}: image encoding {bad[0]!r} is not a depth encoding; "
+            f"expected 16UC1 (uint16 millimetres) or 32FC1 (float32 metres) per REP 118; "
+            f"record the depth stream (not colour or infrared), or set rosbag.topics.depth")
+
+
 def _depth_pixels(msg, topic: str) -> tuple[np.ndarray, str]:
     """sensor_msgs/Image -> (H, W) array in the encoding's dtype, and the encoding."""
     enc = str(msg.encoding)
-    if enc not in DEPTH_ENCODINGS:
-        raise ObservationError(
-            f"rosbag: topic {topic!r}: image encoding {enc!r} is not a depth encoding; expected "
-            f"16UC1 (uint16 millimetres) or 32FC1 (float32 metres) per REP 118; record the "
-            f"depth stream (not colour or infrared), or set rosbag.topics.depth")
+    _check_encoding(topic, {enc})
     dtype = np.dtype(DEPTH_ENCODINGS[enc][0])
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     data = np.asarray(msg.data, dtype=np.uint8)
@@ -367,6 +373,7 @@ class _BagStreams:
             _check_monotonic(self.topics.depth, img_ns)
             _check_frame(self.topics.depth, {m.header.frame_id for _, m in self.images},
                          self.frames.camera, "camera")
+            _check_encoding(self.topics.depth, {str(m.encoding) for _, m in self.images})
         self.markers = [_marker(i, m.data, self.topics.probe)
                         for i, (_, m) in enumerate(msgs.get("probe"))]
         _check_monotonic(self.topics.probe, np.array([m["start"] for m in self.markers]),
@@ -555,3 +562,21 @@ def _first_match(recorded: list, x: np.ndarray, used: set, atol: float) -> int |
             used.add(i)
             return i
     return None
+
+
+def bag_actions(path, topics: BagTopics | None = None) -> list:
+    """The probe actions (ProbeAction) of a bag's probe markers, in recorded order (reads the
+    probe topic only)."""
+    from bctoolkit.core.actions import ProbeAction
+
+    topics = topics or BagTopics()
+    p = Path(path)
+    reader = _open_reader(p)
+    try:
+        roles = _check_connections(reader, BagTopics(depth=None, probe=topics.probe,
+                                                     wrench=topics.wrench, tf=topics.tf), p)
+        msgs = _load_messages(reader, {"probe": roles["probe"]})
+    finally:
+        reader.close()
+    return [ProbeAction.from_array(_marker(i, m.data, topics.probe)["action"])
+            for i, (_, m) in enumerate(msgs.get("probe"))]
