@@ -293,3 +293,13 @@ def test_cli_export_recording_and_run_on_the_bag(live, tmp_path):
     assert s["add_s_m"] == pytest.approx(res.summary["add_s_m"], abs=1e-12)
     r = runner.invoke(app, ["export-bag", "--out", str(bag)])
     assert r.exit_code == 1 and "not both or neither" in r.output
+
+
+def test_rosbag_config_loads_and_plays_open_loop(live):
+    from bctoolkit.experiments.export_bag import open_loop_overrides
+
+    _, bag, _ = live
+    cfg = load_config(EpisodeConfig, "configs/rosbag.yaml", [f"scenario.world.path={bag}"])
+    assert cfg.scenario.world.kind == "rosbag" and cfg.insert is False
+    assert open_loop_overrides(cfg) == [
+        f"policy={{kind: recorded, path: {json.dumps(str(bag))}}}", "budget.probes=2"]
