@@ -122,6 +122,8 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
     finally:
         if view is not None and meshcat_record is not None:
             typer.echo(f"meshcat recording written to {view.save_recording(meshcat_record)}")
+    if meshcat and sys.stdin.isatty():  # the view lives as long as this process
+        input(f"meshcat: the view stays at {view.url}; press Enter to exit ")
 
 
 @app.command("export-bag")

@@ -303,3 +303,40 @@ def test_rosbag_config_loads_and_plays_open_loop(live):
     assert cfg.scenario.world.kind == "rosbag" and cfg.insert is False
     assert open_loop_overrides(cfg) == [
         f"policy={{kind: recorded, path: {json.dumps(str(bag))}}}", "budget.probes=2"]
+
+
+def test_tool_pose_from_joint_states_through_the_iiwa_kinematics(tmp_path, task_sc):
+    from bctoolkit.sim.iiwa.world import IiwaWorld
+
+    task, sc = task_sc
+    world = IiwaWorld(task.geometry, task.X_WO(np.array([HOLE]))[0], task.X_TC,
+                      task.intrinsics, renderer=False)
+    rng = np.random.default_rng(8)
+    q0 = world.q()
+    Q = q0 + rng.normal(scale=0.02, size=(5, 7))
+    X_WT = np.stack([world.fk(q) for q in Q])  # the world's own plant (arm, sensor, peg)
+    a = ProbeAction(0.004, -0.002, 0.1)
+    w = rng.normal(scale=0.1, size=(5, 6))
+    obs = ContactObservation(np.arange(5) * 0.002, w, X_WT, StopReason.MAX_DISPLACEMENT, a,
+                             X_WT @ task.X_TC, world.X_TS, None)
+    world.close()
+    bw = BagWriter(tmp_path / "b", task.X_TC, topics=BagTopics(tf="/tf_unused", depth=None))
+    start = bw.cursor
+    bw.add_probe(obs)
+    names = [f"iiwa_joint_{i}" for i in range(7, 0, -1)]  # any order: matched by name
+    for i, q in enumerate(Q):
+        ns = start + round(obs.t[i] * 1e9)
+        js = bw.T["sensor_msgs/msg/JointState"](
+            header=bw.header(ns, ""), name=names, position=q[::-1].copy(),
+            velocity=np.zeros(0), effort=np.zeros(0))
+        bw.write_message("joint_states", js, ns)
+    static = bw.transform_stamped(start, "iiwa_flange", "peg_tip", world.X_FT)
+    bw.write_message("tf_static", bw.T["tf2_msgs/msg/TFMessage"](transforms=[static]), start)
+    bw.close()
+    with pytest.raises(ConfigError, match="rosbag.topics.tf: topic '/tf'"):
+        _adapter(tmp_path / "b", task, sc, topics={"depth": None})
+    ad = _adapter(tmp_path / "b", task, sc, topics={"depth": None}, tool_pose="joint_states")
+    r = ad.probe(a)
+    np.testing.assert_allclose(r.X_WT, X_WT, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.X_WC, X_WT @ task.X_TC, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.X_TS, world.X_TS, rtol=0, atol=1e-15)

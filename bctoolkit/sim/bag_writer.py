@@ -73,7 +73,8 @@ class BagWriter:
         return self.T["std_msgs/msg/Header"](
             stamp=self.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame)
 
-    def _transform(self, ns: int, parent: str, child: str, X: np.ndarray):
+    def transform_stamped(self, ns: int, parent: str, child: str, X: np.ndarray):
+        """geometry_msgs/TransformStamped of X_parent,child (4, 4) at ``ns``."""
         p, q = transform_of_X(X)
         T = self.T
         tr = T["geometry_msgs/msg/Transform"](
@@ -84,12 +85,12 @@ class BagWriter:
 
     def _write_static(self, child: str, X: np.ndarray, ns: int) -> None:
         msg = self.T["tf2_msgs/msg/TFMessage"](
-            transforms=[self._transform(ns, self.frames.tool, child, X)])
+            transforms=[self.transform_stamped(ns, self.frames.tool, child, X)])
         self.write_message("tf_static", msg, ns)
 
     def _write_tool(self, ns: int, X_WT: np.ndarray) -> None:
         msg = self.T["tf2_msgs/msg/TFMessage"](
-            transforms=[self._transform(ns, self.frames.world, self.frames.tool, X_WT)])
+            transforms=[self.transform_stamped(ns, self.frames.world, self.frames.tool, X_WT)])
         self.write_message("tf", msg, ns)
 
     def _image(self, ns: int, depth: np.ndarray, valid: np.ndarray):

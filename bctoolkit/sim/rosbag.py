@@ -10,6 +10,9 @@ Topics (names and frames set in :class:`BagTopics` / :class:`BagFrames`; standar
                                                (header.frame_id = frames.sensor) [N, N·m]
     tf            tf2_msgs/msg/TFMessage       frames.world -> ... -> frames.tool (the peg tip
                                                T), stamped at each F/T sample and image
+    joint_states  sensor_msgs/msg/JointState   instead of tf (``tool_pose: joint_states``):
+                                               the iiwa14's joints; W -> flange by its
+                                               kinematics, flange -> T on tf_static
     tf_static     tf2_msgs/msg/TFMessage       frames.tool -> frames.sensor (X_TS) and
                                                frames.tool -> frames.camera (hand-eye X_TC)
     probe         std_msgs/msg/String          one per guarded probe (the probe marker below)
@@ -54,16 +57,18 @@ from bctoolkit.core.registry import register
 
 __all__ = ["BagTopics", "BagFrames", "RosbagConfig", "RosbagAdapter", "BagRecording", "read_bag",
            "MSGTYPES", "X_of_transform", "transform_of_X", "ns_of_stamp", "stamp_parts",
-           "is_bag", "bag_actions"]
+           "is_bag", "bag_actions", "iiwa_flange_poses", "IIWA_JOINTS"]
 
 #: the message type of each topic role
 MSGTYPES = {"depth": "sensor_msgs/msg/Image", "camera_info": "sensor_msgs/msg/CameraInfo",
             "wrench": "geometry_msgs/msg/WrenchStamped", "tf": "tf2_msgs/msg/TFMessage",
             "tf_static": "tf2_msgs/msg/TFMessage", "probe": "std_msgs/msg/String",
             "ground_truth": "geometry_msgs/msg/PoseStamped", "scenario": "std_msgs/msg/String",
-            "insert": "std_msgs/msg/String"}
-#: roles a bag must have (depth and camera_info unless ``topics.depth`` is null)
-REQUIRED = ("wrench", "tf", "probe")
+            "insert": "std_msgs/msg/String", "joint_states": "sensor_msgs/msg/JointState"}
+#: roles a bag must have, by ``tool_pose`` source (and depth, camera_info unless
+#: ``topics.depth`` is null)
+REQUIRED = {"tf": ("wrench", "tf", "probe"), "joint_states": ("wrench", "joint_states", "probe")}
+IIWA_JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 
 
 class BagTopics(StrictModel):
@@ -82,6 +87,8 @@ class BagTopics(StrictModel):
                           "(optional)")
     insert: str = Field("/bctoolkit/insert", description="std_msgs/String insertion JSON "
                         "(optional)")
+    joint_states: str = Field("/joint_states", description="sensor_msgs/JointState of the "
+                              "iiwa (read when tool_pose = joint_states)")
 
 
 class BagFrames(StrictModel):
@@ -92,6 +99,8 @@ class BagFrames(StrictModel):
     sensor: str = Field("ft_sensor", description="F/T sensor frame S (the wrench's frame_id)")
     camera: str = Field("camera_depth_optical_frame",
                         description="depth camera optical frame C (z forward, x right, y down)")
+    flange: str = Field("iiwa_flange", description="the iiwa's flange F (tool_pose = "
+                        "joint_states: W -> F by kinematics, F -> T on /tf_static)")
 
 
 class RosbagConfig(PluginConfig):
@@ -101,8 +110,13 @@ class RosbagConfig(PluginConfig):
     path: str = Field(..., description="bag directory (metadata.yaml + .mcap/.db3) or .mcap file")
     topics: BagTopics = Field(default_factory=BagTopics)
     frames: BagFrames = Field(default_factory=BagFrames)
-    tf_tolerance: float = Field(0.005, ge=0, description="s: largest age of the tf sample "
-                                "used for a wrench sample or image")
+    tf_tolerance: float = Field(0.005, ge=0, description="s: largest age of the tf (or "
+                                "joint state) sample used for a wrench sample or image")
+    tool_pose: Literal["tf", "joint_states"] = Field(
+        "tf", description="tool pose source: tf (world -> tool), or joint_states through the "
+        "iiwa14's kinematics (base at W's origin) to frames.flange")
+    joint_names: list[str] = Field(default_factory=lambda: list(IIWA_JOINTS),
+                                   description="JointState names of iiwa joints 1-7, in order")
     atol: float = Field(1e-9, ge=0, description="action/pose match tolerance")
     check_scenario: bool = Field(True, description="refuse a scenario whose task differs from "
                                  "the bag's scenario topic (when it has one)")
@@ -183,8 +197,8 @@ def _open_reader(path: Path):
     return reader
 
 
-def _check_connections(reader, topics: BagTopics, path) -> dict:
-    """role -> topic for the roles present; ConfigError for a missing required topic or a
+def _check_connections(reader, topics: BagTopics, path, required=REQUIRED["tf"]) -> dict:
+    """role -> topic for the roles present; ConfigError for a missing ``required`` topic or a
     topic of the wrong message type."""
     have = {c.topic: c.msgtype for c in reader.connections}
     roles = {}
@@ -192,8 +206,7 @@ def _check_connections(reader, topics: BagTopics, path) -> dict:
         if name is None:
             continue
         if name not in have:
-            required = role in REQUIRED or role in ("depth", "camera_info") and topics.depth
-            if required:
+            if role in required or role in ("depth", "camera_info") and topics.depth:
                 raise ConfigError(
                     f"rosbag.topics.{role}: topic {name!r} ({MSGTYPES[role]}) is not in "
                     f"{path}; the bag has {sorted(have)}; record it, or set "
@@ -358,6 +371,9 @@ class _BagStreams:
         self.tf = _TfTree(round(cfg.tf_tolerance * 1e9))
         self.tf.add(msgs.get("tf_static"), self.topics.tf_static, static=True)
         self.tf.add(msgs.get("tf"), self.topics.tf, static=False)
+        if cfg.tool_pose == "joint_states":
+            self.tf.series[self.frames.flange] = (self.frames.world, *_flange_series(
+                msgs.get("joint_states"), cfg.joint_names, self.topics.joint_states))
         self.info = msgs.get("camera_info")
         self.images = msgs.get("depth")
         wr = msgs.get("wrench")
@@ -378,7 +394,9 @@ class _BagStreams:
                         for i, (_, m) in enumerate(msgs.get("probe"))]
         _check_monotonic(self.topics.probe, np.array([m["start"] for m in self.markers]),
                          "the probe start stamp")
-        self.origin = min([int(self.w_ns[0])] if self.w_ns.size else [0])
+        firsts = [int(self.w_ns[0])] if self.w_ns.size else []
+        firsts += [ns_of_stamp(self.images[0][1].header.stamp)] if self.images else []
+        self.origin = min(firsts, default=0)  # depth frames' t [s] counts from here
 
     def depth(self, msg):
         """DepthObservation of one Image message (camera pose from tf at its stamp)."""
@@ -420,6 +438,47 @@ class _BagStreams:
         return ContactObservation((ns - mk["start"]) * 1e-9, self.w[sel], X_WT,
                                   mk["stop_reason"], ProbeAction.from_array(mk["action"]),
                                   X_WC, X_TS, depth)
+
+
+def iiwa_flange_poses(Q: np.ndarray) -> np.ndarray:
+    """Flange poses X_WF (N, 4, 4) of iiwa14 joint angles Q (N, 7) [rad], base at W's origin
+    (the world's model, bctoolkit/sim/iiwa/models/iiwa14.sdf)."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from bctoolkit.sim.iiwa.world import MODEL_SDF
+
+    plant = MultibodyPlant(0.0)
+    arm = Parser(plant).AddModels(str(MODEL_SDF))[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", arm))
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    F = plant.GetFrameByName("iiwa_flange", arm)
+    out = np.empty((len(Q), 4, 4))
+    for i, q in enumerate(Q):
+        plant.SetPositions(ctx, arm, q)
+        out[i] = plant.CalcRelativeTransform(ctx, plant.world_frame(), F).GetAsMatrix4()
+    return out
+
+
+def _flange_series(msgs: list, names: list[str], topic: str) -> tuple[list, list]:
+    """(stamps [ns], X_WF) of the JointState messages through the iiwa's kinematics."""
+    stamps, Q = [], []
+    for i, (_, m) in enumerate(msgs):
+        have = list(m.name)
+        missing = [n for n in names if n not in have]
+        if missing or len(m.position) != len(have):
+            raise ObservationError(
+                f"rosbag: topic {topic!r}: joint state {i} lacks {missing or 'positions'} "
+                f"(has {have}); set rosbag.joint_names to the iiwa's 7 joint names in order")
+        pos = np.asarray(m.position, dtype=np.float64)
+        Q.append([pos[have.index(n)] for n in names])
+        stamps.append(ns_of_stamp(m.header.stamp))
+    _check_monotonic(topic, np.asarray(stamps, dtype=np.int64))
+    if not np.all(np.isfinite(Q)):
+        raise ObservationError(f"rosbag: topic {topic!r}: non-finite joint positions; drop "
+                               f"those samples")
+    return stamps, list(iiwa_flange_poses(np.asarray(Q, dtype=np.float64).reshape(-1, 7)))
 
 
 def _check_frame(topic: str, found: set, want: str, role: str) -> None:
@@ -465,7 +524,7 @@ def read_bag(cfg: RosbagConfig, near: float, far: float) -> BagRecording:
     path = Path(cfg.path)
     reader = _open_reader(path)
     try:
-        roles = _check_connections(reader, cfg.topics, path)
+        roles = _check_connections(reader, cfg.topics, path, REQUIRED[cfg.tool_pose])
         msgs = _load_messages(reader, roles)
     finally:
         reader.close()
@@ -573,8 +632,8 @@ def bag_actions(path, topics: BagTopics | None = None) -> list:
     p = Path(path)
     reader = _open_reader(p)
     try:
-        roles = _check_connections(reader, BagTopics(depth=None, probe=topics.probe,
-                                                     wrench=topics.wrench, tf=topics.tf), p)
+        roles = _check_connections(reader, BagTopics(depth=None, probe=topics.probe), p,
+                                   ("probe",))
         msgs = _load_messages(reader, {"probe": roles["probe"]})
     finally:
         reader.close()
