@@ -108,15 +108,7 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
     if extra:
         typer.echo(f"open-loop playback of {cfg.scenario.world.path}: {' '.join(extra)}",
                    err=True)
-    view = None
-    if meshcat or meshcat_record is not None:
-        from bctoolkit.experiments.meshcat_view import MeshcatView
-
-        view = _guard(MeshcatView.for_config, load_config(EpisodeConfig, config,
-                                                         overrides + extra))
-        typer.echo(f"meshcat: {view.url}", err=True)
-        if meshcat_record is not None:
-            view.start_recording()
+    view = _meshcat_view(cfg, meshcat_record) if meshcat or meshcat_record else None
     try:
         _guard(episode.cli_run, config, overrides + extra, out, force, observer=view)
     finally:
@@ -124,6 +116,17 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
             typer.echo(f"meshcat recording written to {view.save_recording(meshcat_record)}")
     if meshcat and sys.stdin.isatty():  # the view lives as long as this process
         input(f"meshcat: the view stays at {view.url}; press Enter to exit ")
+
+
+def _meshcat_view(cfg, record: Path | None):
+    """A Meshcat view of episode ``cfg`` (recording when ``record``); prints its URL."""
+    from bctoolkit.experiments.meshcat_view import MeshcatView
+
+    view = _guard(MeshcatView.for_config, cfg)
+    typer.echo(f"meshcat: {view.url}", err=True)
+    if record is not None:
+        view.start_recording()
+    return view
 
 
 @app.command("export-bag")
