@@ -22,4 +22,4 @@ vision:
   frames: 3
 budget:
   probes: 8
-insert: true
+insert: {enabled: true, max_attempts: 3, recovery: belief}

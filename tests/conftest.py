@@ -312,3 +312,48 @@ def make_camera_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_the
                      CameraIntrinsics.from_fov(w, h, 0.6), X_TC, np.array([0.55, 0.0, 0.0]),
                      0.01, 0.02, 5.0, 0.02, 0.12)
 # --- end shared helpers (depth) ---
+
+
+# --- shared helpers (insertion recovery) ---
+# A fake world that jams its first ``jams`` insertions, and a fake particle filter with the
+# insertion update (HasInsertionUpdate) that moves its estimate by ``retry_offset`` per failure.
+@register("adapter", "fake_jam_world")
+class FakeJamWorld(FakeWorld):
+    """Fake world whose first ``jams`` insertions stop at the force limit; later ones as
+    FakeWorld's (success within 2 mm and 0.1 rad of the truth, θ mod π)."""
+
+    class Config(FakeWorld.Config):
+        kind: Literal["fake_jam_world"] = "fake_jam_world"
+        jams: int = 1
+
+    def __init__(self, cfg, scenario, task, rng):
+        super().__init__(cfg, scenario, task, rng)
+        self.inserted_at: list[np.ndarray] = []
+
+    def insert(self, pose):
+        self.inserted_at.append(np.asarray(pose, float).copy())
+        if len(self.inserted_at) <= self.cfg.jams:
+            return InsertionResult(False, 0.0, 3.0, 26.0, 0.1, "force_limit")
+        return super().insert(pose)
+
+
+@register("estimator", "fake_pf_insert")
+class FakePFInsert(FakePF):
+    """FakePF with the insertion update: each failure is recorded and shifts the retry pose
+    by ``retry_offset`` (m, m, rad)."""
+
+    class Config(FakePF.Config):
+        kind: Literal["fake_pf_insert"] = "fake_pf_insert"
+        retry_offset: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def __init__(self, cfg, task):
+        super().__init__(cfg, task)
+        self.failures: list[tuple] = []
+
+    def update_insertion(self, pose, success, reason=""):
+        self.failures.append((np.asarray(pose, float).copy(), bool(success), reason))
+        return {"ess": float(len(self.poses)), "log_evidence": -1.0}
+
+    def insertion_pose(self):
+        return self.estimate() + len(self.failures) * np.asarray(self.cfg.retry_offset)
+# --- end shared helpers (insertion recovery) ---

@@ -169,7 +169,7 @@ def test_plugin_fields_and_lists_of_numbers_refuse_them_too():
 def test_valid_numbers_and_booleans_still_validate():
     cfg = load_config(EpisodeConfig, None, ["estimator.num_particles=300", "insert=false",
                                             "estimator.weight_correction=false"])
-    assert cfg.estimator.num_particles == 300 and cfg.insert is False
+    assert cfg.estimator.num_particles == 300 and cfg.insert.enabled is False
     assert cfg.estimator.weight_correction is False
     assert validate(EpisodeConfig, cfg.model_dump(mode="json")) == cfg
 

@@ -46,7 +46,7 @@ __all__ = [
     "parse_overrides", "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
     "format_validation_error", "PositiveFloat", "NonNegativeFloat",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
-    "BudgetConfig", "EpisodeConfig",
+    "BudgetConfig", "InsertionConfig", "EpisodeConfig",
 ]
 
 M = TypeVar("M", bound=BaseModel)
@@ -454,6 +454,30 @@ class BudgetConfig(StrictModel):
     probes: int = Field(10, ge=0, description="maximum number of contact probes")
 
 
+class InsertionConfig(StrictModel):
+    """The insertion after the contact phase: at the estimate, then, after a failure (jam,
+    force limit, outside the pocket), retries up to ``max_attempts`` in all. A bare boolean
+    (``insert: true | false``) is ``enabled``."""
+
+    enabled: bool = Field(True, description="insert at the end of the episode")
+    max_attempts: int = Field(3, ge=1, le=50, description="insertions at most, the first "
+                              "included (1: no retry)")
+    recovery: Literal["belief", "spiral", "none"] = Field(
+        "belief", description="after a failed insertion: 'belief' updates the estimator on the "
+        "failure and retries where its belief predicts the highest success (estimators without "
+        "that update use 'spiral'); 'spiral' retries on an Archimedean spiral around the first "
+        "pose; 'none' stops after the first attempt")
+    spiral_pitch: float | None = Field(
+        None, gt=0, le=0.01, description="m between the spiral's turns and between its "
+        "successive points; null: the geometry's clearance")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_bool(cls, data):
+        """``insert: true | false`` -> ``{enabled: ...}`` (the older flag)."""
+        return {"enabled": data} if isinstance(data, bool) else data
+
+
 class EpisodeConfig(StrictModel):
     """One episode: scenario + estimator + policy + budgets."""
 
@@ -463,7 +487,7 @@ class EpisodeConfig(StrictModel):
     policy: Plugin("policy") = Field(default_factory=lambda: {"kind": "info_gain"})
     vision: VisionConfig = Field(default_factory=VisionConfig)
     budget: BudgetConfig = Field(default_factory=BudgetConfig)
-    insert: bool = True
+    insert: InsertionConfig = Field(default_factory=InsertionConfig)
     name: str = "episode"
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, validate_default=True)

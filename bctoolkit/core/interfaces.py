@@ -20,7 +20,8 @@ from bctoolkit.core.observations import ContactObservation, ContactPrediction, D
 __all__ = ["Likelihood", "ContactModel", "Renderer", "Estimator", "Policy", "RobotAdapter",
            "Executor", "HasCandidates", "HasStopTest", "HasJointLikelihood",
            "PairwiseLikelihood", "BatchedPairwiseLikelihood", "FusedDepthScorer",
-           "HasEntryAlternative", "BatchedContactModel", "BatchedEntryAlternative", "Closable"]
+           "HasEntryAlternative", "BatchedContactModel", "BatchedEntryAlternative", "Closable",
+           "HasInsertionUpdate"]
 
 
 class Likelihood(ABC):
@@ -210,3 +211,14 @@ class Closable(Protocol):
     """Anything holding resources (GL contexts, simulators, files) released by ``close()``."""
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class HasInsertionUpdate(Protocol):
+    """An estimator that takes an insertion's outcome as evidence: ``update_insertion(u,
+    success, reason)`` weighs the belief by log p(outcome | x, u) (u (3,) the commanded planar
+    pose); ``insertion_pose()`` (3,) is where its belief predicts the highest success."""
+
+    def update_insertion(self, pose: np.ndarray, success: bool, reason: str = "") -> dict: ...
+
+    def insertion_pose(self) -> np.ndarray: ...

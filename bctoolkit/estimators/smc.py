@@ -74,6 +74,7 @@ from bctoolkit.estimators.proposal import (
     kernel_mixture_log_density,
 )
 from bctoolkit.estimators.tempering import MoveSettings, StaticTargetSMC, symmetry_jumps
+from bctoolkit.likelihoods.insertion import InsertionOutcome
 
 __all__ = ["SMCEstimator", "PFEstimator", "SMCConfig", "PFConfig", "StepSettings",
            "WeightedParticles", "propose", "log_weights", "smoothed_log_prior",
@@ -150,6 +151,12 @@ class _BaseConfig(PluginConfig):
         default_factory=lambda: {"kind": "depth"}, description="vision-phase likelihood")
     joint_likelihood: PluginSection("likelihood") = Field(
         default_factory=lambda: {"kind": "joint"}, description="contact-phase likelihood")
+    insertion_likelihood: PluginSection("likelihood") = Field(
+        default_factory=lambda: {"kind": "insertion"},
+        description="likelihood of an insertion's outcome (update_insertion)")
+    insertion_candidates: int = Field(
+        32, ge=1, description="insertion_pose: the estimate and up to this many particles "
+        "(selected systematically by weight) are scored as retry poses")
 
     _s = field_validator("kernel_sigma", "kernel_sigma_contact", "mode_bandwidth", "mode_radius")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
@@ -180,6 +187,8 @@ class SMCConfig(_BaseConfig):
                                 "'SMC: mh_jump_prob = 0.2')")
     mh_yaw_jumps: list[float] = Field(default_factory=lambda: [np.pi / 2, np.pi, -np.pi / 2],
                                       description="yaw jumps [rad], closed under negation")
+    mh_sweeps_insertion: int = Field(5, ge=0, description="MH sweeps after an insertion "
+                                     "update (update_insertion)")
 
     sampler: Literal["sir", "tempered"] = Field(
         "sir", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, with "
@@ -345,7 +354,7 @@ class StepSettings:
     (``likelihood_name``: the config field, for messages), N, α and σ_K of eq. 15, the MH
     sweeps, and the full contact target's prior (None: b̂_{k-1}, or p_0 for b_0)."""
 
-    phase: Literal["vision", "contact"]
+    phase: Literal["vision", "contact", "insertion"]
     likelihood: Any  # .log_likelihood(poses (N, 3), obs, action) -> (N,)
     likelihood_name: str
     num_particles: int
@@ -478,6 +487,7 @@ class SMCEstimator(Estimator):
         self._probes: list[tuple] = []  # (obs, action) of the contact phase so far
         self._tempered: StaticTargetSMC | None = None  # sampler: tempered
         self._moves: dict[str, MoveSettings] = {}
+        self._insertion = None  # the insertion likelihood, built on first use
 
     # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
     @property
@@ -545,8 +555,69 @@ class SMCEstimator(Estimator):
         raise ObservationError("SMC.update obs: expected a DepthObservation or "
                                f"ContactObservation, got {type(obs).__name__}")
 
+    # -- an insertion's outcome as evidence (HasInsertionUpdate)
+    @property
+    def insertion_likelihood(self):
+        """log p(insertion outcome | x) (``insertion_likelihood``)."""
+        if self._insertion is None:
+            self._insertion = build("likelihood", self.cfg.insertion_likelihood, self.task)
+        return self._insertion
+
+    def update_insertion(self, pose, success: bool, reason: str = "") -> dict:
+        """An insertion at planar pose u (3,) that succeeded or failed (jam, force limit) as an
+        observation: one SIR step on L = log p(outcome | x, u) with the contact phase's N, α and
+        kernel, prior b̂_{k-1} (also under ``contact_target: full``), ``mh_sweeps_insertion``
+        MH sweeps; ``sampler: tempered`` adds L to its full target."""
+        self._require_reset()
+        obs = InsertionOutcome(np.asarray(pose, dtype=np.float64).reshape(3), bool(success),
+                               str(reason))
+        lik = self.insertion_likelihood
+        if getattr(self.cfg, "sampler", "sir") == "tempered":
+            return self._tempered_insertion(obs, lik)
+        cfg = self.cfg
+        step = StepSettings("insertion", lik, "insertion_likelihood",
+                            cfg.num_particles_contact or cfg.num_particles, cfg.alpha_contact,
+                            cfg.kernel_sigma_contact, self._mh_sweeps("insertion"))
+        return self._sir_step(obs, None, step)
+
+    def _tempered_insertion(self, obs: InsertionOutcome, lik) -> dict:
+        """``update_insertion`` of the tempered sampler: L joins p_0 Π L_i^β (contact moves)."""
+        t0, cfg = time.perf_counter(), self.cfg
+        n = cfg.num_particles_contact or cfg.num_particles
+        if self._tempered is None:
+            self._tempered = self._tempered_state()
+
+        def factor(p, o=obs):
+            return _clean(lik.log_likelihood(p, o), len(p), "insertion_likelihood")[0]
+
+        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng)
+        st = self._tempered
+        self._belief = ParticleBelief(st.tp.poses, np.zeros(n), st.log_target())
+        self.k += 1
+        diag = {"k": self.k, "phase": "insertion", "sampler": "tempered",
+                "num_particles": int(n), "ess": self._belief.ess,
+                "log_evidence": rec["log_evidence"], "stages": rec["stages"],
+                "degenerate": rec["degenerate"], "timings": {"total": time.perf_counter() - t0}}
+        self.history.append(diag)
+        return diag
+
+    def insertion_pose(self) -> np.ndarray:
+        """Where to insert (3,): of the point estimate and up to ``insertion_candidates``
+        particles (selected systematically by weight), the pose of highest predicted success
+        Σ_i W_i P(success | x_i, u) (the estimate when none is higher)."""
+        b = self.belief()
+        C, Wc = compress_particles(b.poses, b.weights)
+        m = min(self.cfg.insertion_candidates, len(C))
+        u = (np.arange(m) + 0.5) / m
+        idx = np.unique(np.minimum(np.searchsorted(np.cumsum(Wc) / Wc.sum(), u), len(C) - 1))
+        cand = np.vstack([self.estimate()[None], C[idx]])
+        p = self.insertion_likelihood.success_probability(C, Wc, cand)
+        return cand[int(np.argmax(p))].copy()
+
     # -- the step settings of each phase
     def _mh_sweeps(self, phase: str) -> int:
+        if phase == "insertion":
+            return self.cfg.mh_sweeps_insertion
         return self.cfg.mh_sweeps if phase == "vision" else self.cfg.mh_sweeps_contact
 
     def _vision_settings(self) -> StepSettings:

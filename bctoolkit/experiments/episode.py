@@ -10,7 +10,8 @@ score the estimates. The flow reads like the paper's protocol:
 4. contact phase (skipped for vision-only estimators or ``budget.probes = 0``): the policy
    picks a probe from the candidate set, the world probes, the estimator updates; until the
    probe budget or the policy's stopping criterion;
-5. insertion at ``estimator.estimate()``.
+5. insertion at ``estimator.estimate()``; after a failure, up to ``insert.max_attempts`` in
+   all with ``insert.recovery`` (:mod:`bctoolkit.experiments.insertion`).
 
 After every measurement the estimate is scored (ADD-S, ADD, position error, geodesic and
 symmetry-aware rotation error) and the belief summarised (ESS, spreads, entropy).
@@ -38,9 +39,9 @@ from bctoolkit.core.config import EpisodeConfig, build, load_config, write_resol
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
 from bctoolkit.core.task import TaskModel
+from bctoolkit.experiments.insertion import insert_with_recovery
 from bctoolkit.experiments.store import to_jsonable
 from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary, seed_streams
-from bctoolkit.metrics.insertion import InsertionResult
 from bctoolkit.policies.base import candidate_actions
 
 __all__ = ["EpisodeResult", "run_episode", "cli_run", "prepare_out_dir", "ensure_writable_dir",
@@ -199,14 +200,22 @@ class _Episode:
         return belief
 
     def insertion(self) -> tuple[np.ndarray, dict | None]:
-        """The final estimate (3,), and the insertion there (when ``insert`` is set)."""
+        """The final estimate (3,), and the insertion there with its recovery attempts (when
+        ``insert.enabled``; :func:`~bctoolkit.experiments.insertion.insert_with_recovery`)."""
         estimate = np.asarray(self.estimator.estimate(), dtype=np.float64).reshape(3)
-        if not self.cfg.insert:
+        ic = self.cfg.insert
+        if not ic.enabled:
             return estimate, None
         t0 = time.perf_counter()
-        res = self.adapter.insert(estimate)
+        pitch = (float(self.task.geometry.clearance) if ic.spiral_pitch is None
+                 else ic.spiral_pitch)
+        res = insert_with_recovery(self.adapter, self.estimator, ic, pitch,
+                                   lambda pose: self.scorer.one(pose, self.true_pose))
         self._tic("insert_s", t0)
-        return estimate, res.to_dict() if isinstance(res, InsertionResult) else dict(res)
+        n = len(res["attempts"])
+        self.say(f"insertion: {'success' if res['success'] else res.get('reason', 'failed')} "
+                 f"after {n} attempt{'s' if n > 1 else ''} ({res['recovery']})")
+        return estimate, res
 
     def close(self) -> None:
         """Release the world (and the recording); never masks the episode's own error."""

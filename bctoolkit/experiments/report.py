@@ -35,7 +35,7 @@ __all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_
 
 TABLE1_COLUMNS = ("geometry", "method", "n", "add_s_mm_mean", "add_s_mm_std", "pos_mm_mean",
                   "pos_mm_std", "ori_deg_mean", "ori_deg_std", "ori_sym_deg_mean",
-                  "ori_sym_deg_std", "insert_success", "insert_n")
+                  "ori_sym_deg_std", "insert_success", "insert_n", "insert_first_success")
 METRICS = {"add_s": ("add_s_m", 1e3), "pos": ("pos_err_m", 1e3),
            "ori": ("rot_err_rad", 180 / math.pi), "ori_sym": ("rot_err_sym_rad", 180 / math.pi)}
 MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_mean",
@@ -146,6 +146,9 @@ def table1(data: dict) -> list[dict]:
                    if r["summary"].get("inserted") is not None]
             row["insert_success"] = int(sum(bool(x) for x in ins))
             row["insert_n"] = len(ins)
+            first = [r["summary"].get("inserted_first_attempt", r["summary"].get("inserted"))
+                     for r in rs if r["summary"].get("inserted") is not None]
+            row["insert_first_success"] = int(sum(bool(x) for x in first))
             rows.append(row)
     return rows
 
@@ -318,7 +321,7 @@ def _md_table1(data, rows) -> list[str]:
     for r in rows:
         lines.append(f"| {r['geometry']} | {r['method']} | {r['n']} | {_pm(r, 'add_s_mm')} | "
                      f"{_pm(r, 'pos_mm')} | {_pm(r, 'ori_deg', 1)} | {_pm(r, 'ori_sym_deg', 1)} "
-                     f"| {r['insert_success']}/{r['insert_n']} |")
+                     f"| {_insert_cell(r)} |")
     done = {(r["geometry"], r["method"]) for r in rows}
     for (g, m), rs in _group(data["failed"]).items():
         if (g, m) not in done:
@@ -354,19 +357,30 @@ def _md_table2(data, rows) -> list[str]:
              "|---|" + "---|" * (len(geoms) + 1)]
     by = {(r["geometry"], r["method"]): r for r in rows}
     for m in data["methods"]:
-        cells, k_all, n_all = [], 0, 0
+        cells, k_all, n_all, k1_all = [], 0, 0, 0
         for g in geoms:
             r = by.get((g, m))
             if r is None:
                 cells.append("–")
             else:
-                cells.append(f"{r['insert_success']}/{r['insert_n']}")
+                cells.append(_insert_cell(r))
                 k_all += r["insert_success"]
                 n_all += r["insert_n"]
+                k1_all += r.get("insert_first_success", r["insert_success"])
         if n_all or any(c != "–" for c in cells):
-            lines.append(f"| {m} | " + " | ".join(cells) + f" | {k_all}/{n_all} |")
-    lines.append("")
+            total = {"insert_success": k_all, "insert_n": n_all, "insert_first_success": k1_all}
+            lines.append(f"| {m} | " + " | ".join(cells) + f" | {_insert_cell(total)} |")
+    lines += ["", "k/n: inserted within the attempts (``insert.max_attempts``); "
+              "(1st k/n): at the first attempt, where the two differ.", ""]
     return lines
+
+
+def _insert_cell(r: dict) -> str:
+    """``k/n`` inserted within the attempts, with ``(1st k₁/n)`` when the first attempt's
+    count differs."""
+    k, n = r["insert_success"], r["insert_n"]
+    k1 = r.get("insert_first_success", k)
+    return f"{k}/{n}" if k1 == k else f"{k}/{n} (1st {k1}/{n})"
 
 
 def _md_headline(rep, head) -> list[str]:

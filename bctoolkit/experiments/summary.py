@@ -25,13 +25,13 @@ from bctoolkit.metrics import (
 )
 
 __all__ = ["ADD_S_THRESHOLD_M", "MODEL_POINTS", "SUMMARY_KEYS", "seed_streams", "Scorer",
-           "belief_stats", "probes_to", "episode_summary"]
+           "belief_stats", "probes_to", "episode_summary", "insertion_attempt_stats"]
 
 ADD_S_THRESHOLD_M = 0.002  # "probes to ADD-S <= 2 mm" (paper Fig. 6)
 MODEL_POINTS = 1024  # model points for ADD/ADD-S (closed under the symmetry group)
 SUMMARY_KEYS = ("add_s_m", "pos_err_m", "rot_err_rad", "rot_err_sym_rad", "inserted",
-                "num_probes", "probes_to_add_s_2mm", "wall_s", "estimator", "policy",
-                "geometry", "seed")
+                "inserted_first_attempt", "insert_attempts", "num_probes", "probes_to_add_s_2mm",
+                "wall_s", "estimator", "policy", "geometry", "seed")
 
 
 def seed_streams(seed: int) -> dict[str, np.random.Generator]:
@@ -138,6 +138,16 @@ def probes_to(steps: list[dict], thr: float, key: str = "add_s_m", scale: float 
     return None
 
 
+def insertion_attempt_stats(insertion: dict | None) -> dict:
+    """``inserted_first_attempt``, ``insert_attempts`` and ``insert_recovery`` of an insertion
+    record (all None when there was none; a record without ``attempts`` is one attempt)."""
+    if insertion is None:
+        return {"inserted_first_attempt": None, "insert_attempts": None, "insert_recovery": None}
+    attempts = insertion.get("attempts") or [insertion]
+    return {"inserted_first_attempt": bool(attempts[0].get("success")),
+            "insert_attempts": len(attempts), "insert_recovery": insertion.get("recovery")}
+
+
 def episode_summary(cfg, steps: list[dict], hole_pose: np.ndarray, estimate: np.ndarray,
                     insertion: dict | None, num_probes: int, stop_reason: str,
                     timings: dict[str, float], wall_s: float) -> dict:
@@ -160,6 +170,7 @@ def episode_summary(cfg, steps: list[dict], hole_pose: np.ndarray, estimate: np.
         "rot_err_sym_rad": final["rot_err_sym_rad"],
         "vision_add_s_m": vision_last["add_s_m"],
         "inserted": None if insertion is None else bool(insertion.get("success")),
+        **insertion_attempt_stats(insertion),
         "insertion": insertion,
         "num_probes": num_probes,
         "vision_frames": cfg.vision.frames,
