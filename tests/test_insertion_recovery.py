@@ -296,3 +296,46 @@ def test_drake_world_inserts_again_after_a_jam():
         assert again.success, again
     finally:
         ad.close()
+
+
+# ----------------------------------------------------------------------------- report
+def test_report_shows_first_attempt_and_within_attempts(tmp_path):
+    import csv
+
+    import yaml
+
+    from bctoolkit.experiments.report import write_report
+    from bctoolkit.experiments.store import ResultsStore
+
+    outcomes = {"BC-IG": [(True, True), (False, True), (False, False)],  # (first, within)
+                "GTSAM": [(True, True)] * 3}
+    steps = [{"index": 0, "phase": "prior", "add_s_m": 0.02, "add_m": 0.03, "pos_err_m": 0.01,
+              "rot_err_rad": 1.5, "rot_err_sym_rad": 1.0},
+             {"index": 1, "phase": "vision", "frame": 1, "add_s_m": 0.001, "add_m": 0.001,
+              "pos_err_m": 5e-4, "rot_err_rad": 0.01, "rot_err_sym_rad": 0.01}]
+    with ResultsStore(tmp_path) as st:
+        for m, outs in outcomes.items():
+            for i, (first, within) in enumerate(outs):
+                st.append({"key": f"rect-{m}-{i}", "status": "ok", "method": m,
+                           "geometry": "rect", "pose_index": i, "seed": 0, "episode_dir": None,
+                           "summary": {"add_s_m": 1e-3, "add_m": 1e-3, "pos_err_m": 5e-4,
+                                       "rot_err_rad": 0.01, "rot_err_sym_rad": 0.01,
+                                       "inserted": within, "inserted_first_attempt": first,
+                                       "insert_attempts": 1 if first else 3, "num_probes": 2,
+                                       "probes_to_add_s_2mm": None, "wall_s": 1.0,
+                                       "timings": {}},
+                           "steps": steps})
+    sweep = {"name": "fixture", "seeds": [0], "poses": {"count": 3, "seed": 2026},
+             "protocol": {"tuning": {"pose_seed": 7, "count": 1, "seeds": [100]}},
+             "resolved": {"methods": list(outcomes), "table_poses": [[0.55, 0, 0]],
+                          "tuning_poses": [[0.549, 0.001, 0.3]]},
+             "report": {"ours": "BC-IG", "parametric": "GTSAM", "vision_baseline": "GTSAM",
+                        "others": []}}
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    md = write_report(tmp_path).read_text()
+    with open(tmp_path / "table1.csv") as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    assert (rows["BC-IG"]["insert_success"], rows["BC-IG"]["insert_first_success"]) == ("2", "1")
+    assert rows["GTSAM"]["insert_first_success"] == "3"
+    assert "| BC-IG | 2/3 (1st 1/3) | 2/3 (1st 1/3) |" in md
+    assert "| GTSAM | 3/3 | 3/3 |" in md
