@@ -155,8 +155,11 @@ class _BaseConfig(PluginConfig):
         default_factory=lambda: {"kind": "insertion"},
         description="likelihood of an insertion's outcome (update_insertion)")
     insertion_candidates: int = Field(
-        32, ge=1, description="insertion_pose: the estimate and up to this many particles "
+        16, ge=1, description="insertion_pose: the estimate and up to this many particles "
         "(selected systematically by weight) are scored as retry poses")
+    insertion_particles: int = Field(
+        256, ge=1, description="insertion_pose: the predicted success is averaged over this "
+        "many particles drawn systematically from the belief")
 
     _s = field_validator("kernel_sigma", "kernel_sigma_contact", "mode_bandwidth", "mode_radius")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
@@ -441,6 +444,15 @@ def _degenerate(msg: str) -> None:
     log.warning(msg)
 
 
+def _systematic(C: np.ndarray, W: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``m`` distinct rows of C (K, 3) at equally spaced quantiles of the cumulative
+    weight W (K,), and how many of the m quantiles fell on each."""
+    u = (np.arange(m) + 0.5) / m
+    idx = np.minimum(np.searchsorted(np.cumsum(W) / W.sum(), u), len(C) - 1)
+    rows, count = np.unique(idx, return_counts=True)
+    return C[rows], count.astype(np.float64)
+
+
 def mode_mean_pose(poses, W, bandwidth, radius, max_candidates: int = 128) -> np.ndarray:
     """Weighted mean (3,) of the particles near the belief's main mode: the mode is the
     particle of highest kernel density Σ_j W_j K(x_i | x_j) (Gaussian, σ = bandwidth, yaw
@@ -604,14 +616,14 @@ class SMCEstimator(Estimator):
     def insertion_pose(self) -> np.ndarray:
         """Where to insert (3,): of the point estimate and up to ``insertion_candidates``
         particles (selected systematically by weight), the pose of highest predicted success
-        Σ_i W_i P(success | x_i, u) (the estimate when none is higher)."""
+        Σ_i W_i P(success | x_i, u) over ``insertion_particles`` systematic draws (the estimate
+        when none is higher)."""
         b = self.belief()
         C, Wc = compress_particles(b.poses, b.weights)
-        m = min(self.cfg.insertion_candidates, len(C))
-        u = (np.arange(m) + 0.5) / m
-        idx = np.unique(np.minimum(np.searchsorted(np.cumsum(Wc) / Wc.sum(), u), len(C) - 1))
-        cand = np.vstack([self.estimate()[None], C[idx]])
-        p = self.insertion_likelihood.success_probability(C, Wc, cand)
+        cand, _ = _systematic(C, Wc, self.cfg.insertion_candidates)
+        cand = np.vstack([self.estimate()[None], cand])
+        P, count = _systematic(C, Wc, self.cfg.insertion_particles)
+        p = self.insertion_likelihood.success_probability(P, count, cand)
         return cand[int(np.argmax(p))].copy()
 
     # -- the step settings of each phase
