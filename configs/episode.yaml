@@ -4,6 +4,8 @@
 # Budgets: --set budget.probes=N --set vision.frames=G --set estimator.num_particles=N
 #          --set seed=S --set 'scenario.hole_pose=[x, y, theta]'  (m, m, rad; null: sampled)
 # Swap the method: --set estimator.kind=manifold_ukf --set policy.kind=map
+# The old probing (grid around the MAP state, concentration stop, 8 probes):
+#   --set policy.candidates.source=local --set stop.rule=policy --set budget.probes=8
 # The SMC's sampler: --set estimator.sampler=tempered (default sir, the paper's SIR + MH;
 #   docs/decisions.md, 'Exact SMC: default sampler')
 name: episode
@@ -18,8 +20,12 @@ estimator:
   num_particles: 2000
 policy:
   kind: info_gain
+  candidates: {source: modes}   # the local grid plus mode-discriminating probes; local: the grid
 vision:
   frames: 3
 budget:
-  probes: 8
+  probes: 12                    # the hard cap; the stop rule decides before it
+stop:
+  rule: mode                    # heaviest yaw mode >= mode_mass and tighter than the clearance
+  mode_mass: 0.99
 insert: true

@@ -7,7 +7,7 @@ name: table1
 base: episode.yaml
 episode:
   vision: {frames: 3}
-  budget: {probes: 10}
+  budget: {probes: 12}   # cap; stop.rule (episode.yaml) decides
 variants:
   # vision + contact
   BC-IG:    {estimator: {kind: smc}, policy: {kind: info_gain}}

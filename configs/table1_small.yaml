@@ -8,7 +8,7 @@ base: episode.yaml
 episode:
   estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}
   vision: {frames: 3}
-  budget: {probes: 6}
+  budget: {probes: 12}   # cap; stop.rule (episode.yaml) decides
 variants:
   BC-IG:    {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}
   BC-MAP:   {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: map}}

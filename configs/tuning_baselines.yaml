@@ -6,7 +6,7 @@ base: episode.yaml
 episode:
   estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}
   vision: {frames: 3}
-  budget: {probes: 6}
+  budget: {probes: 12}   # cap; stop.rule (episode.yaml) decides
 variants:
   Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}
   BCv-SMC: {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, vision_only: true}

@@ -7,7 +7,7 @@ base: episode.yaml
 episode:
   estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}
   vision: {frames: 3}
-  budget: {probes: 6}
+  budget: {probes: 12}   # cap; stop.rule (episode.yaml) decides
 variants:
   BC-IG:   {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]

@@ -46,7 +46,7 @@ __all__ = [
     "parse_overrides", "apply_overrides", "load_config", "validate", "dump_yaml", "write_resolved",
     "format_validation_error", "PositiveFloat", "NonNegativeFloat",
     "BoundsConfig", "CameraConfig", "ProbeConfig", "ScenarioConfig", "VisionConfig",
-    "BudgetConfig", "EpisodeConfig",
+    "BudgetConfig", "StopRuleConfig", "EpisodeConfig",
 ]
 
 M = TypeVar("M", bound=BaseModel)
@@ -454,6 +454,24 @@ class BudgetConfig(StrictModel):
     probes: int = Field(10, ge=0, description="maximum number of contact probes")
 
 
+class StopRuleConfig(StrictModel):
+    """When the contact phase ends before ``budget.probes`` (the hard cap). ``mode``: the
+    heaviest yaw mode (modulo the part's symmetry) holds at least ``mode_mass`` of the belief
+    and its position and yaw spreads are below the thresholds; ``policy``: the policy's (else
+    the estimator's) own stopping test; ``none``: the budget alone."""
+
+    rule: Literal["mode", "policy", "none"] = Field(
+        "policy", description="mode: the mode-aware stop; policy: the policy's own test "
+        "(policy.stop); none: probe until budget.probes")
+    mode_mass: float = Field(0.99, gt=0, le=1, description="mass the heaviest mode must hold")
+    position_spread: float | None = Field(
+        None, gt=0, description="weighted RMS position spread of the heaviest mode below which "
+        "it may stop, m; null: the geometry's clearance")
+    yaw_spread: float | None = Field(
+        None, gt=0, description="RMS yaw spread of the heaviest mode below which it may stop, "
+        "rad; null: the yaw that moves the peg's farthest rim point by the clearance")
+
+
 class EpisodeConfig(StrictModel):
     """One episode: scenario + estimator + policy + budgets."""
 
@@ -463,6 +481,7 @@ class EpisodeConfig(StrictModel):
     policy: Plugin("policy") = Field(default_factory=lambda: {"kind": "info_gain"})
     vision: VisionConfig = Field(default_factory=VisionConfig)
     budget: BudgetConfig = Field(default_factory=BudgetConfig)
+    stop: StopRuleConfig = Field(default_factory=StopRuleConfig)
     insert: bool = True
     name: str = "episode"
 

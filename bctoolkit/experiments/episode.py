@@ -39,9 +39,16 @@ from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
 from bctoolkit.core.task import TaskModel
 from bctoolkit.experiments.store import to_jsonable
-from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary, seed_streams
+from bctoolkit.experiments.summary import (
+    Scorer,
+    belief_stats,
+    episode_summary,
+    probe_summary,
+    seed_streams,
+)
 from bctoolkit.metrics.insertion import InsertionResult
 from bctoolkit.policies.base import candidate_actions
+from bctoolkit.policies.modes import mode_stop_test
 
 __all__ = ["EpisodeResult", "run_episode", "cli_run", "prepare_out_dir", "ensure_writable_dir",
            "EPISODE_OUTPUTS"]
@@ -81,6 +88,7 @@ def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record
     summary = episode_summary(cfg, episode.steps, episode.true_pose, estimate, insertion,
                               num_probes, stop_reason, episode.timings,
                               time.perf_counter() - t_start)
+    summary.update(probe_summary(cfg, num_probes, episode.stop_info))
     result = EpisodeResult(summary, episode.steps, out, episode.particle_log.arrays())
     if out is not None:
         _write_outputs(result, episode.recording, figures,
@@ -99,6 +107,7 @@ class _Episode:
         self.rngs = seed_streams(cfg.seed)
         self.timings: dict[str, float] = {}
         self.steps: list[dict] = []
+        self.stop_info: dict = {}  # the stop test's figures when the contact phase ended
         self.recording: _Recording | None = None
         self.task = TaskModel.from_config(cfg.scenario)
         # estimator and policy first: one that refuses to run here fails before the world is built
@@ -173,10 +182,14 @@ class _Episode:
             return 0, "no_probe_budget"
         num_probes = 0
         for probe in range(1, self.cfg.budget.probes + 1):
-            if _should_stop(self.policy, self.estimator, belief):
+            stop, self.stop_info = _should_stop(self.policy, self.estimator, belief, self.task,
+                                                self.cfg.stop)
+            if stop:
                 return num_probes, "belief_concentrated"
             belief = self.probe(probe, belief)
             num_probes += 1
+        self.stop_info = _should_stop(self.policy, self.estimator, belief, self.task,
+                                      self.cfg.stop)[1]
         return num_probes, "budget"
 
     def probe(self, probe: int, belief):
@@ -233,13 +246,18 @@ def _candidates(policy, belief, task: TaskModel) -> list:
     return list(candidate_actions(belief, task))
 
 
-def _should_stop(policy, estimator, belief) -> bool:
-    """The stopping criterion besides the budget (belief concentrated), if the policy (else
-    the estimator) has one."""
-    for obj in (policy, estimator):
-        if isinstance(obj, HasStopTest):
-            return bool(obj.should_stop(belief))
-    return False
+def _should_stop(policy, estimator, belief, task: TaskModel, stop) -> tuple[bool, dict]:
+    """The stopping criterion besides the budget, by ``stop.rule`` (a ``StopRuleConfig``):
+    ``mode``, the mode-aware test (:func:`~bctoolkit.policies.modes.mode_stop_test`);
+    ``policy``, the policy's (else the estimator's) own test, if any; ``none``, never.
+    Returns (stop, the test's figures)."""
+    if stop.rule == "mode":
+        return mode_stop_test(belief, task, stop)
+    if stop.rule == "policy":
+        for obj in (policy, estimator):
+            if isinstance(obj, HasStopTest):
+                return bool(obj.should_stop(belief)), {}
+    return False, {}
 
 
 def _diag(d) -> dict:

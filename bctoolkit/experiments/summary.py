@@ -6,7 +6,8 @@
   estimates, on model points closed under the part's symmetry group;
 - :func:`belief_stats`: a JSON-able summary of a belief (ESS, spreads, entropy);
 - :func:`probes_to`: contact probes an episode took until an error fell to a threshold;
-- :func:`episode_summary`: the per-episode summary (``summary.json``, :data:`SUMMARY_KEYS`).
+- :func:`episode_summary`: the per-episode summary (``summary.json``, :data:`SUMMARY_KEYS`);
+- :func:`probe_summary`: the probes used against the cap and the stop test's last figures.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from bctoolkit.metrics import (
 )
 
 __all__ = ["ADD_S_THRESHOLD_M", "MODEL_POINTS", "SUMMARY_KEYS", "seed_streams", "Scorer",
-           "belief_stats", "probes_to", "episode_summary"]
+           "belief_stats", "probes_to", "episode_summary", "probe_summary"]
 
 ADD_S_THRESHOLD_M = 0.002  # "probes to ADD-S <= 2 mm" (paper Fig. 6)
 MODEL_POINTS = 1024  # model points for ADD/ADD-S (closed under the symmetry group)
@@ -173,3 +174,11 @@ def episode_summary(cfg, steps: list[dict], hole_pose: np.ndarray, estimate: np.
         "wall_s": wall_s,
     }
     return to_jsonable(summary)
+
+
+def probe_summary(cfg, probes_used: int, stop_info: dict) -> dict:
+    """``probes_used`` (contact probes taken), ``probe_cap`` (``budget.probes``), ``stop_rule``
+    and ``stop`` (the stop test's figures when the contact phase ended: mode mass, spreads [m,
+    rad] and thresholds; empty for rules without figures)."""
+    return to_jsonable({"probes_used": int(probes_used), "probe_cap": int(cfg.budget.probes),
+                        "stop_rule": cfg.stop.rule, "stop": dict(stop_info)})

@@ -31,7 +31,9 @@ _Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 class CandidateConfig(StrictModel):
     """A_dip: a grid of offsets (Δx, Δy in the centre's frame, Δθ) around a belief centre,
-    plus optionally the probe-the-hypothesis actions of the top particles."""
+    plus optionally the probe-the-hypothesis actions of the top particles; with ``source:
+    modes`` also the placements that separate the belief's yaw modes most (``policies.modes``,
+    built by the info_gain policy)."""
 
     center: Literal["map", "mean", "reference"] = Field(
         "map", description="grid centre: MAP or mean particle, or X_WR")
@@ -41,6 +43,28 @@ class CandidateConfig(StrictModel):
     dtheta: list[_Finite] = Field(default_factory=lambda: [0.0], description="yaw offsets, rad")
     top_particles: int = Field(
         0, ge=0, description="also add a = relative(X_WR, x_i) for the top-k particles")
+    source: Literal["local", "modes"] = Field(
+        "local", description="local: the grid alone; modes: the grid plus the mode-"
+        "discriminating placements (info_gain policy only)")
+    mode_candidates: int = Field(
+        4, ge=0, description="modes: how many of the most mode-separating placements to add")
+    mode_min_mass: float = Field(
+        0.005, ge=0, lt=1, description="modes: modes lighter than this get no placements")
+    max_modes: int = Field(4, ge=2, description="modes: at most this many modes, heaviest first")
+    per_mode: int = Field(
+        2, ge=1, description="modes: representatives per mode (its heaviest particles) on "
+        "which the modes' predicted outcomes are compared")
+    mode_shifts: list[Annotated[float, Field(gt=0, allow_inf_nan=False)]] = Field(
+        default_factory=lambda: [0.0015, 0.003],
+        description="modes: shifts δ of the peg from a mode's pose along each rim feature's "
+        "outward normal, m")
+    mode_local_dxy: list[_Finite] | None = Field(
+        None,
+        description="modes: the local grid's offsets (in place of dxy) while the belief keeps "
+        "two or more modes, m; null: dxy")
+    mode_yaw_offsets: list[_Finite] = Field(
+        default_factory=lambda: [-0.1, 0.1],
+        description="modes: yaw offsets Δθ of the peg at a mode's pose, rad")
 
 
 class StopConfig(StrictModel):
@@ -146,6 +170,10 @@ class ProbePolicy(Policy):
         self.estimator = estimator
 
     def candidates(self, belief) -> list[ProbeAction]:
+        if self.cfg.candidates.source != "local":
+            raise ConfigError(f"policy.candidates.source: {self.cfg.candidates.source!r} is "
+                              f"built by the info_gain policy; the {self.cfg.kind!r} policy "
+                              f"takes source: local")
         return candidate_actions(belief, self.task, self.cfg.candidates)
 
     def should_stop(self, belief) -> bool:

@@ -29,6 +29,7 @@ from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.interfaces import BatchedPairwiseLikelihood, HasJointLikelihood
 from bctoolkit.core.registry import register
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
+from bctoolkit.policies.modes import mode_candidates
 
 __all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies"]
 
@@ -98,6 +99,14 @@ class InfoGainPolicy(ProbePolicy):
         if self._lik is None:
             self._lik = build("likelihood", self.cfg.likelihood, self.task)
         return self._lik
+
+    def candidates(self, belief) -> list:
+        """A_dip: the local grid, with ``candidates.source: modes`` preceded by the placements
+        that separate the belief's yaw modes most (:func:`~bctoolkit.policies.modes.
+        mode_candidates`, scored with this policy's likelihood)."""
+        if self.cfg.candidates.source == "modes":
+            return mode_candidates(belief, self.task, self.likelihood, self.cfg.candidates)
+        return super().candidates(belief)
 
     def pairwise(self, poses: np.ndarray, candidates, batched: bool | None = None) -> np.ndarray:
         """(|A|, K, K) pairwise log-likelihoods of every candidate: one batched call of the
