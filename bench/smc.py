@@ -17,6 +17,12 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   pairwise pass). Baseline ``per_action``: the same selection with one pairwise_log_likelihood
   call per candidate (the path before the batching), run alternately in the same process.
   Extra: ``pairwise_only_s`` (the batched pairwise call alone), the 1-minute load average.
+- ``ig_select_modes`` {K, A, candidates}: one probe choice with ``candidates.source: modes``
+  (building the mode candidates, D(a) over the rim placements, plus Alg. 1 over them and the
+  25-action grid) on the same two-mode belief; baseline ``local``: building the grid and
+  Alg. 1 over it (today's default), run alternately in the same process. Extra: the candidate
+  build alone (``candidates_s``), the 1-minute load average. ``--only ig_select_modes``
+  (bench/results/smc_ig_select_modes.json).
 Each record has ``target_s`` (the wall-time target on a 2-core machine, for the largest N/K).
 
 Run: ``python bench/smc.py [--quick]`` (quick: one repeat, smaller N sweep);
@@ -191,6 +197,30 @@ def bench_ig_select(b: Bench, task, joint, quick: bool, reps: int) -> None:
                  ig_max_nats=float(np.max(pol.last_scores)), load_avg_1min=os.getloadavg()[0])
 
 
+def bench_ig_select_modes(b: Bench, task, joint, quick: bool, reps: int) -> None:
+    """``ig_select_modes``: a probe choice (candidates + Alg. 1) with the mode candidates vs
+    the local grid, alternately in the same run."""
+    belief = local_belief(2000, np.random.default_rng(7))
+    for K in ((64,) if quick else (16, 64)):
+        pols = {src: build("policy", {"kind": "info_gain", "top_k": K,
+                                      "candidates": {"source": src}}, task)
+                for src in ("modes", "local")}
+        for pol in pols.values():
+            pol._lik = joint
+
+        def choose(pol):
+            return pol.select(belief, pol.candidates(belief), np.random.default_rng(0))
+
+        t_modes, t_local = _interleaved(lambda: choose(pols["modes"]),
+                                        lambda: choose(pols["local"]), reps + 4)
+        cands = pols["modes"].candidates(belief)
+        t_cand = median_time(lambda: pols["modes"].candidates(belief), repeats=reps + 2)
+        b.record("ig_select_modes", {"K": K, "A": len(cands), "candidates": "modes"}, t_modes,
+                 "s", baseline="local", baseline_value=t_local,
+                 target_s=0.15 if K == 64 else None, candidates_s=t_cand,
+                 load_avg_1min=os.getloadavg()[0])
+
+
 def _interleaved(f, g, repeats: int) -> tuple[float, float]:
     """Median wall times [s] of f and g, run alternately (a load change hits both alike)."""
     f(), g()
@@ -206,7 +236,8 @@ def _interleaved(f, g, repeats: int) -> tuple[float, float]:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--only", choices=["vision_tempered", "ig_select"], default=None,
+    ap.add_argument("--only", choices=["vision_tempered", "ig_select", "ig_select_modes"],
+                    default=None,
                     help="run one record only")
     args = ap.parse_args()
     reps = 1 if args.quick else 3
@@ -214,6 +245,13 @@ def main():
         task = TaskModel.from_config(ScenarioConfig())
         b = Bench("smc_ig_select")
         bench_ig_select(b, task, build("likelihood", {"kind": "joint"}, task), args.quick, reps)
+        b.write()
+        return
+    if args.only == "ig_select_modes":
+        task = TaskModel.from_config(ScenarioConfig())
+        b = Bench("smc_ig_select_modes")
+        bench_ig_select_modes(b, task, build("likelihood", {"kind": "joint"}, task), args.quick,
+                              reps)
         b.write()
         return
     task, depth, joint, frames = setup()
@@ -227,6 +265,7 @@ def main():
     bench_vision_tempered(b, task, depth, frames, args.quick, reps)
     bench_contact_update(b, task, joint, args.quick, reps)
     bench_ig_select(b, task, joint, args.quick, reps)
+    bench_ig_select_modes(b, task, joint, args.quick, reps)
     b.write()
 
 

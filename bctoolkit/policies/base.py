@@ -47,7 +47,7 @@ class CandidateConfig(StrictModel):
         "local", description="local: the grid alone; modes: the grid plus the mode-"
         "discriminating placements (info_gain policy only)")
     mode_candidates: int = Field(
-        4, ge=0, description="modes: how many of the most mode-separating placements to add")
+        3, ge=0, description="modes: how many of the most mode-separating placements to add")
     mode_min_mass: float = Field(
         0.005, ge=0, lt=1, description="modes: modes lighter than this get no placements")
     max_modes: int = Field(4, ge=2, description="modes: at most this many modes, heaviest first")
@@ -58,10 +58,10 @@ class CandidateConfig(StrictModel):
         default_factory=lambda: [0.0015, 0.003],
         description="modes: shifts δ of the peg from a mode's pose along each rim feature's "
         "outward normal, m")
-    mode_local_dxy: list[_Finite] | None = Field(
-        None,
-        description="modes: the local grid's offsets (in place of dxy) while the belief keeps "
-        "two or more modes, m; null: dxy")
+    mode_grid_radius: float | None = Field(
+        0.0045, gt=0, description="modes: while the belief keeps two or more modes, the local "
+        "grid's offsets farther than this from its centre are dropped (the grid's corners), so "
+        "that Alg. 1 scores about as many actions as over the grid alone, m; null: keep all")
     mode_yaw_offsets: list[_Finite] = Field(
         default_factory=lambda: [-0.1, 0.1],
         description="modes: yaw offsets Δθ of the peg at a mode's pose, rad")
@@ -121,13 +121,17 @@ def hypothesis_action(task, pose) -> ProbeAction:
                                            np.asarray(pose, dtype=np.float64)))
 
 
-def candidate_actions(belief, task, cfg: CandidateConfig | None = None) -> list[ProbeAction]:
-    """A_dip around the belief: X_WR⁻¹ ∘ c ∘ (Δx, Δy, Δθ) for every grid offset, c the centre."""
+def candidate_actions(belief, task, cfg: CandidateConfig | None = None,
+                      radius: float | None = None) -> list[ProbeAction]:
+    """A_dip around the belief: X_WR⁻¹ ∘ c ∘ (Δx, Δy, Δθ) for every grid offset, c the centre
+    (with ``radius`` [m], only the offsets with √(Δx² + Δy²) ≤ radius)."""
     cfg = cfg or CandidateConfig()
     ref = np.asarray(task.reference, dtype=np.float64)
     c = {"map": point_of(belief, "map"), "mean": point_of(belief, "mean")}.get(cfg.center, ref)
     dx, dy, dt = np.meshgrid(cfg.dxy, cfg.dxy, cfg.dtheta, indexing="ij")
     offs = np.stack([dx.ravel(), dy.ravel(), dt.ravel()], axis=1)
+    if radius is not None:
+        offs = offs[np.hypot(offs[:, 0], offs[:, 1]) <= radius]
     targets = compose(np.broadcast_to(c, offs.shape), offs)
     if cfg.top_particles and isinstance(belief, ParticleBelief):
         targets = np.concatenate([targets, particles_of(belief, cfg.top_particles, None).poses])

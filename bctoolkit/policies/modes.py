@@ -13,9 +13,11 @@ Candidates (``policy.candidates.source: modes``), one function per step:
    the representatives scored against each other (the likelihood's pairwise matrix, Alg. 1's
    õ_i): D(a) = Σ_{i,j in different modes} w_i w_j (L(õ_i | x_i, a) - L(õ_i | x_j, a)) / Σ w_i w_j
    [nats], the expected log-likelihood ratio between modes;
-5. :func:`mode_candidates`: the ``mode_candidates`` placements with the largest D(a) plus the
-   local grid (``base.candidate_actions``, on ``mode_local_dxy`` while two or more modes are
-   kept, so that Alg. 1's cost stays that of the grid alone); IG (Alg. 1) then chooses among
+5. :func:`mode_candidates`: the ``mode_candidates`` placements with the largest D(a) > 0 (not
+   already in the grid) plus the
+   local grid (``base.candidate_actions``; while two or more modes are kept without its
+   corners beyond ``mode_grid_radius``, so that Alg. 1 scores about as many actions as over
+   the whole grid); IG (Alg. 1) then chooses among
    them. A belief with one mode gets the local grid alone.
 
 Stop (``stop.rule: mode``, :func:`mode_stop_test`): the heaviest mode holds at least
@@ -126,9 +128,7 @@ def mode_candidates(belief, task, likelihood, cfg: CandidateConfig) -> list[Prob
                                    cfg.max_modes)
     if len(keep) < 2:
         return candidate_actions(belief, task, cfg)
-    local_cfg = cfg if cfg.mode_local_dxy is None else cfg.model_copy(
-        update={"dxy": list(cfg.mode_local_dxy)})
-    local = candidate_actions(belief, task, local_cfg)
+    local = candidate_actions(belief, task, cfg, radius=cfg.mode_grid_radius)
     reps, labels, w = mode_representatives(C, Wc, ms, keep, cfg.per_mode)
     x_modes = np.stack([reps[labels == m][0] for m in keep])  # the heaviest of each mode
     targets = mode_probe_pool(task, x_modes, cfg)
@@ -136,8 +136,10 @@ def mode_candidates(belief, task, likelihood, cfg: CandidateConfig) -> list[Prob
     pool = [ProbeAction.from_array(a)
             for a in relative(np.broadcast_to(ref, targets.shape), targets)]
     D = mode_separation(likelihood, reps, labels, w, pool)
-    best = np.argsort(-D, kind="stable")[:cfg.mode_candidates]
-    return [pool[i] for i in best if D[i] > 0] + local
+    grid = np.array([a.as_array() for a in local])
+    new = [i for i in np.argsort(-D, kind="stable")
+           if D[i] > 0 and not np.any(np.all(np.abs(grid - pool[i].as_array()) < 1e-9, axis=1))]
+    return [pool[i] for i in new[:cfg.mode_candidates]] + local
 
 
 def peg_radius(geometry) -> float:
