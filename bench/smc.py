@@ -211,10 +211,11 @@ def bench_ig_select_modes(b: Bench, task, joint, quick: bool, reps: int) -> None
         def choose(pol):
             return pol.select(belief, pol.candidates(belief), np.random.default_rng(0))
 
-        t_modes, t_local = _interleaved(lambda: choose(pols["modes"]),
-                                        lambda: choose(pols["local"]), reps + 4)
-        cands = pols["modes"].candidates(belief)
-        t_cand = median_time(lambda: pols["modes"].candidates(belief), repeats=reps + 2)
+        modes, local = pols["modes"], pols["local"]
+        t_modes, t_local = _interleaved(lambda m=modes: choose(m), lambda p=local: choose(p),
+                                        reps + 4)
+        cands = modes.candidates(belief)
+        t_cand = median_time(lambda m=modes: m.candidates(belief), repeats=reps + 2)
         b.record("ig_select_modes", {"K": K, "A": len(cands), "candidates": "modes"}, t_modes,
                  "s", baseline="local", baseline_value=t_local,
                  target_s=0.15 if K == 64 else None, candidates_s=t_cand,
