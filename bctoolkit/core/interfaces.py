@@ -210,3 +210,12 @@ class Closable(Protocol):
     """Anything holding resources (GL contexts, simulators, files) released by ``close()``."""
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class HasWorldDraw(Protocol):
+    """A world that draws its own as-built deviations per scenario: ``world_draw`` is that
+    draw as plain data (profile, deviations; m, rad) for recordings and episode summaries."""
+
+    @property
+    def world_draw(self) -> dict: ...

@@ -36,7 +36,7 @@ import numpy as np
 from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import EpisodeConfig, build, load_config, write_resolved
 from bctoolkit.core.errors import ConfigError
-from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
+from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest, HasWorldDraw
 from bctoolkit.core.task import TaskModel
 from bctoolkit.experiments.store import to_jsonable
 from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary, seed_streams
@@ -81,6 +81,8 @@ def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record
     summary = episode_summary(cfg, episode.steps, episode.true_pose, estimate, insertion,
                               num_probes, stop_reason, episode.timings,
                               time.perf_counter() - t_start)
+    if episode.world_draw is not None:
+        summary["world"] = to_jsonable(episode.world_draw)
     result = EpisodeResult(summary, episode.steps, out, episode.particle_log.arrays())
     if out is not None:
         _write_outputs(result, episode.recording, figures,
@@ -107,6 +109,8 @@ class _Episode:
         self.policy.bind(self.estimator)
         self.adapter = build("adapter", cfg.scenario.world, cfg.scenario, self.task,
                              self.rngs["world"])
+        #: the world's per-scenario draw (profile, as-built deviations), when it has one
+        self.world_draw = self.adapter.world_draw if isinstance(self.adapter, HasWorldDraw) else None
 
     def _add_time(self, name: str, dt: float) -> None:
         self.timings[name] = self.timings.get(name, 0.0) + dt
@@ -119,6 +123,9 @@ class _Episode:
         (x, y, θ) [m, rad] and set up the scorer and the particle log."""
         if recording_path is not None:
             self.adapter, self.recording = _open_recorder(self.adapter, recording_path, self.cfg)
+            if self.recording is not None and self.world_draw is not None:
+                self.recording.recorder.f.attrs["world_draw_json"] = json.dumps(
+                    to_jsonable(self.world_draw))
         self.true_pose = np.asarray(self.adapter.ground_truth(), dtype=np.float64).reshape(3)
         self.scorer = Scorer(self.task.geometry, self.task.hole_z, self.rngs["metrics"])
         self.symmetry_order = max(1, len(self.scorer.symmetry))

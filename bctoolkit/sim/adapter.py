@@ -30,15 +30,26 @@ docs/decisions.md, 'World: what a guarded probe gives'.
 
 from __future__ import annotations
 
+import json
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from bctoolkit.core.config import PluginConfig
 from bctoolkit.core.errors import SimulationError, WorkspaceError
 from bctoolkit.core.interfaces import RobotAdapter
 from bctoolkit.core.registry import register
+from bctoolkit.sim.as_built import (
+    AsBuiltConfig,
+    Profile,
+    X_WO_as_built,
+    draw_as_built,
+    scenario_stream,
+    table_offset,
+    true_intrinsics,
+    world_geometry,
+)
 from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, InsertConfig, PhysicsConfig
 from bctoolkit.sim.noise import (
     DepthNoiseConfig,
@@ -50,12 +61,23 @@ from bctoolkit.sim.noise import (
 __all__ = ["DrakeIiwaAdapter"]
 
 
+def _resolved(section, profile: str):
+    """A sensor model's config with ``enabled`` resolved: null means on unless ``ideal``."""
+    on = section.enabled if section.enabled is not None else profile != "ideal"
+    return section.model_copy(update={"enabled": bool(on)})
+
+
 class DrakeIiwaConfig(PluginConfig):
-    """World realism and robot parameters (each model has its own ``enabled`` switch;
-    ``ideal: true`` switches all sensor/calibration errors off for debugging)."""
+    """World realism and robot parameters. ``profile`` (``bctoolkit.sim.as_built``): ``ideal``
+    (the world equals the model: no noise, no calibration error), ``nominal`` (sensor noise,
+    hand-eye error, friction, compliance) or ``realistic`` (also the as-built deviations of
+    ``as_built``, drawn per scenario). Every model has its own ``enabled`` switch (null: follow
+    the profile). ``ideal: true`` is the older spelling of ``profile: ideal``."""
 
     kind: Literal["drake_iiwa"] = "drake_iiwa"
-    ideal: bool = False
+    profile: Profile = Field("nominal", description="ideal | nominal | realistic")
+    ideal: bool = Field(False, description="same as profile: ideal")
+    as_built: AsBuiltConfig = Field(default_factory=AsBuiltConfig)
     physics: PhysicsConfig = Field(default_factory=PhysicsConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     insert: InsertConfig = Field(default_factory=InsertConfig)
@@ -70,6 +92,17 @@ class DrakeIiwaConfig(PluginConfig):
     wall_clock_limit: float = Field(30.0, gt=0, description="s of wall time per simulated segment")
     record: str | None = Field(None, description="HDF5 file recording every observation/action")
 
+    @model_validator(mode="after")
+    def _one_profile(self):
+        if self.ideal and self.profile != "nominal" and self.profile != "ideal":
+            raise ValueError(f"ideal: true contradicts profile: {self.profile}; set only "
+                             f"profile (ideal | nominal | realistic)")
+        return self
+
+    def world_profile(self) -> str:
+        """The effective profile (``ideal: true`` means ``ideal``)."""
+        return "ideal" if self.ideal else self.profile
+
 
 @register("adapter", "drake_iiwa")
 class DrakeIiwaAdapter(RobotAdapter):
@@ -78,38 +111,34 @@ class DrakeIiwaAdapter(RobotAdapter):
     Config = DrakeIiwaConfig
 
     def __init__(self, cfg: DrakeIiwaConfig, scenario, task, rng: np.random.Generator):
-        from bctoolkit.core.pose import to_se3
-        from bctoolkit.sim.iiwa.world import IiwaWorld
-        from bctoolkit.sim.noise import FTSensorModel, sample_hand_eye_error
+        from bctoolkit.sim.iiwa.world import IiwaWorld, X_TS_of
 
         self.cfg = cfg
         self.scenario = scenario
         self.task = task
+        self.profile = cfg.world_profile()
         rng_pose, rng_he, rng_depth, rng_ft, rng_enc = rng.spawn(5)
         if scenario.hole_pose is not None:
             self._x_true = np.asarray(scenario.hole_pose, dtype=np.float64)
         else:
             self._x_true = task.bounds.sample(1, rng_pose)[0]
-        g = task.geometry
-        self.X_WO = to_se3(self._x_true, g.block_height)
-        ideal = cfg.ideal
-        he = cfg.hand_eye if not ideal else cfg.hand_eye.model_copy(update={"enabled": False})
-        self.delta_TC = sample_hand_eye_error(he, rng_he)
-        self.X_TC_true = task.X_TC @ self.delta_TC
-        self._depth_cfg = (cfg.depth_noise if not ideal
-                           else cfg.depth_noise.model_copy(update={"enabled": False}))
-        ftc = cfg.ft_noise if not ideal else cfg.ft_noise.model_copy(update={"enabled": False})
-        self._rng_depth = rng_depth
-        self._rng_enc = rng_enc
-        self.ft = FTSensorModel(ftc, rng_ft)
-        enc = cfg.encoder_noise
-        self._enc_on = enc.enabled and not ideal
-        self._enc_offset = (rng_enc.standard_normal(7) * enc.offset_sigma if self._enc_on
-                            else np.zeros(7))
-        self.world = IiwaWorld(g, self.X_WO, self.X_TC_true, task.intrinsics, cfg.physics,
-                               cfg.controller, cfg.hardware, cfg.wall_clock_limit)
+        # the per-scenario world stream (never seen by an estimator): the as-built draw, and in
+        # the realistic profile the calibration draws too
+        stream = scenario_stream(task.geometry.cfg, self._x_true, rng.spawn(1)[0])
+        r_draw, r_he, r_enc, r_cam = stream.spawn(4)
+        if self.profile == "realistic":
+            rng_he = r_he
+        self._rng_depth, self._rng_enc, self._rng_cam = rng_depth, rng_enc, r_cam
+        self._init_sensors(rng_he, rng_ft, r_enc if self.profile == "realistic" else rng_enc)
+        self.as_built = draw_as_built(cfg.as_built, self.profile, task.geometry, task.intrinsics,
+                                      r_draw)
+        self._init_as_built()
+        self.world = IiwaWorld(self.geometry_world, self.X_WO, self.X_TC_true, self.K_true,
+                               cfg.physics, cfg.controller, cfg.hardware, cfg.wall_clock_limit,
+                               X_W_table=table_offset(self._x_true, self.as_built))
         self._check_workspace()
-        self.X_TS = self.world.X_TS
+        #: the NOMINAL F/T mount (what observations carry; the world reads in X_TS ∘ X_SSt)
+        self.X_TS = X_TS_of(task.geometry.peg_length)
         self.dt = cfg.physics.time_step
         #: TRUE state at the last probe's stop (experiment runner / benches only): X_WT, and
         #: the contacts on the peg (contact_points_W (K, 3), contact_forces_W (K, 3), W) and
@@ -122,6 +151,51 @@ class DrakeIiwaAdapter(RobotAdapter):
             from bctoolkit.sim.replay import Recorder
 
             self.recorder = Recorder(cfg.record, scenario, self._x_true)
+            self.recorder.f.attrs["world_draw_json"] = json.dumps(self.world_draw)
+
+    def _init_sensors(self, rng_he, rng_ft, rng_offset) -> None:
+        """Hand-eye error, F/T model and encoder offsets, each on per the profile."""
+        from bctoolkit.sim.noise import FTSensorModel, sample_hand_eye_error
+
+        cfg, profile = self.cfg, self.profile
+        self.delta_TC = sample_hand_eye_error(_resolved(cfg.hand_eye, profile), rng_he)
+        self.X_TC_true = self.task.X_TC @ self.delta_TC
+        self._depth_cfg = _resolved(cfg.depth_noise, profile)
+        self.ft = FTSensorModel(_resolved(cfg.ft_noise, profile), rng_ft)
+        enc = cfg.encoder_noise
+        self._enc_on = bool(_resolved(enc, profile).enabled)
+        self._enc_offset = (rng_offset.standard_normal(7) * enc.offset_sigma if self._enc_on
+                            else np.zeros(7))
+
+    def _init_as_built(self) -> None:
+        """The world's own instances from the draw: geometry, hole pose, camera intrinsics,
+        F/T mount, joint zero offsets."""
+        from bctoolkit.sim.noise import rotation_from_rotvec
+
+        d, task = self.as_built, self.task
+        self.geometry_world = world_geometry(task.geometry, d)
+        self.X_WO = X_WO_as_built(self._x_true, self.geometry_world, d)
+        self.K_true = true_intrinsics(task.intrinsics, d)
+        self.X_SSt = None
+        if d.mount:
+            self.X_SSt = np.eye(4)
+            self.X_SSt[:3, :3] = rotation_from_rotvec(d.mount["rotvec"])
+            self.X_SSt[:3, 3] = d.mount["translation"]
+        self.delta_q = d.delta_q
+        self._kin_on = bool(d.kinematics)
+
+    @property
+    def world_draw(self) -> dict:
+        """This scenario's world draw (profile, as-built deviations, hand-eye error δ and the
+        encoder offsets; m, rad), for recordings and episode summaries."""
+        from scipy.spatial.transform import Rotation
+
+        out = self.as_built.summary()
+        rotvec = Rotation.from_matrix(self.delta_TC[:3, :3]).as_rotvec()
+        out["hand_eye"] = {"rotvec": rotvec.tolist(),
+                           "translation": self.delta_TC[:3, 3].tolist()}
+        out["encoder_offset"] = self._enc_offset.tolist()
+        return out
 
     # ------------------------------------------------------------------ helpers
     def _check_workspace(self) -> None:
@@ -150,18 +224,39 @@ class DrakeIiwaAdapter(RobotAdapter):
                         f"hole_pose) within reach or shrink scenario.bounds.half_xy") from None
 
     def _encoders(self, q: np.ndarray) -> np.ndarray:
+        """Joint readings of the true joint angles q: the zero offsets δq of the kinematic
+        error (the controller's model then puts the tool where fk(reading) says), encoder
+        offset and white noise."""
+        base = q + self.delta_q if self._kin_on else q.copy()
         if not self._enc_on:
-            return q.copy()
+            return base
         white = self._rng_enc.standard_normal(q.shape) * self.cfg.encoder_noise.sigma
-        return q + self._enc_offset + white
+        return base + self._enc_offset + white
+
+    def _place(self, X_WT: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray:
+        """Put the arm at rest where the controller's NOMINAL kinematics puts X_WT: the
+        commanded joints q_cmd, i.e. the true joints q_cmd − δq. Returns the true q."""
+        w = self.world
+        seed = w.q() if q_seed is None else q_seed
+        q = w.solve_ik(X_WT, seed + self.delta_q) - self.delta_q
+        w.set_positions(q)
+        return q
 
     def _teleport(self, X_WT: np.ndarray, what: str):
         try:
-            return self.world.teleport(X_WT)
+            return self._place(X_WT)
         except WorkspaceError as e:
             if self.recorder is not None:
                 self.recorder.add_error(what, str(e))
             raise
+
+    def _sensed(self, w_S: np.ndarray) -> np.ndarray:
+        """The true wrench (in the nominal S) as the sensor reads it: in its TRUE frame."""
+        if self.X_SSt is None:
+            return w_S
+        from bctoolkit.sim.as_built import wrench_in_true_sensor_frame
+
+        return wrench_in_true_sensor_frame(w_S, self.X_SSt)
 
     def _recover(self, what: str, err: Exception, X0: np.ndarray) -> None:
         """After a failed segment: record the error, put the arm back at rest at X0."""
@@ -171,24 +266,39 @@ class DrakeIiwaAdapter(RobotAdapter):
         q = w.q()
         q_seed = q if np.isfinite(q).all() else np.asarray(self.cfg.controller.q_nominal, float)
         w.set_positions(q_seed)
-        w.set_positions(w.solve_ik(X0, q_seed))
+        self._place(X0, q_seed)
 
     def _settle_and_tare(self):
         self.ft.reset_filter()
         if self.cfg.settle_time > 0:
             def cb(t, w, q, p, log):
-                self.ft.measure(w, self.dt)
+                self.ft.measure(self._sensed(w), self.dt)
             self.world.run_segment(self.world.X_WT_true()[:3, 3], 1.0, self.cfg.settle_time, cb)
         else:
-            self.ft.measure(self.world.true_wrench(), self.dt)
+            self.ft.measure(self._sensed(self.world.true_wrench()), self.dt)
         self.ft.tare(10)
 
     def _depth_now(self, t: float):
+        """A depth image: rendered through the TRUE intrinsics at the TRUE camera pose, the
+        camera's as-built artefacts, the range noise; reported with the NOMINAL intrinsics at
+        the camera pose the encoders and the nominal hand-eye give."""
         from bctoolkit.core.observations import DepthObservation
         from bctoolkit.sim.noise import apply_depth_noise
 
         clean = self.world.render_depth()
-        noisy = apply_depth_noise(clean, self.task.intrinsics, self._depth_cfg, self._rng_depth)
+        correlated = None
+        cam = self.as_built.camera
+        if cam:
+            from bctoolkit.sim.as_built import correlated_field, distort_depth, flying_pixels
+
+            cc = self.cfg.as_built.camera
+            clean = distort_depth(clean, self.K_true, cam["k1"])
+            clean = flying_pixels(clean, cc.p_flying, cc.edge_threshold, self._rng_cam)
+            clean = clean * (1.0 + cam["bias_rel"])
+            correlated = cc.correlated_rel * correlated_field(clean.shape, cc.correlation_px,
+                                                              self._rng_cam)
+        noisy = apply_depth_noise(clean, self.K_true, self._depth_cfg, self._rng_depth,
+                                  correlated)
         X_WC = self.world.fk(self._encoders(self.world.q())) @ self.task.X_TC
         return DepthObservation.from_raw(noisy, self.task.intrinsics, X_WC, t)
 
@@ -219,7 +329,7 @@ class DrakeIiwaAdapter(RobotAdapter):
                 if rows_t and t - t0 <= rows_t[-1]:  # a segment's first call repeats the last one
                     return None
                 X = w.fk(self._encoders(q))
-                f = self.ft.measure(wr, self.dt)
+                f = self.ft.measure(self._sensed(wr), self.dt)
                 rows_t.append(t - t0)
                 rows_w.append(f)
                 rows_X.append(X)
@@ -251,7 +361,7 @@ class DrakeIiwaAdapter(RobotAdapter):
         depth = self._depth_now(w.root.get_time()) if self.cfg.depth_at_probe_end else None
         obs = ContactObservation(np.asarray(rows_t), np.asarray(rows_w), X_WT, StopReason(reason),
                                  action, X_WT @ task.X_TC, self.X_TS, depth)
-        w.set_positions(w.solve_ik(X0, w.q()))  # retract to the start pose
+        self._place(X0)  # retract to the start pose
         if self.recorder is not None:
             self.recorder.add_probe(obs, truth=self.last_probe_truth)
         return obs
@@ -262,7 +372,7 @@ class DrakeIiwaAdapter(RobotAdapter):
         from bctoolkit.metrics.insertion import InsertionResult, insertion_outcome
 
         x = as_poses(pose, "insert(pose)")[0]
-        ic, w, g = self.cfg.insert, self.world, self.task.geometry
+        ic, w, g = self.cfg.insert, self.world, self.geometry_world  # the as-built parts
         hz_true = float(self.X_WO[2, 3])
         X0 = to_se3(x, self.task.hole_z + ic.approach_height)
         self._teleport(X0, f"insert({x.tolist()})")
@@ -283,7 +393,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             stats["lat"] = max(stats["lat"], float(np.hypot(f_W[0], f_W[1])))
             stats["f"] = max(stats["f"], float(np.linalg.norm(fc)))
             stats["depth"] = hz_true - p[2]
-            f_meas = self.ft.measure(wr, self.dt)
+            f_meas = self.ft.measure(self._sensed(wr), self.dt)
             if np.linalg.norm(f_meas[:3]) > ic.force_limit:
                 return "force_limit"
             if stats["depth"] >= target:
@@ -303,7 +413,7 @@ class DrakeIiwaAdapter(RobotAdapter):
         res = InsertionResult(success=reason == "success", final_depth=float(stats["depth"]),
                               max_lateral_force=stats["lat"], max_force=stats["f"],
                               duration=float(w.root.get_time() - t0), reason=reason)
-        w.set_positions(w.solve_ik(X0, w.q()))
+        self._place(X0)
         if self.recorder is not None:
             self.recorder.add_insert(x, res)
         return res

@@ -1,6 +1,7 @@
 """Sensor and calibration models of the *world* (never of the estimators' forward models).
 
-Every model can be switched off (``enabled: false`` or a zero figure) for debugging, and each
+Every model can be switched off (``enabled: false`` or a zero figure); ``enabled: null`` (the
+default) means on, except in the ``ideal`` world profile (``bctoolkit.sim.as_built``). Each
 default cites the datasheet or paper it comes from. All randomness comes from an explicit
 ``np.random.Generator``.
 
@@ -41,7 +42,7 @@ class DepthNoiseConfig(StrictModel):
     0.1 mm (``depth_units`` default 1e-4 m). Range: D405 ideal range 7-50 cm.
     """
 
-    enabled: bool = True
+    enabled: bool | None = Field(None, description="null: on unless the world profile is ideal")
     baseline: float = Field(0.018, gt=0, description="stereo baseline, m (D405)")
     focal_px: float = Field(650.0, gt=0,
                             description="focal length of the stereo pair, px (D405 @1280x720)")
@@ -75,16 +76,18 @@ def depth_sigma(z: np.ndarray, cfg: DepthNoiseConfig) -> np.ndarray:
 
 
 def apply_depth_noise(depth: np.ndarray, intrinsics, cfg: DepthNoiseConfig,
-                      rng: np.random.Generator) -> np.ndarray:
+                      rng: np.random.Generator, correlated: np.ndarray | None = None
+                      ) -> np.ndarray:
     """Noisy depth image (H, W) [m] from a clean one; missing returns are NaN.
 
     ``depth`` is the renderer's camera-frame z with inf/0/NaN for no return; ``intrinsics``
-    a :class:`~bctoolkit.core.observations.CameraIntrinsics`. Vectorised.
+    a :class:`~bctoolkit.core.observations.CameraIntrinsics`; ``correlated`` (H, W) an extra
+    noise field in units of the range RMS (added to the white draw). Vectorised.
     """
     d = np.asarray(depth, dtype=np.float64).copy()
     hit = np.isfinite(d) & (d > 0)
     d[~hit] = np.nan
-    if not cfg.enabled:
+    if cfg.enabled is False:
         return d
     H, W = d.shape
     z = np.where(hit, d, 0.0)
@@ -110,7 +113,10 @@ def apply_depth_noise(depth: np.ndarray, intrinsics, cfg: DepthNoiseConfig,
     p_miss[edge] = np.maximum(p_miss[edge], cfg.p_edge)
     p_miss[steep] = np.maximum(p_miss[steep], cfg.p_steep)
     miss = rng.random((H, W)) < p_miss
-    noisy = z + rng.standard_normal((H, W)) * depth_sigma(z, cfg)
+    white = rng.standard_normal((H, W))
+    if correlated is not None:
+        white = white + correlated
+    noisy = z + white * depth_sigma(z, cfg)
     if cfg.depth_units > 0:
         noisy = np.round(noisy / cfg.depth_units) * cfg.depth_units
     out_of_range = (noisy < cfg.min_range) | (noisy > cfg.max_range)
@@ -130,7 +136,7 @@ class FTNoiseConfig(StrictModel):
     sensor is tared (biased) in free space before each probe.
     """
 
-    enabled: bool = True
+    enabled: bool | None = Field(None, description="null: on unless the world profile is ideal")
     sigma_force: list[NonNegativeFloat] = Field(
         default_factory=lambda: [0.025, 0.025, 0.05], min_length=3, max_length=3,
         description="white noise σ per force axis, N")
@@ -156,7 +162,7 @@ class FTSensorModel:
 
         self.cfg = cfg
         self.rng = rng
-        on = cfg.enabled
+        on = cfg.enabled is not False
         self.sigma = np.array(list(cfg.sigma_force) + list(cfg.sigma_torque)) if on else np.zeros(6)
         self.walk = (np.array([cfg.bias_walk_force] * 3 + [cfg.bias_walk_torque] * 3) if on
                      else np.zeros(6))
@@ -206,7 +212,7 @@ class EncoderNoiseConfig(StrictModel):
     ~0.8 m reach that is ~1e-4 rad of joint error in all. ``sigma`` is the white noise per
     joint per sample, ``offset_sigma`` a per-episode constant offset (zero-point error)."""
 
-    enabled: bool = True
+    enabled: bool | None = Field(None, description="null: on unless the world profile is ideal")
     sigma: float = Field(2e-5, ge=0, description="rad, white, per joint and sample")
     offset_sigma: float = Field(5e-5, ge=0, description="rad, per-episode constant per joint")
 
@@ -219,7 +225,7 @@ class HandEyeErrorConfig(StrictModel):
     (e.g. Enebuse et al., IEEE Access 2021, comparative review of hand-eye calibration).
     ``fixed`` (6: rotation vector rad, translation m) overrides the random draw."""
 
-    enabled: bool = True
+    enabled: bool | None = Field(None, description="null: on unless the world profile is ideal")
     sigma_translation: float = Field(0.0015, ge=0, description="m per axis")
     sigma_rotation: float = Field(0.005, ge=0, description="rad per axis (~0.3 deg)")
     fixed: list[float] | None = Field(None,
@@ -238,7 +244,7 @@ def rotation_from_rotvec(r) -> np.ndarray:
 def sample_hand_eye_error(cfg: HandEyeErrorConfig, rng: np.random.Generator) -> np.ndarray:
     """δ (4, 4): the calibration error, X_TC_true = X_TC_nominal @ δ."""
     d = np.eye(4)
-    if not cfg.enabled:
+    if cfg.enabled is False:
         return d
     if cfg.fixed is not None:
         e = np.asarray(cfg.fixed, dtype=np.float64)

@@ -83,13 +83,14 @@ class IiwaWorld:
     """Builds the diagram once; then :meth:`teleport`, :meth:`run_segment`, :meth:`render_depth`.
 
     ``geometry``: a geometry plugin instance; ``X_WO``: TRUE hole pose (4, 4); ``X_TC_true``:
-    the TRUE camera pose in T (nominal ⊕ calibration error); ``intrinsics``: camera.
+    the TRUE camera pose in T (nominal ⊕ calibration error); ``intrinsics``: the TRUE camera
+    intrinsics; ``X_W_table``: the TRUE table's offset from its nominal pose (4, 4; None: none).
     """
 
     def __init__(self, geometry, X_WO: np.ndarray, X_TC_true: np.ndarray, intrinsics,
                  physics: PhysicsConfig | None = None, controller: ControllerConfig | None = None,
                  hardware: HardwareConfig | None = None, wall_clock_limit: float = 30.0,
-                 renderer: bool = True):
+                 renderer: bool = True, X_W_table: np.ndarray | None = None):
         t0 = time.perf_counter()
         self.geometry = geometry
         self.physics = physics or PhysicsConfig()
@@ -98,6 +99,7 @@ class IiwaWorld:
         self.X_WO = np.asarray(X_WO, dtype=np.float64)
         self.X_TC_true = np.asarray(X_TC_true, dtype=np.float64)
         self.intrinsics = intrinsics
+        self.X_W_table = None if X_W_table is None else np.asarray(X_W_table, dtype=np.float64)
         self.wall_clock_limit = float(wall_clock_limit)
         self.has_renderer = bool(renderer)
         self.peg_length = float(geometry.peg_length)
@@ -278,8 +280,8 @@ class IiwaWorld:
         return peg, weld
 
     def _add_table_and_block(self, plant) -> None:
-        """The table (a box, top at z = 0) and the hole block anchored to the world at the TRUE
-        pose X_WO: its mesh (hydroelastic) or its convex pieces (point contact)."""
+        """The table (a box, top at z = 0, moved by ``X_W_table``) and the hole block anchored to
+        the world at the TRUE pose X_WO: its mesh (hydroelastic) or its convex pieces (point contact)."""
         from pydrake.common import MemoryFile
         from pydrake.geometry import Box, Convex, InMemoryMesh, Mesh
         from pydrake.math import RigidTransform
@@ -288,6 +290,8 @@ class IiwaWorld:
         world = plant.world_body()
         size = self.hw.table_size
         X_W_table = RigidTransform([*TABLE_CENTER_XY, -0.025])
+        if self.X_W_table is not None:
+            X_W_table = RigidTransform(self.X_W_table) @ X_W_table
         plant.RegisterCollisionGeometry(world, X_W_table, Box(size, size, 0.05), "table",
                                         self._contact_props())
         plant.RegisterVisualGeometry(world, X_W_table, Box(size, size, 0.05), "table_visual",
