@@ -130,3 +130,44 @@ def test_no_import_cycles():
 ])
 def test_cycle_finder_known_answers(graph, expected):
     assert find_cycle(graph) == expected
+
+
+#: the world's own modules (its as-built instances, sensor models, the simulated robot)
+WORLD_MODULES = ("bctoolkit.sim.as_built", "bctoolkit.sim.adapter", "bctoolkit.sim.noise",
+                 "bctoolkit.sim.iiwa")
+#: the estimators' side: what may learn of the world through observations only
+MODEL_PACKAGES = ("bctoolkit.estimators", "bctoolkit.likelihoods", "bctoolkit.policies",
+                  "bctoolkit.sim.contact", "bctoolkit.sim.render")
+
+
+def reaches(graph, start: str) -> set[str]:
+    """Every module ``start`` imports, directly or through others."""
+    seen, todo = set(), [start]
+    while todo:
+        m = todo.pop()
+        for t, n in graph.get(m, ()):
+            tm = target_module(graph, t, n)
+            if tm not in seen:
+                seen.add(tm)
+                todo.append(tm)
+    return seen
+
+
+def is_world(module: str) -> bool:
+    return any(module == w or module.startswith(w + ".") for w in WORLD_MODULES)
+
+
+def test_no_model_module_imports_the_world():
+    leaks = []
+    for mod in GRAPH:
+        if any(mod == p or mod.startswith(p + ".") for p in MODEL_PACKAGES):
+            leaks += [f"{mod} -> {t}" for t in sorted(reaches(GRAPH, mod)) if is_world(t)]
+    assert not leaks, "model modules that see the world:\n" + "\n".join(leaks)
+
+
+def test_the_world_leak_finder_finds_a_planted_leak():
+    graph = {"bctoolkit.likelihoods.x": {("bctoolkit.core.y", "")},
+             "bctoolkit.core.y": {("bctoolkit.sim.as_built", "draw_as_built")},
+             "bctoolkit.sim.as_built": set()}
+    assert any(is_world(t) for t in reaches(graph, "bctoolkit.likelihoods.x"))
+    assert "bctoolkit.sim.as_built" in GRAPH and "bctoolkit.estimators.smc" in GRAPH
