@@ -12,7 +12,9 @@ scenario:
   geometry: {kind: rectangle_teeth}
   hole_pose: [0.553, -0.004, 0.7]
   bounds: {center: [0.55, 0.0, 0.0], half_xy: 0.015, half_theta: 3.141592653589793}
-  world: {kind: drake_iiwa}
+  # the world: ideal | nominal | realistic (docs/world-gap.md); realistic draws as-built parts,
+  # camera, F/T mount and arm calibration errors per scenario
+  world: {kind: drake_iiwa, profile: realistic}
 estimator:
   kind: smc
   num_particles: 2000

@@ -6,6 +6,7 @@
 name: table1
 base: episode.yaml
 episode:
+  scenario: {world: {kind: drake_iiwa, profile: realistic}}
   vision: {frames: 3}
   budget: {probes: 10}
 variants:

@@ -6,6 +6,7 @@
 name: table1_small
 base: episode.yaml
 episode:
+  scenario: {world: {kind: drake_iiwa, profile: realistic}}
   estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}
   vision: {frames: 3}
   budget: {probes: 6}

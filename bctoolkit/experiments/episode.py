@@ -110,7 +110,8 @@ class _Episode:
         self.adapter = build("adapter", cfg.scenario.world, cfg.scenario, self.task,
                              self.rngs["world"])
         #: the world's per-scenario draw (profile, as-built deviations), when it has one
-        self.world_draw = self.adapter.world_draw if isinstance(self.adapter, HasWorldDraw) else None
+        self.world_draw = (self.adapter.world_draw if isinstance(self.adapter, HasWorldDraw)
+                           else None)
 
     def _add_time(self, name: str, dt: float) -> None:
         self.timings[name] = self.timings.get(name, 0.0) + dt

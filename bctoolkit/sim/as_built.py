@@ -35,8 +35,8 @@ from bctoolkit.core.config import StrictModel
 
 __all__ = ["PROFILES", "Profile", "PartToleranceConfig", "CameraErrorConfig", "MountErrorConfig",
            "KinematicErrorConfig", "AsBuiltConfig", "AsBuilt", "scenario_stream", "draw_as_built",
-           "deviation_on", "world_geometry", "table_offset", "X_WO_as_built", "true_intrinsics", "distort_depth", "flying_pixels",
-           "correlated_field", "wrench_in_true_sensor_frame"]
+           "deviation_on", "world_geometry", "table_offset", "X_WO_as_built", "true_intrinsics",
+           "distort_depth", "flying_pixels", "correlated_field", "wrench_in_true_sensor_frame"]
 
 PROFILES = ("ideal", "nominal", "realistic")
 Profile = Literal["ideal", "nominal", "realistic"]
@@ -171,7 +171,8 @@ def _draw_parts(c: PartToleranceConfig, geometry, rng) -> dict:
 def _draw_camera(c: CameraErrorConfig, intrinsics, rng) -> dict:
     K = intrinsics
     e = rng.standard_normal(6)
-    return {"fx": K.fx * (1 + c.sigma_focal_rel * e[0]), "fy": K.fy * (1 + c.sigma_focal_rel * e[1]),
+    return {"fx": K.fx * (1 + c.sigma_focal_rel * e[0]),
+            "fy": K.fy * (1 + c.sigma_focal_rel * e[1]),
             "cx": K.cx + c.sigma_principal_rel * K.width * e[2],
             "cy": K.cy + c.sigma_principal_rel * K.height * e[3],
             "k1": c.sigma_k1 * e[4], "bias_rel": c.bias_rel * e[5]}

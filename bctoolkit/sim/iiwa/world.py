@@ -281,7 +281,8 @@ class IiwaWorld:
 
     def _add_table_and_block(self, plant) -> None:
         """The table (a box, top at z = 0, moved by ``X_W_table``) and the hole block anchored to
-        the world at the TRUE pose X_WO: its mesh (hydroelastic) or its convex pieces (point contact)."""
+        the world at the TRUE pose X_WO: its mesh (hydroelastic) or its convex pieces (point
+        contact)."""
         from pydrake.common import MemoryFile
         from pydrake.geometry import Box, Convex, InMemoryMesh, Mesh
         from pydrake.math import RigidTransform
