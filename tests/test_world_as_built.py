@@ -166,6 +166,22 @@ def test_nominal_profile_builds_the_nominal_world():
         ad.close()
 
 
+def test_the_recording_holds_the_profile_and_the_draw(tmp_path):
+    import json
+
+    import h5py
+
+    ad, _ = adapter("realistic", record=str(tmp_path / "rec.h5"))
+    try:
+        draw = ad.world_draw
+    finally:
+        ad.close()
+    with h5py.File(tmp_path / "rec.h5") as f:
+        rec = json.loads(f.attrs["world_draw_json"])
+    assert rec == json.loads(json.dumps(draw)) and rec["profile"] == "realistic"
+    assert rec["kinematics"]["delta_q"] == draw["kinematics"]["delta_q"]
+
+
 @pytest.fixture(scope="module")
 def realistic():
     ad, task = adapter("realistic")
@@ -219,3 +235,30 @@ def test_insertion_is_physical_on_the_as_built_world(realistic):
     assert res.final_depth >= 0.6 * ad.geometry_world.pocket_depth
     miss = ad.insert(apparent + [0.004, 0.0, 0.0])
     assert not miss.success
+
+
+# ----------------------------------------------------------------------------- ideal floor
+IDEAL_FLOOR_MM = {"smc": 1.0, "gtsam": 2.0, "ransac_icp": 0.5}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", sorted(IDEAL_FLOOR_MM))
+def test_estimators_reach_their_noise_free_floor_on_the_ideal_world(kind):
+    """On the ideal world (no noise, no calibration error) what remains is model mismatch:
+    the renderer's pixel grid, the contact model against the world's compliant hydroelastic
+    contact and friction (floors: docs/world-gap.md)."""
+    from pathlib import Path
+
+    from bctoolkit.core.config import EpisodeConfig, load_config
+    from bctoolkit.experiments.episode import run_episode
+
+    policy = {"smc": "info_gain", "gtsam": "map", "ransac_icp": "map"}[kind]
+    probes = 0 if kind == "ransac_icp" else 4
+    cfg = load_config(EpisodeConfig, Path(__file__).parents[1] / "configs" / "episode.yaml",
+                      ["scenario.world.profile=ideal", f"estimator.kind={kind}",
+                       f"policy.kind={policy}", f"budget.probes={probes}", "vision.frames=2",
+                       "seed=100"] + (["estimator.num_particles=600"] if kind == "smc" else []))
+    res = run_episode(cfg, None, record=False, figures=False)
+    assert res.summary["world"]["profile"] == "ideal"
+    assert res.summary["world"]["hand_eye"]["translation"] == [0.0, 0.0, 0.0]
+    assert res.summary["add_s_m"] * 1e3 < IDEAL_FLOOR_MM[kind], res.summary["add_s_m"]
