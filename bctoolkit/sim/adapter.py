@@ -2,9 +2,13 @@
 
 The world holds its OWN truth: the hole pose (``scenario.hole_pose`` or a uniform draw in
 ``scenario.bounds``), the true hand-eye transform (nominal ⊕ calibration error), friction,
-contact stiffness, controller compliance and the sensor models of ``bctoolkit.sim.noise``.
+contact stiffness, controller compliance, the sensor models of ``bctoolkit.sim.noise`` and, in
+the ``realistic`` profile, the as-built instances of ``bctoolkit.sim.as_built`` (geometry,
+table, camera intrinsics and artefacts, F/T mount, joint zero offsets) drawn per scenario.
 Observations report poses the way a real robot would: forward kinematics of the (noisy)
-encoder readings and the NOMINAL hand-eye ``task.X_TC``.
+encoder readings and the NOMINAL hand-eye ``task.X_TC``, intrinsics and F/T mount ``X_TS``.
+Every placement (vision pose, probe start, retract, insertion start) is commanded through the
+nominal kinematics: IK for q_cmd, the arm at q_cmd − δq (``_place``).
 
 Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematically, at rest)
 to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
