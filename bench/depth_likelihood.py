@@ -1,4 +1,4 @@
-"""Depth likelihood throughput (render + Eq. 3-4 score), batched vs Drake VTK, same run.
+"""Depth likelihood throughput (render + Eq. 6-7 score), batched vs Drake VTK, same run.
 
     python bench/depth_likelihood.py [--quick] [--profile]
 

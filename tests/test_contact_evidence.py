@@ -1,4 +1,4 @@
-"""F/T contact localisation (Eq. 6-7): known point contacts on the peg are recovered."""
+"""F/T contact localisation (Eq. 9-10): known point contacts on the peg are recovered."""
 
 import numpy as np
 import pytest

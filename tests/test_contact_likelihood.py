@@ -1,4 +1,4 @@
-"""Contact likelihood (Eq. 5): known answers, empty-set rules, peak at the truth."""
+"""Contact likelihood (Eq. 8): known answers, empty-set rules, peak at the truth."""
 
 import numpy as np
 import pytest

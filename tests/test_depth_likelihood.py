@@ -1,4 +1,4 @@
-"""Depth likelihood (Eq. 3-4) on batched / VTK renders."""
+"""Depth likelihood (Eq. 6-7) on batched / VTK renders."""
 
 import math
 
@@ -181,7 +181,7 @@ def test_paths_agree_fused_numpy_roi_vtk(task, obs):
 
 def test_auto_roi_equals_full_image_on_a_tight_prior():
     """A tight prior (±2 mm, ±0.1 rad) and a wide camera: the auto ROI renders a fraction of
-    the image; the outside pixels' (table) scores are added once, so Eq. 3 is unchanged."""
+    the image; the outside pixels' (table) scores are added once, so Eq. 6 is unchanged."""
     t = make_task(w=64, h=64, half_xy=0.002, half_theta=0.1)
     K = CameraIntrinsics.from_fov(64, 64, 1.2)
     o = observe(t, TRUE * [1, 1, 0] + [0, 0, 0.05], K=K)

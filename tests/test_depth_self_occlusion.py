@@ -171,7 +171,7 @@ def test_fused_numpy_and_vtk_paths_agree_with_the_peg(scene, which):
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
     Lv = lik(task, renderer="vtk").log_likelihood(P[:8], with_peg)
     assert np.max(np.abs(Lv - ref[:8])) < 3 * one_px
-    # the NumPy reference: the peg composited by hand into full-image renders (Eq. 3)
+    # the NumPy reference: the peg composited by hand into full-image renders (Eq. 6)
     L0 = lik(task, fused=False, roi="none")
     L0.log_likelihood(P[:1], with_peg)  # sets the observation's camera
     r = L0.renderer.render(P[:8])

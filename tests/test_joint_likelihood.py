@@ -1,4 +1,4 @@
-"""Joint likelihood (Eq. 9): term switches and weights, the depth term, 180° flips, pairwise."""
+"""Joint likelihood (Eq. 12): term switches and weights, the depth term, 180° flips, pairwise."""
 
 import numpy as np
 import pytest
@@ -27,7 +27,7 @@ X_TRUE = np.array([[0.552, 0.003, -0.4]])
 
 
 def test_terms_switch_and_weight(task, model):
-    """Eq. 9 term by term (the rigid model alone: slip_overhang None)."""
+    """Eq. 12 term by term (the rigid model alone: slip_overhang None)."""
     rng = np.random.default_rng(2)
     a = ProbeAction(0.004, 0.002, -0.4)
     obs = synthetic_observation(task, model.simulate(X_TRUE, a), 0, a)

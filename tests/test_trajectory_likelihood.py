@@ -1,4 +1,4 @@
-"""Trajectory likelihood (Eq. 10-11): known answers and no-contact probes."""
+"""Trajectory likelihood (Eq. 13-14): known answers and no-contact probes."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Probing actions a = (Δx, Δy, Δθ) (Eq. probe_action) and the prior support ``PoseBounds``.
+"""Probing actions a = (Δx, Δy, Δθ) (Eq. 20) and the prior support ``PoseBounds``.
 
 A probe action is the planar pose of the peg (tool frame T) relative to the probe reference
 pose X_WR of the task (usually the centre of the prior support, θ = 0): the peg is moved to

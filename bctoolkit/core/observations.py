@@ -352,7 +352,7 @@ class ContactObservation:
 
 @dataclass(frozen=True)
 class ContactEvidence:
-    """F/T-localised contact evidence o^f (Eq. 6-7), in world frame.
+    """F/T-localised contact evidence o^f (Eq. 9-10), in world frame.
 
     points_W: (M, 3) the selected contact candidates [m]; scores: (M,) s_j in (0, 1];
     in_contact: False for an explicit "no contact" probe (then M may be 0);

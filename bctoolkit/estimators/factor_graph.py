@@ -8,7 +8,7 @@ One ``Pose2`` variable X_WO (planar). Factors:
 - per F/T-localised contact point o^f_j of the shared contact evidence, a ``CustomFactor`` with
   the signed-distance residual e_j(x) = sd(X_OW(x) o^f_j) (the point must lie on the hole
   surface), σ_j = ``sigma_contact`` / √s_j, optionally robust. The evidence points are
-  alternative candidates of one contact (Eq. 7), so by default only the best one is used
+  alternative candidates of one contact (Eq. 10), so by default only the best one is used
   (``max_contact_points = 1``).
 
 GTSAM's Pose2 retraction perturbs on the right, x ⊕ ξ = x · Exp(ξ) with ξ = (v_x, v_y, ω) in

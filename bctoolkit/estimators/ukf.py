@@ -19,7 +19,7 @@ Measurements (same observation stream as the SMC):
 - contact probe: the F/T-localised contact points o^f_j of the shared contact evidence
   (``extract_evidence``) must lie on the hole surface: sd(X_OW(x) o^f_j) = 0 with
   σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). The evidence points are
-  alternative candidates of one contact (Eq. 7), not simultaneous contacts, so by default only
+  alternative candidates of one contact (Eq. 10), not simultaneous contacts, so by default only
   the best-scoring one is used (``max_contact_points = 1``). A no-contact probe carries no point
   and is skipped (reported in the diagnostics).
 
@@ -92,7 +92,7 @@ def _euclid_residual(a, b) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- shared helpers
 def contact_evidence_of(obs, task) -> ContactEvidence:
-    """The shared F/T contact evidence (Eq. 6-7) of a probe: ``extract_evidence`` for a raw
+    """The shared F/T contact evidence (Eq. 9-10) of a probe: ``extract_evidence`` for a raw
     ``ContactObservation``; a ``ContactEvidence`` passes through."""
     if isinstance(obs, ContactEvidence):
         return obs
@@ -107,7 +107,7 @@ def contact_evidence_of(obs, task) -> ContactEvidence:
 
 def best_contact_points(ev: ContactEvidence, max_points: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``max_points`` highest-scoring evidence points (k, 3) [m, W] and their scores (k,):
-    they are alternative candidates of one contact (Eq. 7), so the baselines use the best."""
+    they are alternative candidates of one contact (Eq. 10), so the baselines use the best."""
     k = min(max_points, ev.points_W.shape[0])
     idx = np.argsort(-ev.scores, kind="stable")[:k]
     return ev.points_W[idx], ev.scores[idx]

@@ -1,4 +1,4 @@
-"""Geometry-conditioned contact likelihood (Eq. 5): a Chamfer score between contact sets.
+"""Geometry-conditioned contact likelihood (Eq. 8): a Chamfer score between contact sets.
 
     L_contact(o^f | x, a) = - Σ_{p ∈ õ^f(x, a)} min( min_{q ∈ o^f} ||p - q||², d_max² ) / (2 σ_c²)
 
@@ -6,7 +6,7 @@
 plugin) and o^f the F/T-localised evidence
 (:func:`~bctoolkit.likelihoods.contact_evidence.extract_evidence`), both in W [m].
 
-- **Scale.** Eq. 5 in m² is rescaled by the temperature 1 / (2 σ_c²) (σ_c [m], default 2 mm:
+- **Scale.** Eq. 8 in m² is rescaled by the temperature 1 / (2 σ_c²) (σ_c [m], default 2 mm:
   the F/T localisation error plus the model's centre-of-pressure error).
 - **Robustness.** Each squared distance is truncated at d_max² (default 10 mm), so one wild
   point cannot dominate.
@@ -18,14 +18,14 @@ plugin) and o^f the F/T-localised evidence
 
 Two modes (``mode``):
 
-- ``centroid``: Eq. 5 literally, õ^f = the predicted centre(s) of pressure.
+- ``centroid``: Eq. 8 literally, õ^f = the predicted centre(s) of pressure.
 - ``patch`` (default): õ^f is the predicted contact *patch* (the model's points: centre of
   pressure + patch outline) and the score is -min_q d(q, conv(õ^f))² / (2σ_c²) over the
   observed points q (planar distance to the patch's convex hull, plus the height difference).
   An F/T-localised centre of pressure lies anywhere in the contact patch's convex hull, so the
   patch rule keeps where the peg met the block without an overconfident centroid (see
   docs/decisions.md, 'Contact likelihood: patch mode'); a wide centre-of-pressure term
-  (``sigma_cop``, Eq. 5 on point 0) keeps the preference for hypotheses whose patch is
+  (``sigma_cop``, Eq. 8 on point 0) keeps the preference for hypotheses whose patch is
   centred on the observation (a patch covering most of the peg explains any centre of
   pressure).
 
@@ -65,13 +65,13 @@ class ProbeLikelihoodConfig(PluginConfig):
 
 
 class ContactTermConfig(StrictModel):
-    """Parameters of the contact term (Eq. 5), shared by the contact and joint likelihoods."""
+    """Parameters of the contact term (Eq. 8), shared by the contact and joint likelihoods."""
 
-    sigma_c: float = Field(2e-3, gt=0, description="σ_c [m]: temperature 1/(2σ_c²) of Eq. 5")
+    sigma_c: float = Field(2e-3, gt=0, description="σ_c [m]: temperature 1/(2σ_c²) of Eq. 8")
     d_max: float = Field(0.01, gt=0, description="m; squared distances truncated at d_max², "
-                         "empty-set cost of Eq. 5")
+                         "empty-set cost of Eq. 8")
     sigma_cop: float | None = Field(0.005, gt=0, description="patch mode: σ [m] of an added, "
-                                    "wide centre-of-pressure term (Eq. 5 on point 0); None: off")
+                                    "wide centre-of-pressure term (Eq. 8 on point 0); None: off")
 
 
 ContactMode = Literal["patch", "centroid"]
@@ -112,7 +112,7 @@ def _contact_sets(p, p_mask, sim_contact, q, q_mask, obs_contact):
 
 def chamfer_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
                            d_max: float, chunk: int = 64) -> np.ndarray:
-    """Eq. 5 for Kq observations × N hypotheses -> (Kq, N).
+    """Eq. 8 for Kq observations × N hypotheses -> (Kq, N).
 
     P (N, M, 3), P_mask (N, M), sim_contact (N,): predicted points p; Q (Kq, Mq, 3), Q_mask
     (Kq, Mq), obs_contact (Kq,): observed evidence points q [m]. Rules in the module docstring.
@@ -154,7 +154,7 @@ def _patch_support(p, p_mask, n_dirs: int):
 
 def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
                          d_max: float, n_dirs: int = 32, chunk: int = 16) -> np.ndarray:
-    """Patch variant of Eq. 5 for Kq observations × N hypotheses -> (Kq, N): the squared
+    """Patch variant of Eq. 8 for Kq observations × N hypotheses -> (Kq, N): the squared
     distance of the best-explained observed point q to the convex hull of hypothesis j's
     predicted contact points (centre of pressure + patch outline), planar distance by support
     functions along ``n_dirs`` directions (exact to cos(π/n_dirs)), plus the height difference
@@ -257,12 +257,12 @@ def evidence_arrays(evs: list[ContactEvidence]):
 
 @register("likelihood", "contact")
 class ContactLikelihood(Likelihood):
-    """Chamfer contact likelihood (Eq. 5) between simulated and F/T-localised contact points."""
+    """Chamfer contact likelihood (Eq. 8) between simulated and F/T-localised contact points."""
 
     class Config(ContactTermConfig, ProbeLikelihoodConfig):
         kind: Literal["contact"] = "contact"
         mode: ContactMode = Field(
-            "patch", description="centroid: Eq. 5 on the predicted centres of pressure; patch: "
+            "patch", description="centroid: Eq. 8 on the predicted centres of pressure; patch: "
             "distance of the observed contact to the predicted contact region (robust to the "
             "world's unmodelled pressure distribution, see the module docstring)")
 
@@ -274,7 +274,7 @@ class ContactLikelihood(Likelihood):
         self.evidence = EvidenceCache(task, cfg.evidence)
 
     def _ll(self, pred: ContactPrediction, Q, Qm, oc) -> np.ndarray:
-        """(Kq, N) Eq. 5 of the prediction against Kq evidence point sets (``mode``)."""
+        """(Kq, N) Eq. 8 of the prediction against Kq evidence point sets (``mode``)."""
         cfg = self.cfg
         # point 0 of each hypothesis is its predicted centre of pressure
         cop, cop_mask = pred.points_W[:, :1], pred.mask[:, :1]

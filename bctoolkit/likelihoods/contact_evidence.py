@@ -1,4 +1,4 @@
-"""F/T contact localisation: the observed contact evidence o^f of a guarded probe (Eq. 6-7).
+"""F/T contact localisation: the observed contact evidence o^f of a guarded probe (Eq. 9-10).
 
 Pipeline of :func:`extract_evidence` (frames: S sensor, T tool = peg, W world):
 
@@ -16,12 +16,12 @@ Pipeline of :func:`extract_evidence` (frames: S sensor, T tool = peg, W world):
 3. **Candidates** p_j, n_j (outward normals) from ``geometry.sample_peg_surface`` with a fixed
    seed (cached per geometry), plus (``refine``) the exact intersections of the wrench's line
    of action with the extruded peg (bottom face, top face, side walls).
-4. **Residual (Eq. 6)** ρ_j = ||τ_T - p_j × f_T|| (moment arm r_j = p_j - p_origin with
+4. **Residual (Eq. 9)** ρ_j = ||τ_T - p_j × f_T|| (moment arm r_j = p_j - p_origin with
    p_origin = T's origin). Note ρ_j = ||f|| · dist(p_j, line of action).
 5. **Physics checks.** A contact force on the peg must push into its surface (f·n_j <= 0,
    else "tensile") and lie in the friction cone ||f_t|| <= μ |f·n_j|. Violating candidates get
    their score multiplied by ``violation_factor`` (down-weighted, not removed).
-6. **Score (Eq. 7)** s_j = exp(-ρ_j / σ_ρ) with σ_ρ = ``sigma_rho_length`` · ||f|| [N·m]
+6. **Score (Eq. 10)** s_j = exp(-ρ_j / σ_ρ) with σ_ρ = ``sigma_rho_length`` · ||f|| [N·m]
    (so the score is exp(-distance to the line of action / ℓ_ρ), independent of the force
    magnitude), or the absolute ``sigma_rho`` [N·m] if given.
 7. **Evidence.** The ``top_k`` best candidates with s_j >= ``score_ratio`` · max s, mapped to W
@@ -55,7 +55,7 @@ __all__ = ["EvidenceConfig", "extract_evidence", "contact_wrench_T", "wrench_res
 
 
 class EvidenceConfig(StrictModel):
-    """Parameters of the F/T contact localisation (Eq. 6-7)."""
+    """Parameters of the F/T contact localisation (Eq. 9-10)."""
 
     n_candidates: int = Field(4096, ge=16,
                               description="candidate points sampled on the peg surface")
@@ -204,13 +204,13 @@ def contact_wrench_T(obs: ContactObservation, cfg: EvidenceConfig):
 
 
 def wrench_residual(p: np.ndarray, f_T: np.ndarray, tau_T: np.ndarray) -> np.ndarray:
-    """Eq. 6: ρ_j = ||τ_T - p_j × f_T|| [N·m] of candidates p (m, 3) in T (moment arm about
+    """Eq. 9: ρ_j = ||τ_T - p_j × f_T|| [N·m] of candidates p (m, 3) in T (moment arm about
     T's origin)."""
     return np.linalg.norm(tau_T[None, :] - np.cross(p, f_T[None, :]), axis=1)
 
 
 def score_candidates(p, n, f_T, tau_T, cfg: EvidenceConfig) -> np.ndarray:
-    """Scores s_j (Eq. 7) of candidates p, n (m, 3) in T for the contact wrench (f_T, τ_T):
+    """Scores s_j (Eq. 10) of candidates p, n (m, 3) in T for the contact wrench (f_T, τ_T):
     exp(-ρ_j / σ_ρ), times ``violation_factor`` for tensile or outside-cone candidates."""
     rho = wrench_residual(p, f_T, tau_T)
     fn = float(np.linalg.norm(f_T))
@@ -241,7 +241,7 @@ def _best(s: np.ndarray, cfg: EvidenceConfig) -> np.ndarray:
 
 
 def extract_evidence(obs: ContactObservation, task, cfg=None) -> ContactEvidence:
-    """F/T-localised contact evidence o^f of one probe (Eq. 6-7); see the module docstring."""
+    """F/T-localised contact evidence o^f of one probe (Eq. 9-10); see the module docstring."""
     if not isinstance(obs, ContactObservation):
         raise ObservationError("extract_evidence obs: expected a ContactObservation, "
                                f"got {type(obs).__name__}")

@@ -1,4 +1,4 @@
-"""Rendering-based depth likelihood (Eq. 3-4).
+"""Rendering-based depth likelihood (Eq. 6-7).
 
     L_depth(o^d | x) = 1/(HW) Σ_{u,v} ℓ_{u,v}(o^d | x)                                   (3)
     ℓ_{u,v} = log[ (1 - p_out) Lap(o_{u,v}; õ_{u,v}(x), b) + p_out exp(c_out) ]          (4)
@@ -16,19 +16,19 @@ X_WC); o is the observed image [m].
   (NaN, ±inf, 0: ``valid`` False) or with no return in the rendering (õ = 0) scores the
   outlier term alone, ℓ = c = log(p_out) + c_out: the lowest score a pixel can get, the same
   for every hypothesis where the observation is missing, never NaN.
-- **reduce.** ``mean`` (Eq. 3) divides by HW, the number of pixels of the full image, which
+- **reduce.** ``mean`` (Eq. 6) divides by HW, the number of pixels of the full image, which
   tempers the image's evidence to that of one pixel and makes scores comparable across
   resolutions; ``sum`` is the untempered product over pixels.
 - **Region of interest.** With ``roi: auto``, only the window that can contain the block for
   poses in the prior support (grown by ``roi_margin``) is rendered; every pixel outside it
   shows the background (table) whatever the hypothesis, so its score is computed once per
-  observation and added: the result equals the full-image Eq. 3 for poses in that support.
+  observation and added: the result equals the full-image Eq. 6 for poses in that support.
 - **Chunking.** Hypotheses are scored in chunks of at most ``chunk_pixels`` rendered pixels,
   so memory stays bounded for any N. With ``fused: true`` and the batched renderer, ℓ is
   computed in the fragment shader and only per-hypothesis sums return to NumPy.
 - The renderer is built once and its camera set only when the observation's camera (intrinsics,
   X_WC) changes; the per-observation arrays are cached for the last observation.
-- **pixel_stride k > 1 (approximation, off by default).** Eq. 3 is evaluated on the pixel
+- **pixel_stride k > 1 (approximation, off by default).** Eq. 6 is evaluated on the pixel
   subgrid u = k u' + (k-1)//2 (v alike): the renderer samples exactly those pixel centres
   (intrinsics fx/k, (cx - (k-1)//2)/k), so each scored pixel is exact and the mean over the
   subgrid estimates the full mean (``sum`` is rescaled by HW / #subgrid pixels).
@@ -87,7 +87,7 @@ def _constants(b: float, p_out: float, c_out: float) -> tuple[float, float, floa
 
 def pixel_log_likelihood(obs_depth: np.ndarray, rendered: np.ndarray, b: float, p_out: float,
                          c_out: float) -> np.ndarray:
-    """Eq. 4 per pixel, float32, broadcasting ``obs_depth`` (..., H, W) against ``rendered``
+    """Eq. 7 per pixel, float32, broadcasting ``obs_depth`` (..., H, W) against ``rendered``
     (N, H, W) [m]; 0 (or non-finite) in either means missing -> the outlier-only score."""
     A, inv_b, c = _constants(b, p_out, c_out)
     o = np.asarray(obs_depth, dtype=np.float32)
@@ -101,7 +101,7 @@ def pixel_log_likelihood(obs_depth: np.ndarray, rendered: np.ndarray, b: float, 
 
 def depth_log_likelihood(obs_depth, rendered, b, p_out, c_out,
                          reduce: str = "mean") -> np.ndarray:
-    """Eq. 3 for rendered images (N, H, W) against one observed image (H, W): (N,) float64."""
+    """Eq. 6 for rendered images (N, H, W) against one observed image (H, W): (N,) float64."""
     s = pixel_log_likelihood(obs_depth, rendered, b, p_out, c_out)
     tot = s.reshape(s.shape[0], -1).sum(axis=1, dtype=np.float64)
     return tot / (s.shape[-1] * s.shape[-2]) if reduce == "mean" else tot
@@ -109,7 +109,7 @@ def depth_log_likelihood(obs_depth, rendered, b, p_out, c_out,
 
 @register("likelihood", "depth")
 class DepthLikelihood(Likelihood):
-    """Eq. 3-4: Laplace + constant-outlier pixel score of rendered vs observed depth."""
+    """Eq. 6-7: Laplace + constant-outlier pixel score of rendered vs observed depth."""
 
     class Config(PluginConfig):
         kind: Literal["depth"] = "depth"
@@ -119,7 +119,7 @@ class DepthLikelihood(Likelihood):
         c_out: float = Field(0.0, description="constant outlier log-density, log(1/m): "
                              "0 = uniform over 1 m")
         reduce: Literal["mean", "sum"] = Field(
-            "mean", description="mean: Eq. 3 (tempered by 1/HW); sum: untempered")
+            "mean", description="mean: Eq. 6 (tempered by 1/HW); sum: untempered")
         roi: Literal["none", "auto"] = Field(
             "auto", description="render only the window the block can reach")
         roi_margin: float = Field(0.01, ge=0,
@@ -128,7 +128,7 @@ class DepthLikelihood(Likelihood):
                             "it (batched, profile)")
         chunk_pixels: int = Field(1 << 22, ge=1 << 12, description="max rendered pixels per chunk")
         pixel_stride: int = Field(1, ge=1, le=16, description="score every k-th pixel in u and v "
-                                  "(1: exact Eq. 3; k > 1: ~k² faster approximation, see "
+                                  "(1: exact Eq. 6; k > 1: ~k² faster approximation, see "
                                   "module doc)")
         self_occlusion: bool = Field(True, description="composite the peg on the tool (nominal "
                                      "X_CT) into every rendering (per-pixel min); false: block "
@@ -208,7 +208,7 @@ class DepthLikelihood(Likelihood):
         return np.where(in_front, peg, depth).astype(np.float32)
 
     def _pixel_scores(self, obs_depth, rendered) -> np.ndarray:
-        """Eq. 4 with this likelihood's b, p_out, c_out."""
+        """Eq. 7 with this likelihood's b, p_out, c_out."""
         cfg = self.cfg
         return pixel_log_likelihood(obs_depth, rendered, cfg.b, cfg.p_out, cfg.c_out)
 
@@ -255,7 +255,7 @@ class DepthLikelihood(Likelihood):
         self._obs_key = key
         return self._obs_cache
 
-    # ------------------------------------------------------------------ Eq. 3-4
+    # ------------------------------------------------------------------ Eq. 6-7
     def _window_sums(self, poses, window, bg_scores, peg) -> np.ndarray:
         """(N,) Σ ℓ_{u,v} over the rendered window, in chunks of at most ``chunk_pixels``
         rendered pixels: in the renderer's pass (fused) or rendered and scored in NumPy."""
@@ -279,12 +279,12 @@ class DepthLikelihood(Likelihood):
         return out
 
     def log_likelihood(self, poses, obs, action=None) -> np.ndarray:
-        """(N, 3) hole poses -> (N,) Eq. 3 scores (finite; float64)."""
+        """(N, 3) hole poses -> (N,) Eq. 6 scores (finite; float64)."""
         if not isinstance(obs, DepthObservation):
             raise ObservationError(
                 f"depth likelihood obs: expected a DepthObservation, got {type(obs).__name__}")
         poses = as_poses(poses, "depth likelihood poses")
-        full = obs.intrinsics.width * obs.intrinsics.height  # HW of Eq. 3
+        full = obs.intrinsics.width * obs.intrinsics.height  # HW of Eq. 6
         obs = self._view(obs)
         self._set_camera(obs)
         window, bg_scores, outside, peg = self._prepare(obs)

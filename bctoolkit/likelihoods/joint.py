@@ -1,4 +1,4 @@
-"""Joint contact-phase likelihood (Eq. 9):
+"""Joint contact-phase likelihood (Eq. 12):
 
     L_joint = w_c · L_contact(o^f | x, a) + w_d · L_depth(o^d | x) + w_t · L_traj(τ^cam | x, a)
 
@@ -9,7 +9,7 @@ trajectory term. Two mixtures make the contact + trajectory part robust:
 - **Probe outlier** (``p_out``, ``c_out``): log((1 - p_out) e^L + p_out e^c_out), as the depth
   likelihood's pixel outliers. A probe the forward model cannot explain (a near-edge slip,
   positioning error) then costs at most ~ -log p_out - c_out instead of the ~150 nats of a
-  10 mm stop-height mismatch. ``p_out = 0`` gives Eq. 9 exactly.
+  10 mm stop-height mismatch. ``p_out = 0`` gives Eq. 12 exactly.
 - **Slip-in alternative** (``slip_overhang`` d_0 [m], ``slip_width`` s [m]): the rigid contact
   model predicts a stop on the rim whenever the peg footprint overlaps the top face at all,
   but a compliant world lets a peg that overhangs the rim slightly (largest footprint-vertex
@@ -104,7 +104,7 @@ def _distinct_columns(pred: ContactPrediction, n_blocks: int):
 
 @register("likelihood", "joint")
 class JointLikelihood(Likelihood):
-    """Eq. 9: weighted contact + depth + trajectory log-likelihood of a probe."""
+    """Eq. 12: weighted contact + depth + trajectory log-likelihood of a probe."""
 
     class Config(TrajectoryTermConfig, ContactTermConfig, ProbeLikelihoodConfig):
         kind: Literal["joint"] = "joint"
@@ -123,12 +123,12 @@ class JointLikelihood(Likelihood):
                              "terms under the outlier model")
         slip_overhang: float | None = Field(
             3.5e-4, gt=0, description="d_0 [m] of the slip-in alternative (see the module "
-            "docstring); None: off (the rigid model alone, Eq. 9 as written)")
+            "docstring); None: off (the rigid model alone, Eq. 12 as written)")
         slip_width: float = Field(8e-5, gt=0,
                                   description="m, logistic width of P(slip | overhang d)")
         depth: PluginSection("likelihood") = Field(
             default_factory=lambda: {"kind": "depth"},
-            description="config of the depth likelihood plugin (Eq. 3-4)")
+            description="config of the depth likelihood plugin (Eq. 6-7)")
 
         def contact_config(self) -> ContactLikelihood.Config:
             """The contact likelihood's config with this config's contact parameters."""
@@ -160,7 +160,7 @@ class JointLikelihood(Likelihood):
             self._depth = build("likelihood", self.cfg.depth, self.task)
         return self._depth
 
-    # ------------------------------------------------------------------ the terms of Eq. 9
+    # ------------------------------------------------------------------ the terms of Eq. 12
     def _weights(self) -> dict[str, float]:
         """w_c, w_t of the contact and trajectory terms that are switched on."""
         cfg = self.cfg
@@ -283,9 +283,9 @@ class JointLikelihood(Likelihood):
         ll = self._mix(ll_rigid, ll_slip, log_p, log_q)
         return self._robust(np.where(pred.valid, ll, -np.inf))
 
-    # ------------------------------------------------------------------ Eq. 9
+    # ------------------------------------------------------------------ Eq. 12
     def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
-        """(N, 3) poses -> (N,) Eq. 9 for one probe (finite or -inf)."""
+        """(N, 3) poses -> (N,) Eq. 12 for one probe (finite or -inf)."""
         poses = as_poses(poses)
         action = probe_action(obs, action)
         ev = self.evidence.get(obs)

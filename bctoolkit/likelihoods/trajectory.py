@@ -1,4 +1,4 @@
-"""Trajectory likelihood (Eq. 10-11): observed vs simulated camera (or tool) poses of a probe.
+"""Trajectory likelihood (Eq. 13-14): observed vs simulated camera (or tool) poses of a probe.
 
     L_traj = - Σ_i [ d_t(t_i^obs, t_i^sim)² / (2 σ_t²) + d_R(R_i^obs, R_i^sim)² / (2 σ_R²) ]
 
@@ -31,11 +31,11 @@ __all__ = ["TrajectoryLikelihood", "TrajectoryTermConfig", "trajectory_log_likel
 
 
 class TrajectoryTermConfig(StrictModel):
-    """Parameters of the trajectory term (Eq. 10-11), shared by the trajectory and joint
+    """Parameters of the trajectory term (Eq. 13-14), shared by the trajectory and joint
     likelihoods."""
 
-    sigma_t: float = Field(1e-3, gt=0, description="σ_t [m] of Eq. 10")
-    sigma_R: float = Field(0.02, gt=0, description="σ_R [rad] of Eq. 10")
+    sigma_t: float = Field(1e-3, gt=0, description="σ_t [m] of Eq. 13")
+    sigma_R: float = Field(0.02, gt=0, description="σ_R [rad] of Eq. 13")
     use_camera: bool = Field(True, description="camera poses when observed, else tool poses")
 
 
@@ -62,7 +62,7 @@ def rotation_distance(R_obs: np.ndarray, R_sim: np.ndarray) -> np.ndarray:
 
 def trajectory_log_likelihood(X_obs, X_sim, sigma_t: float, sigma_R: float,
                               chunk: int = 64) -> np.ndarray:
-    """Eq. 10-11 for Kq observed trajectories (Kq, K, 4, 4) × N simulated (N, K, 4, 4)
+    """Eq. 13-14 for Kq observed trajectories (Kq, K, 4, 4) × N simulated (N, K, 4, 4)
     -> (Kq, N)."""
     X_obs = np.asarray(X_obs, float)
     X_sim = _match_k(np.asarray(X_sim, float), X_obs.shape[1])
@@ -156,7 +156,7 @@ def _height_only_blocks(zo: np.ndarray, zs: np.ndarray, rot: np.ndarray,
 @register("likelihood", "trajectory")
 class TrajectoryLikelihood(Likelihood):
     """Translational + geodesic rotational mismatch of camera/tool poses along a probe
-    (Eq. 10-11)."""
+    (Eq. 13-14)."""
 
     class Config(TrajectoryTermConfig, ProbeLikelihoodConfig):
         kind: Literal["trajectory"] = "trajectory"
@@ -175,7 +175,7 @@ class TrajectoryLikelihood(Likelihood):
         return ev.X_WT_traj, X_WT_sim
 
     def score(self, pred: ContactPrediction, ev: ContactEvidence) -> np.ndarray:
-        """(N,) Eq. 10 of a prediction against one evidence; -inf where the simulation failed."""
+        """(N,) Eq. 13 of a prediction against one evidence; -inf where the simulation failed."""
         if pred.X_WT_traj is None:
             return np.where(pred.valid, 0.0, -np.inf)
         X_obs, X_sim = self._frames(pred.X_WT_traj, ev)

@@ -1,5 +1,5 @@
 """Pose error metrics of the paper (Sec. V-A): ADD, ADD-S, translation error d_t and geodesic
-rotation error d_R (Eq. 11), and a symmetry-aware rotation error.
+rotation error d_R (Eq. 14), and a symmetry-aware rotation error.
 
 Every function takes the estimate(s) and the ground truth as planar poses (3,) / (N, 3)
 (x [m], y [m], θ [rad], embedded at z = 0) or homogeneous transforms (4, 4) / (N, 4, 4)
@@ -71,13 +71,13 @@ def _out(v: np.ndarray, single: bool):
 
 
 def translation_error(est, gt):
-    """d_t = ‖t − t*‖₂ [m] (Eq. 11)."""
+    """d_t = ‖t − t*‖₂ [m] (Eq. 14)."""
     X, Xs, single = _pair(est, gt)
     return _out(np.linalg.norm(X[:, :3, 3] - Xs[:, :3, 3], axis=1), single)
 
 
 def rotation_error(est, gt):
-    """d_R = arccos((tr(R R*ᵀ) − 1)/2) [rad] ∈ [0, π], argument clipped to [-1, 1] (Eq. 11)."""
+    """d_R = arccos((tr(R R*ᵀ) − 1)/2) [rad] ∈ [0, π], argument clipped to [-1, 1] (Eq. 14)."""
     X, Xs, single = _pair(est, gt)
     return _out(rotation_geodesic(X[:, :3, :3], Xs[:, :3, :3]), single)
 

@@ -18,7 +18,7 @@ all hypotheses).
 Predicted contact evidence: a rigid flat-on-flat contact has an indeterminate pressure; the
 model predicts the **centre of pressure under uniform pressure**, the centroid of the contact
 patch P_O ∩ B (the rim strip when the peg straddles the pocket edge, the whole footprint on the
-floor or table), which is what F/T localisation (Eq. 6-7) recovers from a resultant wrench. On
+floor or table), which is what F/T localisation (Eq. 9-10) recovers from a resultant wrench. On
 a chamfer the contact is the footprint vertex highest on the chamfer. Point 0 of each
 hypothesis is that centre of pressure; points 1..U (``patch_points``) outline the contact
 patch (its points extreme along U directions), which the likelihood's patch mode uses.

@@ -1,5 +1,5 @@
 """Contact wrenches from Drake's contact results: the contacts acting on one body and the centre
-of pressure of their resultant (what F/T localisation, Eq. 6, recovers).
+of pressure of their resultant (what F/T localisation, Eq. 9, recovers).
 
 Frames and units: everything is expressed in the plant's world frame W (the hypothesis' hole
 frame O in the reduced Drake contact model); metres, newtons, N·m.
@@ -18,7 +18,7 @@ def centre_of_pressure(f_F: np.ndarray, M_F: np.ndarray, z_c: float,
                        p_hint_F: np.ndarray | None = None) -> np.ndarray | None:
     """The point (3,) where the line of action of the resultant contact wrench meets the plane
     z = z_c: f_F (3,) [N] the resultant force, M_F (3,) [N·m] its moment about F's origin.
-    This is what F/T localisation (Eq. 6) recovers from a single-patch contact. For a mostly
+    This is what F/T localisation (Eq. 9) recovers from a single-patch contact. For a mostly
     lateral force (|f_z| < 1e-6 |f|) the line does not cross the plane; the point of the line
     closest to ``p_hint_F`` (e.g. the mean contact point) is returned instead. None if |f| is
     (numerically) zero: no contact, no centre of pressure."""

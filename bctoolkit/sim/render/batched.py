@@ -12,7 +12,7 @@ ray-plane depth is composited behind the block in NumPy, which is exact because 
 rests on the table and the camera is above it (and saves a full-tile fill). Batches larger
 than the framebuffer (``max_framebuffer`` px a side) are rendered in chunks.
 
-``render_scores`` fuses the per-pixel depth score of Eq. 4 into the same pass (the observed
+``render_scores`` fuses the per-pixel depth score of Eq. 7 into the same pass (the observed
 window is a texture; the score of the nearest fragment wins the depth test; pixels with no
 return keep the outlier-only score), so only the per-tile sums travel back to NumPy. The depth
 likelihood uses it when ``fused: true``.
@@ -405,7 +405,7 @@ class BatchedRenderer(DepthRendererBase):
     def render_scores(self, poses, obs_window: np.ndarray, bg_scores: np.ndarray,
                       A: float, inv_b: float, c: float,
                       occluder: np.ndarray | None = None) -> np.ndarray:
-        """Sum over the window's pixels of the Eq. 4 pixel score, fused into the render pass.
+        """Sum over the window's pixels of the Eq. 7 pixel score, fused into the render pass.
 
         obs_window: (h, w) observed depth of the ROI window [m], 0 where missing; bg_scores:
         (h, w) pixel scores of :meth:`background` (what a pixel shows where no block
