@@ -34,8 +34,8 @@ ESTIMATORS = [
     ("manifold_ukf[sdf]", {"kind": "manifold_ukf", "vision": "sdf"}),
     ("gtsam", {"kind": "gtsam", "solver": "lm"}),
     ("gtsam[isam2]", {"kind": "gtsam", "solver": "isam2"}),
+    ("planar_icp", {"kind": "planar_icp"}),
     ("ransac_icp", {"kind": "ransac_icp"}),
-    ("ransac_icp[fpfh]", {"kind": "ransac_icp", "registration": {"method": "fpfh_ransac"}}),
     ("kiss_icp", {"kind": "kiss_icp"}),
 ]
 

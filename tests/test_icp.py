@@ -1,5 +1,5 @@
-"""ICP baselines (``ransac_icp``, ``kiss_icp``) and the shared planar registration
-(``bctoolkit.estimators.registration``).
+"""ICP baselines (``planar_icp``, ``kiss_icp``; ``ransac_icp``: test_baseline_names.py) and
+the shared planar registration (``bctoolkit.estimators.registration``).
 
 Scans are ray-cast from the nominal hole mesh with open3d (``raycast_depth``), so these tests
 do not depend on the batched renderer. The task is ``make_baseline_task`` (tests/conftest.py).
@@ -60,13 +60,13 @@ def test_planar_multistart_on_other_geometries_up_to_symmetry(kind):
     assert min(yaw_distance(res.pose[2], pose[2] + s) for s in g.symmetry) < math.radians(1.5)
 
 
-def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
+def test_planar_icp_estimator_recovers_pose_and_ignores_contact(task):
     from bctoolkit.core.actions import ProbeAction
     from bctoolkit.core.observations import ContactObservation
-    from bctoolkit.estimators.icp import RansacICPEstimator
+    from bctoolkit.estimators.icp import PlanarICPEstimator
 
     pose = TRUE_POSES[0]
-    est = RansacICPEstimator(_cfg(RansacICPEstimator), task)
+    est = PlanarICPEstimator(_cfg(PlanarICPEstimator), task)
     assert est.uses_contact is False
     est.reset(task.bounds, np.random.default_rng(1))
     prior = est.belief()
@@ -86,9 +86,9 @@ def test_ransac_icp_estimator_recovers_pose_and_ignores_contact(task):
 
 def test_registration_reports_empty_scene(task):
     """A frame that sees only the table (block far away): no registration, belief stays broad."""
-    from bctoolkit.estimators.icp import RansacICPEstimator
+    from bctoolkit.estimators.icp import PlanarICPEstimator
 
-    est = RansacICPEstimator(_cfg(RansacICPEstimator), task)
+    est = PlanarICPEstimator(_cfg(PlanarICPEstimator), task)
     est.reset(task.bounds, np.random.default_rng(0))
     d = est.update(raycast_depth(task, np.array([0.9, 0.4, 0.0])))
     assert d["registered"] is False

@@ -4,7 +4,10 @@ One ``Pose2`` variable X_WO (planar). Factors:
 
 - an optional weak prior from the prior support (moment-matched uniform: centre, σ² = w²/12);
 - per depth frame, a ``PriorFactorPose2`` on the frame's planar registration
-  (``PlanarRegistration``) with a robust (Huber) diagonal noise model;
+  (``PlanarRegistration``) with a robust (Huber) diagonal noise model. The registration is the
+  ``planar_icp`` baseline's by default (``registration.method: planar_multistart``, table
+  levelling on); ``registration: {method: fpfh_ransac, table_align: false}`` feeds it the
+  ``ransac_icp`` baseline's (the paper's RANSAC+ICP) instead;
 - per F/T-localised contact point o^f_j of the shared contact evidence, a ``CustomFactor`` with
   the signed-distance residual e_j(x) = sd(X_OW(x) o^f_j) (the point must lie on the hole
   surface), σ_j = ``sigma_contact`` / √s_j, optionally robust. The evidence points are

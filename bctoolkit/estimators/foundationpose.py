@@ -49,7 +49,7 @@ _HOW = ("FoundationPose needs a CUDA GPU, its compiled extensions (nvdiffrast, m
         "network weights (not on any package registry). Install it from "
         "https://github.com/NVlabs/FoundationPose (weights under weights/) and set "
         "estimator.repo_path to the checkout; otherwise pick another estimator "
-        "(smc, pf, manifold_ukf, gtsam, ransac_icp, kiss_icp).")
+        "(smc, pf, manifold_ukf, gtsam, ransac_icp, planar_icp, kiss_icp).")
 
 
 def load_foundationpose(repo_path: str | None):

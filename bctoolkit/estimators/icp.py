@@ -1,18 +1,21 @@
-"""Vision-only geometric baselines: ``ransac_icp`` and ``kiss_icp``.
+"""Vision-only geometric baselines: ``ransac_icp``, ``planar_icp`` and ``kiss_icp``.
 
-Both accumulate the segmented block points of every depth frame
+All accumulate the segmented block points of every depth frame
 (``PlanarRegistration.scene_points``: table levelling, block segmentation) and register them
 to the nominal model surface for the planar pose x = (x, y, θ) of O in W
 (``bctoolkit.estimators.registration``).
 
-- ``ransac_icp``: ``PlanarRegistration.register_points`` with the configured method (planar
-  multi-start yaw sweep, or FPFH + RANSAC), then 3-DoF point-to-plane ICP; the previous
-  estimate is an extra start.
+- ``ransac_icp`` (the paper's RANSAC+ICP): open3d FPFH + RANSAC global registration and ICP,
+  projected to the plane, then 3-DoF point-to-plane ICP; no table levelling
+  (``RansacRegistrationConfig``); the previous estimate is an extra start.
+- ``planar_icp``: the planar multi-start yaw sweep of 3-DoF point-to-plane ICP on the
+  table-levelled cloud (``RegistrationConfig``); the previous estimate is an extra start. The
+  same registration is the default vision measurement of ``manifold_ukf`` and ``gtsam``.
 - ``kiss_icp``: KISS-ICP's ``Registration.align_points_to_map`` (6-DoF point-to-point on a
   voxel hash map of the model) as the refinement step from a global initial guess (the
   planar multi-start with few iterations, or the prior centre).
 
-Both produce a point estimate: ``belief()`` is a ``GaussianBelief`` at the registered pose with
+All produce a point estimate: ``belief()`` is a ``GaussianBelief`` at the registered pose with
 the configured covariance (the moment-matched prior support before the first registration).
 Contact observations are ignored (``uses_contact = False``).
 """
@@ -36,12 +39,13 @@ from bctoolkit.core.pose import from_se3
 from bctoolkit.core.registry import register
 from bctoolkit.estimators.registration import (
     PlanarRegistration,
+    RansacRegistrationConfig,
     RegistrationConfig,
     RegistrationResult,
     planar_icp,
 )
 
-__all__ = ["RansacICPEstimator", "KissICPEstimator"]
+__all__ = ["RansacICPEstimator", "PlanarICPEstimator", "KissICPEstimator"]
 
 
 class _PointEstimator(Estimator):
@@ -102,11 +106,26 @@ _SIGMA_DOC = "point-estimate std (x [m], y [m], θ [rad]) reported as the belief
 
 @register("estimator", "ransac_icp")
 class RansacICPEstimator(_PointEstimator):
-    """RANSAC+ICP baseline (vision only): planar multi-start or FPFH/RANSAC, then
-    point-to-plane ICP."""
+    """The paper's RANSAC+ICP baseline (vision only): FPFH + RANSAC, then ICP, on the plane."""
 
     class Config(PluginConfig):
         kind: Literal["ransac_icp"] = "ransac_icp"
+        registration: RansacRegistrationConfig = Field(default_factory=RansacRegistrationConfig)
+        sigma: list[PositiveFloat] = Field(
+            default_factory=lambda: [0.002, 0.002, math.radians(2.0)],
+            min_length=3, max_length=3, description=_SIGMA_DOC)
+
+    def _register(self, p_W):
+        return self.reg.register_points(p_W, self._bounds, init=self._pose)
+
+
+@register("estimator", "planar_icp")
+class PlanarICPEstimator(_PointEstimator):
+    """Planar multi-start ICP baseline (vision only): yaw sweep of 3-DoF point-to-plane ICP on
+    the table-levelled cloud."""
+
+    class Config(PluginConfig):
+        kind: Literal["planar_icp"] = "planar_icp"
         registration: RegistrationConfig = Field(default_factory=RegistrationConfig)
         sigma: list[PositiveFloat] = Field(
             default_factory=lambda: [0.002, 0.002, math.radians(2.0)],

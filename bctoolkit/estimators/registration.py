@@ -16,8 +16,11 @@ The block stands on the table, so height, roll and pitch are known; only (x, y, 
 4. pick the best: the lowest truncated cost wins.
 
 Method ``fpfh_ransac`` replaces step 1 by open3d FPFH features + RANSAC global registration
-(6-DoF) and open3d point-to-plane ICP, projected to the plane: the textbook RANSAC+ICP
-baseline (see docs/decisions.md, 'Registration: planar multi-start, not FPFH+RANSAC').
+(6-DoF) and open3d point-to-plane ICP, projected to the plane, then step 3 from that pose (and
+the previous estimate): the paper's RANSAC+ICP baseline (``ransac_icp``, whose defaults are
+``RansacRegistrationConfig``). The planar multi-start is the ``planar_icp`` baseline's and, by
+default, the vision measurement of the UKF and GTSAM baselines (``registration.method``
+switches any of them).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.observations import DepthObservation
 from bctoolkit.core.pose import compose, from_se3, rodrigues, rotz, wrap_yaw
 
-__all__ = ["RegistrationConfig", "PlanarRegistration", "RegistrationResult", "ModelCloud",
+__all__ = ["RegistrationConfig", "RansacRegistrationConfig", "PlanarRegistration", "RegistrationResult", "ModelCloud",
            "points_in_O", "segment_block_points", "fit_table_plane", "rotation_onto_z",
            "align_to_table", "distinct_best", "planar_icp", "truncated_cost", "raycast_depth"]
 
@@ -77,6 +80,15 @@ class RegistrationConfig(StrictModel):
         0.0015, gt=0, description="m: table-plane inlier band of the robust refit")
     fpfh_voxel: float = Field(0.003, gt=0, description="m, voxel size for FPFH (fpfh_ransac)")
     ransac_iterations: int = Field(100000, ge=100, description="fpfh_ransac: RANSAC iterations")
+
+
+class RansacRegistrationConfig(RegistrationConfig):
+    """The paper's RANSAC+ICP registration: FPFH + RANSAC global registration, then ICP, with
+    no table-plane levelling (a step the paper's baseline does not have)."""
+
+    method: Literal["planar_multistart", "fpfh_ransac"] = "fpfh_ransac"
+    table_align: bool = Field(
+        False, description="level the cloud on the observed table plane (z = 0) before registering")
 
 
 # ----------------------------------------------------------------------------- model and scene

@@ -11,7 +11,10 @@ reuses (see docs/decisions.md, 'Man-UKF: fresh sigma points before every update'
 Measurements (same observation stream as the SMC):
 
 - depth frame, ``vision = "pose"`` (default): the planar registration of the frame
-  (``PlanarRegistration``) as a direct pose measurement z = x + v, v ~ N(0, R_v).
+  (``PlanarRegistration``) as a direct pose measurement z = x + v, v ~ N(0, R_v). The
+  registration is the ``planar_icp`` baseline's by default (``registration.method:
+  planar_multistart``, table levelling on); ``registration: {method: fpfh_ransac,
+  table_align: false}`` feeds it the ``ransac_icp`` baseline's (the paper's RANSAC+ICP).
   Registration gives a global answer, so the first frame can collapse the broad prior.
 - depth frame, ``vision = "sdf"``: K segmented depth points p_k (world) must lie on the hole
   surface: z_k = sd(X_OW(x) p_k) = 0 with σ = ``sigma_sdf``. Cheap and registration-free, but
