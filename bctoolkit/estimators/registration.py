@@ -38,7 +38,8 @@ from bctoolkit.core.errors import ObservationError
 from bctoolkit.core.observations import DepthObservation
 from bctoolkit.core.pose import compose, from_se3, rodrigues, rotz, wrap_yaw
 
-__all__ = ["RegistrationConfig", "RansacRegistrationConfig", "PlanarRegistration", "RegistrationResult", "ModelCloud",
+__all__ = ["RegistrationConfig", "RansacRegistrationConfig", "PlanarRegistration",
+           "RegistrationResult", "ModelCloud",
            "points_in_O", "segment_block_points", "fit_table_plane", "rotation_onto_z",
            "align_to_table", "distinct_best", "planar_icp", "truncated_cost", "raycast_depth"]
 
