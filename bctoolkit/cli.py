@@ -72,6 +72,9 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
         force: Annotated[bool, typer.Option(
             "--force", help="Overwrite the episode outputs already in the --out directory.")
         ] = False,
+        preset: Annotated[Path | None, typer.Option(
+            "--preset", help="Preset YAML layered over CONFIG before --set, e.g. "
+                             "configs/presets/paper.yaml (the paper as written).")] = None,
         ):
     """Run one episode (vision phase, probing, insertion) and write its results and recording.
 
@@ -81,6 +84,10 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
     from bctoolkit.core.config import EpisodeConfig, load_config, load_yaml
 
     overrides = set_ or []
+    if preset is not None:
+        from bctoolkit.experiments.presets import load_preset, preset_overrides
+
+        overrides = preset_overrides(_guard(load_preset, preset)) + list(overrides)
     data = _guard(load_yaml, config)
     if "script" in data:  # scripted probes on the world, before/without an estimator
         from bctoolkit.experiments.episode import prepare_out_dir

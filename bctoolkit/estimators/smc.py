@@ -22,11 +22,11 @@ The belief is a :class:`~bctoolkit.core.belief.ParticleBelief` that keeps each p
 target density L + log p beside its weight, so ``point_estimate: map`` is the highest-density
 particle even after resampling (when every weight is equal).
 
-Deviations from the paper as written (``beta_depth: 1, mh_jump_prob: 0, mh_target: likelihood,
-point_estimate: mean`` give the literal algorithm, up to the step prior):
+Deviations from the paper as written (configs/presets/paper.yaml turns all of them off; the
+map of every deviation is docs/paper-map.md):
 
 - the step's prior p is the kernel-smoothed previous belief b̂_{k-1} on X (the recursion of
-  eq. 2), not p_0 (see docs/decisions.md, 'SMC: step prior b̂_{k-1}');
+  eq. 2), not p_0 (``step_prior: p0``; see docs/decisions.md, 'SMC: step prior b̂_{k-1}');
 - ``beta_depth = 32`` scales the per-pixel-mean depth score (see docs/decisions.md,
   'SMC: beta_depth = 32');
 - ``mh_jump_prob = 0.2``: MH also proposes symmetric yaw jumps (see docs/decisions.md,
@@ -141,6 +141,10 @@ class _BaseConfig(PluginConfig):
                               "'SMC: beta_depth = 32')")
     beta_contact: float = Field(1.0, gt=0, description="β of the contact phase: weights by "
                                 "β·L_joint (1: eq. 19)")
+    step_prior: Literal["smoothed", "p0"] = Field(
+        "smoothed", description="the prior p of the weights log w = L + log p - log π_k after "
+        "the first update: 'smoothed' (the kernel-smoothed previous belief b̂_{k-1}, the "
+        "recursion of eq. 2) or 'p0' (eq. 16 / 19 as printed: log p_0)")
     contact_target: Literal["recursive", "full"] = Field(
         "recursive", description="contact-phase target: 'recursive' (eq. 19 as written: prior = "
         "the kernel-smoothed previous belief, which adds the kernel variance once per probe) or "
@@ -607,7 +611,8 @@ class SMCEstimator(Estimator):
         if step.log_prior_fn is not None:
             log_prior = step.log_prior_fn(draw.poses)
         else:
-            log_prior = log_p0 if prev is None else draw.log_mix + _on_support(log_p0)
+            p0 = prev is None or self.cfg.step_prior == "p0"
+            log_prior = log_p0 if p0 else draw.log_mix + _on_support(log_p0)
         log_w = log_weights(log_L, log_prior, draw.log_pi, log_p0, self.cfg.weight_correction)
         return WeightedParticles(draw.poses, log_L, log_prior, log_w, n_bad)
 
@@ -657,7 +662,8 @@ class SMCEstimator(Estimator):
         posterior L + log p (``mh_target: posterior``, always for the full target) or on
         L + log p_0 (``likelihood``: eq. 18 as written; also when the prior is p_0 anyway)."""
         cfg = self.cfg
-        posterior = (cfg.mh_target == "posterior" and prev is not None) or (
+        smoothed = prev is not None and cfg.step_prior == "smoothed"  # else the prior is p_0
+        posterior = (cfg.mh_target == "posterior" and smoothed) or (
             step.log_prior_fn is not None)
         if step.log_prior_fn is not None:
             log_prior_of = step.log_prior_fn

@@ -7,6 +7,7 @@ A sweep YAML (see ``configs/demo.yaml``)::
     episode: {budget: {probes: 4}}   # overrides of the base for every variant
     variants:                   # method label -> episode sections it sets
       BC-IG:   {estimator: {kind: smc}, policy: {kind: info_gain}}
+      BC-IG (paper): {preset: presets/paper.yaml, policy: {kind: info_gain}}  # paper as written
       BCv-SMC: {estimator: {kind: smc}, vision_only: true}    # vision phase only
       Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}
     geometries: [rectangle_teeth, {kind: ellipse_teeth}]
@@ -56,6 +57,7 @@ from bctoolkit.core.config import (
 from bctoolkit.core.errors import ConfigError, WorkspaceError
 from bctoolkit.core.interfaces import Closable
 from bctoolkit.experiments.executors import in_worker, retire_worker
+from bctoolkit.experiments.presets import apply_preset, load_preset
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
@@ -298,9 +300,10 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".",
     for method, variant in sweep.variants.items():
         v = copy.deepcopy(variant)
         vision_only = bool(v.pop("vision_only", False))
+        vbase = _with_preset(base, v.pop("preset", None), method, base_dir)
         for gi, g in enumerate(geoms):
             gspec = {"kind": g} if isinstance(g, str) else dict(g)
-            template = _template(base, v, method, gspec, vision_only, sweep.seeds[0], poses[0])
+            template = _template(vbase, v, method, gspec, vision_only, sweep.seeds[0], poses[0])
             gname = json.loads(template)["scenario"]["geometry"]["kind"]
             for pi, pose in enumerate(poses):
                 for seed in sweep.seeds:
@@ -313,6 +316,19 @@ def expand(sweep: SweepConfig, base_dir: str | Path = ".",
                     jobs.append(job | _job_options(sweep, job, base_dir, out_dir))
     _check_distinct(jobs)
     return jobs
+
+
+def _with_preset(base: dict, preset: str | None, method: str, base_dir: Path) -> dict:
+    """The base episode with a variant's ``preset:`` (a path relative to the sweep file)
+    layered over it; the base itself without one."""
+    if preset is None:
+        return base
+    data = load_preset(preset, base_dir)
+    try:
+        _refuse_sweep_keys(data, f"variant {method!r}: preset {preset}: ", SWEEP_SET_KEYS)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    return apply_preset(base, data)
 
 
 def _template(base: dict, variant: dict, method: str, gspec: dict, vision_only: bool,
