@@ -110,6 +110,9 @@ class ReportConfig(StrictModel):
     parametric: str = "Man-UKF"
     others: list[str] = Field(default_factory=lambda: ["GTSAM", "ICP"])
     map_variant: str = "BC-MAP"
+    paper_variant: str = Field(
+        "BC-IG (paper)", description="the variant run with the paper preset: the report lists "
+        "every method's resolved-config differences from it")
     example_geometry: str | None = None
     insert_target: float = 0.9
     reduction_target: float = 0.3

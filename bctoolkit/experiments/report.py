@@ -31,7 +31,8 @@ from bctoolkit.core.errors import ConfigError
 from bctoolkit.experiments.store import RESULTS_FILE, latest_by_key, read_records, to_jsonable
 from bctoolkit.experiments.summary import probes_to
 
-__all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report"]
+__all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report",
+           "config_differences", "what_ran_markdown"]
 
 TABLE1_COLUMNS = ("geometry", "method", "n", "add_s_mm_mean", "add_s_mm_std", "pos_mm_mean",
                   "pos_mm_std", "ori_deg_mean", "ori_deg_std", "ori_sym_deg_mean",
@@ -43,7 +44,9 @@ MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
                   "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
                   "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None,
-                  "probes_threshold_mm": 2.0}
+                  "probes_threshold_mm": 2.0, "paper_variant": "BC-IG (paper)"}
+#: episode keys that vary within a method (the scenario of each job), left out of the diff
+SCENARIO_KEYS = ("seed", "name", "scenario.hole_pose", "scenario.geometry")
 
 
 # ----------------------------------------------------------------------------- loading
@@ -236,7 +239,8 @@ def _markdown(data, rows, head, figs) -> str:
     probes to threshold, modes, wall times, failures, figures."""
     rep = data["report"]
     sections = [_md_overview(data), _md_protocol(data), _md_table1(data, rows),
-                _md_table1_paper_layout(data, rows), _md_table2(data, rows),
+                what_ran_markdown(data), _md_table1_paper_layout(data, rows),
+                _md_table2(data, rows),
                 _md_headline(rep, head), _md_targets(rep, head), _md_probes_to(data, rep),
                 _md_modes(data), _md_wall_time(data), _md_failures(data), _md_figures(figs)]
     return "\n".join(line for section in sections for line in section)
@@ -324,6 +328,76 @@ def _md_table1(data, rows) -> list[str]:
         if (g, m) not in done:
             error = rs[0].get("error", "?")[:90].replace("|", "/")
             lines.append(f"| {g} | {m} | 0 | not run: {error} | | | | |")
+    lines.append("")
+    return lines
+
+
+# ----------------------------------------------------------------------------- what ran
+def _flatten(d, prefix: str = "") -> dict:
+    """Nested mappings -> {dotted key: leaf value} (lists are leaves)."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + ".") if v else {key: {}})
+        else:
+            out[key] = v
+    return out
+
+
+def _skip(key: str, skip: tuple[str, ...]) -> bool:
+    return any(key == s or key.startswith(s + ".") for s in skip)
+
+
+def config_differences(resolved: dict, reference: dict,
+                       skip: tuple[str, ...] = SCENARIO_KEYS) -> list[tuple[str, object, object]]:
+    """(dotted key, value, reference value) for every leaf where two resolved episode configs
+    differ, in key order; a leaf one of them lacks has the value None. A plugin section whose
+    ``kind`` differs is one entry (``<section>.kind``): its other fields do not compare. Keys
+    under ``skip`` (default: the scenario each job varies) are left out."""
+    a, b = _flatten(resolved), _flatten(reference)
+    keys = set(a) | set(b)
+    kinds = [k[: -len(".kind")] for k in keys if k.endswith(".kind") and a.get(k) != b.get(k)]
+    out = []
+    for k in sorted(keys):
+        if _skip(k, skip) or a.get(k) == b.get(k):
+            continue
+        if any(k.startswith(s + ".") and k != s + ".kind" for s in kinds):
+            continue  # inside a section of another plugin: only its kind compares
+        out.append((k, a.get(k), b.get(k)))
+    return out
+
+
+def _method_configs(data: dict) -> dict[str, dict]:
+    """One resolved episode config per method (its first job in ``jobs.json``)."""
+    jobs = _read_side_file(data["dir"] / "jobs.json", json.loads, list) or []
+    out: dict[str, dict] = {}
+    for j in jobs:
+        if isinstance(j.get("config"), dict):
+            out.setdefault(j["method"], j["config"])
+    return out
+
+
+def what_ran_markdown(data) -> list[str]:
+    """Under the table: each method's resolved-config differences from the paper preset (the
+    ``report.paper_variant`` method's resolved config in this sweep)."""
+    paper = data["report"].get("paper_variant") or DEFAULT_REPORT["paper_variant"]
+    cfgs = _method_configs(data)
+    lines = [f"### What ran: each method's differences from the paper preset (`{paper}`)", ""]
+    if paper not in cfgs:
+        return lines + [f"This sweep has no `{paper}` variant (the paper preset, "
+                        "`preset: presets/paper.yaml`), so the methods are not compared to it; "
+                        "docs/paper-map.md lists the defaults that differ from the paper.", ""]
+    lines += ["Resolved config keys whose value differs from the paper-preset variant's (the "
+              "scenario keys each job varies left out); docs/paper-map.md says why each "
+              "default differs and what turning it off measured.", ""]
+    for m in data["methods"]:
+        if m not in cfgs:
+            continue
+        diff = config_differences(cfgs[m], cfgs[paper])
+        text = "; ".join(f"`{k}` = {json.dumps(v)} (paper: {json.dumps(r)})"
+                         for k, v, r in diff) or "none (the paper preset)"
+        lines.append(f"- **{m}**: {text}")
     lines.append("")
     return lines
 
