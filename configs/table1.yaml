@@ -1,5 +1,5 @@
 # The paper's simulation protocol (Table I, Fig. 4-6): 5 geometries x 20 hole poses x 5
-# inference seeds for every method. 9 runnable methods -> 4,500 episodes: meant for a Ray
+# inference seeds for every method. 11 runnable methods -> 5,500 episodes: meant for a Ray
 # cluster or a long local run (resumable: rerun the same command to continue).
 #   bctoolkit ablate configs/table1.yaml --executor ray --address auto --out runs/table1
 #   bctoolkit ablate configs/table1.yaml --out runs/table1            # local process pool
@@ -11,6 +11,7 @@ episode:
 variants:
   # vision + contact
   BC-IG:    {estimator: {kind: smc}, policy: {kind: info_gain}}
+  BC-IG (paper): {preset: presets/paper.yaml, policy: {kind: info_gain}}   # the paper as written
   BC-MAP:   {estimator: {kind: smc}, policy: {kind: map}}
   BC-TS:    {estimator: {kind: smc}, policy: {kind: thompson}}
   Man-UKF:  {estimator: {kind: manifold_ukf}, policy: {kind: map}}
@@ -18,7 +19,8 @@ variants:
   # vision only (the vision phase, then insertion at the vision estimate)
   BCv-SMC:  {estimator: {kind: smc}, vision_only: true}
   BCv-PF:   {estimator: {kind: pf}, vision_only: true}
-  ICP:      {estimator: {kind: ransac_icp}, vision_only: true}
+  RANSAC+ICP: {estimator: {kind: ransac_icp}, vision_only: true}   # the paper's ICP baseline
+  Planar ICP: {estimator: {kind: planar_icp}, vision_only: true}   # multi-start planar ICP
   KISS-ICP: {estimator: {kind: kiss_icp}, vision_only: true}
   # FoundationPose needs CUDA and its weights: it refuses here and its row reads "not run"
   FP:       {estimator: {kind: foundationpose}, vision_only: true}
@@ -37,6 +39,6 @@ report:
   ours: BC-IG
   vision_baseline: BCv-SMC
   parametric: Man-UKF
-  others: [GTSAM, ICP, KISS-ICP]
+  others: [GTSAM, RANSAC+ICP, Planar ICP, KISS-ICP]
   map_variant: BC-MAP
   example_geometry: ellipse_teeth

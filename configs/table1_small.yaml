@@ -1,5 +1,5 @@
 # A reduced Table I sweep that finishes in well under an hour on this shared 2-core machine:
-# 5 geometries x 4 hole poses x 2 inference seeds x 9 methods = 360 episodes, with smaller
+# 5 geometries x 4 hole poses x 2 inference seeds x 11 methods = 440 episodes, with smaller
 # particle and probe budgets than the paper (N = 1000, γ = 3 frames, 6 probes).
 # The committed results/table1_small/ report comes from this file.
 #   bctoolkit ablate configs/table1_small.yaml --out runs/table1_small
@@ -11,13 +11,15 @@ episode:
   budget: {probes: 6}
 variants:
   BC-IG:    {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}
+  BC-IG (paper): {preset: presets/paper.yaml, estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}
   BC-MAP:   {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: map}}
   BC-TS:    {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: thompson}}
   Man-UKF:  {estimator: {kind: manifold_ukf}, policy: {kind: map}}
   GTSAM:    {estimator: {kind: gtsam}, policy: {kind: map}}
   BCv-SMC:  {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, vision_only: true}
   BCv-PF:   {estimator: {kind: pf, num_particles: 1000}, vision_only: true}
-  ICP:      {estimator: {kind: ransac_icp}, vision_only: true}
+  RANSAC+ICP: {estimator: {kind: ransac_icp}, vision_only: true}   # the paper's ICP baseline
+  Planar ICP: {estimator: {kind: planar_icp}, vision_only: true}   # multi-start planar ICP
   KISS-ICP: {estimator: {kind: kiss_icp}, vision_only: true}
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
 poses: {count: 4, seed: 2026}
@@ -34,7 +36,7 @@ report:
   ours: BC-IG
   vision_baseline: BCv-SMC
   parametric: Man-UKF
-  others: [GTSAM, ICP, KISS-ICP]
+  others: [GTSAM, RANSAC+ICP, Planar ICP, KISS-ICP]
   map_variant: BC-MAP
   example_geometry: ellipse_teeth
   # why 1 mm: see docs/decisions.md, 'Report: Fig. 6 counts probes to 1 mm in table1_small'

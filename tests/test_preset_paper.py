@@ -136,3 +136,20 @@ def test_paper_preset_runs_one_episode_end_to_end(tmp_path):
     import json
     ep = json.loads((tmp_path / "ep" / "episode.json").read_text())
     assert len([s for s in ep["steps"] if s.get("phase") == "contact"]) == 1
+
+
+@pytest.mark.parametrize("name", ["table1", "table1_small"])
+def test_table_sweeps_have_the_paper_row_and_both_icp_rows(name):
+    from bctoolkit.experiments.ablation import expand, load_sweep
+
+    sweep, base_dir = load_sweep(ROOT / "configs" / f"{name}.yaml")
+    cfg = {j["method"]: j["config"] for j in expand(sweep, base_dir)}
+    assert cfg["BC-IG (paper)"]["estimator"]["step_prior"] == "p0"
+    assert cfg["BC-IG (paper)"]["scenario"]["world"]["depth_at_probe_end"] is True
+    assert cfg["BC-IG"]["estimator"]["step_prior"] == "smoothed"
+    # the same budgets for the tuned and the paper BC-IG
+    for key in ("num_particles", "mh_sweeps"):
+        assert cfg["BC-IG (paper)"]["estimator"][key] == cfg["BC-IG"]["estimator"][key]
+    assert cfg["RANSAC+ICP"]["estimator"]["kind"] == "ransac_icp"
+    assert cfg["Planar ICP"]["estimator"]["kind"] == "planar_icp"
+    assert {"RANSAC+ICP", "Planar ICP"} <= set(sweep.report.others)
