@@ -61,10 +61,8 @@ def test_report_lists_each_methods_differences_under_the_table(tmp_path):
     from bctoolkit.experiments import report as rep
 
     tuned = _copy(name="BC-IG", estimator__beta_depth=32.0)
-    jobs = [{"key": "a", "method": "BC-IG (paper)", "config": PAPER},
-            {"key": "b", "method": "BC-IG", "config": tuned}]
-    (tmp_path / "jobs.json").write_text(json.dumps(jobs))
-    data = {"dir": tmp_path, "report": dict(rep.DEFAULT_REPORT),
+    sweep = {"resolved": {"method_configs": {"BC-IG (paper)": PAPER, "BC-IG": tuned}}}
+    data = {"dir": tmp_path, "report": dict(rep.DEFAULT_REPORT), "sweep": sweep,
             "methods": ["BC-IG", "BC-IG (paper)"]}
     lines = rep.what_ran_markdown(data)
     text = "\n".join(lines)
@@ -72,3 +70,36 @@ def test_report_lists_each_methods_differences_under_the_table(tmp_path):
     assert "- **BC-IG (paper)**: none (the paper preset)" in text
     data["report"]["paper_variant"] = "missing"
     assert "has no `missing` variant" in "\n".join(rep.what_ran_markdown(data))
+    data["sweep"] = {}
+    assert "records no resolved configs" in "\n".join(rep.what_ran_markdown(data))
+
+
+def test_sweep_yaml_records_one_resolved_config_per_method(tmp_path):
+    """The report's source: the sweep records each method's resolved config (sweep.yaml's
+    ``resolved.method_configs``, from ``method_configs`` of the expanded jobs)."""
+    from pathlib import Path
+
+    import yaml
+
+    from bctoolkit.experiments import report as rep
+    from bctoolkit.experiments.ablation import expand, load_sweep, method_configs
+
+    root = Path(__file__).resolve().parents[1]
+    (tmp_path / "presets").mkdir()
+    (tmp_path / "presets" / "paper.yaml").write_text(
+        (root / "configs" / "presets" / "paper.yaml").read_text())
+    (tmp_path / "episode.yaml").write_text((root / "configs" / "episode.yaml").read_text())
+    (tmp_path / "s.yaml").write_text(
+        "name: s\nbase: episode.yaml\nvariants:\n  BC-IG: {policy: {kind: info_gain}}\n"
+        "  BC-IG (paper): {preset: presets/paper.yaml, policy: {kind: info_gain}}\n"
+        "  Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}\n"
+        "poses: {count: 1, seed: 7}\nseeds: [100]\n")
+    sweep, base_dir = load_sweep(tmp_path / "s.yaml")
+    configs = method_configs(expand(sweep, base_dir))
+    assert sorted(configs) == ["BC-IG", "BC-IG (paper)", "Man-UKF"]
+    dumped = yaml.safe_load(yaml.safe_dump({"resolved": {"method_configs": configs}}))
+    data = {"dir": tmp_path, "report": dict(rep.DEFAULT_REPORT), "sweep": dumped,
+            "methods": ["BC-IG", "BC-IG (paper)", "Man-UKF"]}
+    text = "\n".join(rep.what_ran_markdown(data))
+    assert "`estimator.step_prior` = \"smoothed\" (paper: \"p0\")" in text
+    assert "- **Man-UKF**: `estimator.kind` = \"manifold_ukf\" (paper: \"smc\")" in text

@@ -61,7 +61,7 @@ from bctoolkit.experiments.presets import apply_preset, load_preset
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
-           "run_job", "SWEEP_FILE"]
+           "run_job", "SWEEP_FILE", "method_configs"]
 
 SWEEP_FILE = "sweep.yaml"
 JOBS_FILE = "jobs.json"
@@ -635,8 +635,19 @@ def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
         "methods": list(sweep.variants),
         "vision_only": [m for m, v in sweep.variants.items() if v.get("vision_only")],
         "num_jobs": len(jobs),
+        # one resolved episode config per method (its first job): the report's "what ran"
+        "method_configs": method_configs(jobs),
     }
     return to_jsonable(d)
+
+
+def method_configs(jobs: list[dict]) -> dict[str, dict]:
+    """One resolved episode config per method: its first job's (``expand``'s jobs)."""
+    out: dict[str, dict] = {}
+    for j in jobs:
+        if "config" in j:
+            out.setdefault(j["method"], j["config"])
+    return out
 
 
 def _with_executor_flags(sweep: SweepConfig, executor: str | None, address: str | None,

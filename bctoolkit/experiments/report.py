@@ -369,13 +369,9 @@ def config_differences(resolved: dict, reference: dict,
 
 
 def _method_configs(data: dict) -> dict[str, dict]:
-    """One resolved episode config per method (its first job in ``jobs.json``)."""
-    jobs = _read_side_file(data["dir"] / "jobs.json", json.loads, list) or []
-    out: dict[str, dict] = {}
-    for j in jobs:
-        if isinstance(j.get("config"), dict):
-            out.setdefault(j["method"], j["config"])
-    return out
+    """One resolved episode config per method (its first job), from ``sweep.yaml``."""
+    configs = ((data.get("sweep") or {}).get("resolved") or {}).get("method_configs")
+    return configs if isinstance(configs, dict) else {}
 
 
 def what_ran_markdown(data) -> list[str]:
@@ -384,6 +380,10 @@ def what_ran_markdown(data) -> list[str]:
     paper = data["report"].get("paper_variant") or DEFAULT_REPORT["paper_variant"]
     cfgs = _method_configs(data)
     lines = [f"### What ran: each method's differences from the paper preset (`{paper}`)", ""]
+    if not cfgs:
+        return lines + ["This sweep's `sweep.yaml` records no resolved configs (a sweep run "
+                        "before they were recorded): rerun its `bctoolkit ablate` command "
+                        "(finished episodes are kept) to list them.", ""]
     if paper not in cfgs:
         return lines + [f"This sweep has no `{paper}` variant (the paper preset, "
                         "`preset: presets/paper.yaml`), so the methods are not compared to it; "
