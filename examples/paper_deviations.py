@@ -2,7 +2,8 @@
 method on the same scenarios, from a sweep's ``results.jsonl``.
 
 For every method m other than the reference (default ``BC-IG``) and every scenario
-(geometry, pose index, seed) both finished: ΔADD-S = ADD-S(m) - ADD-S(ref) [mm] and
+(geometry, pose index, seed) that every method finished (``--all-pairs``: that m and the
+reference finished): ΔADD-S = ADD-S(m) - ADD-S(ref) [mm] and
 Δinsertion = inserted(m) - inserted(ref) (0/1). Prints the mean of each with a paired
 bootstrap 95 % interval (the scenarios resampled with replacement, percentile interval) as a
 Markdown table, and writes it as JSON beside the results (``paper_deviations.json``).
@@ -46,18 +47,22 @@ def scenario_table(records: list[dict]) -> dict[str, dict[tuple, tuple[float, fl
     return out
 
 
-def deviation_effects(records: list[dict], ref: str = "BC-IG", seed: int = 0) -> list[dict]:
+def deviation_effects(records: list[dict], ref: str = "BC-IG", seed: int = 0,
+                      complete: bool = True) -> list[dict]:
     """One row per method: n paired scenarios, the reference's and the method's mean ADD-S,
-    ΔADD-S and Δinsertion with paired bootstrap 95 % intervals."""
+    ΔADD-S and Δinsertion with paired bootstrap 95 % intervals. ``complete``: only the
+    scenarios every method finished (all rows on the same scenarios); else each method's
+    scenarios shared with the reference."""
     table = scenario_table(records)
     if ref not in table:
         raise SystemExit(f"reference method {ref!r} has no finished episode; methods: "
                          f"{sorted(table)}")
+    common = set.intersection(*(set(v) for v in table.values()))
     rows = []
     for m in table:
         if m == ref:
             continue
-        keys = sorted(set(table[m]) & set(table[ref]))
+        keys = sorted(common if complete else set(table[m]) & set(table[ref]))
         if not keys:
             continue
         a = np.array([table[m][k] for k in keys])
@@ -90,9 +95,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", type=Path, help="a sweep's results.jsonl")
     ap.add_argument("--ref", default="BC-IG", help="reference method (default BC-IG)")
+    ap.add_argument("--all-pairs", action="store_true",
+                    help="pair each method on its own scenarios shared with the reference, not "
+                         "only on the scenarios every method finished")
     args = ap.parse_args(argv)
     records = list(latest_by_key(read_records(args.results)).values())
-    rows = deviation_effects(records, args.ref)
+    rows = deviation_effects(records, args.ref, complete=not args.all_pairs)
     print(markdown(rows, args.ref))
     out = args.results.with_name("paper_deviations.json")
     out.write_text(json.dumps({"ref": args.ref, "rows": rows}, indent=1))

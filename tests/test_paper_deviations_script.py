@@ -42,6 +42,7 @@ def test_pairs_only_shared_scenarios_and_skips_failures(tmp_path):
             _rec("off:x", "arch", 2, 0.0, True, status="error"),
             _rec("off:x", "ellipse", 0, 7.0, True)]  # no reference episode: unpaired
     rows = MOD["deviation_effects"](recs, "BC-IG")
+    assert rows == MOD["deviation_effects"](recs, "BC-IG", complete=False)  # two methods
     (row,) = rows
     assert row["method"] == "off:x" and row["n"] == 2
     assert row["d_add_s_mm"][0] == pytest.approx(((3.0 - 1.0) + (2.5 - 2.0)) / 2)
@@ -50,3 +51,13 @@ def test_pairs_only_shared_scenarios_and_skips_failures(tmp_path):
     p.write_text("".join(json.dumps(r) + "\n" for r in recs))
     MOD["main"]([str(p)])
     assert json.loads((tmp_path / "paper_deviations.json").read_text())["rows"][0]["n"] == 2
+
+
+def test_complete_restricts_every_method_to_the_same_scenarios():
+    recs = [_rec("BC-IG", "arch", p, 1.0, True) for p in range(3)]
+    recs += [_rec("A", "arch", p, 2.0, True) for p in range(3)]
+    recs += [_rec("B", "arch", p, 3.0, True) for p in range(2)]  # B has not finished pose 2
+    n = {r["method"]: r["n"] for r in MOD["deviation_effects"](recs, "BC-IG")}
+    assert n == {"A": 2, "B": 2}
+    n = {r["method"]: r["n"] for r in MOD["deviation_effects"](recs, "BC-IG", complete=False)}
+    assert n == {"A": 3, "B": 2}
