@@ -10,6 +10,9 @@ episode:
 variants:
   Man-UKF: {estimator: {kind: manifold_ukf}, policy: {kind: map}}
   BCv-SMC: {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, vision_only: true}
+  RANSAC+ICP: {estimator: {kind: ransac_icp}, vision_only: true}
+  RANSAC+ICP (levelled): {estimator: {kind: ransac_icp, registration: {table_align: true}}, vision_only: true}
+  Planar ICP: {estimator: {kind: planar_icp}, vision_only: true}
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
 poses: {count: 10, seed: 7}
 seeds: [100, 101, 102]
