@@ -25,7 +25,8 @@ variants:
   off:p_out: {estimator: {joint_likelihood: {kind: joint, p_out: 0.0}}, policy: {kind: info_gain}}
   off:slip_in: {estimator: {joint_likelihood: {kind: joint, slip_overhang: null}}, policy: {kind: info_gain}}
   off:force_rescale: {estimator: {joint_likelihood: {kind: joint, evidence: {sigma_rho: 1.0}}}, policy: {kind: info_gain}}
-  off:ig_yaw_candidates: {policy: {kind: info_gain, candidates: {dtheta: [-0.2617993877991494, 0.0, 0.2617993877991494]}}}
+  # off:ig_yaw_candidates (IG 3-4x slower; chose the same actions as BC-IG on the first 5
+  # scenarios): bctoolkit ablate ... --set 'variants.off:ig_yaw_candidates={policy: {kind: info_gain, candidates: {dtheta: [-0.2618, 0.0, 0.2618]}}}'
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
 poses: {count: 4, seed: 7}
 seeds: [100]
