@@ -98,8 +98,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--all-pairs", action="store_true",
                     help="pair each method on its own scenarios shared with the reference, not "
                          "only on the scenarios every method finished")
+    ap.add_argument("--exclude", nargs="*", default=[],
+                    help="methods left out (e.g. one stopped early, so that it does not shrink "
+                         "the complete scenarios)")
     args = ap.parse_args(argv)
-    records = list(latest_by_key(read_records(args.results)).values())
+    records = [r for r in latest_by_key(read_records(args.results)).values()
+               if r.get("method") not in set(args.exclude)]
     rows = deviation_effects(records, args.ref, complete=not args.all_pairs)
     print(markdown(rows, args.ref))
     out = args.results.with_name("paper_deviations.json")

@@ -61,3 +61,13 @@ def test_complete_restricts_every_method_to_the_same_scenarios():
     assert n == {"A": 2, "B": 2}
     n = {r["method"]: r["n"] for r in MOD["deviation_effects"](recs, "BC-IG", complete=False)}
     assert n == {"A": 3, "B": 2}
+
+
+def test_exclude_leaves_a_method_out(tmp_path):
+    recs = [_rec("BC-IG", "arch", p, 1.0, True) for p in range(3)]
+    recs += [_rec("A", "arch", p, 2.0, True) for p in range(3)]
+    recs += [_rec("B", "arch", 0, 3.0, True)]
+    p = tmp_path / "results.jsonl"
+    p.write_text("".join(json.dumps(r) + "\n" for r in recs))
+    rows = MOD["main"]([str(p), "--exclude", "B"])
+    assert [(r["method"], r["n"]) for r in rows] == [("A", 3)]
