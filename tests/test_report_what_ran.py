@@ -103,3 +103,17 @@ def test_sweep_yaml_records_one_resolved_config_per_method(tmp_path):
     text = "\n".join(rep.what_ran_markdown(data))
     assert "`estimator.step_prior` = \"smoothed\" (paper: \"p0\")" in text
     assert "- **Man-UKF**: `estimator.kind` = \"manifold_ukf\" (paper: \"smc\")" in text
+
+
+def test_sections_kept_as_written_compare_by_value():
+    """A joint-likelihood section written as {kind: joint} equals one that spells out the
+    defaults; only real differences remain."""
+    from bctoolkit.experiments.report import with_section_defaults
+    from bctoolkit.likelihoods.joint import JointLikelihood
+
+    spelled = JointLikelihood.Config().model_dump(mode="json")
+    a = {"estimator": {"kind": "smc", "joint_likelihood": {"kind": "joint"}}}
+    b = {"estimator": {"kind": "smc", "joint_likelihood": dict(spelled, p_out=0.0)}}
+    assert config_differences(with_section_defaults(a), with_section_defaults(b)) == [
+        ("estimator.joint_likelihood.p_out", spelled["p_out"], 0.0)]
+    assert len(config_differences(a, b)) > 1  # as written, every spelled-out key differs

@@ -26,13 +26,15 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
-from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.config import plugin_class
+from bctoolkit.core.errors import BctoolkitError, ConfigError
 from bctoolkit.experiments.store import RESULTS_FILE, latest_by_key, read_records, to_jsonable
 from bctoolkit.experiments.summary import probes_to
 
 __all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report",
-           "config_differences", "what_ran_markdown"]
+           "config_differences", "what_ran_markdown", "with_section_defaults"]
 
 TABLE1_COLUMNS = ("geometry", "method", "n", "add_s_mm_mean", "add_s_mm_std", "pos_mm_mean",
                   "pos_mm_std", "ori_deg_mean", "ori_deg_std", "ori_sym_deg_mean",
@@ -368,10 +370,39 @@ def config_differences(resolved: dict, reference: dict,
     return out
 
 
+#: plugin kinds whose sections a resolved config keeps as written (PluginSection)
+SECTION_KINDS = ("likelihood", "contact_model", "renderer")
+
+
+def _section_defaults(d: dict) -> dict | None:
+    """A nested plugin section with its plugin's defaults filled in; None if no plugin of
+    ``SECTION_KINDS`` has that ``kind`` or the section does not validate."""
+    for kind in SECTION_KINDS:
+        try:
+            cls = plugin_class(kind, d["kind"])
+            return cls.Config.model_validate(d).model_dump(mode="json")
+        except (BctoolkitError, ValidationError, AttributeError, KeyError):
+            continue
+    return None
+
+
+def with_section_defaults(cfg, top: bool = True):
+    """A resolved config with every nested plugin section (kept as written, e.g. the SMC's
+    ``joint_likelihood: {kind: joint}``) expanded to its plugin's full config, so that two
+    configs compare by value, not by what was written."""
+    if not isinstance(cfg, dict):
+        return cfg
+    if not top and isinstance(cfg.get("kind"), str):
+        cfg = _section_defaults(cfg) or cfg
+    return {k: with_section_defaults(v, top=False) for k, v in cfg.items()}
+
+
 def _method_configs(data: dict) -> dict[str, dict]:
     """One resolved episode config per method (its first job), from ``sweep.yaml``."""
     configs = ((data.get("sweep") or {}).get("resolved") or {}).get("method_configs")
-    return configs if isinstance(configs, dict) else {}
+    if not isinstance(configs, dict):
+        return {}
+    return {m: with_section_defaults(c) for m, c in configs.items()}
 
 
 def what_ran_markdown(data) -> list[str]:
