@@ -79,6 +79,9 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
         meshcat_record: Annotated[Path | None, typer.Option(
             "--meshcat-record", help="Save the Meshcat animation of the episode as a "
                                      "self-contained HTML file (implies --meshcat).")] = None,
+        preset: Annotated[Path | None, typer.Option(
+            "--preset", help="Preset YAML layered over CONFIG before --set, e.g. "
+                             "configs/presets/paper.yaml (the paper as written).")] = None,
         ):
     """Run one episode (vision phase, probing, insertion) and write its results and recording.
 
@@ -90,6 +93,10 @@ def run(config: Annotated[Path, typer.Argument(help=RUN_CONFIG_HELP)],
     from bctoolkit.core.config import EpisodeConfig, load_config, load_yaml
 
     overrides = set_ or []
+    if preset is not None:
+        from bctoolkit.experiments.presets import load_preset, preset_overrides
+
+        overrides = preset_overrides(_guard(load_preset, preset)) + list(overrides)
     data = _guard(load_yaml, config)
     if "script" in data:  # scripted probes on the world, before/without an estimator
         from bctoolkit.experiments.episode import prepare_out_dir

@@ -11,7 +11,10 @@ reuses (see docs/decisions.md, 'Man-UKF: fresh sigma points before every update'
 Measurements (same observation stream as the SMC):
 
 - depth frame, ``vision = "pose"`` (default): the planar registration of the frame
-  (``PlanarRegistration``) as a direct pose measurement z = x + v, v ~ N(0, R_v).
+  (``PlanarRegistration``) as a direct pose measurement z = x + v, v ~ N(0, R_v). The
+  registration is the ``planar_icp`` baseline's by default (``registration.method:
+  planar_multistart``, table levelling on); ``registration: {method: fpfh_ransac,
+  table_align: false}`` feeds it the ``ransac_icp`` baseline's (the paper's RANSAC+ICP).
   Registration gives a global answer, so the first frame can collapse the broad prior.
 - depth frame, ``vision = "sdf"``: K segmented depth points p_k (world) must lie on the hole
   surface: z_k = sd(X_OW(x) p_k) = 0 with σ = ``sigma_sdf``. Cheap and registration-free, but
@@ -19,7 +22,7 @@ Measurements (same observation stream as the SMC):
 - contact probe: the F/T-localised contact points o^f_j of the shared contact evidence
   (``extract_evidence``) must lie on the hole surface: sd(X_OW(x) o^f_j) = 0 with
   σ_j = ``sigma_contact`` / √s_j (s_j the evidence score). The evidence points are
-  alternative candidates of one contact (Eq. 7), not simultaneous contacts, so by default only
+  alternative candidates of one contact (Eq. 10), not simultaneous contacts, so by default only
   the best-scoring one is used (``max_contact_points = 1``). A no-contact probe carries no point
   and is skipped (reported in the diagnostics).
 
@@ -92,7 +95,7 @@ def _euclid_residual(a, b) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- shared helpers
 def contact_evidence_of(obs, task) -> ContactEvidence:
-    """The shared F/T contact evidence (Eq. 6-7) of a probe: ``extract_evidence`` for a raw
+    """The shared F/T contact evidence (Eq. 9-10) of a probe: ``extract_evidence`` for a raw
     ``ContactObservation``; a ``ContactEvidence`` passes through."""
     if isinstance(obs, ContactEvidence):
         return obs
@@ -107,7 +110,7 @@ def contact_evidence_of(obs, task) -> ContactEvidence:
 
 def best_contact_points(ev: ContactEvidence, max_points: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``max_points`` highest-scoring evidence points (k, 3) [m, W] and their scores (k,):
-    they are alternative candidates of one contact (Eq. 7), so the baselines use the best."""
+    they are alternative candidates of one contact (Eq. 10), so the baselines use the best."""
     k = min(max_points, ev.points_W.shape[0])
     idx = np.argsort(-ev.scores, kind="stable")[:k]
     return ev.points_W[idx], ev.scores[idx]

@@ -26,12 +26,15 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
-from bctoolkit.core.errors import ConfigError
+from bctoolkit.core.config import plugin_class
+from bctoolkit.core.errors import BctoolkitError, ConfigError
 from bctoolkit.experiments.store import RESULTS_FILE, latest_by_key, read_records, to_jsonable
 from bctoolkit.experiments.summary import probes_to
 
-__all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report"]
+__all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report",
+           "config_differences", "what_ran_markdown", "with_section_defaults"]
 
 TABLE1_COLUMNS = ("geometry", "method", "n", "add_s_mm_mean", "add_s_mm_std", "pos_mm_mean",
                   "pos_mm_std", "ori_deg_mean", "ori_deg_std", "ori_sym_deg_mean",
@@ -43,7 +46,9 @@ MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
                   "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
                   "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None,
-                  "probes_threshold_mm": 2.0}
+                  "probes_threshold_mm": 2.0, "paper_variant": "BC-IG (paper)"}
+#: episode keys that vary within a method (the scenario of each job), left out of the diff
+SCENARIO_KEYS = ("seed", "name", "scenario.hole_pose", "scenario.geometry")
 
 
 # ----------------------------------------------------------------------------- loading
@@ -239,7 +244,8 @@ def _markdown(data, rows, head, figs) -> str:
     probes to threshold, modes, wall times, failures, figures."""
     rep = data["report"]
     sections = [_md_overview(data), _md_protocol(data), _md_table1(data, rows),
-                _md_table1_paper_layout(data, rows), _md_table2(data, rows),
+                what_ran_markdown(data), _md_table1_paper_layout(data, rows),
+                _md_table2(data, rows),
                 _md_headline(rep, head), _md_targets(rep, head), _md_probes_to(data, rep),
                 _md_modes(data), _md_wall_time(data), _md_failures(data), _md_figures(figs)]
     return "\n".join(line for section in sections for line in section)
@@ -327,6 +333,105 @@ def _md_table1(data, rows) -> list[str]:
         if (g, m) not in done:
             error = rs[0].get("error", "?")[:90].replace("|", "/")
             lines.append(f"| {g} | {m} | 0 | not run: {error} | | | | |")
+    lines.append("")
+    return lines
+
+
+# ----------------------------------------------------------------------------- what ran
+def _flatten(d, prefix: str = "") -> dict:
+    """Nested mappings -> {dotted key: leaf value} (lists are leaves)."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + ".") if v else {key: {}})
+        else:
+            out[key] = v
+    return out
+
+
+def _skip(key: str, skip: tuple[str, ...]) -> bool:
+    return any(key == s or key.startswith(s + ".") for s in skip)
+
+
+def config_differences(resolved: dict, reference: dict,
+                       skip: tuple[str, ...] = SCENARIO_KEYS) -> list[tuple[str, object, object]]:
+    """(dotted key, value, reference value) for every leaf where two resolved episode configs
+    differ, in key order; a leaf one of them lacks has the value None. A plugin section whose
+    ``kind`` differs is one entry (``<section>.kind``): its other fields do not compare. Keys
+    under ``skip`` (default: the scenario each job varies) are left out."""
+    a, b = _flatten(resolved), _flatten(reference)
+    keys = set(a) | set(b)
+    kinds = [k[: -len(".kind")] for k in keys if k.endswith(".kind") and a.get(k) != b.get(k)]
+    out = []
+    for k in sorted(keys):
+        if _skip(k, skip) or a.get(k) == b.get(k):
+            continue
+        if any(k.startswith(s + ".") and k != s + ".kind" for s in kinds):
+            continue  # inside a section of another plugin: only its kind compares
+        out.append((k, a.get(k), b.get(k)))
+    return out
+
+
+#: plugin kinds whose sections a resolved config keeps as written (PluginSection)
+SECTION_KINDS = ("likelihood", "contact_model", "renderer")
+
+
+def _section_defaults(d: dict) -> dict | None:
+    """A nested plugin section with its plugin's defaults filled in; None if no plugin of
+    ``SECTION_KINDS`` has that ``kind`` or the section does not validate."""
+    for kind in SECTION_KINDS:
+        try:
+            cls = plugin_class(kind, d["kind"])
+            return cls.Config.model_validate(d).model_dump(mode="json")
+        except (BctoolkitError, ValidationError, AttributeError, KeyError):
+            continue
+    return None
+
+
+def with_section_defaults(cfg, top: bool = True):
+    """A resolved config with every nested plugin section (kept as written, e.g. the SMC's
+    ``joint_likelihood: {kind: joint}``) expanded to its plugin's full config, so that two
+    configs compare by value, not by what was written."""
+    if not isinstance(cfg, dict):
+        return cfg
+    if not top and isinstance(cfg.get("kind"), str):
+        cfg = _section_defaults(cfg) or cfg
+    return {k: with_section_defaults(v, top=False) for k, v in cfg.items()}
+
+
+def _method_configs(data: dict) -> dict[str, dict]:
+    """One resolved episode config per method (its first job), from ``sweep.yaml``."""
+    configs = ((data.get("sweep") or {}).get("resolved") or {}).get("method_configs")
+    if not isinstance(configs, dict):
+        return {}
+    return {m: with_section_defaults(c) for m, c in configs.items()}
+
+
+def what_ran_markdown(data) -> list[str]:
+    """Under the table: each method's resolved-config differences from the paper preset (the
+    ``report.paper_variant`` method's resolved config in this sweep)."""
+    paper = data["report"].get("paper_variant") or DEFAULT_REPORT["paper_variant"]
+    cfgs = _method_configs(data)
+    lines = [f"### What ran: each method's differences from the paper preset (`{paper}`)", ""]
+    if not cfgs:
+        return lines + ["This sweep's `sweep.yaml` records no resolved configs (a sweep run "
+                        "before they were recorded): rerun its `bctoolkit ablate` command "
+                        "(finished episodes are kept) to list them.", ""]
+    if paper not in cfgs:
+        return lines + [f"This sweep has no `{paper}` variant (the paper preset, "
+                        "`preset: presets/paper.yaml`), so the methods are not compared to it; "
+                        "docs/paper-map.md lists the defaults that differ from the paper.", ""]
+    lines += ["Resolved config keys whose value differs from the paper-preset variant's (the "
+              "scenario keys each job varies left out); docs/paper-map.md says why each "
+              "default differs and what turning it off measured.", ""]
+    for m in data["methods"]:
+        if m not in cfgs:
+            continue
+        diff = config_differences(cfgs[m], cfgs[paper])
+        text = "; ".join(f"`{k}` = {json.dumps(v)} (paper: {json.dumps(r)})"
+                         for k, v, r in diff) or "none (the paper preset)"
+        lines.append(f"- **{m}**: {text}")
     lines.append("")
     return lines
 
