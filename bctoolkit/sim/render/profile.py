@@ -32,12 +32,13 @@ only approximately (a block closer than ``near`` is not cut open).
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
-from bctoolkit.core.errors import ConfigError, ObservationError
+from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationError
 from bctoolkit.core.registry import register
 from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig, stable_pixel_scores
 
@@ -94,7 +95,12 @@ class ProfileRenderer(DepthRendererBase):
                                  "(horizontal, m) of the sphere tracing")
         max_steps: int = Field(48, ge=4, le=1000, description="sphere-tracing steps per ray")
         chunk_elements: int = Field(1 << 16, ge=1 << 10, description="(hypothesis, pixel) "
-                                    "pairs per dense chunk")
+                                    "pairs per dense chunk (numpy backend)")
+        backend: Literal["numba", "numpy"] = Field(
+            "numba", description="numba: compiled per-pixel kernels (cached on disk); numpy: "
+            "the vectorised reference implementation")
+        parallel: bool = Field(True, description="numba backend: spread the hypotheses over "
+                               "numba's threads (false: one thread)")
 
     def __init__(self, cfg, task):
         super().__init__(cfg, task)
@@ -119,6 +125,15 @@ class ProfileRenderer(DepthRendererBase):
         self._sdf32 = np.ascontiguousarray(sdf, dtype=np.float32).ravel()
         self._org = np.array([ox, oy])
         self._h = h
+        self._geo = np.array([x1, y1, ox, oy, 1.0 / h, h, cfg.tolerance, cfg.max_steps])
+        self._kernels = None
+        if cfg.backend == "numba":
+            try:
+                from bctoolkit.sim.render import profile_kernels
+            except ImportError as e:  # pragma: no cover - numba is a dependency
+                raise NotAvailableError(f"renderer 'profile' backend 'numba' needs numba ({e}); "
+                                        "pip install numba, or set backend: numpy") from e
+            self._kernels = profile_kernels
 
     # ------------------------------------------------------------------ per camera
     def _on_camera(self) -> None:
@@ -159,6 +174,15 @@ class ProfileRenderer(DepthRendererBase):
         ok = (self._t_floor >= self.cfg.near) & (self._t_floor <= self.cfg.far) & down
         self._d_floor = np.where(ok, self._t_floor, bg).astype(np.float32)
         self._bg = bg
+        cam = np.stack([  # rising rays: far away, never cross the block
+            *np.where(down[:, None], q0, 1e3).T, *self._dq_floor.T,
+            *np.where(down[:, None], self._dq_table, 0.0).T, self._L_floor,
+            self._t_top, self._t_floor, self._t_table, down.astype(np.float64), bg])
+        self._pad = -len(bg) % 64  # the kernels take blocks of 64 pixels
+        pad = np.zeros((12, self._pad))
+        pad[:2] = 1e3
+        self._cam = np.ascontiguousarray(np.concatenate([cam, pad], axis=1))
+        self._clip_nf = np.array([self.cfg.near, self.cfg.far])
 
     # ------------------------------------------------------------------ classification
     def _dense(self, poses: np.ndarray):
@@ -328,6 +352,11 @@ class ProfileRenderer(DepthRendererBase):
         poses = self._check(poses)
         h, w = self.shape
         out = np.empty((len(poses), h * w), dtype=np.float32)
+        if self._kernels is not None:
+            P = np.ascontiguousarray(poses, dtype=np.float64)
+            self._kernels.render_kernel(P, self._ref, self._cam, self._sdf, self._geo,
+                                        self._clip_nf, self._d_top, self._d_floor, out)
+            return out.reshape(len(poses), h, w)
 
         def dense(s0, inbox, floor):
             o = out[s0:s0 + len(inbox)]
@@ -363,6 +392,9 @@ class ProfileRenderer(DepthRendererBase):
             return _stable_scores(o, _composite(d, q), A, inv_b, c)
 
         s_top = score(self._d_top)
+        if self._kernels is not None:
+            return self._numba_scores(poses, obs, occ, bg_s, s_top, score(self._d_floor),
+                                      (A, inv_b, c))
         v_top = (s_top - bg_s).astype(np.float32)
         v_floor = (score(self._d_floor) - s_top).astype(np.float32)
         N = len(poses)
@@ -377,3 +409,21 @@ class ProfileRenderer(DepthRendererBase):
         out += np.bincount(ic, (score(dc, pc) - s_top[pc]).astype(np.float64), minlength=N)
         out += np.bincount(iw, (score(dw, pw) - bg_s[pw]).astype(np.float64), minlength=N)
         return out + float(np.sum(bg_s, dtype=np.float64))
+
+    def _numba_scores(self, poses, obs, occ, bg_s, s_top, s_floor, Abc) -> np.ndarray:
+        """(N,) window sums by the compiled kernel: per-pixel constant scores for background,
+        top and floor, the eq. 7 score computed in the kernel for the walls."""
+        A, inv_b, c = Abc
+        padded = partial(np.pad, pad_width=(0, self._pad))
+        s_const = np.ascontiguousarray(np.stack([padded(v) for v in (bg_s, s_top, s_floor)]),
+                                       dtype=np.float64)
+        obs = padded(obs)
+        occ = padded(np.zeros_like(obs) if occ is None else occ).astype(np.float32)
+        consts = np.array([A - c, -inv_b, c], dtype=np.float32)
+        P = np.ascontiguousarray(poses, dtype=np.float64)
+        out = np.empty(len(P), dtype=np.float64)
+        k = self._kernels
+        kernel = k.score_kernel if self.cfg.parallel else k.score_kernel_serial
+        kernel(P, self._ref, self._cam, self._sdf, self._geo, self._clip_nf, s_const, obs, occ,
+               consts, out)
+        return out
