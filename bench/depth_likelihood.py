@@ -21,8 +21,10 @@ Records (bench/results/depth_likelihood.json):
 - ``depth_render_agreement``: fraction of pixels where both renderers hit that agree within
   1 mm (random prior poses at 64x64, per built-in geometry), with the hit-mask mismatch fraction;
   records with ``renderer: profile`` compare the profile ray caster with VTK the same way.
-- ``depth_likelihood`` {renderer: profile}: the profile ray caster (fused scoring), baseline
-  VTK, with ``batched_value`` and ``ratio_to_batched`` from the same interleaved repeats.
+- ``depth_likelihood`` {renderer: profile}: the profile ray caster (fused scoring; compiled
+  numba kernels on numba's threads; ``parallel: false`` one thread; ``backend: numpy`` the
+  vectorised NumPy implementation), baseline VTK, with ``batched_value`` and
+  ``ratio_to_batched`` from the same interleaved repeats.
   ``--profile`` runs only the throughput records at N = 1024 (64x64 and 128x128) and the
   profile renderer's agreement records into bench/results/depth_likelihood_profile.json.
 """
@@ -122,41 +124,57 @@ def self_occlusion_records(bench: Bench, rng, repeats: int) -> None:
                       f"{frac:.2f}", flush=True)
 
 
+LIKELIHOODS = {  # name -> depth likelihood config overrides (all timed in the same run)
+    "batched": {"renderer": "batched"},
+    "batched_numpy": {"renderer": "batched", "fused": False},
+    "vtk": {"renderer": "vtk"},
+    "profile": {"renderer": {"kind": "profile", "backend": "numba"}},
+    "profile_serial": {"renderer": {"kind": "profile", "backend": "numba", "parallel": False}},
+    "profile_numpy": {"renderer": {"kind": "profile", "backend": "numpy"}},
+}
+
+
+def interleaved_rates(likelihoods, P, obs, repeats: int) -> tuple[dict, dict]:
+    """({name: evals/s}, {name: evals per CPU-second}) of every likelihood on P (VTK on at
+    most 128 of them: its rate does not depend on N), medians of interleaved repeats."""
+    Pv = P[: min(len(P), 128)]
+    sets = {k: (Pv if k == "vtk" else P) for k in likelihoods}
+    for k, L in likelihoods.items():  # warm-up (shaders, buffers, compiled kernels)
+        L.log_likelihood(sets[k], obs)
+    wall = {k: [] for k in likelihoods}
+    cpu = {k: [] for k in likelihoods}
+    for _ in range(repeats):
+        for k, L in likelihoods.items():
+            wall[k].append(timed(partial(L.log_likelihood, sets[k], obs), cpu[k]))
+    rate = {k: len(sets[k]) / float(np.median(wall[k])) for k in likelihoods}
+    per_cpu = {k: len(sets[k]) / float(np.median(cpu[k])) for k in likelihoods}
+    return rate, per_cpu
+
+
 def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likelihoods) -> None:
-    """Batched (fused), batched (NumPy scorer), profile (fused) and VTK evals/s on N prior
-    hypotheses, interleaved; the batched call's peak host memory; at N = 1024 the stride-2
-    approximation."""
-    Lb, Ln, Lv, Lp = likelihoods
+    """Evals/s of every renderer on N prior hypotheses, interleaved, baseline VTK; the
+    batched call's peak host memory; at N = 1024 the stride-2 approximation."""
     res = task.intrinsics.width
     P = task.bounds.sample(N, rng)
-    Pv = P[: min(N, 128)]
-    for L, Q in ((Lb, P), (Ln, P), (Lv, Pv), (Lp, P)):  # warm-up (shaders, buffers, caches)
-        L.log_likelihood(Q, obs)
-    tb, tn, tv, tp, cb, cv = [], [], [], [], [], []
     load = os.getloadavg()[0]
-    for _ in range(repeats):  # interleaved
-        tb.append(timed(partial(Lb.log_likelihood, P, obs), cb))
-        tv.append(timed(partial(Lv.log_likelihood, Pv, obs), cv))
-        tn.append(timed(partial(Ln.log_likelihood, P, obs)))
-        tp.append(timed(partial(Lp.log_likelihood, P, obs)))
-    vb = N / float(np.median(tb))
-    vp = N / float(np.median(tp))
-    vn = N / float(np.median(tn))
-    vv = len(Pv) / float(np.median(tv))
+    v, c = interleaved_rates(likelihoods, P, obs, repeats)
     params = {"N": N, "H": res, "W": res}
-    # evals per CPU-second (process time, all threads): less sensitive to other users' load
-    bench.record("depth_likelihood", {"renderer": "vtk", **params}, vv, "evals/s",
-                 timed_on=len(Pv), evals_per_cpu_s=len(Pv) / float(np.median(cv)),
-                 loadavg_1min=load)
-    bench.record("depth_likelihood", {"renderer": "batched", **params}, vb, "evals/s",
-                 baseline="vtk", baseline_value=vv, gl_renderer=Lb.renderer.gl_renderer,
-                 roi=list(Lb.renderer.roi), evals_per_cpu_s=N / float(np.median(cb)),
-                 loadavg_1min=load)
-    bench.record("depth_likelihood_numpy", {"renderer": "batched", **params}, vn, "evals/s",
-                 baseline="vtk", baseline_value=vv)
-    bench.record("depth_likelihood", {"renderer": "profile", **params}, vp, "evals/s",
-                 baseline="vtk", baseline_value=vv, batched_value=vb,
-                 ratio_to_batched=vp / vb, loadavg_1min=load)
+    extra = {"loadavg_1min": load, "loadavg_1min_after": os.getloadavg()[0]}
+    bench.record("depth_likelihood", {"renderer": "vtk", **params}, v["vtk"], "evals/s",
+                 timed_on=min(N, 128), evals_per_cpu_s=c["vtk"], **extra)
+    Lb = likelihoods["batched"]
+    bench.record("depth_likelihood", {"renderer": "batched", **params}, v["batched"],
+                 "evals/s", baseline="vtk", baseline_value=v["vtk"],
+                 gl_renderer=Lb.renderer.gl_renderer, roi=list(Lb.renderer.roi),
+                 evals_per_cpu_s=c["batched"], **extra)
+    bench.record("depth_likelihood_numpy", {"renderer": "batched", **params},
+                 v["batched_numpy"], "evals/s", baseline="vtk", baseline_value=v["vtk"])
+    for k, rp in (("profile", {}), ("profile_serial", {"parallel": False}),
+                  ("profile_numpy", {"backend": "numpy"})):
+        bench.record("depth_likelihood", {"renderer": "profile", **rp, **params}, v[k],
+                     "evals/s", baseline="vtk", baseline_value=v["vtk"],
+                     batched_value=v["batched"], ratio_to_batched=v[k] / v["batched"],
+                     evals_per_cpu_s=c[k], **extra)
     tracemalloc.start()
     Lb.log_likelihood(P, obs)
     peak = tracemalloc.get_traced_memory()[1] / 2**20
@@ -168,15 +186,14 @@ def throughput_records(bench: Bench, task, obs, rng, N: int, repeats: int, likel
         Ls = build("likelihood", {"kind": "depth", "pixel_stride": 2}, task)
         Ls.log_likelihood(P, obs)
         ts = [timed(partial(Ls.log_likelihood, P, obs)) for _ in range(repeats)]
-        vs = N / float(np.median(ts))
-        bench.record("depth_likelihood_stride2", {"renderer": "batched", **params}, vs,
-                     "evals/s", baseline="vtk", baseline_value=vv, loadavg_1min=load)
-    print(f"{res}x{res} N={N}: batched {vb:.0f}/s, numpy {vn:.0f}/s, profile {vp:.0f}/s, "
-          f"vtk {vv:.0f}/s, "
-          f"ratio {vb / vv:.1f}, peak {peak:.1f} MiB, load {load:.1f}", flush=True)
+        bench.record("depth_likelihood_stride2", {"renderer": "batched", **params},
+                     N / float(np.median(ts)), "evals/s", baseline="vtk",
+                     baseline_value=v["vtk"], loadavg_1min=load)
+    print(f"{res}x{res} N={N}: " + ", ".join(f"{k} {x:.0f}/s" for k, x in v.items())
+          + f"; profile/vtk {v['profile'] / v['vtk']:.1f}, load {load:.1f}", flush=True)
 
 
-def agreement_records(bench: Bench, renderers=("batched", "profile")) -> None:
+def agreement_records(bench: Bench, renderers=("batched", "profile", "profile_numpy")) -> None:
     """Agreement of each renderer with VTK on random prior poses, every built-in geometry."""
     for g in ("rectangle_teeth", "rectangle", "ellipse", "ellipse_teeth", "arch"):
         task = make_task(64, g)
@@ -184,13 +201,15 @@ def agreement_records(bench: Bench, renderers=("batched", "profile")) -> None:
         P = task.bounds.sample(n, np.random.default_rng(1))
         v = build("renderer", {"kind": "vtk"}, task).render(P)
         for kind in renderers:
-            a = build("renderer", {"kind": kind}, task).render(P)
+            cfg = {"kind": "profile", "backend": "numpy"} if kind == "profile_numpy" else {
+                "kind": kind}
+            a = build("renderer", cfg, task).render(P)
             both = (a > 0) & (v > 0)
             frac = float(np.mean(np.abs(a - v)[both] < 1e-3))
             mism = float(np.mean((a > 0) != (v > 0)))
             params = {"geometry": g, "N": n, "H": 64, "W": 64, "tol_m": 1e-3}
             if kind != "batched":
-                params["renderer"] = kind
+                params.update({k: cfg[k] for k in cfg if k != "kind"}, renderer=cfg["kind"])
             bench.record("depth_render_agreement", params, frac, "fraction",
                          mask_mismatch_fraction=mism,
                          median_abs_error_m=float(np.median(np.abs(a - v)[both])))
@@ -210,15 +229,12 @@ def main(quick: bool = False) -> None:
     for res in (64, 128):
         task = make_task(res)
         obs = noisy_observation(task, rng)
-        likelihoods = (build("likelihood", {"kind": "depth", "renderer": "batched"}, task),
-                       build("likelihood", {"kind": "depth", "renderer": "batched",
-                                            "fused": False}, task),
-                       build("likelihood", {"kind": "depth", "renderer": "vtk"}, task),
-                       build("likelihood", {"kind": "depth", "renderer": "profile"}, task))
+        likelihoods = {k: build("likelihood", {"kind": "depth", **o}, task)
+                       for k, o in LIKELIHOODS.items()}
         for N in (1024,) if profile_only else Ns:
             throughput_records(bench, task, obs, rng, N, repeats, likelihoods)
     if profile_only:
-        agreement_records(bench, ("profile",))
+        agreement_records(bench, ("profile", "profile_numpy"))
         bench.write()
         return
     self_occlusion_records(bench, rng, repeats)

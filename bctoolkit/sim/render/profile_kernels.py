@@ -211,28 +211,94 @@ def _dense_row(c, s, ux, uy, cam, sdf, geo, s_const, masks):
 
 
 @njit(cache=True, error_model="numpy")
+def _hard_pixels(masks, hp):
+    """Write the pixel indices of the set bits of masks (bit j of masks[b]: pixel 64 b + j)
+    into hp; return their count."""
+    n = 0
+    for b in range(len(masks)):
+        m = masks[b]
+        j = b * 64
+        while m:
+            if m & np.uint64(1):
+                hp[n] = j
+                n += 1
+            m >>= np.uint64(1)
+            j += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _hard_scores(c, s, ux, uy, hp, nh, cam, sdf, geo, clip, s_const, obs, occ, consts, work):
+    """Σ of the exact scores of the hard pixels hp[:nh]: outer walls by the slab test, pocket
+    rays by sphere tracing (as in :func:`_pocket`) advanced for all of them one step at a
+    time, so that the independent rays overlap in the pipeline; work (6, P) scratch."""
+    x0, y0, inv_h, tol = geo[2], geo[3], geo[4], geo[6]
+    acc, na = 0.0, 0
+    for k in range(nh):
+        p = hp[k]
+        qx = c * cam[0, p] + s * cam[1, p] - ux
+        qy = -s * cam[0, p] + c * cam[1, p] - uy
+        if cam[10, p] <= 0.0 or not (abs(qx) <= geo[0] and abs(qy) <= geo[1]):
+            cls, d = pair_class(c, s, ux, uy, p, cam, sdf, geo, clip)
+            acc += _wall_score(d, p, obs, occ, consts) if cls == DEPTH else s_const[cls, p]
+            continue
+        sa = _bilinear(sdf, x0, y0, inv_h, qx, qy)
+        if sa >= 0:
+            acc += s_const[TOP, p]
+            continue
+        work[0, na], work[1, na], work[5, na] = qx, qy, sa
+        work[2, na] = c * cam[2, p] + s * cam[3, p]
+        work[3, na] = -s * cam[2, p] + c * cam[3, p]
+        work[4, na] = 0.0
+        hp[na] = p
+        na += 1
+    for _ in range(int(geo[7])):
+        if na == 0:
+            break
+        keep = 0
+        for k in range(na):
+            p = hp[k]
+            tau = min(work[4, k] - work[5, k] / max(cam[6, p], 1e-12), 1.0)
+            if tau >= 1.0:
+                acc += s_const[FLOOR, p]
+                continue
+            sa = _bilinear(sdf, x0, y0, inv_h, work[0, k] + tau * work[2, k],
+                           work[1, k] + tau * work[3, k])
+            if sa >= -tol:
+                acc += _traced_score(tau, p, cam, clip, obs, occ, consts)
+                continue
+            for r in range(6):
+                work[r, keep] = work[r, k]
+            work[4, keep], work[5, keep] = tau, sa
+            hp[keep] = p
+            keep += 1
+        na = keep
+    for k in range(na):  # out of steps: the wall at the last point
+        acc += _traced_score(work[4, k], hp[k], cam, clip, obs, occ, consts)
+    return acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _traced_score(tau, p, cam, clip, obs, occ, consts):
+    """Score of the pocket wall found at fraction tau of the way top -> floor crossing."""
+    t = cam[7, p] + tau * (cam[8, p] - cam[7, p])
+    return _wall_score(_clipped(t, clip[0], clip[1], cam[11, p]), p, obs, occ, consts)
+
+
+@njit(cache=True, error_model="numpy")
 def _score_rows(lo, hi, poses, ref, cam, sdf, geo, clip, s_const, obs, occ, consts, out):
     """Σ_p score of hypotheses lo..hi-1 into out (float64): the dense pass, then the exact
     class of the hard pixels; s_const (3, P) float64: background, top and floor scores (P a
     multiple of 64, padding pixels score 0)."""
     masks = np.empty(cam.shape[1] // 64, dtype=np.uint64)
+    hp = np.empty(cam.shape[1], dtype=np.int64)
+    work = np.empty((6, cam.shape[1]))
     for i in range(lo, hi):
         c, s, ux, uy = pose_terms(poses[i], ref)
         acc = _dense_row(c, s, ux, uy, cam, sdf, geo, s_const, masks)
-        for b in range(len(masks)):
-            m = masks[b]
-            j = 0
-            while m:
-                if m & np.uint64(1):
-                    p = b * 64 + j
-                    k, d = pair_class(c, s, ux, uy, p, cam, sdf, geo, clip)
-                    if k == DEPTH:
-                        acc += _wall_score(d, p, obs, occ, consts)
-                    else:
-                        acc += s_const[k, p]
-                m >>= np.uint64(1)
-                j += 1
-        out[i] = acc
+        nh = _hard_pixels(masks, hp)
+        out[i] = acc + _hard_scores(c, s, ux, uy, hp, nh, cam, sdf, geo, clip, s_const, obs,
+                                    occ, consts, work)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
