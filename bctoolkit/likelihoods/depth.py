@@ -4,10 +4,11 @@
     ℓ_{u,v} = log[ (1 - p_out) Lap(o_{u,v}; õ_{u,v}(x), b) + p_out exp(c_out) ]          (4)
     Lap(y; μ, b) = exp(-|y - μ| / b) / (2 b)
 
-õ = R(x) is the depth image rendered for hypothesis x (``renderer`` plugin: ``batched``, the
-default, ``vtk``, or ``profile``, a NumPy ray caster of the extruded profile with the fused hook,
-see docs/decisions.md 'Depth: profile ray caster') from the observation's camera (intrinsics,
-X_WC); o is the observed image [m].
+õ = R(x) is the depth image rendered for hypothesis x (``renderer`` plugin: ``profile``, the
+default, a ray caster of the extruded profile compiled with numba with the fused hook, see
+docs/decisions.md 'Depth: profile ray caster'; ``batched`` (software GL) or ``vtk``, the
+references and the renderers for what ``profile`` does not model: a rim chamfer, a hole mesh
+file) from the observation's camera (intrinsics, X_WC); o is the observed image [m].
 
 - **Stable form.** With A = log((1 - p_out)/(2b)), c = log(p_out) + c_out and
   t = A - |o - õ|/b - c: ℓ = c + max(t, 0) + log1p(exp(-|t|)), in float32 (|t| is at most a
@@ -113,7 +114,7 @@ class DepthLikelihood(Likelihood):
 
     class Config(PluginConfig):
         kind: Literal["depth"] = "depth"
-        renderer: Plugin("renderer") = Field(default_factory=lambda: {"kind": "batched"})
+        renderer: Plugin("renderer") = Field(default_factory=lambda: {"kind": "profile"})
         b: float = Field(0.003, gt=0, description="Laplace scale of the inlier model, m")
         p_out: float = Field(0.1, gt=0, lt=1, description="outlier probability")
         c_out: float = Field(0.0, description="constant outlier log-density, log(1/m): "
