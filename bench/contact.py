@@ -30,7 +30,8 @@ pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the t
 seed 7) and the table (pose seed 2026). Both the point-contact and the default hydroelastic
 world are run.
 
-Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
+Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``
+(``--no-fidelity`` keeps the committed fidelity records, marked ``carried_over``).
 """
 
 from __future__ import annotations
@@ -80,9 +81,11 @@ def throughput(b: Bench, task, Ns, quick: bool):
         reps = 1 if (N >= 1024 or quick) else 3
         t_d = median_time(lambda H=H: dr.simulate(H, a), repeats=reps, warmup=0)
         v_q, v_d = N / t_q, N / t_d
-        b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s")
+        load = os.getloadavg()[0]
+        b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s",
+                 loadavg_1min=load)
         b.record("contact_model", {"model": "quasistatic", "N": N}, v_q, "hypotheses/s",
-                 baseline="drake", baseline_value=v_d)
+                 baseline="drake", baseline_value=v_d, loadavg_1min=load)
     # F/T evidence step
     x = hypotheses(task, a, 1, np.random.default_rng(3))
     x = compose(x[0], [-0.003, 0.0, 0.0])[None]
@@ -316,8 +319,26 @@ def main():
                 fidelity(b, geoms, n_poses, n_probes, wc)
             except ImportError as e:
                 print(f"fidelity skipped: the world is not available ({e})")
+    if args.no_fidelity:
+        carry_over(b)
     b.write()
     print(f"total {time.perf_counter() - t0:.1f} s")
+
+
+def carry_over(b: Bench) -> None:
+    """Keep the committed file's records that this run did not produce (the fidelity ones
+    under ``--no-fidelity``), marked ``carried_over: true``."""
+    import json
+
+    from _common import RESULTS
+
+    path = RESULTS / "contact.json"
+    if not path.exists():
+        return
+    done = {r["name"] for r in b.records}
+    for r in json.loads(path.read_text())["records"]:
+        if r["name"] not in done:
+            b.records.append({**r, "carried_over": True})
 
 
 if __name__ == "__main__":

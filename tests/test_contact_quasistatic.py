@@ -197,3 +197,31 @@ def test_zero_clearance_aligned_peg_is_not_double_counted():
     for method in ("clip", "shapely"):
         pred = model_for(task, method=method).simulate(hole_under_peg(task, a), a)
         assert not pred.in_contact[0], method  # exactly fits: slides in
+
+
+@pytest.mark.parametrize("kind", ["rectangle_teeth", "ellipse", "arch"])
+def test_compiled_kernels_equal_numpy_reference(kind, monkeypatch):
+    """The compiled clipping / inside / extreme-point loops give the NumPy reference's
+    predictions (every field, float tolerance) on hypotheses of every outcome."""
+    import bctoolkit.sim.contact.quasistatic as qs
+
+    task = make_task(kind)
+    rng = np.random.default_rng(4)
+    acts = [ProbeAction(0.002, -0.001, 0.3), ProbeAction(-0.004, 0.003, -1.1)]
+    p = task.probe_tool_pose(acts[0])
+    off = np.c_[rng.uniform(-0.006, 0.006, (300, 2)), rng.uniform(-np.pi, np.pi, 300)]
+    off[:60] = np.c_[rng.uniform(-3e-4, 3e-4, (60, 2)), rng.uniform(-0.01, 0.01, 60)]
+    H = compose(p, off)
+    m = model_for(task, method="clip")
+    new = [m.simulate(H, a) for a in acts] + [m.simulate_actions(H[:50], acts)]
+    monkeypatch.setattr(qs, "_clipped_integrals", qs.clipped_integrals_numpy)
+    monkeypatch.setattr(qs, "_inside_any", qs.inside_any_numpy)
+    monkeypatch.setattr(qs, "extreme_points", qs.extreme_points_numpy)
+    old = [m.simulate(H, a) for a in acts] + [m.simulate_actions(H[:50], acts)]
+    for a, b in zip(new, old, strict=True):
+        assert np.array_equal(a.in_contact, b.in_contact) and np.array_equal(a.mask, b.mask)
+        np.testing.assert_allclose(a.stop_z, b.stop_z, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.points_W, b.points_W, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(a.X_WT_traj, b.X_WT_traj, rtol=0, atol=1e-12)
+    on_top = new[0].in_contact & (new[0].stop_z > task.hole_z - 1e-9)
+    assert 0 < on_top.sum() < len(H) and (~new[0].in_contact).any()  # all outcomes occur

@@ -29,11 +29,13 @@ Forward-model parameters (``penetration``, tolerances) are this model's own; pro
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import shapely
+from numba import njit
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
@@ -44,7 +46,8 @@ from bctoolkit.core.pose import as_poses, relative, rotz
 from bctoolkit.core.registry import register
 
 __all__ = ["QuasiStaticContactModel", "descent_trajectory", "apply_planar", "ConvexPieces",
-           "overlap_integrals", "overlap_with_outline", "support_directions", "extreme_points"]
+           "overlap_integrals", "overlap_with_outline", "support_directions", "extreme_points",
+           "extreme_points_numpy", "clipped_integrals_numpy", "inside_any_numpy"]
 
 
 def apply_planar(X: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -87,8 +90,8 @@ def _halfplanes(V: np.ndarray):
     return n, np.sum(n * V, axis=-1)
 
 
-def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray,
-                       same_direction_inside: bool, endpoints: bool = False):
+def clipped_integrals_numpy(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray,
+                            same_direction_inside: bool, endpoints: bool = False):
     """Boundary integrals of the parts of segments A→B (N|1, E, 2) inside convex polygons given
     by half-planes n (N|1, H, 2), c (N|1, H) (Cyrus-Beck clipping), summed over the segments:
     (N, 3) = [∮ ½(x dy - y dx), ∮ ½x² dy, -∮ ½y² dx] (area and first moments by Green).
@@ -130,6 +133,73 @@ def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarra
         pts = np.concatenate([np.broadcast_to(P, shape), np.broadcast_to(Q, shape)], axis=1)
         return integrals, pts, np.concatenate([ok, ok], axis=1)
     return integrals
+
+
+@njit(cache=True, error_model="numpy")
+def _clip_segment(ax, ay, dx, dy, n, c, ih, same_direction_inside):
+    """(t0, t1) of the part of segment A + t D (t in [0, 1]) inside the half-planes n[ih],
+    c[ih] (Cyrus-Beck), t1 = t0 where nothing is inside: the scalar form of
+    :func:`clipped_integrals_numpy` (same tolerances)."""
+    lo, hi, out = -np.inf, np.inf, False
+    D_len = math.hypot(dx, dy)
+    for h in range(n.shape[1]):
+        nx, ny = n[ih, h, 0], n[ih, h, 1]
+        fa = ax * nx + ay * ny - c[ih, h]
+        den = -(dx * nx + dy * ny)
+        n_len = math.hypot(nx, ny)
+        par = abs(den) <= 1e-9 * n_len * D_len
+        online = par and abs(fa) <= 1e-12 * n_len
+        if online:
+            if not same_direction_inside or not (-dx * ny + dy * nx) > 0:
+                out = True
+        elif par:
+            if fa > 0:
+                out = True
+        else:
+            t = fa / den
+            if den > 0:
+                lo = max(lo, t)
+            else:
+                hi = min(hi, t)
+    t0 = max(0.0, lo)
+    t1 = t0 if out else max(min(1.0, hi), t0)
+    return t0, t1
+
+
+@njit(cache=True, error_model="numpy")
+def _clipped_integrals_kernel(A, B, n, c, same_direction_inside, integrals, pts, ok):
+    """Kernel of :func:`clipped_integrals`: integrals (N, 3); segment ends pts (N, 2E, 2) and
+    ok (N, 2E) written when pts has N rows."""
+    N, E = integrals.shape[0], A.shape[1]
+    for i in range(N):
+        ia, ih = min(i, A.shape[0] - 1), min(i, n.shape[0] - 1)
+        area, mx, my = 0.0, 0.0, 0.0
+        for e in range(E):
+            ax, ay = A[ia, e, 0], A[ia, e, 1]
+            dx, dy = B[ia, e, 0] - ax, B[ia, e, 1] - ay
+            t0, t1 = _clip_segment(ax, ay, dx, dy, n, c, ih, same_direction_inside)
+            px, py, qx, qy = ax + t0 * dx, ay + t0 * dy, ax + t1 * dx, ay + t1 * dy
+            area += 0.5 * (px * qy - qx * py)
+            mx += (qy - py) * (px ** 2 + px * qx + qx ** 2) / 6.0
+            my += -(qx - px) * (py ** 2 + py * qy + qy ** 2) / 6.0
+            if pts.shape[0] == N:
+                pts[i, e, 0], pts[i, e, 1], pts[i, E + e, 0], pts[i, E + e, 1] = px, py, qx, qy
+                ok[i, e] = ok[i, E + e] = t1 > t0 + 1e-12
+        integrals[i, 0], integrals[i, 1], integrals[i, 2] = area, mx, my
+
+
+def _clipped_integrals(A: np.ndarray, B: np.ndarray, n: np.ndarray, c: np.ndarray,
+                       same_direction_inside: bool, endpoints: bool = False):
+    """:func:`clipped_integrals_numpy` by a compiled loop over (hypothesis, segment,
+    half-plane): the same clipping and integrals (sums over segments in order)."""
+    A, B = np.ascontiguousarray(A, dtype=np.float64), np.ascontiguousarray(B, dtype=np.float64)
+    n, c = np.ascontiguousarray(n, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64)
+    N, E = max(A.shape[0], n.shape[0]), A.shape[1]
+    integrals = np.empty((N, 3))
+    shape = (N, 2 * E) if endpoints else (0, 0)
+    pts, ok = np.empty(shape + (2,)), np.empty(shape, dtype=np.bool_)
+    _clipped_integrals_kernel(A, B, n, c, bool(same_direction_inside), integrals, pts, ok)
+    return (integrals, pts, ok) if endpoints else integrals
 
 
 def _split_edges_at(V: np.ndarray, ring: np.ndarray) -> np.ndarray:
@@ -205,7 +275,7 @@ def overlap_integrals(P_fixed: list, C_moving: list) -> np.ndarray:
     return acc
 
 
-def _inside_any(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarray:
+def inside_any_numpy(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarray:
     """(N, M) points (strictly) inside any of the per-hypothesis convex pieces (A, B, n, c)."""
     inside = np.zeros(pts.shape[:2], bool)
     tol = -1e-12 if strict else 1e-12
@@ -216,6 +286,35 @@ def _inside_any(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarra
     return inside
 
 
+def _inside_any(pts: np.ndarray, pieces: list, strict: bool = True) -> np.ndarray:
+    """:func:`inside_any_numpy` by a compiled loop."""
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    inside = np.zeros(pts.shape[:2], bool)
+    tol = -1e-12 if strict else 1e-12
+    for _, _, n, c in pieces:
+        _inside_kernel(pts, np.ascontiguousarray(n, dtype=np.float64),
+                       np.ascontiguousarray(c, dtype=np.float64), tol, inside)
+    return inside
+
+
+@njit(cache=True, error_model="numpy")
+def _inside_kernel(pts, n, c, tol, inside):
+    """inside |= every half-plane n·p - c < tol |n| of one convex piece (per hypothesis)."""
+    for i in range(pts.shape[0]):
+        ih = min(i, n.shape[0] - 1)
+        for m in range(pts.shape[1]):
+            if inside[i, m]:
+                continue
+            x, y = pts[i, m, 0], pts[i, m, 1]
+            ok = True
+            for h in range(n.shape[1]):
+                nx, ny = n[ih, h, 0], n[ih, h, 1]
+                if not (x * nx + y * ny - c[ih, h] < tol * math.hypot(nx, ny)):
+                    ok = False
+                    break
+            inside[i, m] = ok
+
+
 def support_directions(U: int) -> np.ndarray:
     """U unit directions (U, 2), evenly spread, offset by 0.1 rad so that axis-aligned edges do
     not tie."""
@@ -223,7 +322,8 @@ def support_directions(U: int) -> np.ndarray:
     return np.stack([np.cos(ang), np.sin(ang)], 1)
 
 
-def extreme_points(pts: np.ndarray, mask: np.ndarray, U: int) -> tuple[np.ndarray, np.ndarray]:
+def extreme_points_numpy(pts: np.ndarray, mask: np.ndarray,
+                         U: int) -> tuple[np.ndarray, np.ndarray]:
     """For each hypothesis, the points of ``pts`` (N, C, 2) [mask (N, C)] extreme along U
     evenly spread directions: (N, U, 2) and a (N, U) mask (False where no point exists). Their
     convex hull approximates (from inside) the hull of the point set."""
@@ -232,6 +332,33 @@ def extreme_points(pts: np.ndarray, mask: np.ndarray, U: int) -> tuple[np.ndarra
     j = np.argmax(sc, axis=1)  # (N, U)
     ext = np.take_along_axis(pts, j[..., None], axis=1)
     return ext, np.isfinite(np.take_along_axis(sc, j[:, None, :], axis=1)[:, 0, :])
+
+
+@njit(cache=True, error_model="numpy")
+def _extreme_kernel(pts, mask, u, ext, ok):
+    """Kernel of :func:`extreme_points`: the first point of largest projection per direction."""
+    for i in range(pts.shape[0]):
+        for k in range(u.shape[0]):
+            best, j = -np.inf, 0
+            for m in range(pts.shape[1]):
+                if mask[i, m]:
+                    v = pts[i, m, 0] * u[k, 0] + pts[i, m, 1] * u[k, 1]
+                    if v > best:
+                        best, j = v, m
+            ext[i, k, 0], ext[i, k, 1] = pts[i, j, 0], pts[i, j, 1]
+            ok[i, k] = best > -np.inf
+
+
+def extreme_points(pts: np.ndarray, mask: np.ndarray, U: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each hypothesis, the points of ``pts`` (N, C, 2) [mask (N, C)] extreme along U
+    evenly spread directions: (N, U, 2) and a (N, U) mask (False where no point exists); a
+    compiled :func:`extreme_points_numpy`."""
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    N = pts.shape[0]
+    ext, ok = np.empty((N, U, 2)), np.empty((N, U), dtype=np.bool_)
+    _extreme_kernel(pts, np.ascontiguousarray(mask, dtype=np.bool_), support_directions(U),
+                    ext, ok)
+    return ext, ok
 
 
 def _inside_footprint(P_fixed: list, F_moving: list) -> np.ndarray:
