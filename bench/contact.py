@@ -2,8 +2,10 @@
 
 Records (bench/results/contact.json, the format of ``bench/_common.py``):
 - ``contact_model`` {model, N} hypotheses/s: quasistatic (baseline drake, same run, same
-  hypotheses and probe) and drake. Quasistatic: median of 5 after a warm-up; drake: median of
-  3 (N = 64, 256) or a single timed run (N = 1024, ~20 s) after a warm-up.
+  hypotheses and probe) and drake; ``per_cpu_s`` per CPU-second and ``cpu_ratio`` (the
+  ratio in CPU time, less sensitive to the shared machine's load). Quasistatic: median of 5
+  after a warm-up; drake: median of 3 (N = 64, 256) or a single timed run (N = 1024, ~20 s)
+  after a warm-up.
 - ``contact_evidence`` {n_candidates} evidence/s of ``extract_evidence`` on a synthetic probe.
 - ``joint_likelihood`` {contact_model: quasistatic, N} evals/s (simulate + contact + trajectory).
 - ``contact_localisation`` {world_contact} mm: median distance of the F/T evidence's top point
@@ -77,15 +79,21 @@ def throughput(b: Bench, task, Ns, quick: bool):
     dr.simulate(hypotheses(task, a, 4, rng), a)  # build + warm-up
     for N in Ns:
         H = hypotheses(task, a, N, rng)
-        t_q = median_time(lambda H=H: qs.simulate(H, a), repeats=5, warmup=1)
-        reps = 1 if (N >= 1024 or quick) else 3
-        t_d = median_time(lambda H=H: dr.simulate(H, a), repeats=reps, warmup=0)
-        v_q, v_d = N / t_q, N / t_d
         load = os.getloadavg()[0]
+        c0 = time.process_time()
+        t_q = median_time(lambda H=H: qs.simulate(H, a), repeats=5, warmup=1)
+        c_q = (time.process_time() - c0) / 6  # CPU s per call (this process, all threads)
+        reps = 1 if (N >= 1024 or quick) else 3
+        c0 = time.process_time()
+        t_d = median_time(lambda H=H: dr.simulate(H, a), repeats=reps, warmup=0)
+        c_d = (time.process_time() - c0) / reps
+        v_q, v_d = N / t_q, N / t_d
+        extra = {"loadavg_1min": load, "loadavg_1min_after": os.getloadavg()[0]}
         b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s",
-                 loadavg_1min=load)
+                 per_cpu_s=N / c_d, **extra)
         b.record("contact_model", {"model": "quasistatic", "N": N}, v_q, "hypotheses/s",
-                 baseline="drake", baseline_value=v_d, loadavg_1min=load)
+                 baseline="drake", baseline_value=v_d, per_cpu_s=N / c_q,
+                 cpu_ratio=c_d / c_q, **extra)
     # F/T evidence step
     x = hypotheses(task, a, 1, np.random.default_rng(3))
     x = compose(x[0], [-0.003, 0.0, 0.0])[None]
