@@ -17,11 +17,13 @@ the ray crosses them in O depends on the hypothesis. Per (hypothesis, pixel):
 
 The dense part (every pair) is a rotation, a box test and one nearest-cell raster lookup; the
 pairs near a boundary (pocket walls, outer walls, |signed distance| < one cell) are resolved
-sparsely. Pixels showing the top, floor or background score a per-pixel constant, so
-``render_scores`` (the :class:`~bctoolkit.core.interfaces.FusedDepthScorer` hook) sums them by
-matrix products of the hit masks with per-pixel score vectors and adds sparse corrections for
-the walls; the peg occluder is composited per pixel (min depth) exactly as the likelihood's
-NumPy path does.
+sparsely. Pixels showing the top, floor or background score a per-pixel constant; the walls'
+scores are computed per pair; the peg occluder is composited per pixel (min depth) exactly as
+the likelihood's NumPy path does. Two backends give the same depths: ``numba`` (default;
+compiled kernels of :mod:`.profile_kernels`, fused scoring without images, hypotheses on
+numba's threads with ``parallel``) and ``numpy`` (vectorised over (hypothesis, pixel) chunks;
+``render_scores`` sums the constant classes by matrix products of the hit masks with
+per-pixel score vectors plus sparse wall corrections).
 
 Limits (refused with a :class:`~bctoolkit.core.errors.ConfigError`): no rim chamfer
 (``geometry.chamfer`` > 0), no ``hole_mesh_file``; the camera must be above the block's top
