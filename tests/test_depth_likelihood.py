@@ -169,7 +169,7 @@ def test_paths_agree_fused_numpy_roi_vtk(task, obs):
         L = build("likelihood", {"kind": "depth", **cfg}, task).log_likelihood(P, obs)
         assert np.median(np.abs(L - ref)) < 1e-4, cfg
         assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
-    a = build("likelihood", {"kind": "depth"}, task)
+    a = build("likelihood", {"kind": "depth", "renderer": "batched"}, task)
     b = build(
         "likelihood", {"kind": "depth", "renderer": {"kind": "batched", "image_load": False}}, task
     )

@@ -147,32 +147,39 @@ def test_switch_improves_the_truth_on_the_worlds_image(scene):
 def test_fused_numpy_and_vtk_paths_agree_with_the_peg(scene, which):
     task, with_peg = scene[0], scene[which]
     P = np.vstack([HOLE, task.bounds.sample(40, np.random.default_rng(3))])
-    ref = lik(task, fused=False, roi="none").log_likelihood(P, with_peg)
+    B = {"kind": "batched"}
+    ref = lik(task, renderer=B, fused=False, roi="none").log_likelihood(P, with_peg)
     if which == 3:  # some of these blocks reach under the peg: the occluder test matters
-        off = lik(task, fused=False, roi="none", self_occlusion=False).log_likelihood(P, with_peg)
+        off = lik(task, renderer=B, fused=False, roi="none",
+                  self_occlusion=False).log_likelihood(P, with_peg)
         assert np.ptp(ref - off) > 5e-5
     H, W = with_peg.depth.shape
     one_px = 10.0 / (H * W)
+    ref_p = lik(task, fused=False, roi="none").log_likelihood(P, with_peg)  # profile
     for cfg in (
-        {},
-        {"roi": "none"},
-        {"chunk_pixels": 4096},
+        {},  # the default renderer (profile), against its own NumPy path
+        {"renderer": {"kind": "batched"}},
+        {"renderer": {"kind": "batched"}, "roi": "none"},
+        {"renderer": {"kind": "batched"}, "chunk_pixels": 4096},
         {"renderer": {"kind": "batched", "image_load": False}},
         {"renderer": {"kind": "batched", "table": "gpu"}},
     ):
         Lk = lik(task, **cfg)
         L = Lk.log_likelihood(P, with_peg)
-        n_occ = Lk.renderer.last_occluded  # hypotheses drawn with the occluder shader
-        if cfg.get("renderer", {}).get("table") == "gpu":
-            assert n_occ == len(P), cfg  # the table is drawn under the peg in every tile
-        elif which == 3:
-            assert n_occ > 0, cfg  # the blocks reach under the peg: the occluder shader ran
-        assert np.median(np.abs(L - ref)) < 1e-5, cfg
-        assert np.max(np.abs(L - ref)) < 3 * one_px, cfg
+        if cfg:  # batched: hypotheses drawn with the occluder shader
+            n_occ = Lk.renderer.last_occluded
+            if cfg["renderer"].get("table") == "gpu":
+                assert n_occ == len(P), cfg  # the table is drawn under the peg in every tile
+            elif which == 3:
+                assert n_occ > 0, cfg  # the blocks reach under the peg: the shader ran
+        r0 = ref if cfg else ref_p
+        assert np.median(np.abs(L - r0)) < 1e-5, cfg
+        assert np.max(np.abs(L - r0)) < 3 * one_px, cfg
+    assert np.max(np.abs(ref_p - ref)) < 3 * one_px  # profile vs batched
     Lv = lik(task, renderer="vtk").log_likelihood(P[:8], with_peg)
     assert np.max(np.abs(Lv - ref[:8])) < 3 * one_px
     # the NumPy reference: the peg composited by hand into full-image renders (Eq. 3)
-    L0 = lik(task, fused=False, roi="none")
+    L0 = lik(task, renderer=B, fused=False, roi="none")
     L0.log_likelihood(P[:1], with_peg)  # sets the observation's camera
     r = L0.renderer.render(P[:8])
     peg = L0.peg_depth(task.intrinsics)
