@@ -4,7 +4,9 @@
 
 Record (bench/results/episode_wall.json): ``episode_wall`` {method, workers: 2} in s, the mean
 over the sweep's episodes of the episode's own wall time (``summary.wall_s``), baseline the
-same sweep run on the baseline tree's code (``PYTHONPATH``) just before, with the mean
+same sweep run on the baseline tree's code (``PYTHONPATH``) in the same run, in the order
+baseline, this tree, this tree, baseline (``--rounds 2``, so that a drift of the shared
+machine's load weighs on both alike; ``--rounds 1``: baseline then this tree), with the mean
 per-phase split of both (``summary.timings``: vision observation and update, action
 selection, probes, contact updates, insertion, build, metrics), the process wall time per
 episode (``wall_s``: with the worker's start-up), the git commits and the load average.
@@ -81,15 +83,19 @@ def main() -> None:
     ap.add_argument("--baseline", required=True, type=Path, help="checkout of the baseline code")
     ap.add_argument("--method", default="BC-IG", choices=sorted(VARIANTS))
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=2, choices=(1, 2),
+                    help="1: baseline then this tree; 2: baseline, this, this, baseline (ABBA)")
     args = ap.parse_args()
     b = Bench("episode_wall")
+    trees = {"baseline": args.baseline.resolve(), "new": ROOT}
+    rows = {"baseline": [], "new": []}
     with tempfile.TemporaryDirectory() as tmp:
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
-        base = summarise(run_sweep(args.baseline.resolve(), args.method, args.workers,
-                                   Path(tmp) / "baseline"))
-        new = summarise(run_sweep(ROOT, args.method, args.workers, Path(tmp) / "new"))
+        for i, k in enumerate(("baseline", "new", "new", "baseline")[: 2 * args.rounds]):
+            rows[k] += run_sweep(trees[k], args.method, args.workers, Path(tmp) / f"{k}{i}")
         load1 = os.getloadavg()[0]
+    base, new = summarise(rows["baseline"]), summarise(rows["new"])
     b.record("episode_wall", {"method": args.method, "workers": args.workers}, new["wall_s"],
              "s", baseline=f"baseline tree {commit(args.baseline)}",
              baseline_value=base["wall_s"], commit=commit(ROOT), new=new, old=base,
