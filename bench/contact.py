@@ -2,8 +2,10 @@
 
 Records (bench/results/contact.json, the format of ``bench/_common.py``):
 - ``contact_model`` {model, N} hypotheses/s: quasistatic (baseline drake, same run, same
-  hypotheses and probe) and drake. Quasistatic: median of 5 after a warm-up; drake: median of
-  3 (N = 64, 256) or a single timed run (N = 1024, ~20 s) after a warm-up.
+  hypotheses and probe) and drake; ``per_cpu_s`` per CPU-second and ``cpu_ratio`` (the
+  ratio in CPU time, less sensitive to the shared machine's load). Quasistatic: median of 5
+  after a warm-up; drake: median of 3 (N = 64, 256) or a single timed run (N = 1024, ~20 s)
+  after a warm-up.
 - ``contact_evidence`` {n_candidates} evidence/s of ``extract_evidence`` on a synthetic probe.
 - ``joint_likelihood`` {contact_model: quasistatic, N} evals/s (simulate + contact + trajectory).
 - ``contact_localisation`` {world_contact} mm: median distance of the F/T evidence's top point
@@ -30,7 +32,8 @@ pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the t
 seed 7) and the table (pose seed 2026). Both the point-contact and the default hydroelastic
 world are run.
 
-Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``.
+Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``
+(``--no-fidelity`` keeps the committed fidelity records, marked ``carried_over``).
 """
 
 from __future__ import annotations
@@ -76,13 +79,21 @@ def throughput(b: Bench, task, Ns, quick: bool):
     dr.simulate(hypotheses(task, a, 4, rng), a)  # build + warm-up
     for N in Ns:
         H = hypotheses(task, a, N, rng)
+        load = os.getloadavg()[0]
+        c0 = time.process_time()
         t_q = median_time(lambda H=H: qs.simulate(H, a), repeats=5, warmup=1)
+        c_q = (time.process_time() - c0) / 6  # CPU s per call (this process, all threads)
         reps = 1 if (N >= 1024 or quick) else 3
+        c0 = time.process_time()
         t_d = median_time(lambda H=H: dr.simulate(H, a), repeats=reps, warmup=0)
+        c_d = (time.process_time() - c0) / reps
         v_q, v_d = N / t_q, N / t_d
-        b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s")
+        extra = {"loadavg_1min": load, "loadavg_1min_after": os.getloadavg()[0]}
+        b.record("contact_model", {"model": "drake", "N": N}, v_d, "hypotheses/s",
+                 per_cpu_s=N / c_d, **extra)
         b.record("contact_model", {"model": "quasistatic", "N": N}, v_q, "hypotheses/s",
-                 baseline="drake", baseline_value=v_d)
+                 baseline="drake", baseline_value=v_d, per_cpu_s=N / c_q,
+                 cpu_ratio=c_d / c_q, **extra)
     # F/T evidence step
     x = hypotheses(task, a, 1, np.random.default_rng(3))
     x = compose(x[0], [-0.003, 0.0, 0.0])[None]
@@ -316,8 +327,26 @@ def main():
                 fidelity(b, geoms, n_poses, n_probes, wc)
             except ImportError as e:
                 print(f"fidelity skipped: the world is not available ({e})")
+    if args.no_fidelity:
+        carry_over(b)
     b.write()
     print(f"total {time.perf_counter() - t0:.1f} s")
+
+
+def carry_over(b: Bench) -> None:
+    """Keep the committed file's records that this run did not produce (the fidelity ones
+    under ``--no-fidelity``), marked ``carried_over: true``."""
+    import json
+
+    from _common import RESULTS
+
+    path = RESULTS / "contact.json"
+    if not path.exists():
+        return
+    done = {r["name"] for r in b.records}
+    for r in json.loads(path.read_text())["records"]:
+        if r["name"] not in done:
+            b.records.append({**r, "carried_over": True})
 
 
 if __name__ == "__main__":
