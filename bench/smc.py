@@ -61,7 +61,7 @@ def setup():
     X_WC = task.observe_X_WC()
     depth.renderer.set_camera(task.intrinsics, X_WC)
     img = depth.renderer.render(X_TRUE[None])[0]
-    rng = np.random.default_np.random.default_rng(0)
+    rng = np.random.default_rng(0)
     frames = [DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0),
                                         task.intrinsics, X_WC) for _ in range(3)]
     joint = build("likelihood", {"kind": "joint"}, task)

@@ -300,7 +300,7 @@ def test_rosbag_config_loads_and_plays_open_loop(live):
 
     _, bag, _ = live
     cfg = load_config(EpisodeConfig, "configs/rosbag.yaml", [f"scenario.world.path={bag}"])
-    assert cfg.scenario.world.kind == "rosbag" and cfg.insert is False
+    assert cfg.scenario.world.kind == "rosbag" and cfg.insert.enabled is False
     assert open_loop_overrides(cfg) == [
         f"policy={{kind: recorded, path: {json.dumps(str(bag))}}}", "budget.probes=2"]
 

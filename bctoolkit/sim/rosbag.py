@@ -446,7 +446,7 @@ def iiwa_flange_poses(Q: np.ndarray) -> np.ndarray:
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
-    from bctoolkit.sim.iiwa.world import MODEL_SDF
+    from bctoolkit.sim.robot_model import MODEL_SDF
 
     plant = MultibodyPlant(0.0)
     arm = Parser(plant).AddModels(str(MODEL_SDF))[0]

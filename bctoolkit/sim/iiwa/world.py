@@ -31,10 +31,10 @@ import numpy as np
 from bctoolkit.core.errors import SimulationError, WorkspaceError
 from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, PhysicsConfig
 from bctoolkit.sim.iiwa.controller import make_impedance_controller, rotation_error
+from bctoolkit.sim.robot_model import MODEL_SDF
 
 __all__ = ["IiwaWorld", "SegmentLog", "MODEL_SDF", "flange_height_at_zero", "X_FT_of"]
 
-MODEL_SDF = Path(__file__).resolve().parent / "models" / "iiwa14.sdf"
 #: centre (x, y) of the table top in W, m (its top is z = 0)
 TABLE_CENTER_XY = (0.5, 0.0)
 #: height of the flange above the base at q = 0 (sum of the public offsets), m
