@@ -37,7 +37,10 @@ def test_preset_sets_the_papers_literal_values():
     assert cfg.scenario.world.depth_at_probe_end is True
     assert len(cfg.policy.candidates.dtheta) == 3 and 0.0 in cfg.policy.candidates.dtheta
     # the episode file's own keys the preset does not touch survive; --set wins over the preset
-    assert cfg.estimator.num_particles == 2000 and cfg.budget.probes == 8
+    assert cfg.estimator.num_particles == 2000 and cfg.budget.probes == 12
+    assert est.sampler == "sir" and cfg.policy.candidates.source == "local"
+    assert cfg.stop.rule == "policy" and (cfg.insert.max_attempts, cfg.insert.recovery) == (
+        1, "none")
     assert _paper_episode("estimator.beta_depth=4").estimator.beta_depth == 4.0
 
 

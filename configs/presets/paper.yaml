@@ -38,4 +38,10 @@ estimator:
       sigma_rho: 1.0              # eq. 10: s_j = exp(-ρ_j), ρ_j in N·m, no |f| rescaling
 policy:
   candidates:
+    source: local                 # Alg. 1 over A_dip around the belief (no mode-based probes)
     dtheta: [-0.2617993877991494, 0.0, 0.2617993877991494]   # A_dip ⊂ R² × SO(2) (eq. 20)
+stop:
+  rule: policy                    # the belief-concentration stop, no mode-aware rule
+insert:
+  max_attempts: 1                 # one insertion at the estimate, no recovery
+  recovery: none
