@@ -312,3 +312,35 @@ def make_camera_task(kind="rectangle_teeth", w=48, h=48, half_xy=0.015, half_the
                      CameraIntrinsics.from_fov(w, h, 0.6), X_TC, np.array([0.55, 0.0, 0.0]),
                      0.01, 0.02, 5.0, 0.02, 0.12)
 # --- end shared helpers (depth) ---
+
+
+# --- shared helpers (grid targets: a likelihood plugin of Gaussian bumps) ---
+from scipy.special import logsumexp  # noqa: E402
+
+SIGMA = (1.5e-3, 1.5e-3, 0.08)  # one frame's bump (m, m, rad)
+
+
+@register("likelihood", "_grid_bumps")
+class GridBumps:
+    """log L(x) = log Σ_m a_m exp(-½ |(x - μ_m) / σ|²) (yaw wrapped); ignores the observation."""
+
+    class Config(PluginConfig):
+        kind: Literal["_grid_bumps"] = "_grid_bumps"
+        modes: list[list[float]]
+        amplitudes: list[float]
+        sigma: list[float] = list(SIGMA)
+
+    def __init__(self, cfg, task):
+        self.mu = np.asarray(cfg.modes, dtype=np.float64)
+        self.log_a = np.log(np.asarray(cfg.amplitudes, dtype=np.float64))
+        self.sigma = np.asarray(cfg.sigma, dtype=np.float64)
+        self.evals = 0
+
+    def log_likelihood(self, poses, obs=None, action=None):
+        self.evals += len(poses)
+        d = np.asarray(poses)[:, None, :] - self.mu[None]
+        d[..., 2] = wrap_yaw(d[..., 2])
+        return logsumexp(self.log_a - 0.5 * np.sum((d / self.sigma) ** 2, axis=-1), axis=1)
+
+
+# --- end shared helpers (grid targets) ---

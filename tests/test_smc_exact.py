@@ -10,14 +10,13 @@ seeds, the slow suite N = 2000 on five (the issue's setting).
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 import pytest
+from conftest import SIGMA, GridBumps  # noqa: F401  (registers the _grid_bumps plugin)
 from scipy.special import logsumexp
 
 from bctoolkit.core.actions import ProbeAction
-from bctoolkit.core.config import PluginConfig, ScenarioConfig, build
+from bctoolkit.core.config import ScenarioConfig, build
 from bctoolkit.core.observations import (
     CameraIntrinsics,
     ContactObservation,
@@ -25,38 +24,13 @@ from bctoolkit.core.observations import (
     StopReason,
 )
 from bctoolkit.core.pose import wrap_yaw
-from bctoolkit.core.registry import register
 from bctoolkit.core.task import TaskModel
 
-SIGMA = (1.5e-3, 1.5e-3, 0.08)  # one frame's bump (m, m, rad)
 FINE = (6, 6, 10)  # fine grid points per coarse bin (x, y, θ)
 COARSE = (10, 10, 36)
 INTR = CameraIntrinsics.from_fov(4, 4, 0.6)
 FRAME = DepthObservation(np.ones((4, 4)), INTR, np.eye(4))
 C0 = np.array([0.55, 0.0, 0.0])  # the default bounds' centre
-
-
-@register("likelihood", "_grid_bumps")
-class GridBumps:
-    """log L(x) = log Σ_m a_m exp(-½ |(x - μ_m) / σ|²) (yaw wrapped); ignores the observation."""
-
-    class Config(PluginConfig):
-        kind: Literal["_grid_bumps"] = "_grid_bumps"
-        modes: list[list[float]]
-        amplitudes: list[float]
-        sigma: list[float] = list(SIGMA)
-
-    def __init__(self, cfg, task):
-        self.mu = np.asarray(cfg.modes, dtype=np.float64)
-        self.log_a = np.log(np.asarray(cfg.amplitudes, dtype=np.float64))
-        self.sigma = np.asarray(cfg.sigma, dtype=np.float64)
-        self.evals = 0
-
-    def log_likelihood(self, poses, obs=None, action=None):
-        self.evals += len(poses)
-        d = np.asarray(poses)[:, None, :] - self.mu[None]
-        d[..., 2] = wrap_yaw(d[..., 2])
-        return logsumexp(self.log_a - 0.5 * np.sum((d / self.sigma) ** 2, axis=-1), axis=1)
 
 
 def _mode(dx_mm, dy_mm, theta):

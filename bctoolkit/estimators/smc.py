@@ -67,6 +67,7 @@ from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
+from bctoolkit.estimators.calibration import OffsetPrior, apparent_poses
 from bctoolkit.estimators.proposal import (
     ExploreExploitProposal,
     ProposalDraw,
@@ -192,6 +193,18 @@ class SMCConfig(_BaseConfig):
                                  "vision phase")
     tempered_sweeps_contact: int = Field(3, ge=0, description="tempered: MH sweeps per "
                                          "tempering stage, contact phase")
+    tempered_sweeps_intermediate: int | None = Field(
+        None, ge=0, description="tempered: MH sweeps at the stages before the last (λ < 1) of "
+        "each update; null: tempered_sweeps (the last stage always runs tempered_sweeps)")
+    vision_offset: bool = Field(
+        False, description="tempered: carry the hand-eye calibration error as a nuisance planar "
+        "offset Δ of the vision likelihood (vision frames see x + Δ, probes x), "
+        "Δ ~ N(0, J Σ Jᵀ) from hand_eye_sigma_* at the vision camera "
+        f"(estimators/calibration.py; {_SEE}, 'Calibration: the hand-eye offset as a nuisance')")
+    hand_eye_sigma_translation: float = Field(0.0015, ge=0, description="vision_offset: "
+                                              "hand-eye calibration std per axis [m]")
+    hand_eye_sigma_rotation: float = Field(0.005, ge=0, description="vision_offset: hand-eye "
+                                           "calibration std per axis [rad]")
     tempered_min_step: list[float] = Field(
         default_factory=lambda: [2e-5, 2e-5, 5e-4], description="tempered: smallest random-walk "
         "std (m, m, rad); the step is the population's within-mode spread times an adapted "
@@ -417,6 +430,40 @@ def smoothed_log_prior(bounds: PoseBounds, belief: tuple[np.ndarray, np.ndarray]
     return log_b_hat
 
 
+def _with_offset(log_prior, sample, off: OffsetPrior):
+    """The augmented prior over (x, Δ) (n, 6): p(x) · N(Δ; 0, Σ_Δ), and its sampler."""
+
+    def log_prior6(P):
+        P = np.asarray(P)
+        return log_prior(P[:, :3]) + off.log_density(P[:, 3:6])
+
+    def sample6(n, rng):
+        return np.column_stack([sample(n, rng), off.sample(n, rng)])
+
+    return log_prior6, sample6
+
+
+def _tempered_factor(scaled, obs, action, name: str, offset: bool):
+    """One observation's factor for the tempered sampler and its kind: a vision frame under
+    the offset nuisance sees x + Δ ("vision"); otherwise the factor sees x ("contact" when
+    particles carry Δ, which it then ignores)."""
+
+    def factor(P, o=obs, a=action):
+        P = np.asarray(P)
+        x = apparent_poses(P) if offset else P[:, :3]
+        return _clean(scaled.log_likelihood(x, o, a), len(P), name)[0]
+
+    return factor, "vision" if offset else "contact"
+
+
+def _offset_stats(P) -> dict:
+    """Mean and std of the population's hand-eye offset Δ (m, m, rad), if it carries one."""
+    if P.shape[1] <= 3:
+        return {}
+    return {"vision_offset_mean": np.mean(P[:, 3:], axis=0).tolist(),
+            "vision_offset_std": np.std(P[:, 3:], axis=0).tolist()}
+
+
 @contextmanager
 def _timed(timings: dict[str, float], key: str) -> Iterator[None]:
     """Adds the wall time [s] of the block to ``timings[key]``."""
@@ -477,6 +524,7 @@ class SMCEstimator(Estimator):
         self._vision_prior: tuple[np.ndarray, np.ndarray] | None = None  # b̂_γ centres, weights
         self._probes: list[tuple] = []  # (obs, action) of the contact phase so far
         self._tempered: StaticTargetSMC | None = None  # sampler: tempered
+        self._offset: OffsetPrior | None = None  # vision_offset: the hand-eye offset prior
         self._moves: dict[str, MoveSettings] = {}
 
     # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
@@ -699,9 +747,22 @@ class SMCEstimator(Estimator):
         rtol = cfg.near_symmetry_rtol if cfg.jump_group == "near_symmetry" else 0.0
         return symmetry_jumps(geom, rtol)
 
-    def _tempered_state(self) -> StaticTargetSMC:
+    def _offset_prior(self, obs) -> OffsetPrior | None:
+        """The hand-eye offset's prior at the vision camera (the first depth frame's X_WC, else
+        the task's nominal vision pose), or None without ``vision_offset``."""
+        cfg, task = self.cfg, self.task
+        if not cfg.vision_offset:
+            return None
+        X_WC = obs.X_WC if isinstance(obs, DepthObservation) else task.observe_X_WC()
+        c = 0.5 * (self.bounds.lo + self.bounds.hi)
+        p_WO = np.array([c[0], c[1], task.hole_z])
+        return OffsetPrior.from_hand_eye(X_WC, p_WO, cfg.hand_eye_sigma_rotation,
+                                         cfg.hand_eye_sigma_translation)
+
+    def _tempered_state(self, obs=None) -> StaticTargetSMC:
         """The sampler's state, created at the first update: prior p_0 (or the kernel-smoothed
-        belief given to ``set_belief``), one MoveSettings per phase."""
+        belief given to ``set_belief``), times the offset prior with ``vision_offset``; one
+        MoveSettings per phase."""
         cfg, b = self.cfg, self.bounds
         if self._belief is None:
             log_prior, sample = b.log_density, b.sample
@@ -709,13 +770,18 @@ class SMCEstimator(Estimator):
             given = self._belief
             log_prior = smoothed_log_prior(b, (given.poses, given.weights), cfg.kernel_sigma)
             sample = lambda n, rng: given.sample(n, rng)  # noqa: E731
+        self._offset = off = self._offset_prior(obs)
+        if off is not None:
+            log_prior, sample = _with_offset(log_prior, sample, off)
         jumps = self._yaw_jumps()
         order = max(1, int(round(2 * np.pi / np.min(np.mod(jumps, 2 * np.pi))))) if len(
             jumps) else 1
         half = 0.5 * (b.hi - b.lo)
         self._moves = {ph: MoveSettings(sw, np.asarray(cfg.tempered_min_step), half, jumps,
                                         cfg.mh_jump_prob, cfg.mh_delayed, order,
-                                        cfg.independent_prob, 0.5 * (b.lo + b.hi))
+                                        cfg.independent_prob, 0.5 * (b.lo + b.hi),
+                                        intermediate_sweeps=cfg.tempered_sweeps_intermediate,
+                                        offset_max_step=None if off is None else 4 * off.std)
                        for ph, sw in (("vision", cfg.tempered_sweeps),
                                       ("contact", cfg.tempered_sweeps_contact))}
         return StaticTargetSMC(log_prior, sample, cfg.ess_target, cfg.tempered_max_stages)
@@ -736,20 +802,17 @@ class SMCEstimator(Estimator):
             raise ObservationError("SMC.update obs: expected a DepthObservation or "
                                    f"ContactObservation, got {type(obs).__name__}")
         if self._tempered is None:
-            self._tempered = self._tempered_state()
-        scaled = _Scaled(lik, beta)
-
-        def factor(p, o=obs, a=action):
-            return _clean(scaled.log_likelihood(p, o, a), len(p), name)[0]
-
+            self._tempered = self._tempered_state(obs)
+        factor, kind = _tempered_factor(_Scaled(lik, beta), obs, action, name,
+                                        self._offset is not None and phase == "vision")
         mv = self._moves[phase]
         evals0, acc0 = mv.stats["evals"], len(mv.stats["acceptance"])
-        rec = self._tempered.add(factor, n, mv, self._rng)
+        rec = self._tempered.add(factor, n, mv, self._rng, kind)
         if rec["degenerate"]:
             _degenerate(f"SMC {phase} update k={self.k + 1}: all {n} weights are zero or NaN "
                         f"({name}); {rec['degenerate']} from the prior")
         st = self._tempered
-        self._belief = ParticleBelief(st.tp.poses, np.zeros(n), st.log_target())
+        self._belief = ParticleBelief(st.tp.poses[:, :3].copy(), np.zeros(n), st.log_target())
         self.k += 1
         acc = mv.stats["acceptance"][acc0:]
         diag = {"k": self.k, "phase": phase, "sampler": "tempered", "num_particles": int(n),
@@ -760,7 +823,8 @@ class SMCEstimator(Estimator):
                     float(np.mean(acc)) if acc else None, "mh_scale": mv.scale,
                 "likelihood_evals_total": int(mv.stats["evals"] - evals0),
                 "factors": len(st.factors), "yaw_jumps": mv.jumps.tolist(),
-                "unique_particles": int(len(np.unique(st.tp.poses, axis=0))),
+                "unique_particles": int(len(np.unique(st.tp.poses[:, :3], axis=0))),
+                **_offset_stats(st.tp.poses),
                 "timings": {"total": time.perf_counter() - t0}}
         self.history.append(diag)
         return diag

@@ -116,6 +116,8 @@ class MoveSettings:
     independent_prob: float = 0.0  # share of independence proposals from the fitted mixture
     center: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bounds centre
     scale: float = 2.38 / np.sqrt(3.0)
+    intermediate_sweeps: int | None = None  # sweeps at stages λ < 1 (None: ``sweeps``)
+    offset_max_step: np.ndarray | None = None  # (3,) largest random-walk std of the offset Δ
     stats: dict = field(default_factory=lambda: {"acceptance": [], "evals": 0})
 
 
@@ -207,35 +209,87 @@ def _propose(x, step, rng, jumps, jump_prob):
     return xp, jump
 
 
-def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: MoveSettings,
-              rng, mixture: MixtureProposal | None = None) -> tuple[float, float]:
-    """One MH sweep in place on ``tp`` (equal weights); returns the acceptance rates of all
-    proposals and of the random-walk ones."""
+# MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x, "full" both
+RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE = 0, 1, 2, 3, 4, 5
+_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,)}  # moves ignored
+
+
+def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
+    """Proposals for augmented particles (x, Δ) (n, 6): x's random walk or yaw jump with Δ
+    fixed, and a third each of the random walks replaced by a ridge move (x + ε, Δ − ε: the
+    vision argument x + Δ unchanged) or a random walk of Δ alone; all symmetric."""
+    x, d = P[:, :3], P[:, 3:]
+    xp, jump = _propose(x, step, rng, mv.jumps, mv.jump_prob)
+    move = np.where(jump, JUMP, RW)
+    kind = rng.integers(3, size=len(P))
+    e = xp - x
+    e[:, 2] = wrap_yaw(e[:, 2])
+    dp = d.copy()
+    ridge = (move == RW) & (kind == 1)
+    dp[ridge] = d[ridge] - e[ridge]
+    off = (move == RW) & (kind == 2)
+    xp[off] = x[off]
+    dp[off] = d[off] + rng.standard_normal((int(off.sum()), 3)) * offset_step
+    move[ridge], move[off] = RIDGE, OFFSET
+    return np.column_stack([xp, dp]), move
+
+
+def _independence(tp, xp, move, mixture, mv: MoveSettings, rng,
+                  couple: bool = False) -> np.ndarray:
+    """Replace a share of the non-jump proposals' x by mixture draws, Δ kept or, with
+    ``couple``, moved with x so that x + Δ stays (an involution of (x, Δ, x'), unit Jacobian);
+    returns log q(x) − log q(x') per particle (0 for the other moves)."""
     n = len(tp.poses)
-    xp, jump = _propose(tp.poses, step, rng, mv.jumps, mv.jump_prob)
+    log_q = np.zeros(n)
+    ind = (move != JUMP) & (rng.uniform(size=n) < mv.independent_prob / (1 - mv.jump_prob + 1e-12))
+    if ind.any():
+        xp[ind, :3] = mixture.sample(int(ind.sum()), rng)
+        xp[ind, 3:] = tp.poses[ind, 3:]
+        if couple:
+            e = xp[ind, :3] - tp.poses[ind, :3]
+            e[:, 2] = wrap_yaw(e[:, 2])
+            xp[ind, 3:] -= e
+        both = mixture.log_density(np.concatenate([tp.poses[ind, :3], xp[ind, :3]]))
+        log_q[ind] = both[: ind.sum()] - both[ind.sum():]
+        move[ind] = INDEP_RIDGE if couple else INDEP
+    return log_q
+
+
+def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: MoveSettings,
+              rng, mixture: MixtureProposal | None = None, kinds=None,
+              offset_step=None) -> tuple[float, float]:
+    """One MH sweep in place on ``tp`` (equal weights); returns the acceptance rates of all
+    proposals and of the random-walk ones. A factor is not re-evaluated under a move that
+    leaves its argument unchanged (``kinds``)."""
+    n = len(tp.poses)
+    kinds = kinds or ["full"] * len(factors)
+    if tp.poses.shape[1] == 3:
+        xp, jump = _propose(tp.poses, step, rng, mv.jumps, mv.jump_prob)
+        move = np.where(jump, JUMP, RW)
+    else:
+        xp, move = _propose_with_offset(tp.poses, step, offset_step, rng, mv)
     log_q = np.zeros(n)  # log q(x) - log q(x') of the independence proposals, 0 otherwise
-    if mixture is not None:
-        ind = ~jump & (rng.uniform(size=n) < mv.independent_prob / (1 - mv.jump_prob + 1e-12))
-        if ind.any():
-            xp[ind] = mixture.sample(int(ind.sum()), rng)
-            both = mixture.log_density(np.concatenate([tp.poses[ind], xp[ind]]))
-            log_q[ind] = both[: ind.sum()] - both[ind.sum():]
-        jump = jump | ind  # not a random-walk proposal (for the scale's adaptation)
+    if mixture is not None:  # with Δ, probes' proposals keep the vision argument x + Δ
+        couple = tp.poses.shape[1] > 3 and kinds[-1] == "contact"
+        log_q = _independence(tp, xp, move, mixture, mv, rng, couple)
     lp_new = _nan_to_neginf(log_prior_fn(xp))
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(lp_new) & (np.log(rng.uniform(size=n))
                                     < _nan_to_neginf(lp_new - tp.log_prior + log_q))
     idx = np.flatnonzero(ok)
-    new_terms = np.full((n, len(factors)), -np.inf)
+    new_terms = tp.terms.copy()
     delta = np.zeros(n)
     for j in range(len(factors) - 1, -1, -1):  # the newest observation first
         if not len(idx):
             break
-        t = _nan_to_neginf(factors[j](xp[idx]))
-        mv.stats["evals"] += len(idx)
+        t = tp.terms[idx, j].copy()
+        moved = ~np.isin(move[idx], _LEAVES[kinds[j]])
+        if moved.any():
+            t[moved] = _nan_to_neginf(factors[j](xp[idx[moved]]))
+            mv.stats["evals"] += int(moved.sum())
         new_terms[idx, j] = t
         with np.errstate(invalid="ignore"):
-            d = _nan_to_neginf(lams[j] * (t - tp.terms[idx, j]))
+            d = np.where(moved, _nan_to_neginf(lams[j] * (t - tp.terms[idx, j])), 0.0)
         if mv.delayed:
             idx = idx[np.log(rng.uniform(size=len(idx))) < d]
         else:
@@ -243,24 +297,31 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
     if not mv.delayed and len(idx):
         idx = idx[np.log(rng.uniform(size=len(idx))) < delta[idx]]
     tp.poses[idx], tp.log_prior[idx], tp.terms[idx] = xp[idx], lp_new[idx], new_terms[idx]
-    n_rw = max(int(n - jump.sum()), 1)
-    return len(idx) / n, float(np.sum(~jump[idx])) / n_rw
+    rw = np.isin(move, (RW, RIDGE, OFFSET))
+    return len(idx) / n, float(np.sum(rw[idx])) / max(int(rw.sum()), 1)
 
 
 def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveSettings,
-                   rng) -> list[float]:
+                   rng, sweeps: int | None = None, kinds=None) -> list[float]:
     """``mv.sweeps`` MH sweeps on the tempered full target; the scale factor adapts between
     sweeps (towards 25 % acceptance of the random-walk proposals, population-level).
     Returns the acceptance rates."""
     rates = []
-    base = np.clip(within_mode_scale(tp.poses, mv.order), mv.min_step, mv.max_step)
+    x = tp.poses[:, :3]
+    base = np.clip(within_mode_scale(x, mv.order), mv.min_step, mv.max_step)
+    base_d = None
+    if tp.poses.shape[1] > 3:
+        base_d = np.clip(np.std(tp.poses[:, 3:], axis=0), mv.min_step, mv.offset_max_step)
     mixture = None
     if mv.independent_prob > 0:
-        mixture = MixtureProposal.fit(tp.poses, -mv.max_step + mv.center, mv.max_step + mv.center,
+        mixture = MixtureProposal.fit(x, -mv.max_step + mv.center, mv.max_step + mv.center,
                                       mv.min_step)
-    for _ in range(mv.sweeps):
+    for _ in range(mv.sweeps if sweeps is None else sweeps):
         step = np.clip(mv.scale * base, mv.min_step, mv.max_step)
-        acc, acc_rw = _mh_sweep(tp, factors, lams, log_prior_fn, step, mv, rng, mixture)
+        step_d = None if base_d is None else np.clip(mv.scale * base_d, mv.min_step,
+                                                     mv.offset_max_step)
+        acc, acc_rw = _mh_sweep(tp, factors, lams, log_prior_fn, step, mv, rng, mixture,
+                                kinds, step_d)
         rates.append(acc)
         mv.scale = float(np.clip(mv.scale * np.exp(2.0 * (acc_rw - 0.25)), 0.05, 5.0))
     mv.stats["acceptance"].extend(rates)
@@ -277,7 +338,8 @@ def _resample(tp: TemperedParticles, n: int, rng) -> TemperedParticles:
 
 
 def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveSettings,
-           rng, ess_target: float = 0.5, max_stages: int = 100) -> tuple[TemperedParticles, dict]:
+           rng, ess_target: float = 0.5, max_stages: int = 100,
+           kinds=None) -> tuple[TemperedParticles, dict]:
     """Bring the last factor in by adaptive tempering: ``tp.terms`` holds every factor's
     values at the particles (the last one's untempered). Returns the particles at λ = 1 (equal
     weights) and the ladder's record (exponents, ESS before each resampling, log evidence)."""
@@ -298,7 +360,9 @@ def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveS
         tp = _resample(tp, n, rng)
         lams = np.ones(m)
         lams[-1] = lam
-        full_target_mh(tp, factors, lams, log_prior_fn, mv, rng)
+        sweeps = mv.sweeps if lam >= 1.0 or mv.intermediate_sweeps is None else (
+            mv.intermediate_sweeps)
+        full_target_mh(tp, factors, lams, log_prior_fn, mv, rng, sweeps, kinds)
     return tp, {"exponents": lams_hist, "ess_stages": ess_hist, "log_evidence": log_z,
                 "stages": len(lams_hist)}
 
@@ -312,6 +376,7 @@ class StaticTargetSMC:
         self.log_prior_fn, self.sample_prior = log_prior_fn, sample_prior
         self.ess_target, self.max_stages = float(ess_target), int(max_stages)
         self.factors: list[Factor] = []
+        self.kinds: list[str] = []  # per factor: "vision" (x + Δ), "contact" (x) or "full"
         self.tp: TemperedParticles | None = None
 
     def _start(self, n: int, rng) -> None:
@@ -333,15 +398,16 @@ class StaticTargetSMC:
 
         t = merged(x)
         lp = _nan_to_neginf(self.log_prior_fn(x))
+        self.kinds = ["full"]
         if not np.any(np.isfinite(t + lp)):
-            self.factors = []
+            self.factors, self.kinds = [], []
             self.tp = TemperedParticles(x, np.zeros(n), lp, np.zeros((n, 0)))
             return False
         self.factors = [merged]
         self.tp = TemperedParticles(x, np.zeros(n), lp, t[:, None])
         return True
 
-    def add(self, factor: Factor, n: int, mv: MoveSettings, rng) -> dict:
+    def add(self, factor: Factor, n: int, mv: MoveSettings, rng, kind: str = "full") -> dict:
         """Bring in one observation's factor; returns the record (``degenerate``: None,
         'reexplored' or 'reset_to_prior')."""
         self._start(n, rng)
@@ -349,6 +415,7 @@ class StaticTargetSMC:
         evals0 = mv.stats["evals"] + n
         mv.stats["evals"] = evals0
         self.factors.append(factor)
+        self.kinds.append(kind)
         self.tp.terms = np.column_stack([self.tp.terms, ell])
         degenerate = None
         if not np.any(np.isfinite(ell + self.tp.log_w)):
@@ -357,7 +424,7 @@ class StaticTargetSMC:
         ladder = {"exponents": [], "ess_stages": [], "log_evidence": None, "stages": 0}
         if degenerate != "reset_to_prior":
             self.tp, ladder = temper(self.tp, self.factors, self.log_prior_fn, mv, rng,
-                                     self.ess_target, self.max_stages)
+                                     self.ess_target, self.max_stages, self.kinds)
         ladder["degenerate"] = degenerate
         return ladder
 
