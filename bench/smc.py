@@ -118,21 +118,28 @@ def _vision_run(task, depth, frames, cfg, seed):
     return diags, sum(calls), e
 
 
+# the tempered sampler as configs/episode.yaml and the sweeps run it
+TEMPERED = {"tempered_sweeps": 5, "tempered_sweeps_intermediate": 2, "independent_prob": 0.6,
+            "vision_offset": True}
+
+
 def bench_vision_tempered(b: Bench, task, depth, frames, quick: bool, reps: int) -> None:
-    """``smc_vision_tempered``: sampler tempered vs today's SIR + 5 MH sweeps, same frames."""
+    """``smc_vision_tempered``: sampler tempered (the configs' settings) vs the paper's SIR + 5
+    MH sweeps, same frames."""
     for N in ((1000,) if quick else (500, 1000)):
         info = {}
 
         def run(sampler, N=N, info=info):
             cfg = {"kind": "smc", "num_particles": N, "beta_depth": BETA_DEPTH, "mh_sweeps": 5,
-                   "sampler": sampler}
+                   "sampler": sampler, **(TEMPERED if sampler == "tempered" else {})}
             diags, evals, e = _vision_run(task, depth, frames, cfg, len(info))
             info[sampler] = (evals, [d.get("stages") for d in diags], e)
 
         t_sir = median_time(lambda: run("sir"), repeats=reps, warmup=0)
         t_tmp = median_time(lambda: run("tempered"), repeats=reps, warmup=0)
         e = info["tempered"][2]
-        b.record("smc_vision_tempered", {"N": N, "frames": 3, "beta_depth": BETA_DEPTH}, t_tmp,
+        b.record("smc_vision_tempered", {"N": N, "frames": 3, "beta_depth": BETA_DEPTH,
+                                         **TEMPERED}, t_tmp,
                  "s", baseline="sir", baseline_value=t_sir,
                  likelihood_evals=info["tempered"][0], sir_likelihood_evals=info["sir"][0],
                  stages=info["tempered"][1],
