@@ -183,34 +183,36 @@ class SMCConfig(_BaseConfig):
                                       description="yaw jumps [rad], closed under negation")
 
     sampler: Literal["sir", "tempered"] = Field(
-        "sir", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, with "
+        "tempered", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, with "
         "the options above); tempered: adaptive tempering on the full static-pose target "
         "p_0 Π L_i^β with full-target MH at every stage (estimators/tempering.py; "
         f"{_SEE}, 'Exact SMC: adaptive tempering')")
     ess_target: float = Field(0.5, gt=0, lt=1, description="tempered: the next exponent keeps "
                               "the ESS at this fraction of N (bisection)")
-    tempered_sweeps: int = Field(3, ge=0, description="tempered: MH sweeps per tempering stage, "
+    tempered_sweeps: int = Field(5, ge=0, description="tempered: MH sweeps per tempering stage, "
                                  "vision phase")
     tempered_sweeps_contact: int = Field(3, ge=0, description="tempered: MH sweeps per "
                                          "tempering stage, contact phase")
     tempered_sweeps_intermediate: int | None = Field(
-        None, ge=0, description="tempered: MH sweeps at the stages before the last (λ < 1) of "
+        2, ge=0, description="tempered: MH sweeps at the stages before the last (λ < 1) of "
         "each update; null: tempered_sweeps (the last stage always runs tempered_sweeps)")
     vision_offset: bool = Field(
-        False, description="tempered: carry the hand-eye calibration error as a nuisance planar "
+        True, description="tempered: carry the hand-eye calibration error as a nuisance planar "
         "offset Δ of the vision likelihood (vision frames see x + Δ, probes x), "
         "Δ ~ N(0, J Σ Jᵀ) from hand_eye_sigma_* at the vision camera "
         f"(estimators/calibration.py; {_SEE}, 'Calibration: the hand-eye offset as a nuisance')")
-    hand_eye_sigma_translation: float = Field(0.0015, ge=0, description="vision_offset: "
-                                              "hand-eye calibration std per axis [m]")
-    hand_eye_sigma_rotation: float = Field(0.005, ge=0, description="vision_offset: hand-eye "
+    hand_eye_sigma_translation: float = Field(0.003, ge=0, description="vision_offset: "
+                                              "hand-eye calibration std per axis [m] (twice a "
+                                              f"typical residual; {_SEE}, 'Calibration: "
+                                              "hand-eye at 2× nominal')")
+    hand_eye_sigma_rotation: float = Field(0.01, ge=0, description="vision_offset: hand-eye "
                                            "calibration std per axis [rad]")
     tempered_min_step: list[float] = Field(
         default_factory=lambda: [2e-5, 2e-5, 5e-4], description="tempered: smallest random-walk "
         "std (m, m, rad); the step is the population's within-mode spread times an adapted "
         "factor")
     independent_prob: float = Field(
-        0.3, ge=0, le=1, description="tempered: share of MH proposals drawn independently from a "
+        0.6, ge=0, le=1, description="tempered: share of MH proposals drawn independently from a "
         "Gaussian mixture fitted to the population (one component per yaw mode, covariance × "
         "1.5², 5 % uniform), its density in the MH ratio; 0: random walk and jumps only")
     tempered_max_stages: int = Field(100, ge=1, description="tempered: at most this many stages "
