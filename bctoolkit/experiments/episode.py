@@ -10,7 +10,8 @@ score the estimates. The flow reads like the paper's protocol:
 4. contact phase (skipped for vision-only estimators or ``budget.probes = 0``): the policy
    picks a probe from the candidate set, the world probes, the estimator updates; until the
    probe budget or the policy's stopping criterion;
-5. insertion at ``estimator.estimate()``.
+5. insertion at ``estimator.estimate()``; after a failure, up to ``insert.max_attempts`` in
+   all with ``insert.recovery`` (:mod:`bctoolkit.experiments.insertion`).
 
 After every measurement the estimate is scored (ADD-S, ADD, position error, geodesic and
 symmetry-aware rotation error) and the belief summarised (ESS, spreads, entropy).
@@ -38,10 +39,17 @@ from bctoolkit.core.config import EpisodeConfig, build, load_config, write_resol
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Closable, HasCandidates, HasStopTest
 from bctoolkit.core.task import TaskModel
+from bctoolkit.experiments.insertion import insert_with_recovery
 from bctoolkit.experiments.store import to_jsonable
-from bctoolkit.experiments.summary import Scorer, belief_stats, episode_summary, seed_streams
-from bctoolkit.metrics.insertion import InsertionResult
+from bctoolkit.experiments.summary import (
+    Scorer,
+    belief_stats,
+    episode_summary,
+    probe_summary,
+    seed_streams,
+)
 from bctoolkit.policies.base import candidate_actions
+from bctoolkit.policies.modes import mode_stop_test
 
 __all__ = ["EpisodeResult", "run_episode", "cli_run", "prepare_out_dir", "ensure_writable_dir",
            "EPISODE_OUTPUTS"]
@@ -83,6 +91,7 @@ def run_episode(cfg: EpisodeConfig, out_dir: str | Path | None = None, *, record
     summary = episode_summary(cfg, episode.steps, episode.true_pose, estimate, insertion,
                               num_probes, stop_reason, episode.timings,
                               time.perf_counter() - t_start)
+    summary.update(probe_summary(cfg, num_probes, episode.stop_info))
     result = EpisodeResult(summary, episode.steps, out, episode.particle_log.arrays())
     if out is not None:
         _write_outputs(result, episode.recording, figures,
@@ -102,6 +111,7 @@ class _Episode:
         self.rngs = seed_streams(cfg.seed)
         self.timings: dict[str, float] = {}
         self.steps: list[dict] = []
+        self.stop_info: dict = {}  # the stop test's figures when the contact phase ended
         self.recording: _Recording | None = None
         self.task = TaskModel.from_config(cfg.scenario)
         # estimator and policy first: one that refuses to run here fails before the world is built
@@ -186,10 +196,14 @@ class _Episode:
             return 0, "no_probe_budget"
         num_probes = 0
         for probe in range(1, self.cfg.budget.probes + 1):
-            if _should_stop(self.policy, self.estimator, belief):
+            stop, self.stop_info = _should_stop(self.policy, self.estimator, belief, self.task,
+                                                self.cfg.stop)
+            if stop:
                 return num_probes, "belief_concentrated"
             belief = self.probe(probe, belief)
             num_probes += 1
+        self.stop_info = _should_stop(self.policy, self.estimator, belief, self.task,
+                                      self.cfg.stop)[1]
         return num_probes, "budget"
 
     def probe(self, probe: int, belief):
@@ -212,14 +226,22 @@ class _Episode:
         return belief
 
     def insertion(self) -> tuple[np.ndarray, dict | None]:
-        """The final estimate (3,), and the insertion there (when ``insert`` is set)."""
+        """The final estimate (3,), and the insertion there with its recovery attempts (when
+        ``insert.enabled``; :func:`~bctoolkit.experiments.insertion.insert_with_recovery`)."""
         estimate = np.asarray(self.estimator.estimate(), dtype=np.float64).reshape(3)
-        if not self.cfg.insert:
+        ic = self.cfg.insert
+        if not ic.enabled:
             return estimate, None
         t0 = time.perf_counter()
-        res = self.adapter.insert(estimate)
+        pitch = (float(self.task.geometry.clearance) if ic.spiral_pitch is None
+                 else ic.spiral_pitch)
+        res = insert_with_recovery(self.adapter, self.estimator, ic, pitch,
+                                   lambda pose: self.scorer.one(pose, self.true_pose))
         self._tic("insert_s", t0)
-        return estimate, res.to_dict() if isinstance(res, InsertionResult) else dict(res)
+        n = len(res["attempts"])
+        self.say(f"insertion: {'success' if res['success'] else res.get('reason', 'failed')} "
+                 f"after {n} attempt{'s' if n > 1 else ''} ({res['recovery']})")
+        return estimate, res
 
     def close(self) -> None:
         """Release the world (and the recording); never masks the episode's own error."""
@@ -246,13 +268,18 @@ def _candidates(policy, belief, task: TaskModel) -> list:
     return list(candidate_actions(belief, task))
 
 
-def _should_stop(policy, estimator, belief) -> bool:
-    """The stopping criterion besides the budget (belief concentrated), if the policy (else
-    the estimator) has one."""
-    for obj in (policy, estimator):
-        if isinstance(obj, HasStopTest):
-            return bool(obj.should_stop(belief))
-    return False
+def _should_stop(policy, estimator, belief, task: TaskModel, stop) -> tuple[bool, dict]:
+    """The stopping criterion besides the budget, by ``stop.rule`` (a ``StopRuleConfig``):
+    ``mode``, the mode-aware test (:func:`~bctoolkit.policies.modes.mode_stop_test`);
+    ``policy``, the policy's (else the estimator's) own test, if any; ``none``, never.
+    Returns (stop, the test's figures)."""
+    if stop.rule == "mode":
+        return mode_stop_test(belief, task, stop)
+    if stop.rule == "policy":
+        for obj in (policy, estimator):
+            if isinstance(obj, HasStopTest):
+                return bool(obj.should_stop(belief)), {}
+    return False, {}
 
 
 def _diag(d) -> dict:
