@@ -649,12 +649,13 @@ class SMCEstimator(Estimator):
         if self._tempered is None:
             self._tempered = self._tempered_state()
 
-        def factor(p, o=obs):
-            return _clean(lik.log_likelihood(p, o), len(p), "insertion_likelihood")[0]
+        def factor(P, o=obs):  # the robot-frame outcome: x, never the vision offset Δ
+            P = np.asarray(P)
+            return _clean(lik.log_likelihood(P[:, :3], o), len(P), "insertion_likelihood")[0]
 
-        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng)
+        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng, "contact")
         st = self._tempered
-        self._belief = ParticleBelief(st.tp.poses, np.zeros(n), st.log_target())
+        self._belief = ParticleBelief(st.tp.poses[:, :3].copy(), np.zeros(n), st.log_target())
         self.k += 1
         diag = {"k": self.k, "phase": "insertion", "sampler": "tempered",
                 "num_particles": int(n), "ess": self._belief.ess,
