@@ -222,3 +222,12 @@ class HasInsertionUpdate(Protocol):
     def update_insertion(self, pose: np.ndarray, success: bool, reason: str = "") -> dict: ...
 
     def insertion_pose(self) -> np.ndarray: ...
+
+
+@runtime_checkable
+class HasWorldDraw(Protocol):
+    """A world that draws its own as-built deviations per scenario: ``world_draw`` is that
+    draw as plain data (profile, deviations; m, rad) for recordings and episode summaries."""
+
+    @property
+    def world_draw(self) -> dict: ...
