@@ -6,8 +6,8 @@
 # Swap the method: --set estimator.kind=manifold_ukf --set policy.kind=map
 # The old probing (grid around the MAP state, concentration stop, 8 probes):
 #   --set policy.candidates.source=local --set stop.rule=policy --set budget.probes=8
-# The SMC's sampler: --set estimator.sampler=tempered (default sir, the paper's SIR + MH;
-#   docs/decisions.md, 'Exact SMC: default sampler')
+# The SMC's sampler: tempered (default; --set estimator.sampler=sir for the paper's SIR + MH),
+#   with the hand-eye offset nuisance (docs/decisions.md, 'Exact SMC: default sampler')
 name: episode
 seed: 0
 scenario:

@@ -60,6 +60,8 @@ class GaussVM:
 
 def make(cls=SMCEstimator, lik=None, joint=None, seed=0, **cfg):
     cfg.setdefault("beta_depth", 1.0)  # the synthetic likelihoods are already in nats
+    if cls is SMCEstimator:
+        cfg.setdefault("sampler", "sir")  # these tests are about the paper's SIR + MH step
     est = cls(cls.Config(**cfg), None, depth_likelihood=lik, joint_likelihood=joint)
     est.reset(BOUNDS, np.random.default_rng(seed))
     return est
@@ -450,6 +452,7 @@ def test_point_estimate_map_and_mean():
 def test_config_and_errors():
     cfg = build("estimator", {"kind": "smc", "num_particles": 123}, None).cfg
     assert cfg.num_particles == 123 and cfg.resampling == "systematic" and cfg.mh_sweeps == 10
+    assert cfg.sampler == "tempered" and cfg.vision_offset  # the defaults; sir: the paper's
     with pytest.raises(Exception, match="unknown resampling scheme"):
         SMCEstimator.Config(resampling="nope")
     with pytest.raises(Exception, match="mh_sweeps"):

@@ -114,7 +114,7 @@ def run_target(target, n, seed, est_cfg, frames=3, probes=()):
     task = task_for(target)
     lik = bumps_cfg(target)
     cfg = {"kind": "smc", "num_particles": n, "beta_depth": 1.0, "beta_contact": 1.0,
-           "depth_likelihood": lik, "point_estimate": "map", **est_cfg}
+           "depth_likelihood": lik, "point_estimate": "map", "vision_offset": False, **est_cfg}
     if probes:
         cfg["joint_likelihood"] = probes[0]
     est = build("estimator", cfg, task)
@@ -150,10 +150,11 @@ def contact_obs():
 
 
 TODAY = {"sampler": "sir"}
-# the tempered sampler at the setting that meets the thresholds on every target; its cheaper
-# defaults (independent_prob 0.3, 3 sweeps) fail the three-mode target (docs/decisions.md,
-# 'Exact SMC: adaptive tempering')
-EXACT = {"sampler": "tempered", "independent_prob": 0.6, "tempered_sweeps": 5}
+# the tempered sampler as the estimator's defaults run it (5 sweeps at the last stage of each
+# update, 2 at the stages before, independence share 0.6), without the hand-eye offset nuisance,
+# which the grid posterior does not have; cheaper settings fail the three-mode target
+# (docs/decisions.md, 'Exact SMC: intermediate stages sweep less')
+EXACT = {"sampler": "tempered"}
 
 
 def check(out, two_mode_tol=0.05, tv_factor=2.0):

@@ -36,7 +36,8 @@ def sym_yaw_err(task, e):
 def test_vision_then_contact_with_real_likelihoods(world):
     task, depth, frames = world
     est = build("estimator", {"kind": "smc", "num_particles": 600, "num_particles_contact": 200,
-                              "beta_depth": 32.0, "mh_sweeps": 3, "mh_jump_prob": 0.2}, task)
+                              "beta_depth": 32.0, "mh_sweeps": 3, "mh_jump_prob": 0.2,
+                              "sampler": "sir"}, task)
     est._depth = depth  # reuse the module's renderer (one GL context)
     est.reset(task.bounds, np.random.default_rng(1))
     for o in frames:
