@@ -199,8 +199,8 @@ class SMCConfig(_BaseConfig):
                                      "update (update_insertion)")
 
     sampler: Literal["sir", "tempered"] = Field(
-        "tempered", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, with "
-        "the options above); tempered: adaptive tempering on the full static-pose target "
+        "tempered", description="sir: one SIR step per update (eq. 15-19, the paper's schedule, "
+        "with the options above); tempered: adaptive tempering on the full static-pose target "
         "p_0 Π L_i^β with full-target MH at every stage (estimators/tempering.py; "
         f"{_SEE}, 'Exact SMC: adaptive tempering')")
     ess_target: float = Field(0.5, gt=0, lt=1, description="tempered: the next exponent keeps "
