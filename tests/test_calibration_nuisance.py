@@ -110,3 +110,15 @@ def test_probes_move_a_vision_prior_displaced_by_6mm(seed):
     est0, _ = _run(False, seed, x_v, x_c)
     got0 = est0.estimate()
     assert np.linalg.norm(got0[:2] - x_c[:2]) > 2.5e-3
+
+
+def test_offset_without_a_task_is_a_clear_config_error():
+    from bctoolkit.core.errors import ConfigError
+
+    est = build("estimator", {"kind": "smc", "num_particles": 50,
+                              "depth_likelihood": {"kind": "_grid_bumps", "modes": [list(C0)],
+                                                   "amplitudes": [1.0]}}, None)
+    est.reset(TASK.bounds, np.random.default_rng(0))
+    frame = DepthObservation(np.ones((4, 4)), CameraIntrinsics.from_fov(4, 4, 0.6), X_WC)
+    with pytest.raises(ConfigError, match="vision_offset"):
+        est.update(frame)

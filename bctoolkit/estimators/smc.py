@@ -845,6 +845,10 @@ class SMCEstimator(Estimator):
         cfg, task = self.cfg, self.task
         if not cfg.vision_offset:
             return None
+        if task is None:
+            raise ConfigError("estimator.vision_offset: the hand-eye offset needs the task's "
+                              "camera and hole height (the estimator was built without a task); "
+                              "build it with a task or set vision_offset: false")
         X_WC = obs.X_WC if isinstance(obs, DepthObservation) else task.observe_X_WC()
         c = 0.5 * (self.bounds.lo + self.bounds.hi)
         p_WO = np.array([c[0], c[1], task.hole_z])
