@@ -459,7 +459,7 @@ def test_config_and_errors():
         PFEstimator.Config(mh_sweeps=3)  # pf has no MH moves
     with pytest.raises(Exception, match="kernel_sigma"):
         SMCEstimator.Config(kernel_sigma=[0.001, 0.0, 0.1])
-    est = SMCEstimator(SMCEstimator.Config(), None, depth_likelihood=GaussVM())
+    est = SMCEstimator(SMCEstimator.Config(sampler="sir"), None, depth_likelihood=GaussVM())
     with pytest.raises(BctoolkitError, match="reset"):
         est.update(DEPTH)
     with pytest.raises(ConfigError, match="rng"):
