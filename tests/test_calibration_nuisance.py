@@ -66,6 +66,7 @@ def _run(vision_offset: bool, seed: int, x_v, x_c, probes=2, n=1500, sweeps=5):
     frame = DepthObservation(np.ones((4, 4)), CameraIntrinsics.from_fov(4, 4, 0.6), X_WC)
     cfg = {"kind": "smc", "num_particles": n, "beta_depth": 1.0, "beta_contact": 1.0,
            "sampler": "tempered", "tempered_sweeps": sweeps, "tempered_sweeps_contact": sweeps,
+           "tempered_sweeps_intermediate": None,  # every stage mixes fully: the target's check
            "independent_prob": 0.3, "vision_offset": vision_offset, "point_estimate": "mean",
            "hand_eye_sigma_rotation": 0.005, "hand_eye_sigma_translation": 0.0015,
            "depth_likelihood": {"kind": "_grid_bumps", "modes": [list(x_v)],

@@ -100,7 +100,7 @@ class _PeakThenFlat:
 
 def _spread_after_flat_update(step_prior: str) -> float:
     bounds = PoseBounds(np.array([-0.01, -0.01, -math.pi]), np.array([0.01, 0.01, math.pi]))
-    cfg = SMCEstimator.Config(beta_depth=1.0, step_prior=step_prior, mh_sweeps=0,
+    cfg = SMCEstimator.Config(sampler="sir", beta_depth=1.0, step_prior=step_prior, mh_sweeps=0,
                               num_particles=4000, alpha=0.2, kernel_sigma=[1e-4, 1e-4, 0.01])
     est = SMCEstimator(cfg, None, depth_likelihood=_PeakThenFlat())
     est.reset(bounds, np.random.default_rng(0))
