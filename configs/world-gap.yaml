@@ -22,43 +22,43 @@ variants:
   BC-IG@ideal:            {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal}}}
   Man-UKF@ideal:          {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal}}}
   GTSAM@ideal:            {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal}}}
-  ICP@ideal:              {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal}}}
+  ICP@ideal:              {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal}}}
   BC-IG@nominal:          {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: nominal}}}
   Man-UKF@nominal:        {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: nominal}}}
   GTSAM@nominal:          {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: nominal}}}
-  ICP@nominal:            {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: nominal}}}
+  ICP@nominal:            {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: nominal}}}
   BC-IG@realistic:        {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: realistic}}}
   Man-UKF@realistic:      {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: realistic}}}
   GTSAM@realistic:        {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: realistic}}}
-  ICP@realistic:          {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: realistic}}}
+  ICP@realistic:          {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: realistic}}}
   BC-IG@depth_noise:      {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, depth_noise: {enabled: true}}}}
   Man-UKF@depth_noise:    {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, depth_noise: {enabled: true}}}}
   GTSAM@depth_noise:      {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, depth_noise: {enabled: true}}}}
-  ICP@depth_noise:        {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, depth_noise: {enabled: true}}}}
+  ICP@depth_noise:        {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, depth_noise: {enabled: true}}}}
   BC-IG@hand_eye:         {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, hand_eye: {enabled: true}}}}
   Man-UKF@hand_eye:       {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, hand_eye: {enabled: true}}}}
   GTSAM@hand_eye:         {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, hand_eye: {enabled: true}}}}
-  ICP@hand_eye:           {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, hand_eye: {enabled: true}}}}
+  ICP@hand_eye:           {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, hand_eye: {enabled: true}}}}
   BC-IG@ft_noise:         {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, ft_noise: {enabled: true}, encoder_noise: {enabled: true}}}}
   Man-UKF@ft_noise:       {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, ft_noise: {enabled: true}, encoder_noise: {enabled: true}}}}
   GTSAM@ft_noise:         {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, ft_noise: {enabled: true}, encoder_noise: {enabled: true}}}}
-  ICP@ft_noise:           {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, ft_noise: {enabled: true}, encoder_noise: {enabled: true}}}}
+  ICP@ft_noise:           {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, ft_noise: {enabled: true}, encoder_noise: {enabled: true}}}}
   BC-IG@parts:            {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {parts: {enabled: true}}}}}
   Man-UKF@parts:          {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {parts: {enabled: true}}}}}
   GTSAM@parts:            {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {parts: {enabled: true}}}}}
-  ICP@parts:              {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {parts: {enabled: true}}}}}
+  ICP@parts:              {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {parts: {enabled: true}}}}}
   BC-IG@camera:           {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {camera: {enabled: true}}}}}
   Man-UKF@camera:         {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {camera: {enabled: true}}}}}
   GTSAM@camera:           {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {camera: {enabled: true}}}}}
-  ICP@camera:             {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {camera: {enabled: true}}}}}
+  ICP@camera:             {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {camera: {enabled: true}}}}}
   BC-IG@mount:            {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {mount: {enabled: true}}}}}
   Man-UKF@mount:          {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {mount: {enabled: true}}}}}
   GTSAM@mount:            {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {mount: {enabled: true}}}}}
-  ICP@mount:              {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {mount: {enabled: true}}}}}
+  ICP@mount:              {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {mount: {enabled: true}}}}}
   BC-IG@kinematics:       {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
   Man-UKF@kinematics:     {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
   GTSAM@kinematics:       {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
-  ICP@kinematics:         {estimator: {kind: ransac_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
+  ICP@kinematics:         {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
 poses: {count: 1, seed: 7}
 seeds: [100]

@@ -238,7 +238,7 @@ def test_insertion_is_physical_on_the_as_built_world(realistic):
 
 
 # ----------------------------------------------------------------------------- ideal floor
-IDEAL_FLOOR_MM = {"smc": 1.0, "gtsam": 2.0, "ransac_icp": 0.5}
+IDEAL_FLOOR_MM = {"smc": 1.0, "gtsam": 2.0, "planar_icp": 0.5}
 
 
 @pytest.mark.slow
@@ -252,8 +252,8 @@ def test_estimators_reach_their_noise_free_floor_on_the_ideal_world(kind):
     from bctoolkit.core.config import EpisodeConfig, load_config
     from bctoolkit.experiments.episode import run_episode
 
-    policy = {"smc": "info_gain", "gtsam": "map", "ransac_icp": "map"}[kind]
-    probes = 0 if kind == "ransac_icp" else 4
+    policy = {"smc": "info_gain", "gtsam": "map", "planar_icp": "map"}[kind]
+    probes = 0 if kind == "planar_icp" else 4
     cfg = load_config(EpisodeConfig, Path(__file__).parents[1] / "configs" / "episode.yaml",
                       ["scenario.world.profile=ideal", f"estimator.kind={kind}",
                        f"policy.kind={policy}", f"budget.probes={probes}", "vision.frames=2",
