@@ -44,7 +44,7 @@ from bctoolkit.core.interfaces import RobotAdapter
 from bctoolkit.core.registry import register
 
 __all__ = ["Recorder", "read_recording", "ReplayAdapter", "SCHEMA", "SCHEMA_VERSION",
-           "check_same_task"]
+           "check_same_task", "first_unused_match"]
 
 SCHEMA = "bctoolkit.recording"
 SCHEMA_VERSION = 1
@@ -290,12 +290,10 @@ class ReplayAdapter(RobotAdapter):
         return obs
 
     def probe(self, action):
-        a = action.as_array()
-        for i, obs in enumerate(self.probes):
-            if i not in self._used_probes and _close_action(obs.action.as_array(), a,
-                                                            self.cfg.atol):
-                self._used_probes.add(i)
-                return obs
+        i = first_unused_match([o.action.as_array() for o in self.probes], action.as_array(),
+                               self._used_probes, self.cfg.atol)
+        if i is not None:
+            return self.probes[i]
         raise NotAvailableError(
             f"replay: no unused recorded probe matches {action}; recorded actions: "
             f"{[tuple(np.round(o.action.as_array(), 6)) for o in self.probes]}. A replay can only "
@@ -303,10 +301,9 @@ class ReplayAdapter(RobotAdapter):
 
     def insert(self, pose):
         x = np.asarray(pose, dtype=np.float64).reshape(3)
-        for i, (p, res) in enumerate(self.inserts):
-            if i not in self._used_inserts and _close_action(p, x, self.cfg.atol):
-                self._used_inserts.add(i)
-                return res
+        i = first_unused_match([p for p, _ in self.inserts], x, self._used_inserts, self.cfg.atol)
+        if i is not None:
+            return self.inserts[i][1]
         raise NotAvailableError(
             f"replay: no recorded insertion at pose {x.tolist()}; recorded: "
             f"{[p.tolist() for p, _ in self.inserts]}")
@@ -336,7 +333,13 @@ def check_same_task(recorded_yaml: str, scenario, path, owner: str = "replay") -
             f"scenario (its YAML is in the recording) or set {owner}.check_scenario=false")
 
 
-def _close_action(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
-    d = np.abs(a - b)
-    d[2] = abs((a[2] - b[2] + np.pi) % (2 * np.pi) - np.pi)
-    return bool(np.all(d <= atol))
+def first_unused_match(recorded: list, x: np.ndarray, used: set, atol: float) -> int | None:
+    """Index of the first unused recorded (dx, dy, dθ) within ``atol`` of ``x`` per component
+    (yaw wrapped), marked used; None if there is none (the recording adapters' lookup)."""
+    for i, r in enumerate(recorded):
+        d = np.abs(np.asarray(r, dtype=np.float64) - x)
+        d[2] = abs((r[2] - x[2] + np.pi) % (2 * np.pi) - np.pi)
+        if i not in used and np.all(d <= atol):
+            used.add(i)
+            return i
+    return None

@@ -54,6 +54,7 @@ from bctoolkit.core.errors import ConfigError, NotAvailableError, ObservationErr
 from bctoolkit.core.interfaces import RobotAdapter
 from bctoolkit.core.observations import DEPTH_ENCODINGS
 from bctoolkit.core.registry import register
+from bctoolkit.sim.replay import check_same_task, first_unused_match
 
 __all__ = ["BagTopics", "BagFrames", "RosbagConfig", "RosbagAdapter", "BagRecording", "read_bag",
            "MSGTYPES", "X_of_transform", "transform_of_X", "ns_of_stamp", "stamp_parts",
@@ -561,8 +562,6 @@ class RosbagAdapter(RobotAdapter):
         if self._gt is None and scenario is not None and scenario.hole_pose is not None:
             self._gt = np.asarray(scenario.hole_pose, dtype=np.float64)
         if cfg.check_scenario and scenario is not None and rec.scenario_yaml:
-            from bctoolkit.sim.replay import check_same_task
-
             check_same_task(rec.scenario_yaml, scenario, cfg.path, owner="rosbag")
         self._next_depth = 0
         self._used_probes: set[int] = set()
@@ -582,7 +581,7 @@ class RosbagAdapter(RobotAdapter):
         return self.depths[self._next_depth - 1]
 
     def probe(self, action):
-        i = _first_match([o.action.as_array() for o in self.probes], action.as_array(),
+        i = first_unused_match([o.action.as_array() for o in self.probes], action.as_array(),
                          self._used_probes, self.cfg.atol)
         if i is None:
             raise NotAvailableError(
@@ -593,7 +592,7 @@ class RosbagAdapter(RobotAdapter):
 
     def insert(self, pose):
         x = np.asarray(pose, dtype=np.float64).reshape(3)
-        i = _first_match([p for p, _ in self.inserts], x, self._used_inserts, self.cfg.atol)
+        i = first_unused_match([p for p, _ in self.inserts], x, self._used_inserts, self.cfg.atol)
         if i is None:
             raise NotAvailableError(
                 f"rosbag: {self.cfg.path} holds no insertion at pose {x.tolist()} (a recording "
@@ -607,20 +606,6 @@ class RosbagAdapter(RobotAdapter):
                 f"{self.cfg.topics.ground_truth!r}); set scenario.hole_pose to the measured "
                 f"hole pose [x, y, theta] (m, m, rad; the episode scores against it)")
         return self._gt.copy()
-
-
-def _first_match(recorded: list, x: np.ndarray, used: set, atol: float) -> int | None:
-    """Index of the first unused recorded (dx, dy, dθ) within ``atol`` of ``x`` (yaw wrapped);
-    marks it used."""
-    from bctoolkit.core.pose import wrap_yaw
-
-    for i, r in enumerate(recorded):
-        d = np.abs(np.asarray(r) - x)
-        d[2] = abs(wrap_yaw(r[2] - x[2]))
-        if i not in used and np.all(d <= atol):
-            used.add(i)
-            return i
-    return None
 
 
 def bag_actions(path, topics: BagTopics | None = None) -> list:
