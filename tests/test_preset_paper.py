@@ -36,6 +36,7 @@ def test_preset_sets_the_papers_literal_values():
     assert 1.0 / (2.0 * joint["sigma_c"] ** 2) == pytest.approx(1.0)  # eq. 8 with no temperature
     assert cfg.scenario.world.depth_at_probe_end is True
     assert len(cfg.policy.candidates.dtheta) == 3 and 0.0 in cfg.policy.candidates.dtheta
+    assert cfg.policy.ig_depth is True  # Alg. 1 line 6
     # the episode file's own keys the preset does not touch survive; --set wins over the preset
     assert cfg.estimator.num_particles == 2000 and cfg.budget.probes == 12
     assert est.sampler == "sir" and cfg.policy.candidates.source == "local"
@@ -49,6 +50,7 @@ def test_defaults_are_not_the_preset():
     cfg = load_config(EpisodeConfig, ROOT / "configs" / "episode.yaml", [])
     assert cfg.estimator.step_prior == "smoothed" and cfg.estimator.beta_depth == 32.0
     assert cfg.scenario.world.depth_at_probe_end is False
+    assert cfg.policy.ig_depth is False
 
 
 def test_sweep_variant_preset_matches_run_preset(tmp_path):
@@ -136,6 +138,7 @@ def test_paper_preset_runs_one_episode_end_to_end(tmp_path):
     resolved = yaml.safe_load((tmp_path / "ep" / "resolved_config.yaml").read_text())
     assert resolved["estimator"]["step_prior"] == "p0"
     assert resolved["scenario"]["world"]["depth_at_probe_end"] is True
+    assert resolved["policy"]["ig_depth"] is True
     import json
     ep = json.loads((tmp_path / "ep" / "episode.json").read_text())
     assert len([s for s in ep["steps"] if s.get("phase") == "contact"]) == 1

@@ -13,6 +13,15 @@ once); where the likelihood offers ``pairwise_log_likelihoods(poses, actions) ->
 (the ``joint`` likelihood does) all candidates come from one batched pass (one contact-model
 call of |A|·K hypotheses), the same values bit for bit. The entropies are computed for all
 actions at once.
+
+Line 6 (``ig_depth: true``): the synthetic observation also carries the end-of-probe depth
+image õ^d_i = R(x_i, a) (:func:`simulate_depth_evidence`: K renders per action, from the wrist
+camera at the probe's stop, :func:`probe_end_camera`), and the weight update gains the joint
+likelihood's depth term w_d L_depth(õ^d_i | x_j) (:func:`pairwise_depth_log_likelihoods`,
+the K×K image comparison as array operations). One camera per action: the one at the stop
+predicted for the heaviest particle x_1 (the stop heights are the contact term's evidence).
+Pixels where all K images agree add a per-row constant that the weights' normalisation
+removes, so they are skipped: hypotheses that render alike contribute exactly nothing.
 """
 
 from __future__ import annotations
@@ -23,15 +32,24 @@ import numpy as np
 from pydantic import Field
 from scipy.special import logsumexp
 
+from bctoolkit.core.actions import PoseBounds
 from bctoolkit.core.belief import normalise_log_weights
 from bctoolkit.core.config import PluginSection, build
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.interfaces import BatchedPairwiseLikelihood, HasJointLikelihood
+from bctoolkit.core.pose import to_se3
 from bctoolkit.core.registry import register
+from bctoolkit.likelihoods.depth import DepthLikelihood, pixel_log_likelihood
+from bctoolkit.likelihoods.joint import JointLikelihood
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
 from bctoolkit.policies.modes import mode_candidates
+from bctoolkit.sim.render.base import roi_for_bounds
 
-__all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies"]
+__all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies", "probe_end_camera",
+           "simulate_depth_evidence", "pairwise_depth_log_likelihoods"]
+
+#: float32 elements of one (rows, K, pixels) block of the pairwise depth comparison
+_DEPTH_BLOCK = 1 << 22
 
 
 def _entropy_rows(log_w: np.ndarray) -> np.ndarray:
@@ -69,6 +87,41 @@ def information_gain(log_w, P) -> np.ndarray:
     return H0 - Hi @ w
 
 
+def probe_end_camera(task, action, stop_z: float) -> np.ndarray:
+    """X_WC (4, 4) of the wrist camera at a probe's stop: the tool at X_WR ∘ a with its
+    origin at height ``stop_z`` [m] in W, the nominal hand-eye X_TC."""
+    return to_se3(task.probe_tool_pose(action), float(stop_z)) @ task.X_TC
+
+
+def simulate_depth_evidence(renderer, poses: np.ndarray, peg: np.ndarray | None) -> np.ndarray:
+    """Alg. 1 line 6: õ^d_i = R(x_i, a) (K, h, w) float32 [m] (0 = no return) in the
+    renderer's window (its camera set at the probe's stop), with the peg on the tool ``peg``
+    (h, w) composited by a per-pixel min (None: not in view)."""
+    d = np.asarray(renderer.render(poses), dtype=np.float32)
+    if peg is None:
+        return d
+    in_front = (peg > 0) & ((d <= 0) | (peg < d))
+    return np.where(in_front, peg, d).astype(np.float32)
+
+
+def pairwise_depth_log_likelihoods(o_d: np.ndarray, b: float, p_out: float, c_out: float,
+                                   scale: float) -> np.ndarray:
+    """(K, K) [i, j] = ``scale`` · Σ_u ℓ_u(õ^d_i | x_j) (Eq. 7 with b [m], p_out, c_out) for
+    the images ``o_d`` (K, ...) of the K hypotheses, over the pixels where they differ (the
+    others add a per-row constant); ``scale`` = w_d / HW (``reduce: mean``) or w_d."""
+    K = len(o_d)
+    R = np.asarray(o_d, dtype=np.float32).reshape(K, -1)
+    V = R[:, np.any(R != R[:1], axis=0)]
+    out = np.zeros((K, K))
+    if V.shape[1] == 0:
+        return out
+    rows = max(1, _DEPTH_BLOCK // (K * V.shape[1]))
+    for s in range(0, K, rows):
+        ell = pixel_log_likelihood(V[s:s + rows, None, :], V[None, :, :], b, p_out, c_out)
+        out[s:s + rows] = ell.sum(axis=-1, dtype=np.float64)
+    return scale * out
+
+
 @register("policy", "info_gain")
 class InfoGainPolicy(ProbePolicy):
     """Alg. 1: argmax over A_dip of the one-step expected entropy reduction of the top-K belief."""
@@ -79,12 +132,17 @@ class InfoGainPolicy(ProbePolicy):
         likelihood: PluginSection("likelihood") = Field(
             default_factory=lambda: {"kind": "joint"},
             description="joint likelihood used when not bound to an estimator")
+        ig_depth: bool = Field(
+            False, description="Alg. 1 line 6: also predict each hypothesis' end-of-probe "
+            "depth image and add the joint likelihood's depth term to the predicted weights "
+            "(K renders per candidate; meaningful with scenario.world.depth_at_probe_end)")
 
     batched = True  # one batched pairwise call for all candidates where the likelihood offers it
 
     def __init__(self, cfg, task, likelihood=None):
         super().__init__(cfg, task)
         self._lik = likelihood
+        self._renderer = None
         self.last_scores: np.ndarray | None = None
 
     def bind(self, estimator) -> None:
@@ -129,6 +187,49 @@ class InfoGainPolicy(ProbePolicy):
             P[m] = Pm
         return P
 
+    def _depth_likelihood(self) -> tuple[JointLikelihood, DepthLikelihood | None]:
+        """The joint likelihood and its depth plugin (None: the depth term is switched off)."""
+        lik = self.likelihood
+        if not isinstance(lik, JointLikelihood):
+            raise ConfigError(f"policy.ig_depth: needs the joint likelihood, got "
+                              f"{type(lik).__name__}; set policy.ig_depth: false")
+        if not (lik.cfg.use_depth and lik.cfg.w_depth > 0):
+            return lik, None
+        if not isinstance(lik.depth, DepthLikelihood):
+            raise ConfigError("policy.ig_depth: the joint likelihood's depth plugin must be "
+                              "the 'depth' likelihood; set policy.ig_depth: false")
+        return lik, lik.depth
+
+    def depth_pairwise(self, poses: np.ndarray, candidates) -> np.ndarray:
+        """(|A|, K, K) the depth term of Alg. 1 lines 6-9 (zeros when the joint likelihood's
+        depth term is off): per action, the K images from the camera at the stop predicted
+        for the heaviest particle ``poses[0]``, compared pairwise."""
+        lik, dl = self._depth_likelihood()
+        A, K = len(candidates), len(poses)
+        out = np.zeros((A, K, K))
+        if dl is None:
+            return out
+        if self._renderer is None:  # its own camera state: the depth plugin's stays intact
+            self._renderer = build("renderer", dl.cfg.renderer, self.task)
+        task, intr = self.task, self.task.intrinsics
+        first = lik.simulate_actions(poses[:1], list(candidates))
+        z_start = task.hole_z + task.approach_height
+        stop_z = np.where(first.valid, first.stop_z, z_start)
+        lo, hi = poses.min(axis=0) - 1e-6, poses.max(axis=0) + 1e-6
+        hull = PoseBounds(np.r_[lo[:2], -1.0], np.r_[hi[:2], 1.0])
+        peg_full = dl.peg_depth(intr)
+        c = dl.cfg
+        scale = lik.cfg.w_depth / (intr.width * intr.height if c.reduce == "mean" else 1)
+        for m, a in enumerate(candidates):
+            X_WC = probe_end_camera(task, a, stop_z[m])
+            roi = roi_for_bounds(task, intr, X_WC, margin_px=2, bounds=hull)
+            self._renderer.set_camera(intr, X_WC, roi=roi)
+            u0, v0, u1, v1 = self._renderer.roi
+            peg = None if peg_full is None else peg_full[v0:v1, u0:u1]
+            o_d = simulate_depth_evidence(self._renderer, poses, peg)
+            out[m] = pairwise_depth_log_likelihoods(o_d, c.b, c.p_out, c.c_out, scale)
+        return out
+
     def scores(self, belief, candidates, rng=None, batched: bool | None = None) -> np.ndarray:
         """IG(a) (|A|,) [nats] for each candidate. A non-particle belief (e.g. a UKF's
         Gaussian) is represented by K equally weighted draws (``rng``, default seed 0).
@@ -137,7 +238,8 @@ class InfoGainPolicy(ProbePolicy):
             raise ConfigError("info_gain policy: empty candidate set; see policy.candidates")
         rng = rng if rng is not None else np.random.default_rng(0)
         b = particles_of(belief, self.cfg.top_k, rng)
-        return information_gain(b.log_w, self.pairwise(b.poses, candidates, batched))
+        D = self.depth_pairwise(b.poses, candidates) if self.cfg.ig_depth else 0.0
+        return information_gain(b.log_w, self.pairwise(b.poses, candidates, batched) + D)
 
     def select(self, belief, candidates, rng):
         ig = self.scores(belief, candidates, rng)

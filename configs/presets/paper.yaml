@@ -37,6 +37,7 @@ estimator:
     evidence:
       sigma_rho: 1.0              # eq. 10: s_j = exp(-ρ_j), ρ_j in N·m, no |f| rescaling
 policy:
+  ig_depth: true                  # Alg. 1 line 6: IG predicts the end-of-probe depth image too
   candidates:
     source: local                 # Alg. 1 over A_dip around the belief (no mode-based probes)
     dtheta: [-0.2617993877991494, 0.0, 0.2617993877991494]   # A_dip ⊂ R² × SO(2) (eq. 20)
