@@ -39,6 +39,7 @@ import weakref
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from pydantic import Field
 
 from bctoolkit.core.actions import ProbeAction
@@ -139,13 +140,64 @@ def chamfer_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma
     return out
 
 
+@njit(cache=True, error_model="numpy")
+def _masked_max_kernel(pu, mask, h):
+    """h[n, k] = max over m with mask[n, m] of pu[n, m, k] (-inf if none)."""
+    for n in range(pu.shape[0]):
+        for k in range(pu.shape[2]):
+            best = -np.inf
+            for m in range(pu.shape[1]):
+                if mask[n, m] and pu[n, m, k] > best:
+                    best = pu[n, m, k]
+            h[n, k] = best
+
+
+@njit(cache=True, error_model="numpy")
+def _patch_d2_kernel(qu, qz, q_mask, h, z, d2):
+    """d2[a, i, j] = min over observed points q of block a's observation i (``q_mask``) of
+    max(max_k (q·u_k - h[a, j, k]), 0)² + (q_z - z[a, j])² (inf if none): the planar support
+    gap and the height difference of :func:`patch_log_likelihood`, element for element."""
+    A, Kq, Mq, U = qu.shape
+    N = h.shape[1]
+    for a in range(A):
+        for i in range(Kq):
+            for j in range(N):
+                best = np.inf
+                for m in range(Mq):
+                    if not q_mask[a, i, m]:
+                        continue
+                    g = -np.inf
+                    for k in range(U):
+                        v = qu[a, i, m, k] - h[a, j, k]
+                        if v > g:
+                            g = v
+                    g = max(g, 0.0)
+                    dz = qz[a, i, m] - z[a, j]
+                    v = g ** 2 + dz ** 2
+                    if v < best:
+                        best = v
+                d2[a, i, j] = best
+
+
+def _patch_d2(q, q_mask, u, h, z) -> np.ndarray:
+    """(A, Kq, N) the compiled :func:`_patch_d2_kernel` for observations q (A, Kq, Mq, 3) and
+    patch supports h (A, N, U), mean heights z (A, N)."""
+    A, Kq, Mq = q.shape[:3]
+    d2 = np.empty((A, Kq, h.shape[1]))
+    _patch_d2_kernel(np.ascontiguousarray(q[..., :2] @ u.T), np.ascontiguousarray(q[..., 2]),
+                     np.ascontiguousarray(q_mask), np.ascontiguousarray(h),
+                     np.ascontiguousarray(z), d2)
+    return d2
+
+
 def _patch_support(p, p_mask, n_dirs: int):
     """Support function h (N, U) of each predicted patch's planar convex hull along the unit
     directions u (U, 2), and the patch's mean height z (N,) [m]."""
     predicted = p_mask.any(axis=1)
     ang = np.arange(n_dirs) * (2 * np.pi / n_dirs)
     u = np.stack([np.cos(ang), np.sin(ang)], 1)
-    h = np.where(p_mask[..., None], p[..., :2] @ u.T, -np.inf).max(axis=1)
+    h = np.empty((len(p), n_dirs))
+    _masked_max_kernel(np.ascontiguousarray(p[..., :2] @ u.T), p_mask, h)
     h = np.where(predicted[:, None], h, 0.0)
     z_sum = np.sum(np.where(p_mask, p[..., 2], 0.0), 1)
     z = np.where(predicted, z_sum / np.maximum(p_mask.sum(1), 1), 0.0)
@@ -153,7 +205,7 @@ def _patch_support(p, p_mask, n_dirs: int):
 
 
 def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
-                         d_max: float, n_dirs: int = 32, chunk: int = 16) -> np.ndarray:
+                         d_max: float, n_dirs: int = 32) -> np.ndarray:
     """Patch variant of Eq. 8 for Kq observations × N hypotheses -> (Kq, N): the squared
     distance of the best-explained observed point q to the convex hull of hypothesis j's
     predicted contact points (centre of pressure + patch outline), planar distance by support
@@ -164,19 +216,10 @@ def patch_log_likelihood(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: 
     predicted, observed = p_mask.any(axis=1), q_mask.any(axis=1)
     u, h, z = _patch_support(p, p_mask, n_dirs)
     cap = d_max ** 2
-    Kq, N = q.shape[0], p.shape[0]
-    out = np.empty((Kq, N))
-    for i0 in range(0, Kq, chunk):
-        qc, qc_mask = q[i0:i0 + chunk], q_mask[i0:i0 + chunk]
-        gap = (qc[..., :2] @ u.T)[:, :, None, :] - h[None, None]  # (k, Mq, N, U)
-        d_xy = np.maximum(gap.max(axis=-1), 0.0)
-        d2 = d_xy ** 2 + (qc[:, :, None, 2] - z[None, None]) ** 2
-        d2 = np.where(qc_mask[:, :, None], d2, np.inf).min(axis=1)  # best observed q (k, N)
-        d2 = np.minimum(d2, cap)
-        obs_c, sim_c = observed[i0:i0 + chunk, None], predicted[None, :]
-        cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
-        out[i0:i0 + chunk] = -cost / (2.0 * sigma ** 2)
-    return out
+    d2 = np.minimum(_patch_d2(q[None], q_mask[None], u, h[None], z[None])[0], cap)  # (Kq, N)
+    obs_c, sim_c = observed[:, None], predicted[None, :]
+    cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
+    return -cost / (2.0 * sigma ** 2)
 
 
 def _block_sets(P, P_mask, sim_contact, Q, Q_mask, obs_contact):
@@ -219,7 +262,7 @@ def chamfer_log_likelihood_blocks(P, P_mask, sim_contact, Q, Q_mask, obs_contact
 
 
 def patch_log_likelihood_blocks(P, P_mask, sim_contact, Q, Q_mask, obs_contact, sigma: float,
-                                d_max: float, n_dirs: int = 32, chunk: int = 4) -> np.ndarray:
+                                d_max: float, n_dirs: int = 32) -> np.ndarray:
     """:func:`patch_log_likelihood` of A independent blocks at once (shapes as
     :func:`chamfer_log_likelihood_blocks`) -> (A, Kq, N)."""
     A, N = P.shape[:2]
@@ -229,19 +272,10 @@ def patch_log_likelihood_blocks(P, P_mask, sim_contact, Q, Q_mask, obs_contact, 
     u, h, z = _patch_support(p, p_mask, n_dirs)
     h, z = h.reshape(A, N, -1), z.reshape(A, N)
     cap = d_max ** 2
-    out = np.empty((A, q.shape[1], N))
-    for a0 in range(0, A, chunk):
-        s = slice(a0, a0 + chunk)
-        qc, qc_mask = q[s], q_mask[s]
-        gap = (qc[..., :2] @ u.T)[:, :, :, None, :] - h[s, None, None]  # (c, Kq, Mq, N, U)
-        d_xy = np.maximum(gap.max(axis=-1), 0.0)
-        d2 = d_xy ** 2 + (qc[:, :, :, None, 2] - z[s, None, None]) ** 2
-        d2 = np.where(qc_mask[:, :, :, None], d2, np.inf).min(axis=2)  # (c, Kq, N)
-        d2 = np.minimum(d2, cap)
-        obs_c, sim_c = observed[s, :, None], predicted[s, None, :]
-        cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
-        out[s] = -cost / (2.0 * sigma ** 2)
-    return out
+    d2 = np.minimum(_patch_d2(q, q_mask, u, h, z), cap)  # (A, Kq, N)
+    obs_c, sim_c = observed[:, :, None], predicted[:, None, :]
+    cost = np.where(obs_c & sim_c, d2, np.where(obs_c ^ sim_c, cap, 0.0))
+    return -cost / (2.0 * sigma ** 2)
 
 
 def evidence_arrays(evs: list[ContactEvidence]):

@@ -75,6 +75,15 @@ def _valid_base(pred: ContactPrediction) -> np.ndarray:
     return np.where(pred.valid, 0.0, -np.inf)
 
 
+def _many_distinct(rows: np.ndarray, A: int, K: int) -> bool:
+    """True when some block of K rows (rows (A·K, m), col 0 the block) holds more than K // 2
+    distinct rows of their random projection (which never counts more than the exact
+    number): the cheap early exit of :func:`_distinct_columns`."""
+    key = rows @ np.random.default_rng(0).uniform(0.5, 1.5, rows.shape[1])
+    _, first = np.unique(key, return_index=True)
+    return bool(np.bincount(first // K, minlength=A).max() > K // 2)
+
+
 def _distinct_columns(pred: ContactPrediction, n_blocks: int):
     """Per action block (A = ``n_blocks`` blocks of K hypotheses, action-major), its distinct
     predictions: ``sel`` (A, n) rows of ``pred`` (padded with the block's first row) and ``col``
@@ -83,7 +92,10 @@ def _distinct_columns(pred: ContactPrediction, n_blocks: int):
     exactly."""
     A, n = n_blocks, len(pred)
     K = n // A
-    parts = [np.repeat(np.arange(A, dtype=float), K)[:, None], pred.points_W.reshape(n, -1),
+    block = np.repeat(np.arange(A, dtype=float), K)[:, None]
+    if _many_distinct(np.concatenate([block, pred.points_W.reshape(n, -1)], axis=1), A, K):
+        return None, None  # the full rows are at least as distinct: nothing to save
+    parts = [block, pred.points_W.reshape(n, -1),
              pred.mask, pred.in_contact[:, None], pred.valid[:, None]]
     if pred.X_WT_traj is not None:
         parts.append(pred.X_WT_traj.reshape(n, -1))

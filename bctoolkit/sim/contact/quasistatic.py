@@ -47,7 +47,8 @@ from bctoolkit.core.registry import register
 
 __all__ = ["QuasiStaticContactModel", "descent_trajectory", "apply_planar", "ConvexPieces",
            "overlap_integrals", "overlap_with_outline", "support_directions", "extreme_points",
-           "extreme_points_numpy", "clipped_integrals_numpy", "inside_any_numpy"]
+           "extreme_points_numpy", "clipped_integrals_numpy", "inside_any_numpy",
+           "polygon_segments", "distance_to_polygon"]
 
 
 def apply_planar(X: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -315,6 +316,49 @@ def _inside_kernel(pts, n, c, tol, inside):
             inside[i, m] = ok
 
 
+def polygon_segments(poly) -> np.ndarray:
+    """Boundary segments (S, 4) (x0, y0, x1, y1) of a shapely polygon, every ring (exterior
+    and holes)."""
+    rings = [poly.exterior, *poly.interiors]
+    segs = [np.concatenate([c[:-1], c[1:]], axis=1)
+            for c in (np.asarray(r.coords, dtype=np.float64)[:, :2] for r in rings)]
+    return np.ascontiguousarray(np.concatenate(segs))
+
+
+def distance_to_polygon(pts: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """Planar distance (P,) [m] of points (P, 2) to the polygon of boundary segments ``segs``
+    (:func:`polygon_segments`): 0 inside or on it, else the nearest segment's distance (the
+    arithmetic of ``shapely.distance``, compiled)."""
+    out = np.empty(len(pts))
+    _distance_kernel(np.ascontiguousarray(pts, dtype=np.float64), segs, out)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _distance_kernel(pts, segs, out):
+    """out[i] = 0 where point i is inside (even-odd crossings), else min point-segment
+    distance (GEOS's pointToSegment formula)."""
+    for i in range(pts.shape[0]):
+        px, py = pts[i, 0], pts[i, 1]
+        inside = False
+        best = np.inf
+        for k in range(segs.shape[0]):
+            ax, ay, bx, by = segs[k, 0], segs[k, 1], segs[k, 2], segs[k, 3]
+            if (ay > py) != (by > py) and px < (bx - ax) * (py - ay) / (by - ay) + ax:
+                inside = not inside
+            dx, dy = bx - ax, by - ay
+            len2 = dx * dx + dy * dy
+            r = ((px - ax) * dx + (py - ay) * dy) / len2 if len2 > 0 else 0.0
+            if r <= 0.0:
+                d = math.sqrt((px - ax) * (px - ax) + (py - ay) * (py - ay))
+            elif r >= 1.0:
+                d = math.sqrt((px - bx) * (px - bx) + (py - by) * (py - by))
+            else:
+                d = abs(((ay - py) * dx - (ax - px) * dy) / len2) * math.sqrt(len2)
+            best = min(best, d)
+        out[i] = 0.0 if inside or best == 0.0 else best
+
+
 def support_directions(U: int) -> np.ndarray:
     """U unit directions (U, 2), evenly spread, offset by 0.1 rad so that axis-aligned edges do
     not tie."""
@@ -484,6 +528,7 @@ class QuasiStaticContactModel(ContactModel):
         c = float(g.chamfer)
         self._c = c
         self._pocket = g.pocket_profile
+        self._pocket_segs = polygon_segments(g.pocket_profile)
         top = g.pocket_top  # the pocket at the top face (grown by the chamfer)
         self._B = g.block_footprint.difference(top)  # top face at z = 0 (O)
         self._band = top.difference(g.pocket_profile) if c > 0 else None
@@ -556,7 +601,7 @@ class QuasiStaticContactModel(ContactModel):
         idx = np.flatnonzero(top)
         if len(idx):
             ring = self._footprints(poses[idx], tools.p[idx])[:, :-1]  # (n, V, 2)
-            dist = shapely.distance(shapely.points(ring.reshape(-1, 2)), self._pocket)
+            dist = distance_to_polygon(ring.reshape(-1, 2), self._pocket_segs)
             d[idx] = dist.reshape(ring.shape[:2]).max(axis=1)
         z_floor = hole_z - float(g.pocket_depth)
         in_c = np.full(N, z_floor >= z_low)
