@@ -26,6 +26,7 @@ removes, so they are skipped: hypotheses that render alike contribute exactly no
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -39,17 +40,16 @@ from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.interfaces import BatchedPairwiseLikelihood, HasJointLikelihood
 from bctoolkit.core.pose import to_se3
 from bctoolkit.core.registry import register
-from bctoolkit.likelihoods.depth import DepthLikelihood, pixel_log_likelihood
+from bctoolkit.likelihoods.depth import DepthLikelihood
 from bctoolkit.likelihoods.joint import JointLikelihood
 from bctoolkit.policies.base import PolicyConfig, ProbePolicy, particles_of
 from bctoolkit.policies.modes import mode_candidates
 from bctoolkit.sim.render.base import roi_for_bounds
+from bctoolkit.sim.render.profile_kernels import pairwise_score_kernel
 
 __all__ = ["InfoGainPolicy", "information_gain", "predicted_entropies", "probe_end_camera",
            "simulate_depth_evidence", "pairwise_depth_log_likelihoods"]
 
-#: float32 elements of one (rows, K, pixels) block of the pairwise depth comparison
-_DEPTH_BLOCK = 1 << 22
 
 
 def _entropy_rows(log_w: np.ndarray) -> np.ndarray:
@@ -108,17 +108,17 @@ def pairwise_depth_log_likelihoods(o_d: np.ndarray, b: float, p_out: float, c_ou
                                    scale: float) -> np.ndarray:
     """(K, K) [i, j] = ``scale`` · Σ_u ℓ_u(õ^d_i | x_j) (Eq. 7 with b [m], p_out, c_out) for
     the images ``o_d`` (K, ...) of the K hypotheses, over the pixels where they differ (the
-    others add a per-row constant); ``scale`` = w_d / HW (``reduce: mean``) or w_d."""
+    others add a per-row constant); ``scale`` = w_d / HW (``reduce: mean``) or w_d. The K²
+    image comparisons run in one compiled pass (float32 pixel scores, float64 sums)."""
     K = len(o_d)
     R = np.asarray(o_d, dtype=np.float32).reshape(K, -1)
     V = R[:, np.any(R != R[:1], axis=0)]
     out = np.zeros((K, K))
     if V.shape[1] == 0:
         return out
-    rows = max(1, _DEPTH_BLOCK // (K * V.shape[1]))
-    for s in range(0, K, rows):
-        ell = pixel_log_likelihood(V[s:s + rows, None, :], V[None, :, :], b, p_out, c_out)
-        out[s:s + rows] = ell.sum(axis=-1, dtype=np.float64)
+    A, c = math.log((1.0 - p_out) / (2.0 * b)), math.log(p_out) + c_out
+    pairwise_score_kernel(np.ascontiguousarray(V), np.array([A - c, -1.0 / b, c], np.float32),
+                          out)
     return scale * out
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = ["BACKGROUND", "TOP", "FLOOR", "DEPTH", "pair_class", "pose_terms", "render_kernel",
-           "score_kernel", "score_kernel_serial", "stable_pixel_score"]
+           "score_kernel", "score_kernel_serial", "stable_pixel_score", "pairwise_score_kernel"]
 
 BACKGROUND, TOP, FLOOR, DEPTH = 0, 1, 2, 3  # pair classes; DEPTH: the depth is computed
 
@@ -317,3 +317,19 @@ def score_kernel_serial(poses, ref, cam, sdf, geo, clip, s_const, obs, occ, cons
     """:func:`score_kernel` on one thread."""
     _score_rows(0, poses.shape[0], poses, ref, cam, sdf, geo, clip, s_const, obs, occ, consts,
                 out)
+
+
+@njit(cache=True, error_model="numpy")
+def pairwise_score_kernel(V, consts, out):
+    """out[i, j] = Σ_p :func:`stable_pixel_score` (V[i, p] observed, V[j, p] rendered) for
+    images V (K, P) float32, ``consts`` (A - c, -1/b, c) float32; float64 sums (K, K). The
+    score is symmetric in (o, r), so is out: the upper triangle is computed and mirrored."""
+    K, P = V.shape
+    Amc, nib, c = consts[0], consts[1], consts[2]
+    for i in range(K):
+        for j in range(i, K):
+            acc = 0.0
+            for p in range(P):
+                acc += stable_pixel_score(V[i, p], V[j, p], Amc, nib, c)
+            out[i, j] = acc
+            out[j, i] = acc
