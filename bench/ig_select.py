@@ -13,7 +13,8 @@ Records (bench/results/smc_ig_select_speed.json; unit s, medians of alternating 
   alternately (the cost of the depth term).
 Each record has ``target_s`` (0.15 s on a 2-core machine, K = 64 without the depth term).
 
-Run: ``python bench/ig_select.py --baseline-tree DIR [--repeats N]``.
+Run: ``git archive COMMIT bctoolkit | tar -x -C DIR`` (the tree before the change), then
+``python bench/ig_select.py --baseline-tree DIR --baseline-label "COMMIT (...)" [--repeats N]``.
 """
 
 from __future__ import annotations
@@ -106,6 +107,8 @@ def alternate(f: Worker, g: Worker, repeats: int):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--baseline-tree", type=Path, help="code tree of the older implementation")
+    ap.add_argument("--baseline-label", default=None,
+                    help="what the baseline tree is (default: its directory name)")
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--K", type=int, default=64)
     ap.add_argument("--worker", choices=sorted(CASES), help=argparse.SUPPRESS)
@@ -123,7 +126,7 @@ def main():
         t_new, t_old, same = alternate(new, old, args.repeats)
         new.close(), old.close()
         b.record(name, {"K": K, "candidates": case}, t_new, "s",
-                 baseline=f"older tree {args.baseline_tree.name}", baseline_value=t_old,
+                 baseline=args.baseline_label or args.baseline_tree.name, baseline_value=t_old,
                  target_s=0.15, same_action=same, tree=sha, load_avg_1min=os.getloadavg()[0])
     dep, plain = Worker(new_tree, "modes_depth", K), Worker(new_tree, "modes", K)
     t_dep, t_plain, _ = alternate(dep, plain, max(3, args.repeats // 3))
