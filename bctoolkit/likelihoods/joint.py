@@ -27,9 +27,9 @@ the contact observation carries a depth image (``ContactObservation.depth``).
 [i, j] is the log-likelihood of hypothesis j for the noise-free observation simulated from
 hypothesis i (its predicted contact points, stop height and trajectory; see
 :func:`~bctoolkit.likelihoods.contact_evidence.evidence_from_prediction`). It uses the contact
-and trajectory terms only: a synthetic depth image per hypothesis would cost K renders and K²
-image comparisons per candidate action, and the depth of an end-of-probe image mostly repeats
-the vision phase.
+and trajectory terms only; Alg. 1's depth evidence (line 6, an end-of-probe image per
+hypothesis: K renders and K² image comparisons per candidate) is the info_gain policy's
+``ig_depth`` term, built on this likelihood's ``depth`` plugin and ``w_depth``.
 
 The contact and trajectory parameters (``sigma_c``, ``d_max``, ``sigma_cop``, ``contact_mode``;
 ``sigma_t``, ``sigma_R``, ``use_camera``) are those of the ``contact`` and ``trajectory``

@@ -203,7 +203,8 @@ class InfoGainPolicy(ProbePolicy):
     def depth_pairwise(self, poses: np.ndarray, candidates) -> np.ndarray:
         """(|A|, K, K) the depth term of Alg. 1 lines 6-9 (zeros when the joint likelihood's
         depth term is off): per action, the K images from the camera at the stop predicted
-        for the heaviest particle ``poses[0]``, compared pairwise."""
+        for the heaviest particle ``poses[0]``, compared pairwise (every pixel: the depth
+        plugin's ``pixel_stride`` is not applied)."""
         lik, dl = self._depth_likelihood()
         A, K = len(candidates), len(poses)
         out = np.zeros((A, K, K))
