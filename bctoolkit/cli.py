@@ -197,11 +197,14 @@ def ablate(config: Annotated[Path, typer.Argument(help="Sweep YAML (e.g. configs
 
 @app.command("report")
 def report(directory: Annotated[Path, typer.Argument(
-        help="Sweep directory holding results.jsonl.")]):
+        help="Sweep directory holding results.jsonl.")],
+           holdout: Annotated[list[Path] | None, typer.Option(
+               "--holdout", help="A tuning sweep's manifest.json (or its directory) for the "
+                                 "hold-out check; repeatable. Exit 3 if the check fails.")] = None):
     """Write report.md, table1.csv, headline.json and figures from a sweep's results."""
     from bctoolkit.experiments import report as rep
 
-    _guard(rep.cli_report, directory)
+    _guard(rep.cli_report, directory, holdout or [])
 
 
 def _bench_dir() -> Path | None:

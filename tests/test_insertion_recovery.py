@@ -337,5 +337,6 @@ def test_report_shows_first_attempt_and_within_attempts(tmp_path):
         rows = {r["method"]: r for r in csv.DictReader(f)}
     assert (rows["BC-IG"]["insert_success"], rows["BC-IG"]["insert_first_success"]) == ("2", "1")
     assert rows["GTSAM"]["insert_first_success"] == "3"
-    assert "| BC-IG | 2/3 (1st 1/3) | 2/3 (1st 1/3) |" in md
-    assert "| GTSAM | 3/3 | 3/3 |" in md
+    # k/n with its Wilson 95 % interval (2/3: 21-94 %, 1/3: 6-79 %, 3/3: 44-100 %)
+    assert "| BC-IG | 2/3 [21–94%] (1st 1/3 [6–79%]) | 2/3 [21–94%] (1st 1/3 [6–79%]) |" in md
+    assert "| GTSAM | 3/3 [44–100%] | 3/3 [44–100%] |" in md

@@ -102,14 +102,24 @@ def test_report_from_fixture(tmp_path):
     assert head["over"]["Man-UKF"]["per_geometry"]["arch"]["add_s"] == pytest.approx(0.2)
     t = head["targets"]
     assert t["add_s_reduction_vs_vision"]["met"] is True
-    assert t["beats_on_add_s_every_geometry"]["Man-UKF"]["met"] is True
-    assert t["beats_on_add_s_every_geometry"]["ICP"]["met"] is True
-    assert t["insertion_rate"] == {"target": 0.9, "value": pytest.approx(4 / 6), "k": 4, "n": 6,
-                                   "met": False}
+    # BC-IG - Man-UKF per geometry: -2, -1, 0 mm: the interval reaches 0 (no significant
+    # difference on either geometry), over both (6 pairs) it lies below 0
+    better = t["significantly_better_on_add_s_every_geometry"]
+    assert better["Man-UKF"] == {"met": False, "per_geometry": {"rect": "none", "arch": "none"},
+                                 "all": "ours"}
+    assert better["ICP"]["met"] is True  # -37, -36, -35 mm on each geometry
+    ins = t.pop("insertion_rate")
+    assert {k: ins[k] for k in ("target", "k", "n", "met")} == {"target": 0.9, "k": 4, "n": 6,
+                                                               "met": False}
+    assert ins["ci"] == pytest.approx([0.3000, 0.9032], abs=1e-4)  # Wilson, 4/6 (by hand)
 
     md = path.read_text()
     assert "not run: NotAvailableError: FoundationPose needs CUDA" in md
-    assert "Disjoint: **yes**" in md
+    assert "Hold-out: not checked" in md and "tuned only on" not in md
+    assert "ADD-S, BC-IG vs Man-UKF: no significant difference on rect, arch (over all " \
+           "geometries: BC-IG better)." in md
+    assert "ADD-S, BC-IG vs ICP: BC-IG beats ICP on rect, arch" in md
+    assert "beats Man-UKF" not in md  # the mean is lower on both, the interval reaches 0
     assert "pose seed 2026" in md and "pose seed 7" in md
     assert "33.3%" in md  # headline ADD-S over BCv-SMC
     assert "**not met**" in md  # insertion
@@ -117,15 +127,6 @@ def test_report_from_fixture(tmp_path):
                 "fig4_convergence.png"):
         assert (tmp_path / fig).is_file(), fig
         assert f"]({fig})" in md
-
-
-def test_report_flags_overlapping_tuning_set(tmp_path):
-    write_fixture(tmp_path)
-    sw = yaml.safe_load((tmp_path / "sweep.yaml").read_text())
-    sw["protocol"]["tuning"]["seeds"] = [0, 100]
-    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sw))
-    md = write_report(tmp_path, figures=False).read_text()
-    assert "Disjoint: **NO**" in md and "shared seeds [0]" in md
 
 
 def test_report_without_results_is_a_clear_error(tmp_path):

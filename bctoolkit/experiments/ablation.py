@@ -37,7 +37,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -57,11 +57,12 @@ from bctoolkit.core.config import (
 from bctoolkit.core.errors import ConfigError, WorkspaceError
 from bctoolkit.core.interfaces import Closable
 from bctoolkit.experiments.executors import in_worker, retire_worker
+from bctoolkit.experiments.holdout import sweep_manifest, write_manifest
 from bctoolkit.experiments.presets import apply_preset, load_preset
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
 __all__ = ["SweepConfig", "expand", "run_sweep", "cli_ablate", "load_sweep", "sample_poses",
-           "run_job", "SWEEP_FILE", "method_configs"]
+           "run_job", "SWEEP_FILE", "method_configs", "step_records"]
 
 SWEEP_FILE = "sweep.yaml"
 JOBS_FILE = "jobs.json"
@@ -102,6 +103,11 @@ class TuningConfig(StrictModel):
 
 class ProtocolConfig(StrictModel):
     tuning: TuningConfig = Field(default_factory=TuningConfig)
+    tuning_manifests: list[str] = Field(
+        default_factory=list,
+        description="manifest.json files (or sweep directories) of the tuning sweeps; the "
+                    "report's hold-out check compares this sweep's scenarios to theirs "
+                    "(a relative path is relative to the sweep file's directory)")
 
 
 class ReportConfig(StrictModel):
@@ -121,6 +127,9 @@ class ReportConfig(StrictModel):
     belief_steps: list[int] | None = Field(
         None, description="measurement indices of the belief-over-depth figure "
                           "(default: after vision, last)")
+    confidence: float = Field(0.95, gt=0, lt=1, description="level of every interval")
+    bootstrap_resamples: int = Field(9999, ge=100, description="bootstrap resamples")
+    bootstrap_seed: int = Field(0, ge=0, description="seed of the report's bootstrap")
 
 
 class SweepConfig(StrictModel):
@@ -137,6 +146,10 @@ class SweepConfig(StrictModel):
     record: bool = Field(False, description="write each episode's HDF5 recording")
     figures: bool = Field(False, description="per-episode figures (the report draws its own)")
     particles_k: int = Field(64, ge=0, description="top-K particles kept per step")
+    step_log: Literal["full", "compact"] = Field(
+        "full", description="per-step records in results.jsonl: 'full' (errors, actions, "
+        "timings, belief spreads) or 'compact' (index, phase, frame, probe and the errors, "
+        "4 significant digits)")
     keep_episode_dirs: bool = True
     plugin_modules: list[str] = Field(
         default_factory=list,
@@ -358,7 +371,8 @@ def _job_options(sweep: SweepConfig, job: dict, base_dir: Path, out_dir) -> dict
                 f"_s{job['seed']}_{job['key'][:8]}")
         ep_dir = str(Path(out_dir) / "episodes" / name)
     return {"episode_dir": ep_dir, "record": sweep.record, "figures": sweep.figures,
-            "particles_k": sweep.particles_k, "plugin_modules": list(sweep.plugin_modules),
+            "particles_k": sweep.particles_k, "step_log": sweep.step_log,
+            "plugin_modules": list(sweep.plugin_modules),
             "timeout_s": sweep.episode_timeout_s, "plugin_base": str(base_dir.resolve())}
 
 
@@ -422,8 +436,7 @@ def run_job(job: dict) -> dict:
                               figures=job.get("figures", False),
                               particles_k=job.get("particles_k", 64))
         rec.update(status="ok", summary=res.summary,
-                   steps=[{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s)
-                          for s in res.steps])
+                   steps=step_records(res.steps, job.get("step_log", "full")))
     except BaseException as e:  # noqa: BLE001 - recorded, the sweep goes on
         if isinstance(e, KeyboardInterrupt) and not in_worker():  # the user's Ctrl-C
             raise
@@ -516,6 +529,26 @@ def _grace(seconds: float) -> float:
     return max(5.0, 0.25 * seconds)
 
 
+COMPACT_STEP_KEYS = ("index", "phase", "frame", "probe", "add_s_m", "add_m", "pos_err_m",
+                     "rot_err_rad", "rot_err_sym_rad")
+
+
+def step_records(steps: list[dict], mode: str = "full") -> list[dict]:
+    """The per-step records an episode's results.jsonl line keeps (``step_log``): ``full``:
+    :data:`STEP_KEYS` and the belief's spreads; ``compact``: :data:`COMPACT_STEP_KEYS`, floats
+    to 4 significant digits (what the report's curves and probe counts read)."""
+    if mode == "compact":
+        return [{k: _sig4(s[k]) for k in COMPACT_STEP_KEYS if k in s} for s in steps]
+    return [{k: s[k] for k in STEP_KEYS if k in s} | _belief_compact(s) for s in steps]
+
+
+def _sig4(v):
+    """A float to 4 significant digits (other values unchanged)."""
+    if isinstance(v, float) and math.isfinite(v) and v != 0.0:
+        return float(f"{v:.4g}")
+    return v
+
+
 def _belief_compact(step: dict) -> dict:
     b = step.get("belief") or {}
     keep = ("type", "ess", "position_spread_m", "yaw_spread_rad", "entropy")
@@ -564,12 +597,14 @@ def _run_locked(sweep: SweepConfig, out: Path, base_dir, executor, progress, on_
 
 
 def _write_sweep_files(out: Path, sweep: SweepConfig, base_dir, jobs: list[dict]) -> None:
-    """``sweep.yaml`` (the resolved sweep) and ``jobs.json`` (this sweep's jobs: the report
-    counts only these, by complete scenario)."""
+    """``sweep.yaml`` (the resolved sweep), ``jobs.json`` (this sweep's jobs: the report
+    counts only these, by complete scenario) and ``manifest.json`` (its scenarios, for the
+    report's hold-out check: :mod:`bctoolkit.experiments.holdout`)."""
     (out / SWEEP_FILE).write_text(dump_yaml(_sweep_dump(sweep, base_dir, jobs)))
     tmp = out / (JOBS_FILE + ".tmp")
     tmp.write_text(json.dumps([_meta(j) | {"geometry_index": j["geometry_index"]} for j in jobs]))
     tmp.replace(out / JOBS_FILE)
+    write_manifest(out, sweep_manifest(sweep.name, jobs))
 
 
 def _scenario_major(sweep: SweepConfig, jobs: list[dict], done: set[str]) -> list[dict]:
@@ -637,8 +672,16 @@ def _sweep_dump(sweep: SweepConfig, base_dir, jobs) -> dict:
         "num_jobs": len(jobs),
         # one resolved episode config per method (its first job): the report's "what ran"
         "method_configs": method_configs(jobs),
+        "tuning_manifests": [str(_relative_to(Path(base_dir), m))
+                             for m in sweep.protocol.tuning_manifests],
     }
     return to_jsonable(d)
+
+
+def _relative_to(base_dir: Path, path: str) -> Path:
+    """``path`` made absolute against the sweep file's directory."""
+    p = Path(path)
+    return p if p.is_absolute() else (base_dir / p).resolve()
 
 
 def method_configs(jobs: list[dict]) -> dict[str, dict]:
@@ -699,4 +742,5 @@ def cli_ablate(config_path, overrides: list[str], out_dir, executor: str | None 
 
     path = report.write_report_warning_lines(out)
     typer.echo(f"report: {path}")
+    report.exit_if_holdout_failed(out)
     return path

@@ -6,12 +6,15 @@ Files written into the sweep directory:
 
 - ``table1.csv``: one row per geometry × method with columns :data:`TABLE1_COLUMNS`
   (converged = after the last measurement; mm and degrees; std is the sample standard
-  deviation, ddof = 1, over episodes = poses × seeds; 0 for a single episode);
+  deviation, ddof = 1, over episodes = poses × seeds; 0 for a single episode; median; the
+  95 % bootstrap interval of the mean; insertion k/n with Wilson intervals);
 - ``headline.json``: relative reductions (fractions) of ADD-S, position and orientation error
   of ``ours`` (BC-IG) over the vision baseline (BCv-SMC) and the parametric one (Man-UKF):
   ``1 - mean_g(ours) / mean_g(other)`` with ``mean_g`` the mean over geometries of the
-  per-geometry means (as the paper's "average over geometries"), per-geometry ones too, and
-  the targets with met / not met;
+  per-geometry means (as the paper's "average over geometries"), per-geometry ones too, each
+  with its paired bootstrap interval; ``ours`` against every other method paired per scenario
+  (``paired``: mean difference, interval, Wilcoxon p, verdict); the targets with met / not
+  met; the hold-out check (``holdout``, :mod:`bctoolkit.experiments.holdout`);
 - ``report.md``; figures ``fig4_convergence.png``, ``fig5_ig_vs_map.png``,
   ``fig6_probes_insertion.png``, ``convergence_mean.png``, ``belief_depth.png``.
 """
@@ -30,15 +33,21 @@ from pydantic import ValidationError
 
 from bctoolkit.core.config import plugin_class
 from bctoolkit.core.errors import BctoolkitError, ConfigError
+from bctoolkit.experiments import holdout as ho
+from bctoolkit.experiments import stats
 from bctoolkit.experiments.store import RESULTS_FILE, latest_by_key, read_records, to_jsonable
 from bctoolkit.experiments.summary import probes_to
 
 __all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report",
            "config_differences", "what_ran_markdown", "with_section_defaults"]
 
-TABLE1_COLUMNS = ("geometry", "method", "n", "add_s_mm_mean", "add_s_mm_std", "pos_mm_mean",
-                  "pos_mm_std", "ori_deg_mean", "ori_deg_std", "ori_sym_deg_mean",
-                  "ori_sym_deg_std", "insert_success", "insert_n", "insert_first_success")
+ERROR_COLUMNS = (("add_s", "add_s_mm"), ("pos", "pos_mm"), ("ori", "ori_deg"),
+                 ("ori_sym", "ori_sym_deg"))
+TABLE1_COLUMNS = ("geometry", "method", "n",
+                  *(f"{c}_{s}" for _, c in ERROR_COLUMNS
+                    for s in ("mean", "std", "median", "ci_lo", "ci_hi")),
+                  "insert_success", "insert_n", "insert_ci_lo", "insert_ci_hi",
+                  "insert_first_success", "insert_first_ci_lo", "insert_first_ci_hi")
 METRICS = {"add_s": ("add_s_m", 1e3), "pos": ("pos_err_m", 1e3),
            "ori": ("rot_err_rad", 180 / math.pi), "ori_sym": ("rot_err_sym_rad", 180 / math.pi)}
 MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_mean",
@@ -46,7 +55,9 @@ MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
                   "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
                   "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None,
-                  "probes_threshold_mm": 2.0, "paper_variant": "BC-IG (paper)"}
+                  "probes_threshold_mm": 2.0, "paper_variant": "BC-IG (paper)",
+                  "confidence": stats.CONFIDENCE, "bootstrap_resamples": stats.N_RESAMPLES,
+                  "bootstrap_seed": 0}
 #: episode keys that vary within a method (the scenario of each job), left out of the diff
 SCENARIO_KEYS = ("seed", "name", "scenario.hole_pose", "scenario.geometry")
 
@@ -132,8 +143,11 @@ def _stats(vals):
 
 # ----------------------------------------------------------------------------- tables
 def table1(data: dict) -> list[dict]:
-    """Rows of Table I + insertion success, in geometry then method order."""
+    """Rows of Table I + insertion success, in geometry then method order: per error column
+    mean, std, median and the bootstrap interval of the mean; insertion k/n (within the
+    attempts and at the first) with Wilson intervals."""
     groups = _group(data["ok"])
+    rep = data["report"]
     rows = []
     for g in data["geometries"]:
         for m in data["methods"]:
@@ -141,21 +155,40 @@ def table1(data: dict) -> list[dict]:
             if not rs:
                 continue
             row: dict = {"geometry": g, "method": m, "n": len(rs)}
-            for short, col in (("add_s", "add_s_mm"), ("pos", "pos_mm"), ("ori", "ori_deg"),
-                               ("ori_sym", "ori_sym_deg")):
+            for short, col in ERROR_COLUMNS:
                 key, scale = METRICS[short]
-                mu, sd = _stats([r["summary"].get(key) for r in rs])
-                row[col + "_mean"] = None if mu is None else mu * scale
-                row[col + "_std"] = None if sd is None else sd * scale
-            ins = [r["summary"].get("inserted") for r in rs
-                   if r["summary"].get("inserted") is not None]
-            row["insert_success"] = int(sum(bool(x) for x in ins))
-            row["insert_n"] = len(ins)
-            first = [r["summary"].get("inserted_first_attempt", r["summary"].get("inserted"))
-                     for r in rs if r["summary"].get("inserted") is not None]
-            row["insert_first_success"] = int(sum(bool(x) for x in first))
+                row.update(_error_cells(rep, col, [r["summary"].get(key) for r in rs], scale,
+                                        (m, g)))
+            row.update(_insertion_cells(rep, [r["summary"] for r in rs]))
             rows.append(row)
     return rows
+
+
+def _error_cells(rep: dict, col: str, vals: list, scale: float, label: tuple) -> dict:
+    """``<col>_mean / _std / _median / _ci_lo / _ci_hi`` of one cell's values × ``scale``."""
+    x = [None if v is None else v * scale for v in vals]
+    mu, sd = _stats(x)
+    ci = stats.mean_ci(x, stats.stat_rng(rep["bootstrap_seed"], *label, col),
+                       rep["confidence"], rep["bootstrap_resamples"])["ci"]
+    return {col + "_mean": mu, col + "_std": sd, col + "_median": stats.median(x),
+            col + "_ci_lo": None if ci is None else ci[0],
+            col + "_ci_hi": None if ci is None else ci[1]}
+
+
+def _insertion_cells(rep: dict, summaries: list[dict]) -> dict:
+    """Insertion k/n within the attempts (``inserted``) and at the first attempt
+    (``inserted_first_attempt``), each with its Wilson interval."""
+    ins = [s for s in summaries if s.get("inserted") is not None]
+    k = int(sum(bool(s["inserted"]) for s in ins))
+    k1 = int(sum(bool(s.get("inserted_first_attempt", s["inserted"])) for s in ins))
+    ci = stats.wilson_interval(k, len(ins), rep["confidence"])
+    ci1 = stats.wilson_interval(k1, len(ins), rep["confidence"])
+    return {"insert_success": k, "insert_n": len(ins),
+            "insert_ci_lo": None if ci is None else ci[0],
+            "insert_ci_hi": None if ci is None else ci[1],
+            "insert_first_success": k1,
+            "insert_first_ci_lo": None if ci1 is None else ci1[0],
+            "insert_first_ci_hi": None if ci1 is None else ci1[1]}
 
 
 def _mean_of(rows, method, col, geoms):
@@ -164,15 +197,79 @@ def _mean_of(rows, method, col, geoms):
     return float(np.mean(vals)) if len(vals) == len(geoms) and vals else None
 
 
-def headline(rows: list[dict], rep: dict) -> dict:
-    """Relative reductions of ``ours`` over the vision-only and parametric baselines, and the
-    report's targets (met / not met / not evaluated)."""
+#: error metrics compared pair-wise (summary key, scale to mm / degrees)
+PAIRED_METRICS = {"add_s": METRICS["add_s"], "pos": METRICS["pos"],
+                  "ori_sym": METRICS["ori_sym"]}
+
+
+def by_scenario(data: dict) -> dict[str, dict[tuple, dict]]:
+    """method -> {(geometry, pose_index, seed): summary} of the successful episodes."""
+    out: dict[str, dict[tuple, dict]] = defaultdict(dict)
+    for r in data["ok"]:
+        out[r["method"]][(r["geometry"], r.get("pose_index"), r.get("seed"))] = r["summary"]
+    return out
+
+
+def paired_values(scen: dict, a: str, b: str, key: str, scale: float,
+                  geometry: str | None = None) -> tuple[list, list, list]:
+    """Values of ``key`` × ``scale`` of methods ``a`` and ``b`` on the scenarios both ran (on
+    ``geometry``, else all), in scenario order, and each scenario's geometry."""
+    sa, sb = scen.get(a, {}), scen.get(b, {})
+    keys = sorted((k for k in sa if k in sb and (geometry is None or k[0] == geometry)),
+                  key=lambda k: tuple(map(str, k)))
+    va, vb = [], []
+    for k in keys:
+        x, y = sa[k].get(key), sb[k].get(key)
+        va.append(None if x is None else x * scale)
+        vb.append(None if y is None else y * scale)
+    return va, vb, [k[0] for k in keys]
+
+
+def paired_comparisons(data: dict) -> dict:
+    """``ours`` against every other method, paired per scenario (geometry, pose, seed): per
+    metric, per geometry and over all, the mean difference ours - other (mm / °), its
+    bootstrap interval, the Wilcoxon p-value and the verdict (:func:`stats.verdict`)."""
+    rep = data["report"]
+    ours, scen = rep["ours"], by_scenario(data)
+    out: dict = {}
+    if ours not in scen:
+        return out
+    for other in data["methods"]:
+        if other == ours or other not in scen:
+            continue
+        entry: dict = {}
+        for name, (key, scale) in PAIRED_METRICS.items():
+            entry[name] = {g: _paired_cell(rep, scen, ours, other, key, scale, g, name)
+                           for g in [*data["geometries"], None]}
+            entry[name]["all"] = entry[name].pop(None)
+        out[other] = entry
+    return to_jsonable(out)
+
+
+def _paired_cell(rep, scen, ours, other, key, scale, geometry, name) -> dict:
+    """One paired comparison (see :func:`paired_comparisons`)."""
+    a, b, _ = paired_values(scen, ours, other, key, scale, geometry)
+    rng = stats.stat_rng(rep["bootstrap_seed"], "paired", ours, other, name, geometry)
+    d = stats.paired_difference(a, b, rng, rep["confidence"], rep["bootstrap_resamples"])
+    d["verdict"] = {"a": "ours", "b": "other", "none": "none"}[stats.verdict(d["ci"])]
+    return d
+
+
+def headline(rows: list[dict], rep: dict, data: dict | None = None) -> dict:
+    """Relative reductions of ``ours`` over the vision-only and parametric baselines (with
+    paired bootstrap intervals when the episodes, ``data``, are given), the paired
+    comparisons against every method, and the report's targets (met / not met / not
+    evaluated)."""
+    rep = dict(DEFAULT_REPORT) | dict(rep)
     ours = rep["ours"]
     by = {(r["geometry"], r["method"]): r for r in rows}
-    out: dict = {"ours": ours, "over": {}, "targets": {}}
+    out: dict = {"ours": ours, "confidence": rep["confidence"], "over": {}, "targets": {}}
     for other in (rep["vision_baseline"], rep["parametric"]):
         out["over"][other] = _reductions(rows, by, ours, other)
-    out["targets"] = _targets(rows, by, rep, out["over"])
+        if out["over"][other] and data is not None:
+            _reduction_intervals(out["over"][other], data, rep, ours, other)
+    out["paired"] = paired_comparisons(data) if data is not None else {}
+    out["targets"] = _targets(rows, rep, out["over"], out["paired"])
     return to_jsonable(out)
 
 
@@ -193,31 +290,57 @@ def _reductions(rows, by, ours, other) -> dict | None:
     return entry
 
 
-def _targets(rows, by, rep, over) -> dict:
-    """ADD-S reduction over the vision baseline, beating the others on ADD-S on every
-    geometry, and the insertion rate of ``ours``, each with its target and met / not met."""
+def _reduction_intervals(entry: dict, data: dict, rep: dict, ours: str, other: str) -> None:
+    """Add ``ci`` (per metric, over the geometries) and ``per_geometry_ci`` to a reduction
+    entry: paired bootstrap over the scenarios both methods ran
+    (:func:`stats.reduction_ci`)."""
+    scen = by_scenario(data)
+    entry["ci"], entry["per_geometry_ci"] = {}, {g: {} for g in entry["geometries"]}
+    for name in MEAN_COLUMNS:
+        key, scale = METRICS[name]
+        for g in [None, *entry["geometries"]]:
+            a, b, grp = paired_values(scen, ours, other, key, scale, g)
+            keep = [i for i, gi in enumerate(grp) if gi in entry["geometries"]
+                    and a[i] is not None and b[i] is not None]
+            rng = stats.stat_rng(rep["bootstrap_seed"], "reduction", ours, other, name, g)
+            r = stats.reduction_ci([a[i] for i in keep], [b[i] for i in keep],
+                                   [grp[i] for i in keep], rng, rep["confidence"],
+                                   rep["bootstrap_resamples"])
+            if g is None:
+                entry["ci"][name] = r["ci"]
+            else:
+                entry["per_geometry_ci"][g][name] = r["ci"]
+
+
+def _targets(rows, rep, over, paired) -> dict:
+    """ADD-S reduction over the vision baseline (point value and interval), ``ours``
+    significantly better on ADD-S than each other method on every geometry (paired interval
+    below zero), and the insertion rate of ``ours`` (Wilson interval), each with its target
+    and met / not met."""
     ours = rep["ours"]
     t: dict = {}
     vb = over.get(rep["vision_baseline"])
+    value = None if not vb else vb["add_s"]
+    ci = (vb.get("ci") or {}).get("add_s") if vb else None
     t["add_s_reduction_vs_vision"] = {
-        "target": rep["reduction_target"], "value": None if not vb else vb["add_s"],
-        "met": None if not vb or vb["add_s"] is None
-        else bool(vb["add_s"] >= rep["reduction_target"])}
-    beats = {}
+        "target": rep["reduction_target"], "value": value, "ci": ci,
+        "met": None if value is None else bool(value >= rep["reduction_target"]),
+        "met_with_confidence": None if ci is None else bool(ci[0] >= rep["reduction_target"])}
+    better = {}
     for other in [rep["parametric"], *rep["others"]]:
-        geoms = [g for (g, m) in by if m == ours and (g, other) in by]
-        if not geoms:
-            beats[other] = {"met": None, "note": "not in this sweep (or no successful episode)"}
+        cmp = (paired.get(other) or {}).get("add_s")
+        if not cmp:
+            better[other] = {"met": None, "note": "not in this sweep (or no successful episode)"}
             continue
-        per = {g: bool(by[(g, ours)]["add_s_mm_mean"] < by[(g, other)]["add_s_mm_mean"])
-               for g in geoms}
-        beats[other] = {"met": all(per.values()), "per_geometry": per}
-    t["beats_on_add_s_every_geometry"] = beats
+        per = {g: c["verdict"] for g, c in cmp.items() if g != "all" and c["n"]}
+        better[other] = {"met": bool(per) and all(v == "ours" for v in per.values()),
+                         "per_geometry": per, "all": cmp["all"]["verdict"]}
+    t["significantly_better_on_add_s_every_geometry"] = better
     ours_rows = [r for r in rows if r["method"] == ours]
     k = sum(r["insert_success"] for r in ours_rows)
     n = sum(r["insert_n"] for r in ours_rows)
     t["insertion_rate"] = {"target": rep["insert_target"], "value": (k / n) if n else None,
-                           "k": k, "n": n,
+                           "k": k, "n": n, "ci": stats.wilson_interval(k, n, rep["confidence"]),
                            "met": None if not n else bool(k / n >= rep["insert_target"])}
     return t
 
@@ -229,6 +352,13 @@ def _f(v, nd=2):
 
 def _pm(row, col, nd=2):
     return f"{_f(row[col + '_mean'], nd)} ± {_f(row[col + '_std'], nd)}"
+
+
+def _mci(row, col, nd=2):
+    """``mean [lo, hi]`` of a Table I cell (no interval for a single episode)."""
+    lo, hi = row.get(col + "_ci_lo"), row.get(col + "_ci_hi")
+    ci = "" if lo is None or hi is None else f" [{_f(lo, nd)}, {_f(hi, nd)}]"
+    return f"{_f(row[col + '_mean'], nd)}{ci}"
 
 
 def _pct(v):
@@ -243,10 +373,12 @@ def _markdown(data, rows, head, figs) -> str:
     """report.md: overview, protocol, Table I (two layouts), Table II, headline, targets,
     probes to threshold, modes, wall times, failures, figures."""
     rep = data["report"]
-    sections = [_md_overview(data), _md_protocol(data), _md_table1(data, rows),
+    sections = [_md_overview(data), _md_protocol(data, head.get("holdout")),
+                _md_table1(data, rows),
                 what_ran_markdown(data), _md_table1_paper_layout(data, rows),
                 _md_table2(data, rows),
-                _md_headline(rep, head), _md_targets(rep, head), _md_probes_to(data, rep),
+                _md_headline(rep, head), _md_paired(rep, head), _md_targets(rep, head),
+                _md_probes_to(data, rep),
                 _md_modes(data), _md_wall_time(data), _md_failures(data), _md_figures(figs)]
     return "\n".join(line for section in sections for line in section)
 
@@ -282,8 +414,9 @@ def _md_overview(data) -> list[str]:
     return lines
 
 
-def _md_protocol(data: dict) -> list[str]:
-    """The table's and the tuning set's poses and seeds, and whether they are disjoint."""
+def _md_protocol(data: dict, check: dict | None) -> list[str]:
+    """The table's poses and seeds, the tuning set its config declares, and the hold-out
+    check against the tuning manifests (:func:`holdout.holdout_check`)."""
     sw = data["sweep"]
     res = sw.get("resolved") or {}
     poses = sw.get("poses") or {}
@@ -291,52 +424,81 @@ def _md_protocol(data: dict) -> list[str]:
     seeds = sw.get("seeds") or sorted({r["seed"] for r in data["ok"] + data["failed"]})
     lines = ["## Protocol: tuning vs. table", ""]
     if not sw:
-        lines += ["No `sweep.yaml` beside the results: the poses and seeds used for tuning are "
-                  "not recorded for this directory.", ""]
-        return lines
-    table_poses = np.asarray(res.get("table_poses") or [], dtype=float).reshape(-1, 3)
-    tuning_poses = np.asarray(res.get("tuning_poses") or [], dtype=float).reshape(-1, 3)
-    if poses.get("explicit") is not None:
-        src = f"{len(table_poses)} poses listed explicitly in the sweep config"
+        lines += ["No `sweep.yaml` beside the results: the table's poses and seeds are not "
+                  "recorded for this directory.", ""]
     else:
-        src = (f"{len(table_poses)} poses sampled uniformly in the prior bounds from pose seed "
-               f"{poses.get('seed')}")
-    lines.append(f"- **Table**: {src}; inference seeds {list(seeds)}.")
-    lines.append(f"- **Tuning** (reserved; every parameter tuned by hand or search was tuned only "
-                 f"on these): {len(tuning_poses)} poses from pose seed {tun.get('pose_seed')}, "
-                 f"inference seeds {tun.get('seeds')}."
-                 + (f" {tun['note']}" if tun.get("note") else ""))
-    same_pose = 0
-    if len(table_poses) and len(tuning_poses):
-        d = np.abs(table_poses[:, None, :] - tuning_poses[None, :, :]).max(axis=2)
-        same_pose = int((d < 1e-9).any(axis=1).sum())
-    shared_seeds = sorted(set(seeds) & set(tun.get("seeds") or []))
-    ok = same_pose == 0 and not shared_seeds
-    lines.append(f"- Disjoint: **{'yes' if ok else 'NO'}** ({same_pose} shared poses, shared "
-                 f"seeds {shared_seeds or 'none'}).")
-    lines.append("")
+        n_table = len(res.get("table_poses") or [])
+        if poses.get("explicit") is not None:
+            src = f"{n_table} poses listed explicitly in the sweep config"
+        else:
+            src = (f"{n_table} poses sampled uniformly in the prior bounds from pose seed "
+                   f"{poses.get('seed')}")
+        lines.append(f"- **Table**: {src}; inference seeds {list(seeds)}.")
+        if tun:
+            lines.append(f"- **Tuning set declared** in the config (`protocol.tuning`, not a "
+                         f"check): {tun.get('count')} poses from pose seed "
+                         f"{tun.get('pose_seed')}, inference seeds {tun.get('seeds')}.")
+    return lines + _md_holdout(check) + [""]
+
+
+def _md_holdout(check: dict | None) -> list[str]:
+    """The hold-out check's result: passed (with the manifests it read), FAILED (with the
+    overlapping pairs) or not checked."""
+    if not check:
+        return ["- **Hold-out: not checked**: no tuning manifest was given (`bctoolkit report "
+                 "DIR --holdout TUNING_DIR`, or `protocol.tuning_manifests` in the sweep "
+                 "config), so this report makes no claim about which scenarios the parameters "
+                 "were tuned on."]
+    files = ", ".join(f"`{m}`" for m in check["manifests"])
+    near = check.get("closest")
+    dist = ("" if near is None else
+            f" Least distances: position {check['min_pos_mm']:.2f} mm, yaw "
+            f"{check['min_yaw_deg']:.2f}° (each over all pairs); closest pair "
+            f"{near['pos_mm']:.2f} mm / {near['yaw_deg']:.2f}° (table {near['table']['geometry']}"
+            f" seed {near['table']['seed']} vs tuning {near['tuning']['geometry']} seed "
+            f"{near['tuning']['seed']}). Yaw is compared modulo the symmetry both "
+            f"geometries share (360°/gcd of their yaw symmetry orders).")
+    head = (f"{check['n_table']} table scenarios against {check['n_tuning']} tuning scenarios "
+            f"of {files}; fails if a pair lies within {check['pos_tol_mm']:g} mm and "
+            f"{check['yaw_tol_deg']:g}° or a seed is shared.")
+    if check["passed"]:
+        return [f"- **Hold-out: passed.** {head}{dist} No shared seeds.",
+                f"- Every parameter was tuned only on the scenarios of {files} "
+                f"(sweeps {', '.join(map(str, check['tuning_sweeps']))}), none of which lies "
+                f"within the tolerances of a table scenario."]
+    lines = [f"- **Hold-out: FAILED.** {head}{dist}",
+             f"  - shared seeds: {check['shared_seeds'] or 'none'}; scenario pairs within the "
+             f"tolerances: {check.get('n_overlaps', 0)}."]
+    for o in check.get("overlaps", [])[:5]:
+        lines.append(f"  - table {o['table']['geometry']} X_WO = {o['table']['X_WO']} seed "
+                     f"{o['table']['seed']} vs tuning {o['tuning']['geometry']} X_WO = "
+                     f"{o['tuning']['X_WO']} seed {o['tuning']['seed']}: {o['pos_mm']:.2f} mm, "
+                     f"{o['yaw_deg']:.2f}°")
+    lines.append("  - This table is NOT held out from tuning: rerun it on other poses "
+                 "(`poses.seed`) and seeds, or tune on a disjoint set.")
     return lines
 
 
 def _md_table1(data, rows) -> list[str]:
-    """Table I, one row per geometry × method (mean ± std), and methods that never ran."""
-    lines = ["## Table I: converged pose error (mean ± std over poses × seeds)", "",
-             "| geometry | method | n | ADD-S (mm) | pos (mm) | ori (°) | ori sym-aware (°) "
-             "| insertion |",
-             "|---|---|---|---|---|---|---|---|"]
+    """Table I, one row per geometry × method (mean [95 % bootstrap interval], ADD-S median),
+    and methods that never ran."""
+    lines = ["## Table I: converged pose error (mean [95 % bootstrap interval of the mean] over "
+             "poses × seeds; ADD-S median; std in table1.csv)", "",
+             "| geometry | method | n | ADD-S (mm) | ADD-S median | pos (mm) | ori (°) "
+             "| ori sym-aware (°) | insertion |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['geometry']} | {r['method']} | {r['n']} | {_pm(r, 'add_s_mm')} | "
-                     f"{_pm(r, 'pos_mm')} | {_pm(r, 'ori_deg', 1)} | {_pm(r, 'ori_sym_deg', 1)} "
+        lines.append(f"| {r['geometry']} | {r['method']} | {r['n']} | {_mci(r, 'add_s_mm')} | "
+                     f"{_f(r['add_s_mm_median'])} | {_mci(r, 'pos_mm')} | "
+                     f"{_mci(r, 'ori_deg', 1)} | {_mci(r, 'ori_sym_deg', 1)} "
                      f"| {_insert_cell(r)} |")
     done = {(r["geometry"], r["method"]) for r in rows}
     for (g, m), rs in _group(data["failed"]).items():
         if (g, m) not in done:
             error = rs[0].get("error", "?")[:90].replace("|", "/")
-            lines.append(f"| {g} | {m} | 0 | not run: {error} | | | | |")
+            lines.append(f"| {g} | {m} | 0 | not run: {error} | | | | | |")
     lines.append("")
     return lines
-
-
 # ----------------------------------------------------------------------------- what ran
 def _flatten(d, prefix: str = "") -> dict:
     """Nested mappings -> {dotted key: leaf value} (lists are leaves)."""
@@ -481,15 +643,29 @@ def _md_table2(data, rows) -> list[str]:
 
 
 def _insert_cell(r: dict) -> str:
-    """``k/n`` inserted within the attempts, with ``(1st k₁/n)`` when the first attempt's
-    count differs."""
+    """``k/n`` inserted within the attempts with its Wilson interval (%), and ``(1st k₁/n
+    [interval])`` when the first attempt's count differs."""
     k, n = r["insert_success"], r["insert_n"]
     k1 = r.get("insert_first_success", k)
-    return f"{k}/{n}" if k1 == k else f"{k}/{n} (1st {k1}/{n})"
+    text = f"{k}/{n}" + _wilson_text(k, n, r.get("insert_ci_lo"), r.get("insert_ci_hi"))
+    if k1 != k:
+        text += (f" (1st {k1}/{n}"
+                 + _wilson_text(k1, n, r.get("insert_first_ci_lo"), r.get("insert_first_ci_hi"))
+                 + ")")
+    return text
 
 
+def _wilson_text(k, n, lo, hi) -> str:
+    """`` [lo–hi %]`` of a proportion's interval (computed here when not given)."""
+    if lo is None or hi is None:
+        ci = stats.wilson_interval(k, n)
+        if ci is None:
+            return ""
+        lo, hi = ci
+    return f" [{100 * lo:.0f}–{100 * hi:.0f}%]"
 def _md_headline(rep, head) -> list[str]:
-    """The relative reductions of ``ours`` over each baseline."""
+    """The relative reductions of ``ours`` over each baseline, with their intervals."""
+    conf = 100 * head.get("confidence", stats.CONFIDENCE)
     lines = ["## Headline: relative reductions of " + str(rep["ours"]), "",
              "| over | geometries | ADD-S | position | orientation | orientation (sym-aware) |",
              "|---|---|---|---|---|---|"]
@@ -497,38 +673,101 @@ def _md_headline(rep, head) -> list[str]:
         if not e:
             lines.append(f"| {other} | – | not in this sweep | | | |")
             continue
-        lines.append(f"| {other} | {len(e['geometries'])} | {_pct(e['add_s'])} | "
-                     f"{_pct(e['pos'])} | {_pct(e['ori'])} | {_pct(e['ori_sym'])} |")
+        ci = e.get("ci") or {}
+        cells = [_pct(e[k]) + _ci_pct(ci.get(k)) for k in ("add_s", "pos", "ori", "ori_sym")]
+        lines.append(f"| {other} | {len(e['geometries'])} | " + " | ".join(cells) + " |")
     lines += ["", "(reduction = 1 − mean over geometries of the method's mean / the same for the "
-              "baseline; the paper reports 35.8% ADD-S over BCv-SMC and 28.5% over Man-UKF.)", ""]
+              f"baseline; [{conf:.0f} % paired bootstrap interval over scenarios, the "
+              "per-geometry means recomputed in each resample]; the paper reports 35.8% ADD-S "
+              "over BCv-SMC and 28.5% over Man-UKF.)", ""]
     return lines
 
 
+def _ci_pct(ci) -> str:
+    return "" if not ci else f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+
+
+def _md_paired(rep, head) -> list[str]:
+    """``ours`` − each other method on ADD-S, paired per scenario: mean difference, interval,
+    Wilcoxon p and the verdict, per geometry and over all."""
+    ours, paired = rep["ours"], head.get("paired") or {}
+    if not paired:
+        return []
+    geoms = [g for g in next(iter(paired.values()))["add_s"] if g != "all"]
+    lines = [f"## Paired comparisons: {ours} − other, ADD-S (mm), per scenario (geometry, "
+             "pose, seed)", "",
+             "Cells: mean difference [95 % bootstrap interval], Wilcoxon signed-rank p; "
+             f"negative = {ours} lower. A method is called better only where the interval "
+             "excludes zero (no correction for the number of comparisons).", "",
+             "| other | " + " | ".join(geoms) + " | all |", "|---|" + "---|" * (len(geoms) + 1)]
+    for other, e in paired.items():
+        cells = [_paired_text(e["add_s"][g]) for g in [*geoms, "all"]]
+        lines.append(f"| {other} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for other, e in paired.items():
+        lines.append(f"- {_claim(ours, other, e['add_s'])}")
+    lines.append("")
+    return lines
+
+
+def _paired_text(c: dict) -> str:
+    if not c or not c.get("n"):
+        return "–"
+    ci = c.get("ci")
+    p = c.get("p")
+    return (f"{_f(c['mean'])} " + ("" if ci is None else f"[{_f(ci[0])}, {_f(ci[1])}]")
+            + ("" if p is None else f", p = {p:.2g}") + f" (n = {c['n']})")
+
+
+def _claim(ours: str, other: str, cmp: dict) -> str:
+    """The sentence a paired comparison supports: who is better on which geometries, and
+    where there is no significant difference."""
+    groups: dict[str, list[str]] = {"ours": [], "other": [], "none": []}
+    for g, c in cmp.items():
+        if g != "all" and c.get("n"):
+            groups[c["verdict"]].append(g)
+    parts = []
+    if groups["ours"]:
+        parts.append(f"{ours} beats {other} on {', '.join(groups['ours'])}")
+    if groups["other"]:
+        parts.append(f"{other} beats {ours} on {', '.join(groups['other'])}")
+    if groups["none"]:
+        parts.append(f"no significant difference on {', '.join(groups['none'])}")
+    overall = {"ours": f"{ours} better", "other": f"{other} better",
+               "none": "no significant difference"}[cmp["all"]["verdict"]]
+    return (f"ADD-S, {ours} vs {other}: " + "; ".join(parts or ["no paired scenarios"])
+            + f" (over all geometries: {overall}).")
 def _md_targets(rep, head) -> list[str]:
-    """Each target of the headline with met / not met."""
+    """Each target of the headline with met / not met and its interval."""
     t = head["targets"]
     ours = rep["ours"]
     lines = ["## Targets", ""]
     a = t["add_s_reduction_vs_vision"]
     lines.append(f"- ADD-S reduction of {ours} over {rep['vision_baseline']} ≥ "
                  f"{100 * a['target']:.0f}%: {_met(a['met'])}"
-                 + ("" if a["value"] is None else f" ({100 * a['value']:.1f}%)"))
-    for other, b in t["beats_on_add_s_every_geometry"].items():
+                 + ("" if a["value"] is None else f" ({100 * a['value']:.1f}%"
+                    + _ci_pct(a.get("ci")) + ")")
+                 + ("" if a.get("met_with_confidence") is None else
+                    "; the interval's lower end is "
+                    + ("above" if a["met_with_confidence"] else "below") + " the target"))
+    for other, b in t["significantly_better_on_add_s_every_geometry"].items():
         if b.get("per_geometry"):
-            lost = [g for g, ok in b["per_geometry"].items() if not ok]
-            extra = f" (worse on: {', '.join(lost)})" if lost else " (every geometry in the sweep)"
+            rest = [g for g, v in b["per_geometry"].items() if v != "ours"]
+            extra = (f" (not significantly better on: {', '.join(rest)})" if rest
+                     else " (every geometry in the sweep)")
         else:
             extra = f" ({b.get('note', '')})"
-        lines.append(f"- {ours} beats {other} on ADD-S on every geometry: {_met(b['met'])}{extra}")
+        lines.append(f"- {ours} significantly better than {other} on ADD-S (paired interval "
+                     f"below zero) on every geometry: {_met(b['met'])}{extra}")
     ins = t["insertion_rate"]
     lines.append(f"- {ours} inserts in ≥ {100 * ins['target']:.0f}% of episodes: "
                  f"{_met(ins['met'])}"
                  + ("" if ins["value"] is None
-                    else f" ({ins['k']}/{ins['n']} = {100 * ins['value']:.0f}%)"))
+                    else f" ({ins['k']}/{ins['n']} = {100 * ins['value']:.0f}%"
+                    + _wilson_text(ins["k"], ins["n"], *(ins.get("ci") or (None, None)))
+                    + ", Wilson)"))
     lines.append("")
     return lines
-
-
 def _md_probes_to(data, rep) -> list[str]:
     """Mean probes to ADD-S <= the paper's 2 mm (and the report's own threshold if different)
     per geometry and contact method, with how many episodes reached it / never did."""
@@ -635,14 +874,19 @@ def _write_table1_csv(path: Path, rows: list[dict]) -> None:
                         for k in TABLE1_COLUMNS})
 
 
-def write_report(directory: str | Path, figures: bool = True, complete_only: bool = True) -> Path:
-    """Write report.md, table1.csv, headline.json and the figures; returns report.md's path."""
+def write_report(directory: str | Path, figures: bool = True, complete_only: bool = True,
+                 holdout: list | tuple = ()) -> Path:
+    """Write report.md, table1.csv, headline.json and the figures; returns report.md's path.
+    ``holdout``: tuning manifests (files or sweep directories) for the hold-out check, besides
+    the sweep config's ``protocol.tuning_manifests``."""
     data = load(directory, complete_only)
     d = data["dir"]
+    check = holdout_result(data, holdout)
     rows = table1(data)
     _write_table1_csv(d / "table1.csv", rows)
-    head = headline(rows, data["report"])
-    (d / "headline.json").write_text(json.dumps(head, indent=1))
+    head = headline(rows, data["report"], data)
+    head["holdout"] = check
+    (d / "headline.json").write_text(json.dumps(to_jsonable(head), indent=1))
     figs = []
     if figures:
         from bctoolkit.experiments import plots
@@ -653,7 +897,54 @@ def write_report(directory: str | Path, figures: bool = True, complete_only: boo
     return path
 
 
-def write_report_warning_lines(directory) -> Path:
+def tuning_manifest_paths(data: dict, extra: list | tuple = ()) -> list[Path]:
+    """The tuning manifests to check against: ``extra`` (``--holdout``), then the sweep's
+    ``protocol.tuning_manifests`` (as resolved at sweep time; relative ones against the sweep
+    directory), without repeats."""
+    sw = data["sweep"]
+    listed = ((sw.get("resolved") or {}).get("tuning_manifests")
+              or ((sw.get("protocol") or {}).get("tuning_manifests")) or [])
+    out: list[Path] = []
+    for p in [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else data["dir"] / x
+                                   for x in listed)]:
+        if p not in out:
+            out.append(p)
+    return out
+
+
+def table_manifest(data: dict) -> dict:
+    """The sweep's own ``manifest.json``; for a sweep run before manifests were written, one
+    built from its records (each episode's hole pose)."""
+    path = data["dir"] / ho.MANIFEST_FILE
+    if path.is_file():
+        return ho.read_manifest(path)
+    poses = (data["sweep"].get("resolved") or {}).get("table_poses") or []
+    scen: dict = {}
+    for r in data["ok"] + data["failed"]:
+        X_WO = (r.get("summary") or {}).get("hole_pose")
+        if X_WO is None and r.get("pose_index") is not None and r["pose_index"] < len(poses):
+            X_WO = poses[r["pose_index"]]
+        if X_WO is None:
+            continue
+        h = ho.scenario_hash({"kind": r["geometry"]}, X_WO, r["seed"])
+        scen.setdefault(h, {"hash": h, "geometry": r["geometry"], "X_WO": list(X_WO),
+                            "seed": r["seed"], "pose_index": r.get("pose_index"),
+                            "symmetry_order": ho.symmetry_order({"kind": r["geometry"]})})
+    return {"sweep": data["sweep"].get("name", data["dir"].name), "path": str(path) +
+            " (absent: built from results.jsonl)", "scenarios": list(scen.values())}
+
+
+def holdout_result(data: dict, extra: list | tuple = ()) -> dict | None:
+    """The hold-out check of the sweep against its tuning manifests; None when none is given.
+    A missing manifest raises :class:`holdout.HoldoutError` naming it and the fix."""
+    paths = tuning_manifest_paths(data, extra)
+    if not paths:
+        return None
+    tuning = [ho.read_manifest(p) for p in paths]
+    return ho.holdout_check(table_manifest(data), tuning)
+
+
+def write_report_warning_lines(directory, holdout: list | tuple = ()) -> Path:
     """:func:`write_report`, printing each distinct warning it raises as one ``warning: ...``
     line on stderr (e.g. an episode's unreadable ``particles.npz``: its figure is skipped)."""
     import warnings
@@ -662,17 +953,39 @@ def write_report_warning_lines(directory) -> Path:
 
     with warnings.catch_warnings(record=True) as caught:  # the filters in force still apply
         try:
-            return write_report(directory)
+            return write_report(directory, holdout=holdout)
         finally:
             lines = dict.fromkeys(" ".join(str(w.message).split()) for w in caught)
             for line in lines:
                 typer.echo(f"warning: {line}", err=True)
 
 
-def cli_report(directory) -> Path:
-    """``bctoolkit report DIR``."""
+HOLDOUT_EXIT_CODE = 3  # `bctoolkit report` / `ablate` when the hold-out check fails
+
+
+def exit_if_holdout_failed(directory) -> None:
+    """After a report: exit with :data:`HOLDOUT_EXIT_CODE` and a message on stderr if its
+    hold-out check failed (the report itself is written, with the section flagged)."""
     import typer
 
-    path = write_report_warning_lines(directory)
+    try:
+        check = json.loads((Path(directory) / "headline.json").read_text()).get("holdout")
+    except (OSError, ValueError):
+        return
+    if check and not check.get("passed"):
+        typer.echo(f"hold-out check FAILED: {check.get('n_overlaps', 0)} table scenarios within "
+                   f"{check['pos_tol_mm']:g} mm and {check['yaw_tol_deg']:g}° of a tuning "
+                   f"scenario, shared seeds {check['shared_seeds'] or 'none'} (tuning manifests: "
+                   f"{', '.join(check['manifests'])}); see the report's 'Protocol' section",
+                   err=True)
+        raise typer.Exit(HOLDOUT_EXIT_CODE)
+
+
+def cli_report(directory, holdout: list | tuple = ()) -> Path:
+    """``bctoolkit report DIR [--holdout PATH ...]``; exits 3 if the hold-out check fails."""
+    import typer
+
+    path = write_report_warning_lines(directory, holdout)
     typer.echo(f"report: {path} (with table1.csv, headline.json and figures in {Path(directory)})")
+    exit_if_holdout_failed(directory)
     return path
