@@ -58,10 +58,10 @@ def scenario_hash(geometry: dict, X_WO, seed: int) -> str:
 
 
 def symmetry_order(geometry: dict) -> int | None:
-    """The yaw symmetry order n (C_n) of a resolved geometry section; None if it cannot be
-    built here."""
+    """The yaw symmetry order n (C_n: the number of its ``symmetry`` angles) of a resolved
+    geometry section; None if it cannot be built here."""
     try:
-        return int(build("geometry", geometry).symmetry_order)
+        return max(1, len(np.atleast_1d(build("geometry", geometry).symmetry)))
     except (BctoolkitError, ValueError, TypeError, AttributeError, OSError):
         return None
 
@@ -100,7 +100,7 @@ def read_manifest(path: str | Path) -> dict:
     """A manifest from its file or its sweep directory; :class:`HoldoutError` naming the path
     and the fix if it is missing or not a manifest."""
     p = Path(path)
-    if p.is_dir():
+    if p.is_dir() or p.suffix != ".json":  # a sweep directory (present or not)
         p = p / MANIFEST_FILE
     fix = (f"run the tuning sweep (e.g. `bctoolkit ablate configs/tuning.yaml --out "
            f"{p.parent}`; it writes {MANIFEST_FILE}), or give the path of an existing "
