@@ -167,6 +167,25 @@ def test_missing_manifest_in_the_cli_names_path_and_fix(tmp_path):
     assert "bctoolkit ablate configs/tuning.yaml" in r.output
 
 
+def test_sweep_dir_without_manifest_is_read_from_its_results(tmp_path):
+    tune = tmp_path / "tune"
+    run_sweep(validate(SweepConfig, _sweep("tune", 12, [50])), tune, progress=False)
+    want = json.loads((tune / MANIFEST_FILE).read_text())["scenarios"]
+    (tune / MANIFEST_FILE).unlink()  # as a sweep run before manifests were written
+    m = read_manifest(tune)
+    assert "built from results.jsonl" in m["path"]
+    key = ("geometry", "X_WO", "seed", "symmetry_order")
+    assert sorted(tuple(map(str, (s[k] for k in key))) for s in m["scenarios"]) == \
+        sorted(tuple(map(str, (s[k] for k in key))) for s in want)
+
+
+def test_ablate_with_a_missing_tuning_manifest_fails_before_any_episode(tmp_path):
+    sw = _sweep("table", 2026, [0], protocol={"tuning_manifests": ["no/such/dir"]})
+    with pytest.raises(HoldoutError, match="no/such/dir/manifest.json does not exist"):
+        run_sweep(validate(SweepConfig, sw), tmp_path / "t", base_dir=tmp_path, progress=False)
+    assert not (tmp_path / "t" / "results.jsonl").exists()
+
+
 def test_shipped_table_sweeps_are_held_out_from_the_tuning_sweep():
     tune, tdir = load_sweep(REPO / "configs" / "tuning.yaml")
     tuning = sweep_manifest(tune.name, expand(tune, tdir, None))

@@ -57,7 +57,7 @@ from bctoolkit.core.config import (
 from bctoolkit.core.errors import ConfigError, WorkspaceError
 from bctoolkit.core.interfaces import Closable
 from bctoolkit.experiments.executors import in_worker, retire_worker
-from bctoolkit.experiments.holdout import sweep_manifest, write_manifest
+from bctoolkit.experiments.holdout import read_manifest, sweep_manifest, write_manifest
 from bctoolkit.experiments.presets import apply_preset, load_preset
 from bctoolkit.experiments.store import ResultsStore, SweepLock, config_key, to_jsonable
 
@@ -574,6 +574,8 @@ def run_sweep(sweep: SweepConfig, out_dir: str | Path, base_dir: str | Path = ".
 def _run_locked(sweep: SweepConfig, out: Path, base_dir, executor, progress, on_record) -> dict:
     """:func:`run_sweep` in its locked directory."""
     import_plugin_modules(sweep.plugin_modules, base_dir)
+    for m in sweep.protocol.tuning_manifests:  # before any episode: a missing one fails now
+        read_manifest(_relative_to(Path(base_dir), m))
     jobs = expand(sweep, base_dir, out)
     _write_sweep_files(out, sweep, base_dir, jobs)
     store = ResultsStore(out)

@@ -19,14 +19,15 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import BctoolkitError, ConfigError
-from bctoolkit.experiments.store import config_key, to_jsonable
+from bctoolkit.experiments.store import RESULTS_FILE, config_key, read_records, to_jsonable
 
 __all__ = ["MANIFEST_FILE", "POSE_TOL_MM", "YAW_TOL_DEG", "HoldoutError", "code_commit",
-           "scenario_hash", "symmetry_order", "sweep_manifest", "write_manifest", "read_manifest",
-           "pose_distances", "holdout_check"]
+           "scenario_hash", "symmetry_order", "sweep_manifest", "manifest_from_records",
+           "write_manifest", "read_manifest", "pose_distances", "holdout_check"]
 
 MANIFEST_FILE = "manifest.json"
 POSE_TOL_MM = 2.0  # a table pose this close to a tuning pose (and YAW_TOL_DEG) overlaps it
@@ -96,15 +97,54 @@ def write_manifest(out: str | Path, manifest: dict) -> Path:
     return path
 
 
+def manifest_from_records(name: str, records: list[dict], table_poses=(),
+                          path: str = "?") -> dict:
+    """The manifest of the scenarios a sweep's records ran (a sweep from before manifests were
+    written): each record's hole pose (its summary's ``hole_pose``, else ``table_poses`` at
+    its ``pose_index``), seed and geometry."""
+    scen: dict = {}
+    orders: dict = {}
+    for r in records:
+        X_WO = (r.get("summary") or {}).get("hole_pose")
+        i = r.get("pose_index")
+        if X_WO is None and i is not None and i < len(table_poses):
+            X_WO = table_poses[i]
+        if X_WO is None or r.get("seed") is None:
+            continue
+        geom = {"kind": r.get("geometry")}
+        h = scenario_hash(geom, X_WO, r["seed"])
+        if r.get("geometry") not in orders:
+            orders[r.get("geometry")] = symmetry_order(geom)
+        scen.setdefault(h, {"hash": h, "geometry": r.get("geometry"), "X_WO": list(X_WO),
+                            "seed": r["seed"], "pose_index": i,
+                            "symmetry_order": orders[r.get("geometry")]})
+    return to_jsonable({"sweep": name, "code": "unknown", "path": path,
+                        "scenarios": list(scen.values())})
+
+
+def _from_results(d: Path) -> dict:
+    """The manifest of a sweep directory without ``manifest.json``, from its results."""
+    try:
+        sweep = yaml.safe_load((d / "sweep.yaml").read_text()) or {}
+    except (OSError, ValueError, yaml.YAMLError):
+        sweep = {}
+    poses = (sweep.get("resolved") or {}).get("table_poses") or []
+    return manifest_from_records(sweep.get("name", d.name), read_records(d / RESULTS_FILE),
+                                 poses, f"{d} (no {MANIFEST_FILE}: built from {RESULTS_FILE})")
+
+
 def read_manifest(path: str | Path) -> dict:
-    """A manifest from its file or its sweep directory; :class:`HoldoutError` naming the path
-    and the fix if it is missing or not a manifest."""
+    """A manifest from its file or its sweep directory (a directory from before manifests
+    were written: from its ``results.jsonl``); :class:`HoldoutError` naming the path and the
+    fix if it is missing or not a manifest."""
     p = Path(path)
+    if p.is_dir() and not (p / MANIFEST_FILE).is_file() and (p / RESULTS_FILE).is_file():
+        return _from_results(p)
     if p.is_dir() or p.suffix != ".json":  # a sweep directory (present or not)
         p = p / MANIFEST_FILE
     fix = (f"run the tuning sweep (e.g. `bctoolkit ablate configs/tuning.yaml --out "
-           f"{p.parent}`; it writes {MANIFEST_FILE}), or give the path of an existing "
-           f"{MANIFEST_FILE}")
+           f"{p.parent}`; it writes {MANIFEST_FILE} before its first episode), or give the "
+           f"path of an existing {MANIFEST_FILE} or tuning sweep directory")
     if not p.is_file():
         raise HoldoutError(f"hold-out manifest {p} does not exist: {fix}")
     try:

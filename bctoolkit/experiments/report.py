@@ -499,6 +499,8 @@ def _md_table1(data, rows) -> list[str]:
             lines.append(f"| {g} | {m} | 0 | not run: {error} | | | | | |")
     lines.append("")
     return lines
+
+
 # ----------------------------------------------------------------------------- what ran
 def _flatten(d, prefix: str = "") -> dict:
     """Nested mappings -> {dotted key: leaf value} (lists are leaves)."""
@@ -663,6 +665,8 @@ def _wilson_text(k, n, lo, hi) -> str:
             return ""
         lo, hi = ci
     return f" [{100 * lo:.0f}–{100 * hi:.0f}%]"
+
+
 def _md_headline(rep, head) -> list[str]:
     """The relative reductions of ``ours`` over each baseline, with their intervals."""
     conf = 100 * head.get("confidence", stats.CONFIDENCE)
@@ -698,7 +702,9 @@ def _md_paired(rep, head) -> list[str]:
              "pose, seed)", "",
              "Cells: mean difference [95 % bootstrap interval], Wilcoxon signed-rank p; "
              f"negative = {ours} lower. A method is called better only where the interval "
-             "excludes zero (no correction for the number of comparisons).", "",
+             "excludes zero (no correction for the number of comparisons); with few pairs "
+             "(n < 20) a bootstrap interval tends to be too narrow, so a claim whose Wilcoxon "
+             "p is ≥ 0.05 is marked.", "",
              "| other | " + " | ".join(geoms) + " | all |", "|---|" + "---|" * (len(geoms) + 1)]
     for other, e in paired.items():
         cells = [_paired_text(e["add_s"][g]) for g in [*geoms, "all"]]
@@ -727,16 +733,21 @@ def _claim(ours: str, other: str, cmp: dict) -> str:
         if g != "all" and c.get("n"):
             groups[c["verdict"]].append(g)
     parts = []
+    weak = [g for g in groups["ours"] + groups["other"] if (cmp[g].get("p") or 1.0) >= 0.05]
     if groups["ours"]:
         parts.append(f"{ours} beats {other} on {', '.join(groups['ours'])}")
     if groups["other"]:
         parts.append(f"{other} beats {ours} on {', '.join(groups['other'])}")
     if groups["none"]:
         parts.append(f"no significant difference on {', '.join(groups['none'])}")
+    text = "; ".join(parts or ["no paired scenarios"])
+    if weak:
+        text += f" (interval only, Wilcoxon p ≥ 0.05 on {', '.join(weak)})"
     overall = {"ours": f"{ours} better", "other": f"{other} better",
                "none": "no significant difference"}[cmp["all"]["verdict"]]
-    return (f"ADD-S, {ours} vs {other}: " + "; ".join(parts or ["no paired scenarios"])
-            + f" (over all geometries: {overall}).")
+    return f"ADD-S, {ours} vs {other}: {text} (over all geometries: {overall})."
+
+
 def _md_targets(rep, head) -> list[str]:
     """Each target of the headline with met / not met and its interval."""
     t = head["targets"]
@@ -768,6 +779,8 @@ def _md_targets(rep, head) -> list[str]:
                     + ", Wilson)"))
     lines.append("")
     return lines
+
+
 def _md_probes_to(data, rep) -> list[str]:
     """Mean probes to ADD-S <= the paper's 2 mm (and the report's own threshold if different)
     per geometry and contact method, with how many episodes reached it / never did."""
@@ -919,19 +932,9 @@ def table_manifest(data: dict) -> dict:
     if path.is_file():
         return ho.read_manifest(path)
     poses = (data["sweep"].get("resolved") or {}).get("table_poses") or []
-    scen: dict = {}
-    for r in data["ok"] + data["failed"]:
-        X_WO = (r.get("summary") or {}).get("hole_pose")
-        if X_WO is None and r.get("pose_index") is not None and r["pose_index"] < len(poses):
-            X_WO = poses[r["pose_index"]]
-        if X_WO is None:
-            continue
-        h = ho.scenario_hash({"kind": r["geometry"]}, X_WO, r["seed"])
-        scen.setdefault(h, {"hash": h, "geometry": r["geometry"], "X_WO": list(X_WO),
-                            "seed": r["seed"], "pose_index": r.get("pose_index"),
-                            "symmetry_order": ho.symmetry_order({"kind": r["geometry"]})})
-    return {"sweep": data["sweep"].get("name", data["dir"].name), "path": str(path) +
-            " (absent: built from results.jsonl)", "scenarios": list(scen.values())}
+    return ho.manifest_from_records(data["sweep"].get("name", data["dir"].name),
+                                    data["ok"] + data["failed"], poses,
+                                    f"{path} (absent: built from results.jsonl)")
 
 
 def holdout_result(data: dict, extra: list | tuple = ()) -> dict | None:
