@@ -1,8 +1,14 @@
 # The paper's simulation protocol (Table I, Fig. 4-6): 5 geometries x 20 hole poses x 5
-# inference seeds for every method. 11 runnable methods -> 5,500 episodes: meant for a Ray
+# inference seeds for every method, on the realistic Drake world. 12 variants x 500 scenarios
+# = 6,000 jobs: 11 runnable methods (5,500 episodes) and FoundationPose, which refuses without
+# CUDA and its weights (500 "not run" records: its row reads "not run"). Meant for a Ray
 # cluster or a long local run (resumable: rerun the same command to continue).
+#   bctoolkit ablate configs/tuning.yaml --out runs/tuning      # the tuning set, first
 #   bctoolkit ablate configs/table1.yaml --executor ray --address auto --out runs/table1
 #   bctoolkit ablate configs/table1.yaml --out runs/table1            # local process pool
+# The report checks the hold-out against the tuning sweep's manifest (runs/tuning, below);
+# another tuning directory: --set 'protocol.tuning_manifests=[DIR]' (or `bctoolkit report
+# runs/table1 --holdout DIR`).
 name: table1
 base: episode.yaml
 episode:
@@ -30,16 +36,20 @@ poses: {count: 20, seed: 2026}
 seeds: [0, 1, 2, 3, 4]
 executor: {kind: local}
 record: false
+# results.jsonl keeps per-step errors only (4 significant digits): the step log is about a
+# third, each record about 60 %, of the full one; the episode directories keep the rest
+step_log: compact
 protocol:
   tuning:
     pose_seed: 7
     count: 10
     seeds: [100, 101, 102]
     note: "Use configs/tuning.yaml (these poses and seeds) for any parameter search."
+  tuning_manifests: [../runs/tuning]   # relative to this file: runs/tuning at the repo root
 report:
   ours: BC-IG
   vision_baseline: BCv-SMC
   parametric: Man-UKF
-  others: [GTSAM, RANSAC+ICP, Planar ICP, KISS-ICP]
+  others: [GTSAM, RANSAC+ICP, Planar ICP, KISS-ICP, BCv-PF]
   map_variant: BC-MAP
   example_geometry: ellipse_teeth
