@@ -40,7 +40,7 @@ def test_table1_methods_run_what_their_names_say(table1):
     first = {}
     for j in jobs:
         first.setdefault(j["method"], j["config"])
-    for m, cfg in first.items():
+    for cfg in first.values():
         assert cfg["scenario"]["world"]["kind"] == "drake_iiwa"
         assert cfg["scenario"]["world"]["profile"] == "realistic"
     kinds = {m: c["estimator"]["kind"] for m, c in first.items()}

@@ -4,6 +4,10 @@
   belief over the last vision-phase depth image), :func:`episode_figures`;
 - per sweep: ``fig4_convergence.png``, ``belief_depth.png``, ``fig5_ig_vs_map.png``,
   ``convergence_mean.png`` and ``fig6_probes_insertion.png``, :func:`report_figures`.
+
+Every mean drawn carries its 95 % interval (bootstrap over episodes; Wilson for insertion
+rates), and every legend sits outside the axes (:func:`legend_outside`), where it covers no
+data.
 """
 
 from __future__ import annotations
@@ -17,10 +21,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from bctoolkit.experiments import stats
 from bctoolkit.experiments.summary import Scorer, probes_to, seed_streams
 
 __all__ = ["episode_figures", "report_figures", "plot_convergence", "plot_belief_depth",
-           "project_to_image", "load_particles", "UnreadableParticlesWarning"]
+           "project_to_image", "load_particles", "UnreadableParticlesWarning", "legend_outside"]
 
 ERROR_ROWS = (("add_s_m", 1e3, "ADD-S (mm)"), ("pos_err_m", 1e3, "position (mm)"),
               ("rot_err_rad", 180 / math.pi, "orientation (°)"))
@@ -40,6 +45,19 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def legend_outside(ax, fontsize: int = 7, below: bool = False):
+    """The axes' legend outside it: to the right of the axes (``below``: under it), anchored
+    to its edge, so that it covers no data; None if nothing is labelled."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return None
+    if below:
+        return ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.08),
+                         fontsize=fontsize, ncol=min(3, len(labels)), frameon=False)
+    return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                     fontsize=fontsize, borderaxespad=0.0)
 
 
 # ----------------------------------------------------------------------------- particles
@@ -214,7 +232,7 @@ def plot_belief_depth(fig, particles, title="", steps=None):
         g_uv = _truth_on_image(ax, particles["gt"], hole_z, K, X_WC)
         ax.set_title(name, fontsize=9)
         _zoom(ax, np.vstack([uv, g_uv]) if poses is not None else g_uv, depth.shape)
-        ax.legend(loc="lower right", fontsize=7)
+        legend_outside(ax, below=True)
     if poses is not None:
         fig.colorbar(sc, ax=list(axs), shrink=0.8, label="particle yaw (°); size: weight")
     fig.suptitle(title or "particle belief over the depth image", fontsize=10)
@@ -235,7 +253,7 @@ def episode_figures(out_dir, steps, particles, title=""):
     if particles and particles.get("vision_depth") is not None:
         fig = plt.figure(figsize=(8, 4))
         if plot_belief_depth(fig, particles, title):
-            fig.savefig(out / "belief_depth.png", dpi=110)
+            fig.savefig(out / "belief_depth.png", dpi=110, bbox_inches="tight")
         plt.close(fig)
 
 
@@ -301,7 +319,7 @@ def _fig_belief_depth(plt, data: dict, ex: dict, parts) -> list[tuple[str, str]]
     fig = plt.figure(figsize=(9, 4.2))
     title = f"{ex['method']} on {ex['geometry']}: particle belief over the depth image"
     if plot_belief_depth(fig, parts, title, steps=data["report"].get("belief_steps")):
-        fig.savefig(data["dir"] / "belief_depth.png", dpi=120)
+        fig.savefig(data["dir"] / "belief_depth.png", dpi=120, bbox_inches="tight")
         made.append(("belief_depth.png", "Particle belief (top particles, heading ticks) over "
                                          "the last vision-phase depth image"))
     plt.close(fig)
@@ -332,7 +350,9 @@ def _fig5_ig_vs_map(plt, data: dict, ex: dict, parts) -> list[tuple[str, str]]:
 
 
 def _mean_curves(axes_col, data: dict, geometry: str) -> None:
-    """Mean ± std error curves of every method on one geometry (one column of axes)."""
+    """Mean error curves of every method on one geometry (one column of axes), each with its
+    95 % bootstrap band over episodes (:func:`stats.curve_ci`)."""
+    seed = int(data["report"].get("bootstrap_seed", 0))
     for mi, m in enumerate(data["methods"]):
         rs = [r for r in data["ok"]
               if r["method"] == m and r["geometry"] == geometry and r.get("steps")]
@@ -344,17 +364,17 @@ def _mean_curves(axes_col, data: dict, geometry: str) -> None:
             for j, r in enumerate(rs):
                 _, y = _curve(r["steps"], key, scale)
                 curves[j, : len(y)] = y
-            mu = np.nanmean(curves, axis=0)
-            sd = np.nanstd(curves, axis=0)
+            mu, lo, hi = stats.curve_ci(curves, stats.stat_rng(seed, "curve", m, geometry, key))
             x = np.arange(n_steps)
             ax.plot(x, mu, "-", color=f"C{mi}", label=m)
-            ax.fill_between(x, mu - sd, mu + sd, color=f"C{mi}", alpha=0.12)
+            ax.fill_between(x, lo, hi, color=f"C{mi}", alpha=0.15, linewidth=0)
 
 
 def _fig_convergence_mean(plt, data: dict) -> list[tuple[str, str]]:
-    """Mean convergence over measurement index, per geometry (columns) and method (colours)."""
+    """Mean convergence over measurement index, per geometry (columns) and method (colours),
+    with 95 % bootstrap bands; the legend right of the last column."""
     geoms = data["geometries"]
-    fig, axes = plt.subplots(3, len(geoms), figsize=(4 * len(geoms), 7.5), sharex=True,
+    fig, axes = plt.subplots(3, len(geoms), figsize=(4 * len(geoms) + 1.5, 7.5), sharex=True,
                              squeeze=False)
     for gi, g in enumerate(geoms):
         _mean_curves(axes[:, gi], data, g)
@@ -364,30 +384,45 @@ def _fig_convergence_mean(plt, data: dict) -> list[tuple[str, str]]:
             if gi == 0:
                 axes[ri, gi].set_ylabel(ylabel)
         axes[-1, gi].set_xlabel("measurement index")
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle("mean ± std over poses × seeds", fontsize=9)
+    legend_outside(axes[0, -1])
+    fig.suptitle("mean over poses × seeds, band: 95 % bootstrap interval of the mean",
+                 fontsize=9)
     fig.tight_layout()
-    fig.savefig(data["dir"] / "convergence_mean.png", dpi=110)
+    fig.savefig(data["dir"] / "convergence_mean.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
     return [("convergence_mean.png",
-             "Mean convergence over measurement index per geometry and method (± std band)")]
+             "Mean convergence over measurement index per geometry and method (band: 95 % "
+             "bootstrap interval of the mean over episodes)")]
+
+
+def _bar_offsets(n_methods: int) -> tuple[float, np.ndarray]:
+    """Bar width and per-method offsets of grouped bars."""
+    wd = 0.8 / max(1, n_methods)
+    return wd, (np.arange(n_methods) - (n_methods - 1) / 2) * wd
 
 
 def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
-    """Mean probes to ADD-S <= ``thr`` mm per geometry and contact method (✗: never)."""
+    """Mean probes to ADD-S <= ``thr`` mm per geometry and contact method, over the episodes
+    that reached it, with 95 % bootstrap error bars (✗: how many never did)."""
     geoms = data["geometries"]
     x = np.arange(len(geoms))
-    wd = 0.8 / max(1, len(methods))
+    wd, off = _bar_offsets(len(methods))
+    seed = int(data["report"].get("bootstrap_seed", 0))
     for mi, m in enumerate(methods):
-        vals, never = [], []
+        vals, err, never = [], [[], []], []
         for g in geoms:
             v = [probes_to(r.get("steps") or [], thr, scale=1e3)
                  for r in data["ok"] if r["method"] == m and r["geometry"] == g]
             reached = [t for t in v if t is not None]
-            vals.append(np.mean(reached) if reached else np.nan)
+            c = stats.mean_ci(reached, stats.stat_rng(seed, "probes", m, g), n_resamples=2000)
+            mu = np.nan if c["mean"] is None else c["mean"]
+            lo, hi = c["ci"] if c["ci"] is not None else (mu, mu)
+            vals.append(mu)
+            err[0].append(mu - lo)
+            err[1].append(hi - mu)
             never.append(len(v) - len(reached))
-        bars = ax.bar(x + (mi - (len(methods) - 1) / 2) * wd, vals, wd, label=m,
-                      color=f"C{data['methods'].index(m)}")
+        bars = ax.bar(x + off[mi], vals, wd, yerr=np.asarray(err), capsize=2, label=m,
+                      color=f"C{data['methods'].index(m)}", error_kw={"lw": 0.8})
         for b, ne in zip(bars, never, strict=True):
             if ne:
                 ax.annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center",
@@ -396,25 +431,37 @@ def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
     ax.set_ylim(0, max(1, top) + 0.5)
     ax.set_ylabel(f"probes to ADD-S ≤ {thr:g} mm")
     ax.set_xticks(x, geoms)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     ax.grid(alpha=0.3, axis="y")
 
 
 def _insertion_bars(ax, data: dict, rows: list[dict], methods: list) -> None:
-    """Successful insertions per geometry and method."""
+    """Insertion success rate (within the attempts) per geometry and method, with 95 % Wilson
+    error bars."""
     geoms = data["geometries"]
     x = np.arange(len(geoms))
-    wd = 0.8 / max(1, len(methods))
+    wd, off = _bar_offsets(len(methods))
     by = {(r["geometry"], r["method"]): r for r in rows}
     for mi, m in enumerate(methods):
-        k = [by[(g, m)]["insert_success"] if (g, m) in by else np.nan for g in geoms]
-        ax.bar(x + (mi - (len(methods) - 1) / 2) * wd, k, wd, label=m,
-               color=f"C{data['methods'].index(m)}")
-    nmax = max([r["insert_n"] for r in rows] or [1])
-    ax.axhline(nmax, color="0.5", ls=":", lw=1)
-    ax.set_ylabel(f"successful insertions (of {nmax})")
+        rate, err = [], [[], []]
+        for g in geoms:
+            r = by.get((g, m))
+            ci = None if r is None else stats.wilson_interval(r["insert_success"], r["insert_n"])
+            if ci is None:
+                rate.append(np.nan)
+                err[0].append(0.0)
+                err[1].append(0.0)
+                continue
+            p = 100 * r["insert_success"] / r["insert_n"]
+            rate.append(p)
+            err[0].append(p - 100 * ci[0])
+            err[1].append(100 * ci[1] - p)
+        ax.bar(x + off[mi], rate, wd, yerr=np.asarray(err), capsize=2, label=m,
+               color=f"C{data['methods'].index(m)}", error_kw={"lw": 0.8})
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("insertion success (%)")
     ax.set_xticks(x, geoms)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     ax.grid(alpha=0.3, axis="y")
 
 
@@ -432,8 +479,8 @@ def _fig6_probes_insertion(plt, data: dict, rows: list[dict]) -> list[tuple[str,
     _probes_bars(axes[0], data, thr, contact_methods)
     _insertion_bars(axes[1], data, rows, ins_methods)
     fig.tight_layout()
-    fig.savefig(data["dir"] / "fig6_probes_insertion.png", dpi=120)
+    fig.savefig(data["dir"] / "fig6_probes_insertion.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
     return [("fig6_probes_insertion.png",
-             f"Fig. 6-style probes to ADD-S ≤ {thr:g} mm (✗: episodes that never reached it) "
-             f"and insertion successes")]
+             f"Fig. 6-style mean probes to ADD-S ≤ {thr:g} mm (✗: episodes that never reached "
+             f"it) and insertion success rates; error bars: 95 % bootstrap / Wilson intervals")]

@@ -9,6 +9,8 @@
 - :func:`wilson_interval`: the Wilson score interval of a proportion ``k / n``;
 - :func:`reduction_ci`: the relative reduction ``1 - mean_g(a) / mean_g(b)`` over geometries
   (per-geometry means, then their mean) and its paired bootstrap interval;
+- :func:`curve_ci`: per column of (episodes × steps) curves, the mean over episodes and its
+  percentile bootstrap interval (episodes resampled whole), for the figures' bands;
 - :func:`stat_rng`: the generator of one statistic, seeded by the report seed and its label.
 
 Every bootstrap takes an explicit ``np.random.Generator``: the same data and seed give the
@@ -24,7 +26,7 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["CONFIDENCE", "N_RESAMPLES", "stat_rng", "mean_ci", "median", "paired_difference",
-           "verdict", "wilson_interval", "reduction_ci"]
+           "verdict", "wilson_interval", "reduction_ci", "curve_ci"]
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 9999
@@ -175,3 +177,24 @@ def reduction_ci(a, b, group, rng: np.random.Generator, confidence: float = CONF
         return {"value": value, "ci": (value, value), "n": int(a.size)}
     ci = _bootstrap((a, b, g), stat, rng, confidence, n_resamples, paired=True)
     return {"value": value, "ci": ci, "n": int(a.size)}
+
+
+def curve_ci(curves, rng: np.random.Generator, confidence: float = CONFIDENCE,
+             n_resamples: int = 1000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean, low, high) per column of ``curves`` (episodes × steps, NaN where an episode has
+    no such step): the mean over the episodes that have the step and its percentile bootstrap
+    interval, episodes resampled whole (``scipy.stats.bootstrap``, ``axis=0``); low = high =
+    mean where fewer than 2 episodes, or all equal, have the step."""
+    c = np.asarray(curves, dtype=np.float64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # columns a resample leaves empty: NaN, handled below
+        mu = np.nanmean(c, axis=0)
+        if c.shape[0] < 2:
+            return mu, mu.copy(), mu.copy()
+        res = stats.bootstrap((c,), lambda x, axis: np.nanmean(x, axis=axis), axis=0,
+                              n_resamples=n_resamples, confidence_level=confidence,
+                              method="percentile", vectorized=True, rng=rng)
+    lo = np.asarray(res.confidence_interval.low, dtype=np.float64)
+    hi = np.asarray(res.confidence_interval.high, dtype=np.float64)
+    flat = (np.sum(np.isfinite(c), axis=0) < 2) | ~np.isfinite(lo) | ~np.isfinite(hi)
+    return mu, np.where(flat, mu, lo), np.where(flat, mu, hi)
