@@ -22,4 +22,4 @@ protocol:
     pose_seed: 7
     count: 10
     seeds: [100, 101, 102]
-    note: "This IS the tuning sweep: its report says 'not disjoint' on purpose."
+    note: "This IS the tuning sweep: give its directory to the tables' reports (--holdout)."

@@ -159,6 +159,17 @@ def test_shared_seed_from_the_sweep_config_fails(tmp_path):
     assert head["holdout"]["passed"] is False and head["holdout"]["shared_seeds"] == [50]
 
 
+def test_ablate_exits_3_when_its_tuning_manifest_overlaps(tmp_path):
+    tune = tmp_path / "tune"
+    run_sweep(validate(SweepConfig, _sweep("tune", 12, [50])), tune, progress=False)
+    cfg = tmp_path / "table.yaml"
+    cfg.write_text(yaml.safe_dump(_sweep("table", 2026, [50],
+                                         protocol={"tuning_manifests": ["tune"]})))
+    r = CliRunner().invoke(app, ["ablate", str(cfg), "--out", str(tmp_path / "table")])
+    assert r.exit_code == 3, r.output
+    assert "hold-out check FAILED" in r.output and "shared seeds [50]" in r.output
+
+
 def test_missing_manifest_in_the_cli_names_path_and_fix(tmp_path):
     _, table = _run_pair(tmp_path, 2026, [0])
     r = CliRunner().invoke(app, ["report", str(table), "--holdout", str(tmp_path / "gone")])
