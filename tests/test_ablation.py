@@ -252,17 +252,14 @@ def test_cli_ablate_local_writes_report(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["demo", "table1_small", "table1"])
-def test_shipped_sweeps_expand_and_keep_tuning_disjoint(name):
-    from bctoolkit.experiments.ablation import load_sweep, table_poses, tuning_poses
+def test_shipped_sweeps_expand(name):
+    """Job count and vision-only budgets; the hold-out itself: test_holdout.py."""
+    from bctoolkit.experiments.ablation import load_sweep
 
     sweep, base_dir = load_sweep(REPO / "configs" / f"{name}.yaml")
     jobs = expand(sweep, base_dir, None)
     n_geo = len(sweep.geometries)
     assert len(jobs) == len(sweep.variants) * n_geo * sweep.poses.count * len(sweep.seeds)
-    base = validate(EpisodeConfig, jobs[0]["config"])
-    tp, up = table_poses(sweep, base), tuning_poses(sweep, base)
-    assert not (np.abs(tp[:, None] - up[None]).max(axis=2) < 1e-9).any()
-    assert set(sweep.seeds).isdisjoint(sweep.protocol.tuning.seeds)
     assert {"BC-IG", "BCv-SMC", "Man-UKF"} <= set(sweep.variants)
     for j in jobs:  # vision-only variants run no probes
         assert (j["config"]["budget"]["probes"] == 0) == j["vision_only"]
