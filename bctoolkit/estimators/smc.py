@@ -74,7 +74,14 @@ from bctoolkit.estimators.proposal import (
     compress_particles,
     kernel_mixture_log_density,
 )
-from bctoolkit.estimators.tempering import MoveSettings, StaticTargetSMC, symmetry_jumps
+from bctoolkit.estimators.registration import PlanarRegistration, RegistrationConfig
+from bctoolkit.estimators.tempering import (
+    MoveSettings,
+    RegistrationMixture,
+    StaticTargetSMC,
+    registration_centres,
+    symmetry_jumps,
+)
 from bctoolkit.likelihoods.insertion import InsertionOutcome
 
 __all__ = ["SMCEstimator", "PFEstimator", "SMCConfig", "PFConfig", "StepSettings",
@@ -244,8 +251,22 @@ class SMCConfig(_BaseConfig):
         f"({_SEE}, 'Exact SMC: yaw jumps')")
     near_symmetry_rtol: float = Field(0.25, ge=0, lt=1, description="jump_group near_symmetry: "
                                       "relative symmetric-difference area allowed")
+    registration_proposal: bool = Field(
+        False, description="tempered: register each depth frame (the planar multi-start ICP "
+        "of the planar_icp baseline) and mix its pose and symmetry images into the independence "
+        "proposal, q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r), in the MH ratio and in the "
+        "first draw's importance weight")
+    registration_share: float = Field(0.2, gt=0, lt=1, description="registration_proposal: ε, "
+                                      "the share of the independence proposal drawn near the "
+                                      "registration poses")
+    registration_sigma: list[float] = Field(
+        default_factory=lambda: [2e-3, 2e-3, 0.05], description="registration_proposal: "
+        "std of each registration component N(r_m, Σ_r) (m, m, rad)")
+    registration: RegistrationConfig = Field(
+        default_factory=RegistrationConfig, description="registration_proposal: the planar "
+        "registration's settings (as the planar_icp baseline's)")
 
-    _m = field_validator("mh_step", "tempered_min_step")(
+    _m = field_validator("mh_step", "tempered_min_step", "registration_sigma")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
     _j = field_validator("mh_yaw_jumps")(classmethod(lambda cls, v: _check_jumps(v)))
 
@@ -554,6 +575,8 @@ class SMCEstimator(Estimator):
         self._offset: OffsetPrior | None = None  # vision_offset: the hand-eye offset prior
         self._moves: dict[str, MoveSettings] = {}
         self._insertion = None  # the insertion likelihood, built on first use
+        self._registration: PlanarRegistration | None = None  # registration_proposal
+        self._reg_poses: list[np.ndarray] = []  # the frames' registration poses so far
 
     # -- likelihoods (built lazily from the config so tests can inject synthetic ones)
     @property
@@ -578,6 +601,7 @@ class SMCEstimator(Estimator):
         self.history = []
         self._vision_prior, self._probes = None, []
         self._tempered = None
+        self._registration, self._reg_poses = None, []
 
     def set_belief(self, belief: ParticleBelief) -> None:
         """Warm-start from a given particle belief (e.g. a stored vision posterior)."""
@@ -867,6 +891,7 @@ class SMCEstimator(Estimator):
             log_prior = smoothed_log_prior(b, (given.poses, given.weights), cfg.kernel_sigma)
             sample = lambda n, rng: given.sample(n, rng)  # noqa: E731
         self._offset = off = self._offset_prior(obs)
+        log_prior_x = log_prior
         if off is not None:
             log_prior, sample = _with_offset(log_prior, sample, off)
         jumps = self._yaw_jumps()
@@ -880,7 +905,43 @@ class SMCEstimator(Estimator):
                                         offset_max_step=None if off is None else 4 * off.std)
                        for ph, sw in (("vision", cfg.tempered_sweeps),
                                       ("contact", cfg.tempered_sweeps_contact))}
-        return StaticTargetSMC(log_prior, sample, cfg.ess_target, cfg.tempered_max_stages)
+        st = StaticTargetSMC(log_prior, sample, cfg.ess_target, cfg.tempered_max_stages)
+        st.log_prior_x = log_prior_x
+        return st
+
+    def register_frame(self, obs: DepthObservation) -> np.ndarray:
+        """The frame's planar registration poses r (M, 3) of O in W (M = 0 when it fails): the
+        planar_icp baseline's multi-start ICP (``registration``)."""
+        if self.task is None:
+            raise ConfigError("estimator.registration_proposal: the registration needs the "
+                              "task's geometry (the estimator was built without a task); build "
+                              "it with a task or set registration_proposal: false")
+        if self._registration is None:
+            self._registration = PlanarRegistration(self.cfg.registration, self.task)
+            self._registration.reseed(self._rng)
+        res = self._registration.register(obs, self.bounds)
+        return res.pose[None, :] if res.ok and np.all(np.isfinite(res.pose)) else np.zeros((0, 3))
+
+    def _add_registration(self, obs: DepthObservation) -> int:
+        """Register a vision frame and make its pose (with the symmetry images under the yaw
+        jumps) a component of the independence proposal of both phases, and of the first
+        draw's importance proposal; returns the number of components."""
+        cfg = self.cfg
+        r = self.register_frame(obs)
+        if len(r):
+            self._reg_poses.append(r)
+        if not self._reg_poses:
+            return 0
+        sigma = np.asarray(cfg.registration_sigma, dtype=np.float64)
+        centres = registration_centres(np.concatenate(self._reg_poses),
+                                       self._moves["vision"].jumps)
+        for mv in self._moves.values():
+            mv.registration, mv.registration_sigma = centres, sigma
+            mv.registration_share = cfg.registration_share
+        if self._tempered.tp is None:
+            self._tempered.initial = RegistrationMixture(None, centres, sigma,
+                                                         cfg.registration_share)
+        return len(centres)
 
     def _tempered_update(self, obs, action) -> dict:
         """One update of the tempered sampler: the observation's β·L joins the full target
@@ -903,6 +964,10 @@ class SMCEstimator(Estimator):
                                         self._offset is not None and phase == "vision")
         mv = self._moves[phase]
         evals0, acc0 = mv.stats["evals"], len(mv.stats["acceptance"])
+        n_reg = None
+        if phase == "vision" and cfg.registration_proposal:
+            with _timed(reg_t := {}, "registration"):
+                n_reg = self._add_registration(obs)
         rec = self._tempered.add(factor, n, mv, self._rng, kind)
         if rec["degenerate"]:
             _degenerate(f"SMC {phase} update k={self.k + 1}: all {n} weights are zero or NaN "
@@ -922,6 +987,9 @@ class SMCEstimator(Estimator):
                 "unique_particles": int(len(np.unique(st.tp.poses[:, :3], axis=0))),
                 **_offset_stats(st.tp.poses),
                 "timings": {"total": time.perf_counter() - t0}}
+        if n_reg is not None:
+            diag["registration_components"] = n_reg
+            diag["timings"].update(reg_t)
         self.history.append(diag)
         return diag
 

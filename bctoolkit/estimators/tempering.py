@@ -30,9 +30,11 @@ from scipy.special import logsumexp
 
 from bctoolkit.core.modes import reduced_yaw, yaw_modes
 from bctoolkit.core.pose import wrap_yaw
+from bctoolkit.estimators.proposal import kernel_log_density
 
 __all__ = ["TemperedParticles", "MoveSettings", "next_exponent", "ess_of", "full_target_mh",
-           "symmetry_jumps", "within_mode_scale", "temper"]
+           "symmetry_jumps", "within_mode_scale", "temper", "RegistrationMixture",
+           "registration_centres", "initial_importance"]
 
 Factor = Callable[[np.ndarray], np.ndarray]  # poses (n, 3) -> β·log L (n,), NaN/+inf -> -inf
 
@@ -118,6 +120,9 @@ class MoveSettings:
     scale: float = 2.38 / np.sqrt(3.0)
     intermediate_sweeps: int | None = None  # sweeps at stages λ < 1 (None: ``sweeps``)
     offset_max_step: np.ndarray | None = None  # (3,) largest random-walk std of the offset Δ
+    registration: np.ndarray | None = None  # (M, 3) registration poses r_m (symmetry images in)
+    registration_share: float = 0.0  # ε: share of the independence proposal drawn near r_m
+    registration_sigma: np.ndarray | None = None  # (3,) std of the components N(r_m, Σ_r)
     stats: dict = field(default_factory=lambda: {"acceptance": [], "evals": 0})
 
 
@@ -195,6 +200,48 @@ class MixtureProposal:
                             np.log(self.eps) + log_u)
 
 
+@dataclass(frozen=True)
+class RegistrationMixture:
+    """The data-driven independence proposal q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r):
+    the population's fitted mixture q_pop and one Gaussian (yaw wrapped) per registration
+    pose r_m; its exact log-density enters the MH ratio (and the importance weight)."""
+
+    base: MixtureProposal | None  # None: the prior's sampler and density (the first draw)
+    centres: np.ndarray  # (M, 3)
+    sigma: np.ndarray  # (3,) Σ_r = diag(σ²) [m, m, rad]
+    share: float  # ε
+
+    def sample(self, n: int, rng, base_sample=None) -> np.ndarray:
+        """n draws: a share ε from the registration components, the rest from ``base``
+        (or ``base_sample(n, rng)``)."""
+        x = self.base.sample(n, rng) if base_sample is None else base_sample(n, rng)
+        near = rng.uniform(size=n) < self.share
+        k = rng.integers(len(self.centres), size=int(near.sum()))
+        xr = self.centres[k] + rng.standard_normal((len(k), 3)) * self.sigma
+        xr[:, 2] = wrap_yaw(xr[:, 2])
+        x[near, :3] = xr
+        return x
+
+    def log_density(self, x, base_log_density=None) -> np.ndarray:
+        """log q(x) for poses x (n, 3) (``base_log_density`` replaces ``base``'s)."""
+        x = np.asarray(x, dtype=np.float64)[:, :3]
+        lb = self.base.log_density(x) if base_log_density is None else base_log_density(x)
+        lk = kernel_log_density(x[:, None, :], self.centres[None], self.sigma)
+        lr = logsumexp(lk, axis=1) - np.log(len(self.centres))
+        with np.errstate(divide="ignore"):
+            return np.logaddexp(np.log1p(-self.share) + lb, np.log(self.share) + lr)
+
+
+def registration_centres(poses, jumps) -> np.ndarray:
+    """Registration poses r (M, 3) and their images r + (0, 0, J) under the yaw jumps J of
+    the part's (near-)symmetry group: (M (1 + len(jumps)), 3)."""
+    r = np.atleast_2d(np.asarray(poses, dtype=np.float64))
+    img = [r] + [r + np.array([0.0, 0.0, j]) for j in np.asarray(jumps, dtype=np.float64)]
+    out = np.concatenate(img)
+    out[:, 2] = wrap_yaw(out[:, 2])
+    return out
+
+
 def _propose(x, step, rng, jumps, jump_prob):
     """A random walk x + ε, or with probability ``jump_prob`` a pure yaw jump θ + J (J uniform
     over ``jumps``, closed under negation): a mixture of symmetric proposals."""
@@ -256,7 +303,7 @@ def _independence(tp, xp, move, mixture, mv: MoveSettings, rng,
 
 
 def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: MoveSettings,
-              rng, mixture: MixtureProposal | None = None, kinds=None,
+              rng, mixture: MixtureProposal | RegistrationMixture | None = None, kinds=None,
               offset_step=None) -> tuple[float, float]:
     """One MH sweep in place on ``tp`` (equal weights); returns the acceptance rates of all
     proposals and of the random-walk ones. A factor is not re-evaluated under a move that
@@ -316,6 +363,9 @@ def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveS
     if mv.independent_prob > 0:
         mixture = MixtureProposal.fit(x, -mv.max_step + mv.center, mv.max_step + mv.center,
                                       mv.min_step)
+        if mv.registration is not None and len(mv.registration) and mv.registration_share > 0:
+            mixture = RegistrationMixture(mixture, mv.registration, mv.registration_sigma,
+                                          mv.registration_share)
     for _ in range(mv.sweeps if sweeps is None else sweeps):
         step = np.clip(mv.scale * base, mv.min_step, mv.max_step)
         step_d = None if base_d is None else np.clip(mv.scale * base_d, mv.min_step,
@@ -367,6 +417,18 @@ def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveS
                 "stages": len(lams_hist)}
 
 
+def initial_importance(q: RegistrationMixture, sample_prior, log_prior_x, n: int,
+                       rng) -> tuple[np.ndarray, np.ndarray]:
+    """n draws from q_0 (the prior's draws, a share ε replaced near the registration poses;
+    an offset Δ keeps its prior draw) and their importance log-weights
+    log w = log p_0(x) − log q_0(x) (the Δ prior cancels)."""
+    P = q.sample(n, rng, sample_prior)
+    lp = _nan_to_neginf(log_prior_x(P[:, :3]))
+    with np.errstate(invalid="ignore"):
+        log_w = _nan_to_neginf(lp - q.log_density(P[:, :3], log_prior_x))
+    return P, np.where(np.isneginf(lp), -np.inf, log_w)
+
+
 class StaticTargetSMC:
     """The tempered sampler's state across updates: the prior, every observation's factor, the
     particles with their cached terms, and the random walk's adapted scale per phase."""
@@ -378,11 +440,19 @@ class StaticTargetSMC:
         self.factors: list[Factor] = []
         self.kinds: list[str] = []  # per factor: "vision" (x + Δ), "contact" (x) or "full"
         self.tp: TemperedParticles | None = None
+        # the first draw's importance proposal q_0 = (1 - ε) p_0(x) + ε Σ_m N(x; r_m, Σ_r)
+        # and the pose prior p_0(x) it corrects for (None: the first draw is from the prior)
+        self.initial: RegistrationMixture | None = None
+        self.log_prior_x: Factor | None = None
 
     def _start(self, n: int, rng) -> None:
         if self.tp is None:
             x = self.sample_prior(n, rng)
-            self.tp = TemperedParticles(x, np.zeros(n), _nan_to_neginf(self.log_prior_fn(x)),
+            log_w = np.zeros(n)
+            if self.initial is not None:
+                x, log_w = initial_importance(self.initial, self.sample_prior,
+                                              self.log_prior_x, n, rng)
+            self.tp = TemperedParticles(x, log_w, _nan_to_neginf(self.log_prior_fn(x)),
                                         np.zeros((n, 0)))
         elif len(self.tp.poses) != n:  # another phase's N: resample to it
             self.tp = _resample(self.tp, n, rng)
