@@ -259,6 +259,11 @@ class SMCConfig(_BaseConfig):
     registration_share: float = Field(0.2, gt=0, lt=1, description="registration_proposal: ε, "
                                       "the share of the independence proposal drawn near the "
                                       "registration poses")
+    registration_share_initial: float = Field(
+        0.0, ge=0, lt=1, description="registration_proposal: the share ε₀ of the first update's "
+        "initial draw taken near the first frame's registration poses, q_0 = (1 - ε₀) p_0 + ε₀ "
+        "(1/M) Σ N(r_m, Σ_r), that update tempering along the bridge q_0^(1-λ) (p_0 L)^λ; 0: "
+        "the prior's draws (the bridge loses mass balance between modes q_0 does not favour)")
     registration_sigma: list[float] = Field(
         default_factory=lambda: [2e-3, 2e-3, 0.05], description="registration_proposal: "
         "std of each registration component N(r_m, Σ_r) (m, m, rad)")
@@ -938,9 +943,9 @@ class SMCEstimator(Estimator):
         for mv in self._moves.values():
             mv.registration, mv.registration_sigma = centres, sigma
             mv.registration_share = cfg.registration_share
-        if self._tempered.tp is None:
+        if self._tempered.tp is None and cfg.registration_share_initial > 0:
             self._tempered.initial = RegistrationMixture(None, centres, sigma,
-                                                         cfg.registration_share)
+                                                         cfg.registration_share_initial)
         return len(centres)
 
     def _tempered_update(self, obs, action) -> dict:

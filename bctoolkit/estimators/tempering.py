@@ -34,7 +34,7 @@ from bctoolkit.estimators.proposal import kernel_log_density
 
 __all__ = ["TemperedParticles", "MoveSettings", "next_exponent", "ess_of", "full_target_mh",
            "symmetry_jumps", "within_mode_scale", "temper", "RegistrationMixture",
-           "registration_centres", "initial_importance"]
+           "registration_centres", "reference_log_ratio"]
 
 Factor = Callable[[np.ndarray], np.ndarray]  # poses (n, 3) -> β·log L (n,), NaN/+inf -> -inf
 
@@ -258,7 +258,8 @@ def _propose(x, step, rng, jumps, jump_prob):
 
 # MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x, "full" both
 RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE = 0, 1, 2, 3, 4, 5
-_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,)}  # moves ignored
+_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,),
+           "reference": (OFFSET,)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
 
 
 def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
@@ -333,7 +334,8 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
         moved = ~np.isin(move[idx], _LEAVES[kinds[j]])
         if moved.any():
             t[moved] = _nan_to_neginf(factors[j](xp[idx[moved]]))
-            mv.stats["evals"] += int(moved.sum())
+            if kinds[j] != "reference":  # the reference is no likelihood
+                mv.stats["evals"] += int(moved.sum())
         new_terms[idx, j] = t
         with np.errstate(invalid="ignore"):
             d = np.where(moved, _nan_to_neginf(lams[j] * (t - tp.terms[idx, j])), 0.0)
@@ -387,16 +389,34 @@ def _resample(tp: TemperedParticles, n: int, rng) -> TemperedParticles:
                              tp.terms[A].copy())
 
 
+def _ladder_ell(tp: TemperedParticles, m: int, bridged: bool) -> np.ndarray:
+    """The log-ratio the ladder's exponent multiplies: ℓ_m, or ℓ_m − g on the bridge from the
+    reference (-inf where either says the pose is impossible)."""
+    ell = tp.terms[:, m - 1]
+    if not bridged:
+        return ell
+    g = tp.terms[:, m]
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isneginf(ell) | np.isposinf(g), -np.inf, ell - g)
+
+
 def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveSettings,
            rng, ess_target: float = 0.5, max_stages: int = 100,
-           kinds=None) -> tuple[TemperedParticles, dict]:
+           kinds=None, reference: Factor | None = None) -> tuple[TemperedParticles, dict]:
     """Bring the last factor in by adaptive tempering: ``tp.terms`` holds every factor's
-    values at the particles (the last one's untempered). Returns the particles at λ = 1 (equal
-    weights) and the ladder's record (exponents, ESS before each resampling, log evidence)."""
+    values at the particles (the last one's untempered). With ``reference`` g = log q_0 − log p_0
+    (the particles drawn from q_0) the path is the bridge q_0^(1−λ) (p_0 Π L)^λ from q_0.
+    Returns the particles at λ = 1 (equal weights) and the ladder's record (exponents, ESS
+    before each resampling, log evidence)."""
     n, m = len(tp.poses), len(factors)
+    kinds = list(kinds or ["full"] * m)
+    bridged = reference is not None
+    if bridged:
+        tp.terms = np.column_stack([tp.terms, _nan_to_neginf(reference(tp.poses))])
+        factors, kinds = list(factors) + [reference], kinds + ["reference"]
     lam, lams_hist, ess_hist, log_z = 0.0, [], [], 0.0
     while lam < 1.0:
-        ell = tp.terms[:, m - 1]
+        ell = _ladder_ell(tp, m, bridged)
         new = 1.0 if len(lams_hist) >= max_stages - 1 else next_exponent(
             tp.log_w, ell, lam, ess_target)
         with np.errstate(invalid="ignore"):
@@ -408,8 +428,12 @@ def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveS
         lam = new
         lams_hist.append(lam)
         tp = _resample(tp, n, rng)
-        lams = np.ones(m)
-        lams[-1] = lam
+        if bridged and lam >= 1.0:  # the reference's exponent 1 − λ is 0 from here on
+            tp.terms, factors, kinds, bridged = tp.terms[:, :m], factors[:m], kinds[:m], False
+        lams = np.ones(tp.terms.shape[1])
+        lams[m - 1] = lam
+        if bridged:
+            lams[m] = 1.0 - lam
         sweeps = mv.sweeps if lam >= 1.0 or mv.intermediate_sweeps is None else (
             mv.intermediate_sweeps)
         full_target_mh(tp, factors, lams, log_prior_fn, mv, rng, sweeps, kinds)
@@ -417,16 +441,17 @@ def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveS
                 "stages": len(lams_hist)}
 
 
-def initial_importance(q: RegistrationMixture, sample_prior, log_prior_x, n: int,
-                       rng) -> tuple[np.ndarray, np.ndarray]:
-    """n draws from q_0 (the prior's draws, a share ε replaced near the registration poses;
-    an offset Δ keeps its prior draw) and their importance log-weights
-    log w = log p_0(x) − log q_0(x) (the Δ prior cancels)."""
-    P = q.sample(n, rng, sample_prior)
-    lp = _nan_to_neginf(log_prior_x(P[:, :3]))
-    with np.errstate(invalid="ignore"):
-        log_w = _nan_to_neginf(lp - q.log_density(P[:, :3], log_prior_x))
-    return P, np.where(np.isneginf(lp), -np.inf, log_w)
+def reference_log_ratio(q: RegistrationMixture, log_prior_x) -> Factor:
+    """g(P) = log q_0(x) − log p_0(x) of the first draw's proposal q_0 (on the pose part of P;
+    the offset Δ keeps its prior draw, so its density cancels); +inf off the prior's support."""
+
+    def g(P):
+        x = np.asarray(P, dtype=np.float64)[:, :3]
+        lp = _nan_to_neginf(log_prior_x(x))
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isneginf(lp), np.inf, q.log_density(x, log_prior_x) - lp)
+
+    return g
 
 
 class StaticTargetSMC:
@@ -444,15 +469,16 @@ class StaticTargetSMC:
         # and the pose prior p_0(x) it corrects for (None: the first draw is from the prior)
         self.initial: RegistrationMixture | None = None
         self.log_prior_x: Factor | None = None
+        self._reference: Factor | None = None  # g = log q_0 − log p_0 until the first update
 
     def _start(self, n: int, rng) -> None:
         if self.tp is None:
-            x = self.sample_prior(n, rng)
-            log_w = np.zeros(n)
-            if self.initial is not None:
-                x, log_w = initial_importance(self.initial, self.sample_prior,
-                                              self.log_prior_x, n, rng)
-            self.tp = TemperedParticles(x, log_w, _nan_to_neginf(self.log_prior_fn(x)),
+            if self.initial is None:
+                x = self.sample_prior(n, rng)
+            else:  # drawn from q_0; the first update tempers along the bridge from it
+                x = self.initial.sample(n, rng, self.sample_prior)
+                self._reference = reference_log_ratio(self.initial, self.log_prior_x)
+            self.tp = TemperedParticles(x, np.zeros(n), _nan_to_neginf(self.log_prior_fn(x)),
                                         np.zeros((n, 0)))
         elif len(self.tp.poses) != n:  # another phase's N: resample to it
             self.tp = _resample(self.tp, n, rng)
@@ -492,9 +518,11 @@ class StaticTargetSMC:
             degenerate = "reexplored" if self._restart_from_prior(n, rng) else "reset_to_prior"
             mv.stats["evals"] += n * (len(self.factors) or 1)
         ladder = {"exponents": [], "ess_stages": [], "log_evidence": None, "stages": 0}
+        reference, self._reference = self._reference, None
         if degenerate != "reset_to_prior":
             self.tp, ladder = temper(self.tp, self.factors, self.log_prior_fn, mv, rng,
-                                     self.ess_target, self.max_stages, self.kinds)
+                                     self.ess_target, self.max_stages, self.kinds,
+                                     None if degenerate else reference)
         ladder["degenerate"] = degenerate
         return ladder
 
