@@ -9,6 +9,12 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   tempering, full-target MH, symmetry jumps); baseline ``sir``: today's schedule (SIR + 5 MH
   sweeps, the tuning sweeps' setting) in the same run. Extra: likelihood evaluations (poses
   scored) per run of each, the tempering stages per frame, the estimate's errors.
+- ``smc_vision_registration`` {N, frames, registration_share_initial}: the tempered sampler
+  (the configs' settings) with ``registration_proposal: true`` (each frame registered, its pose
+  and symmetry images in the independence proposal); baseline ``tempered``: the same without,
+  run alternately in the same process. Extra: likelihood evaluations of each, the
+  registration's own time, stages per frame, the estimate's errors. ``--only
+  vision_registration`` (bench/results/smc_vision_registration.json).
 - ``smc_contact_update`` {N}: one contact-phase SIR update with the joint likelihood
   (quasistatic contact model) from a belief around the pose, observation synthesised from the
   model at the pose. Baseline ``joint_likelihood``: evaluating the joint likelihood alone on N
@@ -153,6 +159,35 @@ def bench_vision_tempered(b: Bench, task, depth, frames, quick: bool, reps: int)
                  yaw_err_rad=float(abs(wrap_yaw(e[2] - X_TRUE[2]))))
 
 
+def bench_vision_registration(b: Bench, task, depth, frames, quick: bool, reps: int) -> None:
+    """``smc_vision_registration``: tempered + registration components vs tempered, same
+    frames, run alternately."""
+    for share0 in (0.0, 0.2):
+        for N in ((1000,) if quick else (500, 1000)):
+            info = {}
+
+            def run(reg, N=N, info=info, share0=share0):
+                cfg = {"kind": "smc", "num_particles": N, "beta_depth": BETA_DEPTH,
+                       "sampler": "tempered", **TEMPERED, "registration_proposal": reg,
+                       "registration_share_initial": share0}
+                diags, evals, e = _vision_run(task, depth, frames, cfg, 7)
+                reg_s = sum(d["timings"].get("registration", 0.0) for d in diags)
+                info[reg] = (evals, [d.get("stages") for d in diags], e, reg_s,
+                             [d.get("registration_components") for d in diags])
+
+            t_reg, t_plain = _interleaved(lambda: run(True), lambda: run(False), reps)
+            e = info[True][2]
+            b.record("smc_vision_registration",
+                     {"N": N, "frames": 3, "registration_share_initial": share0}, t_reg, "s",
+                     baseline="tempered", baseline_value=t_plain,
+                     likelihood_evals=info[True][0], tempered_likelihood_evals=info[False][0],
+                     registration_s=info[True][3], stages=info[True][1],
+                     tempered_stages=info[False][1], components=info[True][4],
+                     pos_err_m=float(np.linalg.norm(e[:2] - X_TRUE[:2])),
+                     yaw_err_rad=float(abs(wrap_yaw(e[2] - X_TRUE[2]))),
+                     load_1min=os.getloadavg()[0])
+
+
 def bench_contact_update(b: Bench, task, joint, quick: bool, reps: int) -> None:
     """``smc_contact_update``: one contact SIR update vs the joint likelihood alone."""
     a = hypothesis_action(task, X_TRUE + np.array([0.002, 0.0, 0.0]))
@@ -244,7 +279,8 @@ def _interleaved(f, g, repeats: int) -> tuple[float, float]:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--only", choices=["vision_tempered", "ig_select", "ig_select_modes"],
+    ap.add_argument("--only", choices=["vision_tempered", "vision_registration", "ig_select",
+                                       "ig_select_modes"],
                     default=None,
                     help="run one record only")
     args = ap.parse_args()
@@ -266,6 +302,11 @@ def main():
     if args.only == "vision_tempered":  # its own results file: smc.json stays whole
         b = Bench("smc_vision_tempered")
         bench_vision_tempered(b, task, depth, frames, args.quick, reps)
+        b.write()
+        return
+    if args.only == "vision_registration":
+        b = Bench("smc_vision_registration")
+        bench_vision_registration(b, task, depth, frames, args.quick, reps)
         b.write()
         return
     b = Bench("smc")
