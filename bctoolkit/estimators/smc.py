@@ -256,7 +256,7 @@ class SMCConfig(_BaseConfig):
         "of the planar_icp baseline) and mix its pose and symmetry images into the independence "
         "proposal, q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r), in the MH ratio and in the "
         "first draw's importance weight")
-    registration_share: float = Field(0.2, gt=0, lt=1, description="registration_proposal: ε, "
+    registration_share: float = Field(0.1, gt=0, lt=1, description="registration_proposal: ε, "
                                       "the share of the independence proposal drawn near the "
                                       "registration poses")
     registration_share_initial: float = Field(

@@ -16,8 +16,12 @@ AdaptiveTempering):
 
 The random walk's per-axis scale is the within-mode spread of the population (modes as in
 :mod:`bctoolkit.core.modes`), times a factor adapted between sweeps towards 25 % acceptance;
-yaw jumps come from the part's (near-)symmetry group (:func:`symmetry_jumps`). See
-docs/decisions.md, 'Exact SMC: adaptive tempering' and 'Exact SMC: yaw jumps'.
+yaw jumps come from the part's (near-)symmetry group (:func:`symmetry_jumps`). With registration
+poses r_m (``MoveSettings.registration``, symmetry images included) the independence proposal is
+:class:`RegistrationMixture` (1 - ε) q_pop + ε (1/M) Σ_m N(r_m, Σ_r), its density in the MH
+ratio; a first draw from such a q_0 (``StaticTargetSMC.initial``) is tempered along the bridge
+q_0^(1-λ) (p_0 L)^λ (:func:`reference_log_ratio`). See docs/decisions.md, 'Exact SMC: adaptive
+tempering' and 'Exact SMC: yaw jumps'.
 """
 
 from __future__ import annotations
