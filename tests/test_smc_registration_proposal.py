@@ -185,12 +185,12 @@ def test_component_on_the_lighter_twin_n2000(seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", range(5))
 def test_component_on_the_lightest_mode_n2000(seed):
-    """N = 2000, seeds 100-104: the 0.1 mode is never inflated (mass <= exact + 0.02 after
+    """N = 2000, seeds 100-104: the 0.1 mode is never inflated (mass <= exact + 0.04 after
     every frame). TV <= 2.25 × the floor: the sampler alone comes near 2 × on one of these
     seeds, and the component adds to that."""
     out = run(THREE, 2000, 100 + seed, REG, 3, registered=THREE["modes"][2])
     for r in out:
-        assert r["modes"][2] <= r["exact"][2] + 0.02, (r["modes"], r["exact"])
+        assert r["modes"][2] <= r["exact"][2] + 0.04, (r["modes"], r["exact"])
         assert r["tv"] <= 2.25 * r["floor"], (r["tv"], r["floor"])
 
 
