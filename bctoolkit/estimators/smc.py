@@ -254,8 +254,8 @@ class SMCConfig(_BaseConfig):
     registration_proposal: bool = Field(
         False, description="tempered: register each depth frame (the planar multi-start ICP "
         "of the planar_icp baseline) and mix its pose and symmetry images into the independence "
-        "proposal, q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r), in the MH ratio and in the "
-        "first draw's importance weight")
+        "proposal, q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r), its density in the MH ratio "
+        "(the target is unchanged)")
     registration_share: float = Field(0.1, gt=0, lt=1, description="registration_proposal: ε, "
                                       "the share of the independence proposal drawn near the "
                                       "registration poses")
@@ -929,8 +929,9 @@ class SMCEstimator(Estimator):
 
     def _add_registration(self, obs: DepthObservation) -> int:
         """Register a vision frame and make its pose (with the symmetry images under the yaw
-        jumps) a component of the independence proposal of both phases, and of the first
-        draw's importance proposal; returns the number of components."""
+        jumps) a component of the independence proposal of both phases and, with
+        ``registration_share_initial``, of the first draw's q_0; returns the number of
+        components."""
         cfg = self.cfg
         r = self.register_frame(obs)
         if len(r):

@@ -208,7 +208,7 @@ class MixtureProposal:
 class RegistrationMixture:
     """The data-driven independence proposal q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r):
     the population's fitted mixture q_pop and one Gaussian (yaw wrapped) per registration
-    pose r_m; its exact log-density enters the MH ratio (and the importance weight)."""
+    pose r_m; its exact log-density enters the MH ratio (and, as q_0, the bridge's g)."""
 
     base: MixtureProposal | None  # None: the prior's sampler and density (the first draw)
     centres: np.ndarray  # (M, 3)
@@ -469,8 +469,8 @@ class StaticTargetSMC:
         self.factors: list[Factor] = []
         self.kinds: list[str] = []  # per factor: "vision" (x + Δ), "contact" (x) or "full"
         self.tp: TemperedParticles | None = None
-        # the first draw's importance proposal q_0 = (1 - ε) p_0(x) + ε Σ_m N(x; r_m, Σ_r)
-        # and the pose prior p_0(x) it corrects for (None: the first draw is from the prior)
+        # the first draw's proposal q_0 = (1 - ε) p_0(x) + ε (1/M) Σ_m N(x; r_m, Σ_r) and the
+        # pose prior p_0(x) of its bridge (None: the first draw is from the prior)
         self.initial: RegistrationMixture | None = None
         self.log_prior_x: Factor | None = None
         self._reference: Factor | None = None  # g = log q_0 − log p_0 until the first update
