@@ -233,3 +233,33 @@ def test_full_target_mh_with_a_registration_component_leaves_the_target_invarian
     assert tv(coarse_hist(b, tp.poses, np.full(len(x), 1 / len(x))), p) < 2 * iid_floor(p, 4000)
     m = masses(tp.poses, np.ones(len(x)) / len(x), TWIN["modes"])
     assert m[0] == pytest.approx(0.6**2 / (0.6**2 + 0.4**2), abs=0.03)
+
+
+def test_registration_proposal_with_the_offset_nuisance_through_the_contact_phase():
+    """With the hand-eye offset (6-D particles) the components propose x, and in the contact
+    phase the coupled moves keep x + Δ: two frames on the twin, then two probes whose
+    likelihood sits on the heavier mode; the estimate ends there."""
+    from bctoolkit.core.actions import ProbeAction
+    from bctoolkit.core.observations import ContactObservation, StopReason
+
+    t = task()
+    probe = {"kind": "_grid_bumps", "modes": [TWIN["modes"][0]], "amplitudes": [1.0],
+             "sigma": [1e-3, 1e-3, 0.1]}
+    est = build("estimator", {"kind": "smc", "num_particles": 300, "beta_depth": 1.0,
+                              "depth_likelihood": {"kind": "_grid_bumps", **TWIN},
+                              "joint_likelihood": probe, **REG, "vision_offset": True}, t)
+    est.register_frame = lambda obs: np.atleast_2d(TWIN["modes"][1])
+    est.reset(t.bounds, np.random.default_rng(0))
+    diags = [est.update(FRAME) for _ in range(2)]
+    assert [d["registration_components"] for d in diags] == [2, 4]
+    assert all(d["timings"]["registration"] >= 0 for d in diags)
+    assert est.belief().poses.shape == (300, 3) and len(diags[-1]["vision_offset_std"]) == 3
+    a = ProbeAction(0.0, 0.0, 0.0)
+    obs = ContactObservation(np.array([0.0]), np.zeros((1, 6)), np.eye(4)[None],
+                             StopReason.MAX_DISPLACEMENT, a)
+    for _ in range(2):
+        d = est.update(obs)
+    assert d["phase"] == "contact" and d["degenerate"] is None
+    e = est.estimate()
+    assert np.linalg.norm(e[:2] - TWIN["modes"][0][:2]) < 2e-3
+    assert abs(wrap_yaw(e[2] - TWIN["modes"][0][2])) < 0.1
