@@ -93,13 +93,25 @@ def test_exact_sampler_without_the_offset_flips_too():
 
 
 def test_probes_do_not_tell_the_yaw_images_apart_at_the_truth():
-    """At the true position the six probes' summed log-likelihood of the truth and of its
-    yaw images (±90°, 180°) differ by < 2; at the vision's shifted position they differ by
-    more than 10 (evidence for a wrong mode comes from the position error, not the sign)."""
+    """The old vision posterior's heaviest mode sits > 4 mm from the truth. At the true position
+    the six probes' summed log-likelihood of the truth and of its yaw images (±90°, 180°)
+    differ by < 2; shifted by the vision's error a wrong image beats the true yaw by > 10 (the
+    evidence for a wrong mode comes from the position error, not from the evidence's sign)."""
+    from bctoolkit.core.modes import yaw_modes
+
     task, truth, depth, probes = recorded()
-    lik = build("likelihood", {"kind": "joint"}, task)
+    est = build("estimator", {"kind": "smc", "num_particles": 1000, "mh_sweeps": 5, **OLD},
+                task)
+    est.reset(task.bounds, episode_rng())
+    for obs in depth:
+        est.update(obs)
+    b = est.belief()
+    heaviest = max(yaw_modes(b.poses, b.weights, 1).modes, key=lambda m: m.mass)
+    shift = heaviest.mean[:2] - truth[:2]
+    assert np.linalg.norm(shift) > 4e-3, shift
+    lik = est.joint_likelihood
     imgs = np.array([truth + [0.0, 0.0, j] for j in (0.0, np.pi / 2, np.pi, -np.pi / 2)])
-    shifted = imgs + np.array([-4.4e-3, 5.0e-3, 0.0])  # the vision modes' offset from the truth
+    shifted = imgs + np.array([shift[0], shift[1], 0.0])
     at_truth = sum(lik.log_likelihood(imgs, o, o.action) for o in probes)
     at_shift = sum(lik.log_likelihood(shifted, o, o.action) for o in probes)
     assert np.ptp(at_truth) < 2.0, at_truth
