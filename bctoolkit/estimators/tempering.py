@@ -16,8 +16,12 @@ AdaptiveTempering):
 
 The random walk's per-axis scale is the within-mode spread of the population (modes as in
 :mod:`bctoolkit.core.modes`), times a factor adapted between sweeps towards 25 % acceptance;
-yaw jumps come from the part's (near-)symmetry group (:func:`symmetry_jumps`). See
-docs/decisions.md, 'Exact SMC: adaptive tempering' and 'Exact SMC: yaw jumps'.
+yaw jumps come from the part's (near-)symmetry group (:func:`symmetry_jumps`). With registration
+poses r_m (``MoveSettings.registration``, symmetry images included) the independence proposal is
+:class:`RegistrationMixture` (1 - ε) q_pop + ε (1/M) Σ_m N(r_m, Σ_r), its density in the MH
+ratio; a first draw from such a q_0 (``StaticTargetSMC.initial``) is tempered along the bridge
+q_0^(1-λ) (p_0 L)^λ (:func:`reference_log_ratio`). See docs/decisions.md, 'Exact SMC: adaptive
+tempering' and 'Exact SMC: yaw jumps'.
 """
 
 from __future__ import annotations
@@ -30,9 +34,11 @@ from scipy.special import logsumexp
 
 from bctoolkit.core.modes import reduced_yaw, yaw_modes
 from bctoolkit.core.pose import wrap_yaw
+from bctoolkit.estimators.proposal import kernel_log_density
 
 __all__ = ["TemperedParticles", "MoveSettings", "next_exponent", "ess_of", "full_target_mh",
-           "symmetry_jumps", "within_mode_scale", "temper"]
+           "symmetry_jumps", "within_mode_scale", "temper", "RegistrationMixture",
+           "registration_centres", "reference_log_ratio"]
 
 Factor = Callable[[np.ndarray], np.ndarray]  # poses (n, 3) -> β·log L (n,), NaN/+inf -> -inf
 
@@ -118,6 +124,9 @@ class MoveSettings:
     scale: float = 2.38 / np.sqrt(3.0)
     intermediate_sweeps: int | None = None  # sweeps at stages λ < 1 (None: ``sweeps``)
     offset_max_step: np.ndarray | None = None  # (3,) largest random-walk std of the offset Δ
+    registration: np.ndarray | None = None  # (M, 3) registration poses r_m (symmetry images in)
+    registration_share: float = 0.0  # ε: share of the independence proposal drawn near r_m
+    registration_sigma: np.ndarray | None = None  # (3,) std of the components N(r_m, Σ_r)
     stats: dict = field(default_factory=lambda: {"acceptance": [], "evals": 0})
 
 
@@ -195,6 +204,48 @@ class MixtureProposal:
                             np.log(self.eps) + log_u)
 
 
+@dataclass(frozen=True)
+class RegistrationMixture:
+    """The data-driven independence proposal q = (1 - ε) q_pop + ε (1/M) Σ_m N(x; r_m, Σ_r):
+    the population's fitted mixture q_pop and one Gaussian (yaw wrapped) per registration
+    pose r_m; its exact log-density enters the MH ratio (and, as q_0, the bridge's g)."""
+
+    base: MixtureProposal | None  # None: the prior's sampler and density (the first draw)
+    centres: np.ndarray  # (M, 3)
+    sigma: np.ndarray  # (3,) Σ_r = diag(σ²) [m, m, rad]
+    share: float  # ε
+
+    def sample(self, n: int, rng, base_sample=None) -> np.ndarray:
+        """n draws: a share ε from the registration components, the rest from ``base``
+        (or ``base_sample(n, rng)``)."""
+        x = self.base.sample(n, rng) if base_sample is None else base_sample(n, rng)
+        near = rng.uniform(size=n) < self.share
+        k = rng.integers(len(self.centres), size=int(near.sum()))
+        xr = self.centres[k] + rng.standard_normal((len(k), 3)) * self.sigma
+        xr[:, 2] = wrap_yaw(xr[:, 2])
+        x[near, :3] = xr
+        return x
+
+    def log_density(self, x, base_log_density=None) -> np.ndarray:
+        """log q(x) for poses x (n, 3) (``base_log_density`` replaces ``base``'s)."""
+        x = np.asarray(x, dtype=np.float64)[:, :3]
+        lb = self.base.log_density(x) if base_log_density is None else base_log_density(x)
+        lk = kernel_log_density(x[:, None, :], self.centres[None], self.sigma)
+        lr = logsumexp(lk, axis=1) - np.log(len(self.centres))
+        with np.errstate(divide="ignore"):
+            return np.logaddexp(np.log1p(-self.share) + lb, np.log(self.share) + lr)
+
+
+def registration_centres(poses, jumps) -> np.ndarray:
+    """Registration poses r (M, 3) and their images r + (0, 0, J) under the yaw jumps J of
+    the part's (near-)symmetry group: (M (1 + len(jumps)), 3)."""
+    r = np.atleast_2d(np.asarray(poses, dtype=np.float64))
+    img = [r] + [r + np.array([0.0, 0.0, j]) for j in np.asarray(jumps, dtype=np.float64)]
+    out = np.concatenate(img)
+    out[:, 2] = wrap_yaw(out[:, 2])
+    return out
+
+
 def _propose(x, step, rng, jumps, jump_prob):
     """A random walk x + ε, or with probability ``jump_prob`` a pure yaw jump θ + J (J uniform
     over ``jumps``, closed under negation): a mixture of symmetric proposals."""
@@ -211,7 +262,8 @@ def _propose(x, step, rng, jumps, jump_prob):
 
 # MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x, "full" both
 RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE = 0, 1, 2, 3, 4, 5
-_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,)}  # moves ignored
+_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,),
+           "reference": (OFFSET,)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
 
 
 def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
@@ -256,7 +308,7 @@ def _independence(tp, xp, move, mixture, mv: MoveSettings, rng,
 
 
 def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: MoveSettings,
-              rng, mixture: MixtureProposal | None = None, kinds=None,
+              rng, mixture: MixtureProposal | RegistrationMixture | None = None, kinds=None,
               offset_step=None) -> tuple[float, float]:
     """One MH sweep in place on ``tp`` (equal weights); returns the acceptance rates of all
     proposals and of the random-walk ones. A factor is not re-evaluated under a move that
@@ -286,7 +338,8 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
         moved = ~np.isin(move[idx], _LEAVES[kinds[j]])
         if moved.any():
             t[moved] = _nan_to_neginf(factors[j](xp[idx[moved]]))
-            mv.stats["evals"] += int(moved.sum())
+            if kinds[j] != "reference":  # the reference is no likelihood
+                mv.stats["evals"] += int(moved.sum())
         new_terms[idx, j] = t
         with np.errstate(invalid="ignore"):
             d = np.where(moved, _nan_to_neginf(lams[j] * (t - tp.terms[idx, j])), 0.0)
@@ -316,6 +369,9 @@ def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveS
     if mv.independent_prob > 0:
         mixture = MixtureProposal.fit(x, -mv.max_step + mv.center, mv.max_step + mv.center,
                                       mv.min_step)
+        if mv.registration is not None and len(mv.registration) and mv.registration_share > 0:
+            mixture = RegistrationMixture(mixture, mv.registration, mv.registration_sigma,
+                                          mv.registration_share)
     for _ in range(mv.sweeps if sweeps is None else sweeps):
         step = np.clip(mv.scale * base, mv.min_step, mv.max_step)
         step_d = None if base_d is None else np.clip(mv.scale * base_d, mv.min_step,
@@ -337,16 +393,34 @@ def _resample(tp: TemperedParticles, n: int, rng) -> TemperedParticles:
                              tp.terms[A].copy())
 
 
+def _ladder_ell(tp: TemperedParticles, m: int, bridged: bool) -> np.ndarray:
+    """The log-ratio the ladder's exponent multiplies: ℓ_m, or ℓ_m − g on the bridge from the
+    reference (-inf where either says the pose is impossible)."""
+    ell = tp.terms[:, m - 1]
+    if not bridged:
+        return ell
+    g = tp.terms[:, m]
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isneginf(ell) | np.isposinf(g), -np.inf, ell - g)
+
+
 def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveSettings,
            rng, ess_target: float = 0.5, max_stages: int = 100,
-           kinds=None) -> tuple[TemperedParticles, dict]:
+           kinds=None, reference: Factor | None = None) -> tuple[TemperedParticles, dict]:
     """Bring the last factor in by adaptive tempering: ``tp.terms`` holds every factor's
-    values at the particles (the last one's untempered). Returns the particles at λ = 1 (equal
-    weights) and the ladder's record (exponents, ESS before each resampling, log evidence)."""
+    values at the particles (the last one's untempered). With ``reference`` g = log q_0 − log p_0
+    (the particles drawn from q_0) the path is the bridge q_0^(1−λ) (p_0 Π L)^λ from q_0.
+    Returns the particles at λ = 1 (equal weights) and the ladder's record (exponents, ESS
+    before each resampling, log evidence)."""
     n, m = len(tp.poses), len(factors)
+    kinds = list(kinds or ["full"] * m)
+    bridged = reference is not None
+    if bridged:
+        tp.terms = np.column_stack([tp.terms, _nan_to_neginf(reference(tp.poses))])
+        factors, kinds = list(factors) + [reference], kinds + ["reference"]
     lam, lams_hist, ess_hist, log_z = 0.0, [], [], 0.0
     while lam < 1.0:
-        ell = tp.terms[:, m - 1]
+        ell = _ladder_ell(tp, m, bridged)
         new = 1.0 if len(lams_hist) >= max_stages - 1 else next_exponent(
             tp.log_w, ell, lam, ess_target)
         with np.errstate(invalid="ignore"):
@@ -358,13 +432,30 @@ def temper(tp: TemperedParticles, factors: list[Factor], log_prior_fn, mv: MoveS
         lam = new
         lams_hist.append(lam)
         tp = _resample(tp, n, rng)
-        lams = np.ones(m)
-        lams[-1] = lam
+        if bridged and lam >= 1.0:  # the reference's exponent 1 − λ is 0 from here on
+            tp.terms, factors, kinds, bridged = tp.terms[:, :m], factors[:m], kinds[:m], False
+        lams = np.ones(tp.terms.shape[1])
+        lams[m - 1] = lam
+        if bridged:
+            lams[m] = 1.0 - lam
         sweeps = mv.sweeps if lam >= 1.0 or mv.intermediate_sweeps is None else (
             mv.intermediate_sweeps)
         full_target_mh(tp, factors, lams, log_prior_fn, mv, rng, sweeps, kinds)
     return tp, {"exponents": lams_hist, "ess_stages": ess_hist, "log_evidence": log_z,
                 "stages": len(lams_hist)}
+
+
+def reference_log_ratio(q: RegistrationMixture, log_prior_x) -> Factor:
+    """g(P) = log q_0(x) − log p_0(x) of the first draw's proposal q_0 (on the pose part of P;
+    the offset Δ keeps its prior draw, so its density cancels); +inf off the prior's support."""
+
+    def g(P):
+        x = np.asarray(P, dtype=np.float64)[:, :3]
+        lp = _nan_to_neginf(log_prior_x(x))
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isneginf(lp), np.inf, q.log_density(x, log_prior_x) - lp)
+
+    return g
 
 
 class StaticTargetSMC:
@@ -378,10 +469,19 @@ class StaticTargetSMC:
         self.factors: list[Factor] = []
         self.kinds: list[str] = []  # per factor: "vision" (x + Δ), "contact" (x) or "full"
         self.tp: TemperedParticles | None = None
+        # the first draw's proposal q_0 = (1 - ε) p_0(x) + ε (1/M) Σ_m N(x; r_m, Σ_r) and the
+        # pose prior p_0(x) of its bridge (None: the first draw is from the prior)
+        self.initial: RegistrationMixture | None = None
+        self.log_prior_x: Factor | None = None
+        self._reference: Factor | None = None  # g = log q_0 − log p_0 until the first update
 
     def _start(self, n: int, rng) -> None:
         if self.tp is None:
-            x = self.sample_prior(n, rng)
+            if self.initial is None:
+                x = self.sample_prior(n, rng)
+            else:  # drawn from q_0; the first update tempers along the bridge from it
+                x = self.initial.sample(n, rng, self.sample_prior)
+                self._reference = reference_log_ratio(self.initial, self.log_prior_x)
             self.tp = TemperedParticles(x, np.zeros(n), _nan_to_neginf(self.log_prior_fn(x)),
                                         np.zeros((n, 0)))
         elif len(self.tp.poses) != n:  # another phase's N: resample to it
@@ -422,9 +522,11 @@ class StaticTargetSMC:
             degenerate = "reexplored" if self._restart_from_prior(n, rng) else "reset_to_prior"
             mv.stats["evals"] += n * (len(self.factors) or 1)
         ladder = {"exponents": [], "ess_stages": [], "log_evidence": None, "stages": 0}
+        reference, self._reference = self._reference, None
         if degenerate != "reset_to_prior":
             self.tp, ladder = temper(self.tp, self.factors, self.log_prior_fn, mv, rng,
-                                     self.ess_target, self.max_stages, self.kinds)
+                                     self.ess_target, self.max_stages, self.kinds,
+                                     None if degenerate else reference)
         ladder["degenerate"] = degenerate
         return ladder
 
