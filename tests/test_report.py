@@ -93,6 +93,13 @@ def test_report_from_fixture(tmp_path):
     assert float(ig["ori_sym_deg_mean"]) == pytest.approx(20.0)
     assert (int(ig["insert_success"]), int(ig["insert_n"])) == (2, 3)
 
+    with open(tmp_path / "episodes.csv") as f:
+        eps = list(csv.DictReader(f))
+    assert len(eps) == sum(1 for x in rows for _ in range(int(x["n"])))  # one row per episode
+    mine = sorted(float(e["add_s_mm"]) for e in eps
+                  if e["geometry"] == "rect" and e["method"] == "BC-IG")
+    assert mine == pytest.approx([3.0, 4.0, 5.0])  # the cell's episodes, in mm
+
     head = json.loads((tmp_path / "headline.json").read_text())
     vs = head["over"]["BCv-SMC"]
     assert vs["add_s"] == pytest.approx(1 - 4 / 6)

@@ -4,6 +4,8 @@ particle belief over the depth image, drawn by :mod:`bctoolkit.experiments.plots
 
 Files written into the sweep directory:
 
+- ``episodes.csv``: one row per finished episode (:func:`episode_row`: scenario, errors in
+  mm and degrees, insertion, probes, modes), for paired analyses outside the report;
 - ``table1.csv``: one row per geometry × method with columns :data:`TABLE1_COLUMNS`
   (converged = after the last measurement; mm and degrees; std is the sample standard
   deviation, ddof = 1, over episodes = poses × seeds; 0 for a single episode; median; the
@@ -887,9 +889,45 @@ def _write_table1_csv(path: Path, rows: list[dict]) -> None:
                         for k in TABLE1_COLUMNS})
 
 
+#: episodes.csv: (column, summary field, scale) per finished episode
+EPISODE_COLUMNS = (("add_s_mm", "add_s_m", 1e3), ("pos_err_mm", "pos_err_m", 1e3),
+                   ("rot_err_sym_deg", "rot_err_sym_rad", 180.0 / math.pi),
+                   ("vision_add_s_mm", "vision_add_s_m", 1e3), ("inserted", "inserted", None),
+                   ("inserted_first_attempt", "inserted_first_attempt", None),
+                   ("insert_attempts", "insert_attempts", None),
+                   ("probes_used", "probes_used", None), ("stop_reason", "stop_reason", None),
+                   ("wall_s", "wall_s", 1.0))
+
+
+def episode_row(r: dict) -> dict:
+    """One episodes.csv row of a finished record: scenario, errors (mm, deg), insertion,
+    probes, and the modes (true mode kept after vision, heaviest at the end; empty if unknown)."""
+    s = r.get("summary") or {}
+    row = {k: r.get(k) for k in ("method", "geometry", "pose_index", "seed")}
+    for col, key, scale in EPISODE_COLUMNS:
+        v = s.get(key)
+        row[col] = (f"{v * scale:.6g}" if scale is not None and isinstance(v, (int, float))
+                    and not isinstance(v, bool) else ("" if v is None else v))
+    row["vision_true_mode_kept"] = (s.get("vision_modes") or {}).get("kept", "")
+    row["final_true_mode_heaviest"] = (s.get("final_modes") or {}).get("heaviest", "")
+    return row
+
+
+def _write_episodes_csv(path: Path, records: list[dict]) -> None:
+    """episodes.csv: one row per finished episode (:func:`episode_row`)."""
+    rows = [episode_row(r) for r in records]
+    cols = ["method", "geometry", "pose_index", "seed"] + [c for c, _, _ in EPISODE_COLUMNS] + [
+        "vision_true_mode_kept", "final_true_mode_heaviest"]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+
+
 def write_report(directory: str | Path, figures: bool = True, complete_only: bool = True,
                  holdout: list | tuple = ()) -> Path:
-    """Write report.md, table1.csv, headline.json and the figures; returns report.md's path.
+    """Write report.md, table1.csv, episodes.csv, headline.json and the figures; returns
+    report.md's path.
     ``holdout``: tuning manifests (files or sweep directories) for the hold-out check, besides
     the sweep config's ``protocol.tuning_manifests``."""
     data = load(directory, complete_only)
@@ -897,6 +935,7 @@ def write_report(directory: str | Path, figures: bool = True, complete_only: boo
     check = holdout_result(data, holdout)
     rows = table1(data)
     _write_table1_csv(d / "table1.csv", rows)
+    _write_episodes_csv(d / "episodes.csv", data["ok"])
     head = headline(rows, data["report"], data)
     head["holdout"] = check
     (d / "headline.json").write_text(json.dumps(to_jsonable(head), indent=1))
