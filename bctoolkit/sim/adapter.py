@@ -48,6 +48,7 @@ from bctoolkit.sim.as_built import (
     AsBuiltConfig,
     Profile,
     X_WO_as_built,
+    approach_start,
     draw_as_built,
     scenario_stream,
     table_offset,
@@ -139,7 +140,10 @@ class DrakeIiwaAdapter(RobotAdapter):
         self._init_as_built()
         self.world = IiwaWorld(self.geometry_world, self.X_WO, self.X_TC_true, self.K_true,
                                cfg.physics, cfg.controller, cfg.hardware, cfg.wall_clock_limit,
-                               X_W_table=table_offset(self._x_true, self.as_built))
+                               X_W_table=table_offset(self._x_true, self.as_built),
+                               joint_origin_error=self.as_built.delta_p_joints,
+                               peg_length_model=task.geometry.peg_length,
+                               peg_edge_break=self.as_built.peg.get("edge_break", 0.0))
         self._check_workspace()
         #: the NOMINAL F/T mount (what observations carry; the world reads in X_TS ∘ X_SSt)
         self.X_TS = X_TS_of(task.geometry.peg_length)
@@ -150,6 +154,10 @@ class DrakeIiwaAdapter(RobotAdapter):
         #: (0, 3) without contact) and region (contact_region_W (K, 3): contact-surface
         #: vertices, or the contact points of point contact)
         self.last_probe_truth: dict | None = None
+        #: the controller's state at the start of the last guarded move after a simulated
+        #: approach (``as_built.approach``): setpoint − pose (3,) m and the tool velocity (3,) m/s,
+        #: both in the controller's (nominal) view, W; None without it
+        self.last_approach: dict | None = None
         self.recorder = None
         if cfg.record:
             from bctoolkit.sim.replay import Recorder
@@ -277,10 +285,50 @@ class DrakeIiwaAdapter(RobotAdapter):
         if self.cfg.settle_time > 0:
             def cb(t, w, q, p, log):
                 self.ft.measure(self._sensed(w), self.dt)
-            self.world.run_segment(self.world.X_WT_true()[:3, 3], 1.0, self.cfg.settle_time, cb)
+            self.world.run_segment(self.world.X_WT_ctrl()[:3, 3], 1.0, self.cfg.settle_time, cb)
         else:
             self.ft.measure(self._sensed(self.world.true_wrench()), self.dt)
         self.ft.tare(10)
+
+    def _approach_from(self, X0: np.ndarray) -> np.ndarray | None:
+        """Where the simulated approach to X0 starts (commanded pose), None when it is off: the
+        last ``as_built.approach.distance`` of the way from the arm's present (commanded)
+        position."""
+        if not self.as_built.approach:
+            return None
+        w = self.world
+        p_from = w.fk(w.q() + self.delta_q)[:3, 3]
+        X = np.array(X0, dtype=np.float64)
+        X[:3, 3] = approach_start(p_from, X0[:3, 3], self.cfg.as_built.approach.distance)
+        return X
+
+    def _approach_and_tare(self, X_from: np.ndarray, X0: np.ndarray) -> np.ndarray:
+        """The approach from X_from to X0 under the impedance controller (``speed``, then
+        ``final_speed`` over the last ``final_distance``), ``settle_time`` after the setpoint
+        arrives, then the tare. Returns the setpoint (controller's view) there."""
+        w, a = self.world, self.cfg.as_built.approach
+        self.ft.reset_filter()
+        X_d = w.X_WT_ctrl()
+        d = X0[:3, 3] - X_from[:3, 3]
+        n = float(np.linalg.norm(d))
+        u = d / n if n > 0 else np.zeros(3)
+        p_end = X_d[:3, 3] + d
+        brake = min(a.final_distance, n)
+        pieces = [(p_end - brake * u, a.speed, (n - brake) / a.speed),
+                  (p_end, a.final_speed, brake / a.final_speed + self.cfg.settle_time)]
+
+        def cb(t, wr, q, p, log):
+            self.ft.measure(self._sensed(wr), self.dt)
+        for p_goal, v, duration in pieces:
+            if duration > 0:
+                w.run_segment(p_goal, v, duration, cb, X_WT_d0=X_d)
+            X_d = X_d.copy()
+            X_d[:3, 3] = p_goal
+        self.ft.tare(10)
+        q, v = w.q(), w.plant.GetVelocities(w.plant_ctx, w.arm)
+        self.last_approach = {"error": (X_d[:3, 3] - w.fk(q)[:3, 3]).tolist(),
+                              "velocity": (w.tool_jacobian(q)[3:] @ v).tolist()}
+        return X_d
 
     def _depth_now(self, t: float):
         """A depth image: rendered through the TRUE intrinsics at the TRUE camera pose, the
@@ -321,9 +369,12 @@ class DrakeIiwaAdapter(RobotAdapter):
 
         task, w = self.task, self.world
         X0 = task.probe_start_X_WT(action)
-        self._teleport(X0, f"probe({action})")
+        X_from = self._approach_from(X0)
+        self._teleport(X0 if X_from is None else X_from, f"probe({action})")
         try:
-            self._settle_and_tare()
+            X_set = None if X_from is None else self._approach_and_tare(X_from, X0)
+            if X_set is None:
+                self._settle_and_tare()
             z0_obs = w.fk(self._encoders(w.q()))[2, 3]
             t0 = w.root.get_time()
             rows_t, rows_w, rows_X = [], [], []
@@ -346,7 +397,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             travel = dmax + self.cfg.overshoot
             # the setpoint runs the task's speed profile (slow near the nominal landing heights);
             # each piece continues the previous one's setpoint and holds the settled orientation
-            X_d = w.X_WT_true().copy()
+            X_d = w.X_WT_ctrl().copy() if X_set is None else X_set.copy()
             p0 = X_d[:3, 3].copy()
             pieces = task.descent_schedule(travel)
             for i, (d0, d1, v) in enumerate(pieces):

@@ -13,7 +13,11 @@ inference seed; :func:`scenario_stream`), which no estimator ever sees:
 - :class:`MountErrorConfig`: F/T sensor mount error (the wrench is read in the TRUE sensor
   frame; observations carry the nominal ``X_TS``);
 - :class:`KinematicErrorConfig`: joint zero offsets, so the true tool pose differs from the
-  forward kinematics of the commanded joints by about an uncalibrated arm's absolute accuracy.
+  forward kinematics of the commanded joints by about an uncalibrated arm's absolute accuracy;
+- :class:`LinkErrorConfig`: link-length (joint-origin) errors of the world's own arm;
+- :class:`PegToleranceConfig`: peg length and the peg tip's edge break (ISO 2768-m);
+- :class:`ApproachConfig`: the last part of the approach to each probe start executed by the
+  impedance controller (the guarded move starts with a tracking error).
 
 ``profile`` (:data:`PROFILES`): ``ideal`` (the world equals the model: no noise, no error),
 ``nominal`` (sensor noise, hand-eye error, friction and compliance; no as-built deviation) and
@@ -34,7 +38,8 @@ from pydantic import Field
 from bctoolkit.core.config import StrictModel
 
 __all__ = ["PROFILES", "Profile", "PartToleranceConfig", "CameraErrorConfig", "MountErrorConfig",
-           "KinematicErrorConfig", "AsBuiltConfig", "AsBuilt", "scenario_stream", "draw_as_built",
+           "KinematicErrorConfig", "LinkErrorConfig", "PegToleranceConfig", "ApproachConfig",
+           "AsBuiltConfig", "approach_start", "AsBuilt", "scenario_stream", "draw_as_built",
            "deviation_on", "world_geometry", "table_offset", "X_WO_as_built", "true_intrinsics",
            "distort_depth", "flying_pixels", "correlated_field", "wrench_in_true_sensor_frame"]
 
@@ -109,6 +114,43 @@ class KinematicErrorConfig(StrictModel):
     sigma_joint_offset: float = Field(0.001, ge=0, description="rad per joint")
 
 
+class LinkErrorConfig(StrictModel):
+    """Link-length (joint-origin) error: each joint's origin on its parent link (7 joints) and
+    the flange on link 7 is displaced by δp (σ per axis), in the world's own plant only; the
+    controller's IK and the reported poses keep the nominal model. σ 0.2 mm per axis is an
+    assumption: machining and assembly tolerances of a serial arm's link castings of the order of
+    ISO 2768-m (±0.2-0.3 mm over 100-400 mm), which with the joint zero offsets gives the 1-2 mm
+    absolute accuracy of an uncalibrated arm (docs/world-gap.md measures the tool error)."""
+
+    enabled: bool | None = Field(None, description="null: on in the realistic profile only")
+    sigma_translation: float = Field(0.0002, ge=0, description="m per axis per joint origin")
+
+
+class PegToleranceConfig(StrictModel):
+    """Peg tolerances, ISO 2768-1 class m: its length (the default 60 mm: ±0.3 mm for 30-120 mm)
+    drawn uniformly, and an edge break on the peg tip's bottom edge (a 45° chamfer the model
+    lacks; ISO 13715 "break sharp edges" practice, 0.1-0.3 mm; assumption like the rim's)."""
+
+    enabled: bool | None = Field(None, description="null: on in the realistic profile only")
+    length_tol: float = Field(0.0003, ge=0, description="± m on the peg length (30-120 mm)")
+    edge_break: tuple[float, float] = Field((0.0001, 0.0003),
+                                            description="m, range of the peg tip's edge break")
+
+
+class ApproachConfig(StrictModel):
+    """The last ``distance`` of the move to each probe start is executed by the impedance
+    controller: a straight-line setpoint from the direction the arm comes from, at ``speed``
+    and over the last ``final_distance`` at ``final_speed`` (a coarse deceleration), then the
+    world's ``settle_time`` and the tare, so the guarded move starts with the controller's
+    tracking error. The speeds are an assumption (a slow final approach)."""
+
+    enabled: bool | None = Field(None, description="null: on in the realistic profile only")
+    distance: float = Field(0.01, gt=0, le=0.1, description="m of the approach simulated")
+    speed: float = Field(0.05, gt=0, le=0.5, description="m/s of the approach setpoint")
+    final_distance: float = Field(0.002, ge=0, le=0.1, description="m at final_speed at the end")
+    final_speed: float = Field(0.01, gt=0, le=0.5, description="m/s over final_distance")
+
+
 class AsBuiltConfig(StrictModel):
     """The world's as-built deviations from the nominal model (each with its own switch)."""
 
@@ -116,6 +158,9 @@ class AsBuiltConfig(StrictModel):
     camera: CameraErrorConfig = Field(default_factory=CameraErrorConfig)
     mount: MountErrorConfig = Field(default_factory=MountErrorConfig)
     kinematics: KinematicErrorConfig = Field(default_factory=KinematicErrorConfig)
+    links: LinkErrorConfig = Field(default_factory=LinkErrorConfig)
+    peg: PegToleranceConfig = Field(default_factory=PegToleranceConfig)
+    approach: ApproachConfig = Field(default_factory=ApproachConfig)
 
 
 def deviation_on(section, profile: str) -> bool:
@@ -146,11 +191,24 @@ class AsBuilt:
     camera: dict = field(default_factory=dict)
     mount: dict = field(default_factory=dict)
     kinematics: dict = field(default_factory=dict)
+    links: dict = field(default_factory=dict)
+    peg: dict = field(default_factory=dict)
+    approach: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        """JSON-able record of the draw (recordings and episode summaries)."""
-        return {"profile": self.profile, "parts": self.parts, "camera": self.camera,
-                "mount": self.mount, "kinematics": self.kinematics}
+        """JSON-able record of the draw (recordings and episode summaries); the new sections
+        appear only when on, so the older profiles' records are unchanged."""
+        out = {"profile": self.profile, "parts": self.parts, "camera": self.camera,
+               "mount": self.mount, "kinematics": self.kinematics}
+        out.update({k: v for k, v in (("links", self.links), ("peg", self.peg),
+                                      ("approach", self.approach)) if v})
+        return out
+
+    @property
+    def delta_p_joints(self) -> np.ndarray | None:
+        """(8, 3) m: joint-origin displacements (joints 1-7, flange), None when off."""
+        d = self.links.get("delta_p")
+        return None if d is None else np.asarray(d, dtype=np.float64)
 
     @property
     def delta_q(self) -> np.ndarray:
@@ -189,6 +247,7 @@ def draw_as_built(cfg: AsBuiltConfig, profile: str, geometry, intrinsics,
     """One scenario's as-built draw. Each deviation draws from its own child stream, so turning
     one on or off leaves the others' draws unchanged."""
     r_parts, r_cam, r_mount, r_kin = rng.spawn(4)
+    r_links, r_peg = rng.spawn(2)  # spawned after the first four: their draws stay as they were
     out = AsBuilt(profile)
     if deviation_on(cfg.parts, profile):
         out.parts = _draw_parts(cfg.parts, geometry, r_parts)
@@ -199,20 +258,42 @@ def draw_as_built(cfg: AsBuiltConfig, profile: str, geometry, intrinsics,
     if deviation_on(cfg.kinematics, profile):
         dq = r_kin.standard_normal(7) * cfg.kinematics.sigma_joint_offset
         out.kinematics = {"delta_q": dq.tolist()}
+    if deviation_on(cfg.links, profile):
+        dp = r_links.standard_normal((8, 3)) * cfg.links.sigma_translation
+        out.links = {"delta_p": dp.tolist()}
+    if deviation_on(cfg.peg, profile):
+        lo, hi = cfg.peg.edge_break
+        out.peg = {"peg_length": geometry.peg_length + r_peg.uniform(-cfg.peg.length_tol,
+                                                                      cfg.peg.length_tol),
+                   "edge_break": float(r_peg.uniform(min(lo, hi), max(lo, hi)))}
+    if deviation_on(cfg.approach, profile):  # nothing random: the controller makes the error
+        out.approach = cfg.approach.model_dump(exclude={"enabled"})
     return out
+
+
+def approach_start(p_from: np.ndarray, p_goal: np.ndarray, distance: float) -> np.ndarray:
+    """Where the simulated approach starts (3,) [m, W]: ``distance`` back from ``p_goal``
+    towards ``p_from`` (the arm's previous position), or straight above when they coincide."""
+    d = np.asarray(p_goal, float) - np.asarray(p_from, float)
+    n = float(np.linalg.norm(d))
+    u = d / n if n > 1e-9 else np.array([0.0, 0.0, -1.0])
+    return np.asarray(p_goal, float) - min(distance, n if n > 1e-9 else distance) * u
 
 
 # ----------------------------------------------------------------------------- instances
 def world_geometry(geometry, draw: AsBuilt):
-    """The world's own geometry instance (as built), or the nominal one when parts are off."""
-    if not draw.parts:
+    """The world's own geometry instance (as built: parts, peg length), or the nominal one when
+    both deviations are off."""
+    if not draw.parts and not draw.peg:
         return geometry
     from bctoolkit.core.config import build
 
     p = draw.parts
-    cfg = geometry.cfg.model_copy(update={k: float(p[k]) for k in
-                                          ("clearance", "pocket_depth", "block_height", "chamfer")})
-    return build("geometry", cfg)
+    update = {k: float(p[k]) for k in ("clearance", "pocket_depth", "block_height", "chamfer")
+              if k in p}
+    if draw.peg:
+        update["peg_length"] = float(draw.peg["peg_length"])
+    return build("geometry", geometry.cfg.model_copy(update=update))
 
 
 def table_offset(x_true: np.ndarray, draw: AsBuilt) -> np.ndarray | None:

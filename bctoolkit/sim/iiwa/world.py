@@ -15,6 +15,11 @@ expressed in S, i.e. exactly the toolkit's wrench convention (reordered from [τ
 Segments of motion that carry no information (moving between probes, retracting) are done
 kinematically: the arm state is reset to the IK solution at rest. The guarded dip and the
 insertion are simulated dynamically under the impedance controller.
+
+The world's arm may differ from the model (``joint_origin_error``: link lengths; the peg's
+true length): the plant's defaults are the NOMINAL model, which IK, :meth:`IiwaWorld.fk` and the
+controller use; the simulation context alone carries the as-built joint origins and peg mount
+(frame parameters), so the true tool pose is :meth:`IiwaWorld.X_WT_true`.
 """
 
 from __future__ import annotations
@@ -84,13 +89,19 @@ class IiwaWorld:
 
     ``geometry``: a geometry plugin instance; ``X_WO``: TRUE hole pose (4, 4); ``X_TC_true``:
     the TRUE camera pose in T (nominal ⊕ calibration error); ``intrinsics``: the TRUE camera
-    intrinsics; ``X_W_table``: the TRUE table's offset from its nominal pose (4, 4; None: none).
+    intrinsics; ``X_W_table``: the TRUE table's offset from its nominal pose (4, 4; None: none);
+    ``joint_origin_error``: (8, 3) m, the TRUE displacement of joints 1-7's origins on their
+    parent links and of the flange on link 7 (None: none); ``peg_length_model``: the NOMINAL peg
+    length the model (IK, fk, controller) uses (None: the geometry's, which is the TRUE one);
+    ``peg_edge_break``: m, a 45° chamfer on the peg tip's bottom edge (collision only).
     """
 
     def __init__(self, geometry, X_WO: np.ndarray, X_TC_true: np.ndarray, intrinsics,
                  physics: PhysicsConfig | None = None, controller: ControllerConfig | None = None,
                  hardware: HardwareConfig | None = None, wall_clock_limit: float = 30.0,
-                 renderer: bool = True, X_W_table: np.ndarray | None = None):
+                 renderer: bool = True, X_W_table: np.ndarray | None = None,
+                 joint_origin_error: np.ndarray | None = None,
+                 peg_length_model: float | None = None, peg_edge_break: float = 0.0):
         t0 = time.perf_counter()
         self.geometry = geometry
         self.physics = physics or PhysicsConfig()
@@ -102,9 +113,17 @@ class IiwaWorld:
         self.X_W_table = None if X_W_table is None else np.asarray(X_W_table, dtype=np.float64)
         self.wall_clock_limit = float(wall_clock_limit)
         self.has_renderer = bool(renderer)
-        self.peg_length = float(geometry.peg_length)
-        self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length)
-        self.X_TS = X_TS_of(self.peg_length)
+        self.peg_length = float(geometry.peg_length)  # TRUE
+        self.peg_length_model = (self.peg_length if peg_length_model is None
+                                 else float(peg_length_model))
+        self.joint_origin_error = (None if joint_origin_error is None else
+                                   np.asarray(joint_origin_error, float).reshape(8, 3))
+        self.peg_edge_break = float(peg_edge_break)
+        self.X_FT = X_FT_of(self.hw.sensor_height, self.peg_length_model)
+        self.X_TS = X_TS_of(self.peg_length_model)
+        #: the world's arm differs from the model: the controller's pose is fk(q), not the true one
+        self.model_differs = (self.joint_origin_error is not None
+                              or self.peg_length_model != self.peg_length)
         self._check_block_on_table()
         self._tmp = Path(tempfile.mkdtemp(prefix="bctoolkit_world_"))
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self._tmp), True)
@@ -191,8 +210,25 @@ class IiwaWorld:
         self.q_lo = plant.GetPositionLowerLimits()
         self.q_hi = plant.GetPositionUpperLimits()
         self.depth_camera = self._depth_camera()
+        self._set_true_frames(arm)
         self.set_positions(np.asarray(self.ctrl_cfg.q_nominal, float))
         self.simulator.Initialize()
+
+    def _set_true_frames(self, arm) -> None:
+        """The as-built joint origins and peg mount, in the simulation context only (the plant's
+        defaults, hence IK, fk and the controller, stay nominal)."""
+        from pydrake.math import RigidTransform
+
+        pl, ctx = self.plant, self.plant_ctx
+        if self.joint_origin_error is not None:
+            frames = [pl.GetJointByName(f"iiwa_joint_{i}", arm).frame_on_parent()
+                      for i in range(1, 8)] + [pl.GetFrameByName("iiwa_flange", arm)]
+            for frame, dp in zip(frames, self.joint_origin_error):
+                X = frame.GetPoseInParentFrame(ctx)
+                frame.SetPoseInParentFrame(ctx, RigidTransform(X.rotation(),
+                                                               X.translation() + dp))
+        if self.peg_length_model != self.peg_length:
+            self.frame_S_peg.SetPoseInParentFrame(ctx, RigidTransform(X_TS_of(self.peg_length)))
 
     def _make_plant(self, builder):
         """Discrete plant (SAP, lagged) and scene graph, with the VTK (EGL) renderer."""
@@ -260,14 +296,15 @@ class IiwaWorld:
         peg = plant.AddRigidBody("peg", arm, SpatialInertia(self.m_peg, p_com, G))
         frame_S_sensor = plant.AddFrame(_fixed_frame("ft_S", sensor.body_frame(),
                                                      RigidTransform([0, 0, hw.sensor_height])))
+        # nominal mount (the model's); the TRUE peg length goes into the simulation context
         frame_S_peg = plant.AddFrame(_fixed_frame("ft_S_on_peg", peg.body_frame(),
                                                   RigidTransform(self.X_TS)))
+        self.frame_S_peg = frame_S_peg
         weld = plant.AddJoint(WeldJoint("ft_weld", frame_S_sensor, frame_S_peg,
                                         RigidTransform()))
         peg_props = self._contact_props(compliant=True)
         for k, poly in enumerate(convex_partition(g.peg_profile)):
-            verts = np.vstack([np.c_[poly, np.zeros(len(poly))],
-                               np.c_[poly, np.full(len(poly), L)]])
+            verts = _peg_piece_vertices(poly, g.peg_profile, L, self.peg_edge_break)
             shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj",
                                                              f"peg{k}.obj")))
             plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}",
@@ -362,12 +399,26 @@ class IiwaWorld:
         X_WF = self.plant.CalcRelativeTransform(self.fk_ctx, self.plant.world_frame(), F)
         return X_WF.GetAsMatrix4()
 
+    def tool_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, 7) spatial-velocity Jacobian [ω; v] of T's origin in W (the model's), at q."""
+        from pydrake.multibody.tree import JacobianWrtVariable
+
+        self.plant.SetPositions(self.fk_ctx, self.arm, q)
+        return self.plant.CalcJacobianSpatialVelocity(
+            self.fk_ctx, JacobianWrtVariable.kV, self.T, np.zeros(3), self.plant.world_frame(),
+            self.plant.world_frame())
+
     def q(self) -> np.ndarray:
         return self.plant.GetPositions(self.plant_ctx, self.arm).copy()
 
     def X_WT_true(self) -> np.ndarray:
         X_WT = self.plant.CalcRelativeTransform(self.plant_ctx, self.plant.world_frame(), self.T)
         return X_WT.GetAsMatrix4()
+
+    def X_WT_ctrl(self) -> np.ndarray:
+        """The tool pose as the controller sees it (the nominal model of the true joints q); the
+        true pose when the world's arm equals the model."""
+        return self.fk(self.q()) if self.model_differs else self.X_WT_true()
 
     def solve_ik(self, X_WT_goal: np.ndarray, q_seed: np.ndarray | None = None,
                  tol_p: float = 1e-6, tol_R: float = 1e-5) -> np.ndarray:
@@ -424,7 +475,7 @@ class IiwaWorld:
         its nullspace term the posture q."""
         self.plant.SetPositions(self.plant_ctx, self.arm, q)
         self.plant.SetVelocities(self.plant_ctx, self.arm, np.zeros(self.plant.num_velocities()))
-        X = self.X_WT_true()
+        X = self.X_WT_ctrl()
         self.controller.set_plan(X, X[:3, 3], 1.0, self.root.get_time())
         self.controller.q_nom = np.asarray(q, dtype=float).copy()  # nullspace holds this posture
 
@@ -483,7 +534,8 @@ class IiwaWorld:
         """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
         orientation setpoint; default: the current tool pose) to ``p_end`` at ``speed``;
         ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
-        stop string (ends the segment) or None. Raises :class:`SimulationError` on a NaN
+        stop string (ends the segment) or None. Setpoints are in the controller's (nominal
+        model's) view. Raises :class:`SimulationError` on a NaN
         state or when the wall-clock guard is exceeded (the log so far is in the error's
         ``log`` attribute)."""
         from pydrake.systems.framework import EventStatus
@@ -497,7 +549,7 @@ class IiwaWorld:
         if self._resync:
             self.simulator.Initialize()
             self._resync = False
-        X0 = self.X_WT_true() if X_WT_d0 is None else np.asarray(X_WT_d0, float)
+        X0 = self.X_WT_ctrl() if X_WT_d0 is None else np.asarray(X_WT_d0, float)
         t_start = self.root.get_time()
         self.controller.set_plan(X0, np.asarray(p_end, float), speed, t_start)
         wall0 = time.perf_counter()
@@ -550,6 +602,24 @@ def _cylinder(r, h):
     from pydrake.geometry import Cylinder
 
     return Cylinder(r, h)
+
+
+def _peg_piece_vertices(poly: np.ndarray, profile, length: float, edge_break: float
+                        ) -> np.ndarray:
+    """Vertices (k, 3) in T of one convex peg piece from z = 0 to ``length``; with an edge
+    break c > 0 its bottom face is the piece within the profile eroded by c (a 45° chamfer on
+    the peg's outer bottom edge: full section from z = c)."""
+    top = np.c_[poly, np.full(len(poly), length)]
+    if edge_break <= 0:
+        return np.vstack([np.c_[poly, np.zeros(len(poly))], top])
+    from shapely.geometry import Polygon
+
+    hull = Polygon(poly).intersection(profile.buffer(-edge_break, join_style=2)).convex_hull
+    if hull.geom_type != "Polygon":  # a piece thinner than the edge break: keep it sharp
+        return np.vstack([np.c_[poly, np.zeros(len(poly))], top])
+    ring = np.asarray(hull.exterior.coords, float)[:-1, :2]
+    return np.vstack([np.c_[ring, np.zeros(len(ring))],
+                      np.c_[poly, np.full(len(poly), edge_break)], top])
 
 
 def _hull_obj(verts: np.ndarray) -> str:
