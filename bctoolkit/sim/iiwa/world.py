@@ -38,7 +38,8 @@ from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, PhysicsC
 from bctoolkit.sim.iiwa.controller import make_impedance_controller, rotation_error
 from bctoolkit.sim.robot_model import MODEL_SDF
 
-__all__ = ["IiwaWorld", "SegmentLog", "MODEL_SDF", "flange_height_at_zero", "X_FT_of"]
+__all__ = ["IiwaWorld", "SegmentLog", "MODEL_SDF", "flange_height_at_zero", "X_FT_of", "X_TS_of",
+           "peg_piece_vertices"]
 
 #: centre (x, y) of the table top in W, m (its top is z = 0)
 TABLE_CENTER_XY = (0.5, 0.0)
@@ -304,7 +305,7 @@ class IiwaWorld:
                                         RigidTransform()))
         peg_props = self._contact_props(compliant=True)
         for k, poly in enumerate(convex_partition(g.peg_profile)):
-            verts = _peg_piece_vertices(poly, g.peg_profile, L, self.peg_edge_break)
+            verts = peg_piece_vertices(poly, g.peg_profile, L, self.peg_edge_break)
             shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj",
                                                              f"peg{k}.obj")))
             plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}",
@@ -604,7 +605,7 @@ def _cylinder(r, h):
     return Cylinder(r, h)
 
 
-def _peg_piece_vertices(poly: np.ndarray, profile, length: float, edge_break: float
+def peg_piece_vertices(poly: np.ndarray, profile, length: float, edge_break: float
                         ) -> np.ndarray:
     """Vertices (k, 3) in T of one convex peg piece from z = 0 to ``length``; with an edge
     break c > 0 its bottom face is the piece within the profile eroded by c (a 45° chamfer on
