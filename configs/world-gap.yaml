@@ -12,6 +12,9 @@
 #   camera       intrinsics error, residual distortion, correlated noise, flying pixels, bias
 #   mount        F/T sensor mount error
 #   kinematics   arm joint zero offsets (absolute accuracy of an uncalibrated arm)
+#   links        arm link-length (joint-origin) errors of the world's own plant
+#   peg          peg length (ISO 2768-m) and the peg tip's edge break
+#   approach     the last 10 mm of the approach to each probe start run by the controller
 name: world-gap
 base: episode.yaml
 episode:
@@ -59,6 +62,18 @@ variants:
   Man-UKF@kinematics:     {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
   GTSAM@kinematics:       {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
   ICP@kinematics:         {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {kinematics: {enabled: true}}}}}
+  BC-IG@links:         {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {links: {enabled: true}}}}}
+  Man-UKF@links:       {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {links: {enabled: true}}}}}
+  GTSAM@links:         {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {links: {enabled: true}}}}}
+  ICP@links:           {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {links: {enabled: true}}}}}
+  BC-IG@peg:           {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {peg: {enabled: true}}}}}
+  Man-UKF@peg:         {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {peg: {enabled: true}}}}}
+  GTSAM@peg:           {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {peg: {enabled: true}}}}}
+  ICP@peg:             {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {peg: {enabled: true}}}}}
+  BC-IG@approach:      {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}, scenario: {world: {profile: ideal, as_built: {approach: {enabled: true}}}}}
+  Man-UKF@approach:    {estimator: {kind: manifold_ukf}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {approach: {enabled: true}}}}}
+  GTSAM@approach:      {estimator: {kind: gtsam}, policy: {kind: map}, scenario: {world: {profile: ideal, as_built: {approach: {enabled: true}}}}}
+  ICP@approach:        {estimator: {kind: planar_icp}, vision_only: true, scenario: {world: {profile: ideal, as_built: {approach: {enabled: true}}}}}
 geometries: [rectangle, ellipse, rectangle_teeth, ellipse_teeth, arch]
 poses: {count: 1, seed: 7}
 seeds: [100]

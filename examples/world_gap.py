@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 CONDITIONS = ("ideal", "depth_noise", "hand_eye", "ft_noise", "parts", "camera", "mount",
-              "kinematics", "nominal", "realistic")
+              "kinematics", "links", "peg", "approach", "nominal", "realistic")
 METHODS = ("BC-IG", "Man-UKF", "GTSAM", "ICP")
 
 
