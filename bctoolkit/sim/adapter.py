@@ -4,11 +4,14 @@ The world holds its OWN truth: the hole pose (``scenario.hole_pose`` or a unifor
 ``scenario.bounds``), the true hand-eye transform (nominal ⊕ calibration error), friction,
 contact stiffness, controller compliance, the sensor models of ``bctoolkit.sim.noise`` and, in
 the ``realistic`` profile, the as-built instances of ``bctoolkit.sim.as_built`` (geometry,
-table, camera intrinsics and artefacts, F/T mount, joint zero offsets) drawn per scenario.
+table, camera intrinsics and artefacts, F/T mount, joint zero offsets, link lengths, peg) drawn
+per scenario.
 Observations report poses the way a real robot would: forward kinematics of the (noisy)
 encoder readings and the NOMINAL hand-eye ``task.X_TC``, intrinsics and F/T mount ``X_TS``.
 Every placement (vision pose, probe start, retract, insertion start) is commanded through the
-nominal kinematics: IK for q_cmd, the arm at q_cmd − δq (``_place``).
+nominal kinematics: IK for q_cmd, the arm at q_cmd − δq (``_place``); with
+``as_built.approach`` the last part of the way to a probe start is run by the impedance
+controller instead (``_approach_and_tare``), so the descent starts with its tracking error.
 
 Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematically, at rest)
 to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
@@ -324,6 +327,8 @@ class DrakeIiwaAdapter(RobotAdapter):
                 w.run_segment(p_goal, v, duration, cb, X_WT_d0=X_d)
             X_d = X_d.copy()
             X_d[:3, 3] = p_goal
+        if n == 0 and self.cfg.settle_time == 0:  # nothing simulated: one sample to tare on
+            self.ft.measure(self._sensed(w.true_wrench()), self.dt)
         self.ft.tare(10)
         q, v = w.q(), w.plant.GetVelocities(w.plant_ctx, w.arm)
         self.last_approach = {"error": (X_d[:3, 3] - w.fk(q)[:3, 3]).tolist(),

@@ -14,7 +14,8 @@ expressed in S, i.e. exactly the toolkit's wrench convention (reordered from [τ
 
 Segments of motion that carry no information (moving between probes, retracting) are done
 kinematically: the arm state is reset to the IK solution at rest. The guarded dip and the
-insertion are simulated dynamically under the impedance controller.
+insertion (and, when the adapter asks, the approach to a probe start) are simulated dynamically
+under the impedance controller.
 
 The world's arm may differ from the model (``joint_origin_error``: link lengths; the peg's
 true length): the plant's defaults are the NOMINAL model, which IK, :meth:`IiwaWorld.fk` and the
@@ -533,12 +534,11 @@ class IiwaWorld:
     def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample,
                     X_WT_d0: np.ndarray | None = None) -> SegmentLog:
         """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
-        orientation setpoint; default: the current tool pose) to ``p_end`` at ``speed``;
-        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
-        stop string (ends the segment) or None. Setpoints are in the controller's (nominal
-        model's) view. Raises :class:`SimulationError` on a NaN
-        state or when the wall-clock guard is exceeded (the log so far is in the error's
-        ``log`` attribute)."""
+        orientation setpoint; default: the current tool pose, all in the controller's view) to
+        ``p_end`` at ``speed``; ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every
+        plant step and returns a stop string (ends the segment) or None. Raises
+        :class:`SimulationError` on a NaN state or when the wall-clock guard is exceeded (the
+        log so far is in the error's ``log`` attribute)."""
         from pydrake.systems.framework import EventStatus
 
         log = SegmentLog()
