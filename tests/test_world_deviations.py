@@ -207,3 +207,18 @@ def test_approach_alone_starts_the_probe_with_a_tracking_error():
     finally:
         on.close()
         off.close()
+
+
+@pytest.mark.parametrize("profile", ["ideal", "nominal"])
+def test_the_older_profiles_take_none_of_the_new_paths(profile):
+    ad, task = adapter(profile)
+    try:
+        w = ad.world
+        assert not w.model_differs and w.joint_origin_error is None and w.peg_edge_break == 0.0
+        assert ad.geometry_world is task.geometry
+        assert not any(k in ad.world_draw for k in NEW)
+        ad.probe(ProbeAction(0.0, 0.0, 0.0))
+        assert ad.last_approach is None
+        np.testing.assert_array_equal(w.X_WT_ctrl(), w.X_WT_true())
+    finally:
+        ad.close()
