@@ -6,7 +6,7 @@
 #   bctoolkit ablate configs/tuning.yaml --out runs/tuning      # the tuning set, first
 #   bctoolkit ablate configs/table1.yaml --executor ray --address auto --out runs/table1
 #   bctoolkit ablate configs/table1.yaml --out runs/table1            # local process pool
-# The report checks the hold-out against the tuning sweep's manifest (runs/tuning, below);
+# The report checks the hold-out against the tuning run's manifest (results/tuning, below);
 # another tuning directory: --set 'protocol.tuning_manifests=[DIR]' (or `bctoolkit report
 # runs/table1 --holdout DIR`).
 name: table1
@@ -45,7 +45,9 @@ protocol:
     count: 10
     seeds: [100, 101, 102]
     note: "Use configs/tuning.yaml (these poses and seeds) for any parameter search."
-  tuning_manifests: [../runs/tuning]   # relative to this file: runs/tuning at the repo root
+  # relative to this file: the committed tuning run (results/tuning, configs/tuning.yaml's 150
+  # scenarios); add your own tuning run's directory here (or --holdout DIR) if you tune again
+  tuning_manifests: [../results/tuning/manifest.json]
 report:
   ours: BC-IG
   vision_baseline: BCv-SMC

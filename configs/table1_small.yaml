@@ -33,6 +33,8 @@ protocol:
     count: 10
     seeds: [100, 101, 102]
     note: "Use configs/tuning.yaml (these poses and seeds) for any parameter search."
+  # the committed tuning run's scenarios (results/tuning); the report's hold-out check reads it
+  tuning_manifests: [../results/tuning/manifest.json]
 report:
   ours: BC-IG
   vision_baseline: BCv-SMC

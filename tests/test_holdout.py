@@ -207,6 +207,21 @@ def test_shipped_table_sweeps_are_held_out_from_the_tuning_sweep():
         assert c["n_table"] == len(sw.geometries) * sw.poses.count * len(sw.seeds)
 
 
+def test_committed_tuning_manifest_is_the_tuning_sweep_and_the_tables_name_it():
+    """results/tuning/manifest.json holds exactly configs/tuning.yaml's scenarios (by hash),
+    and both table sweeps check against it and pass."""
+    tune, tdir = load_sweep(REPO / "configs" / "tuning.yaml")
+    expected = {s["hash"] for s in sweep_manifest(tune.name, expand(tune, tdir, None))["scenarios"]}
+    committed = read_manifest(REPO / "results" / "tuning" / "manifest.json")
+    assert {s["hash"] for s in committed["scenarios"]} == expected and len(expected) == 150
+    for name in ("table1", "table1_small"):
+        sw, bdir = load_sweep(REPO / "configs" / f"{name}.yaml")
+        assert [str((bdir / m).resolve()) for m in sw.protocol.tuning_manifests] == [
+            str(REPO / "results" / "tuning" / "manifest.json")]
+        c = holdout_check(sweep_manifest(sw.name, expand(sw, bdir, None)), [committed])
+        assert c["passed"] is True, (name, c["closest"])
+
+
 def test_tuning_manifests_key_is_documented():
     text = (REPO / "configs" / "README.md").read_text()
     assert "tuning_manifests" in text and "--holdout" in text

@@ -59,7 +59,7 @@ def test_table1_methods_run_what_their_names_say(table1):
 def test_table1_keeps_a_compact_step_log_and_names_its_tuning_manifest(table1):
     sweep, _ = table1
     assert sweep.step_log == "compact"
-    assert sweep.protocol.tuning_manifests == ["../runs/tuning"]
+    assert sweep.protocol.tuning_manifests == ["../results/tuning/manifest.json"]
 
 
 def test_compact_step_log_keeps_the_errors_to_4_digits():
