@@ -100,6 +100,7 @@ executor:
 record: false
 figures: false
 particles_k: 64
+step_log: full
 keep_episode_dirs: true
 plugin_modules: []
 retry_failed: true
@@ -113,6 +114,8 @@ protocol:
     - 101
     - 102
     note: Use configs/tuning.yaml (these poses and seeds) for any parameter search.
+  tuning_manifests:
+  - ../results/tuning/manifest.json
 report:
   ours: BC-IG
   vision_baseline: BCv-SMC
@@ -129,6 +132,9 @@ report:
   reduction_target: 0.3
   probes_threshold_mm: 1.0
   belief_steps: null
+  confidence: 0.95
+  bootstrap_resamples: 9999
+  bootstrap_seed: 0
 resolved:
   table_poses:
   - - 0.542294
@@ -280,6 +286,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -439,6 +460,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: info_gain
         candidates:
@@ -471,6 +520,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -572,6 +622,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -744,6 +809,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: info_gain
         candidates:
@@ -778,6 +871,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: true
       vision:
         frames: 3
       budget:
@@ -879,6 +973,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -1038,6 +1147,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: map
         candidates:
@@ -1169,6 +1306,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -1328,6 +1480,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: thompson
         candidates:
@@ -1459,6 +1639,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -1720,6 +1915,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -1976,6 +2186,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -2135,6 +2360,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: info_gain
         candidates:
@@ -2167,6 +2420,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -2268,6 +2522,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -2429,6 +2698,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -2530,6 +2800,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -2679,6 +2964,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -2780,6 +3066,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -2929,6 +3230,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -3030,6 +3332,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -3187,6 +3504,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -3202,3 +3520,5 @@ resolved:
         recovery: belief
         spiral_pitch: null
       name: KISS-ICP
+  tuning_manifests:
+  - results/tuning/manifest.json
