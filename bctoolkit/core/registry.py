@@ -129,6 +129,17 @@ def _load_builtin(kind: str) -> None:
             raise PluginLoadError(f"built-in plugin module {mod} failed to import: {e!r}") from e
 
 
+def preload_builtin() -> None:
+    """Import every built-in plugin module now: a sweep worker calls this before its first
+    episode, so that an import's time never counts against an episode's timeout. A module
+    that fails here fails again, with its error, when an episode needs it."""
+    for kind in BUILTIN_MODULES:
+        try:
+            _load_builtin(kind)
+        except PluginLoadError:
+            pass
+
+
 def load_plugins(force: bool = False) -> None:
     """Discover third-party plugins from the ``bctoolkit.plugins`` entry-point group."""
     global _entry_points_loaded, _current_source

@@ -30,7 +30,7 @@ from pydantic import Field
 from bctoolkit.core.config import PluginConfig
 from bctoolkit.core.errors import NotAvailableError
 from bctoolkit.core.interfaces import Executor
-from bctoolkit.core.registry import register
+from bctoolkit.core.registry import preload_builtin, register
 
 __all__ = ["LocalExecutor", "RayExecutor", "WorkerDied", "default_workers",
            "retire_worker", "in_worker"]
@@ -118,6 +118,7 @@ def _worker_init(ppid: int, env: dict[str, str]) -> None:
     os.environ.update(env)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _watch_parent(ppid)
+    preload_builtin()  # imports before the first episode's timer
 
 
 def _terminate(pool) -> None:
@@ -380,6 +381,9 @@ class RayExecutor(Executor):
 
 class _RayWorker:
     """A Ray actor running jobs one at a time (its process is replaced when it retires)."""
+
+    def __init__(self):
+        preload_builtin()  # imports before the first episode's timer
 
     def run(self, fn, job):
         return _call(fn, job, raise_errors=False)
