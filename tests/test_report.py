@@ -203,3 +203,23 @@ def test_probes_to_threshold_from_steps():
     # in the recorded unit (m), and on another key
     assert probes_to(steps, 0.0031) == 2
     assert probes_to(steps, 0.0046, key="add_m") == 0
+
+
+def test_no_tuning_declaration_when_the_sweep_declares_none(tmp_path):
+    """A sweep without ``protocol.tuning`` dumps it as null, and the report prints no
+    "Tuning set declared" line (it used to print the defaults); a declared one is printed."""
+    from bctoolkit.experiments.ablation import SweepConfig
+
+    write_fixture(tmp_path)
+    sweep = yaml.safe_load((tmp_path / "sweep.yaml").read_text())
+    bare = SweepConfig.model_validate({"name": "bare", "base": "episode.yaml", "seeds": [0],
+                                       "variants": {"BC-IG": {}}})
+    assert bare.model_dump(mode="json")["protocol"]["tuning"] is None
+    sweep["protocol"] = bare.model_dump(mode="json")["protocol"]
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    text = write_report(tmp_path).read_text()
+    assert "Tuning set declared" not in text
+    sweep["protocol"]["tuning"] = {"pose_seed": 7, "count": 2, "seeds": [100]}
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
+    text = write_report(tmp_path).read_text()
+    assert "2 poses from pose seed 7, inference seeds [100]" in text

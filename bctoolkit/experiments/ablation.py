@@ -102,7 +102,9 @@ class TuningConfig(StrictModel):
 
 
 class ProtocolConfig(StrictModel):
-    tuning: TuningConfig = Field(default_factory=TuningConfig)
+    tuning: TuningConfig | None = Field(
+        None, description="the tuning set this sweep declares (poses, seeds); null: none "
+                          "declared, and the report prints no declaration")
     tuning_manifests: list[str] = Field(
         default_factory=list,
         description="manifest.json files (or sweep directories) of the tuning sweeps; the "
@@ -295,7 +297,7 @@ def tuning_poses(sweep: SweepConfig, base_cfg: EpisodeConfig) -> np.ndarray:
     b = base_cfg.scenario.bounds
     pc = sweep.poses
     half_xy = pc.half_xy if pc.half_xy is not None else 0.8 * b.half_xy
-    if t.count == 0:
+    if t is None or t.count == 0:
         return np.zeros((0, 3))
     return sample_poses(b.center, half_xy, min(pc.half_theta, b.half_theta), t.count, t.pose_seed)
 
