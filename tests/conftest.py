@@ -343,6 +343,65 @@ class GridBumps:
         return logsumexp(self.log_a - 0.5 * np.sum((d / self.sigma) ** 2, axis=-1), axis=1)
 
 
+# exact grid: FINE points per COARSE bin (x, y, θ) over the prior bounds
+GRID_FINE = (6, 6, 10)
+GRID_COARSE = (10, 10, 36)
+
+
+def fine_grid(bounds):
+    """Cell-centre poses (m, m, rad) of the fine grid over ``bounds``."""
+    n = [c * f for c, f in zip(GRID_COARSE, GRID_FINE, strict=True)]
+    axes = [bounds.lo[i] + (np.arange(n[i]) + 0.5) * (bounds.hi[i] - bounds.lo[i]) / n[i]
+            for i in range(3)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+
+def coarse_probs(log_post) -> np.ndarray:
+    """Bin masses (10·10·36,) of a log density on the fine grid (midpoint rule)."""
+    p = np.exp(log_post - log_post.max())
+    p = p.reshape(GRID_COARSE[0], GRID_FINE[0], GRID_COARSE[1], GRID_FINE[1], GRID_COARSE[2],
+                  GRID_FINE[2])
+    p = p.sum(axis=(1, 3, 5)).ravel()
+    return p / p.sum()
+
+
+def coarse_hist(bounds, poses, W) -> np.ndarray:
+    """Weighted histogram of poses over the coarse bins."""
+    idx = []
+    for i in range(3):
+        u = (poses[:, i] - bounds.lo[i]) / (bounds.hi[i] - bounds.lo[i])
+        idx.append(np.clip((u * GRID_COARSE[i]).astype(int), 0, GRID_COARSE[i] - 1))
+    flat = np.ravel_multi_index(idx, GRID_COARSE)
+    return np.bincount(flat, weights=W, minlength=int(np.prod(GRID_COARSE)))
+
+
+def tv(p, q) -> float:
+    """Total-variation distance of two bin-mass vectors."""
+    return 0.5 * float(np.abs(p - q).sum())
+
+
+def iid_floor(p, n, reps=200, seed=0) -> float:
+    """Mean TV of the empirical bin masses of n i.i.d. draws from p."""
+    rng = np.random.default_rng(seed)
+    return float(np.mean([tv(rng.multinomial(n, p) / n, p) for _ in range(reps)]))
+
+
+def chains_in_target(lik, bounds, rng, n=4000, frames=2):
+    """``n`` particles drawn from the exact ``frames``-frame target of ``lik`` on the fine
+    grid (drawn with ``rng``), jittered within a cell, as TemperedParticles; with the target's
+    coarse bin masses."""
+    from bctoolkit.estimators.tempering import TemperedParticles
+
+    G = fine_grid(bounds)
+    lp = frames * lik.log_likelihood(G)
+    p = coarse_probs(lp)
+    x = G[rng.choice(len(G), size=n, p=np.exp(lp - logsumexp(lp)))]
+    x = x + rng.uniform(-0.5, 0.5, x.shape) * (bounds.hi - bounds.lo) / np.array([60, 60, 360])
+    tp = TemperedParticles(x, np.zeros(len(x)), bounds.log_density(x),
+                           np.column_stack([lik.log_likelihood(x)] * frames))
+    return tp, p
+
+
 # --- end shared helpers (grid targets) ---
 
 

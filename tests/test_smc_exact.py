@@ -12,7 +12,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SIGMA, GridBumps  # noqa: F401  (registers the _grid_bumps plugin)
+from conftest import (  # noqa: F401  (GridBumps registers the _grid_bumps plugin)
+    SIGMA,
+    GridBumps,
+    chains_in_target,
+    coarse_hist,
+    coarse_probs,
+    fine_grid,
+    iid_floor,
+    tv,
+)
 from scipy.special import logsumexp
 
 from bctoolkit.core.actions import ProbeAction
@@ -26,8 +35,6 @@ from bctoolkit.core.observations import (
 from bctoolkit.core.pose import wrap_yaw
 from bctoolkit.core.task import TaskModel
 
-FINE = (6, 6, 10)  # fine grid points per coarse bin (x, y, θ)
-COARSE = (10, 10, 36)
 INTR = CameraIntrinsics.from_fov(4, 4, 0.6)
 FRAME = DepthObservation(np.ones((4, 4)), INTR, np.eye(4))
 C0 = np.array([0.55, 0.0, 0.0])  # the default bounds' centre
@@ -65,40 +72,6 @@ def bumps_cfg(target, sigma=SIGMA):
 
 
 # ----------------------------------------------------------------------------- exact grid
-def fine_grid(bounds):
-    n = [c * f for c, f in zip(COARSE, FINE, strict=True)]
-    axes = [bounds.lo[i] + (np.arange(n[i]) + 0.5) * (bounds.hi[i] - bounds.lo[i]) / n[i]
-            for i in range(3)]
-    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-
-
-def coarse_probs(log_post) -> np.ndarray:
-    """Bin masses (10·10·36,) of a log density on the fine grid (midpoint rule)."""
-    p = np.exp(log_post - log_post.max())
-    p = p.reshape(COARSE[0], FINE[0], COARSE[1], FINE[1], COARSE[2], FINE[2])
-    p = p.sum(axis=(1, 3, 5)).ravel()
-    return p / p.sum()
-
-
-def coarse_hist(bounds, poses, W) -> np.ndarray:
-    idx = []
-    for i in range(3):
-        u = (poses[:, i] - bounds.lo[i]) / (bounds.hi[i] - bounds.lo[i])
-        idx.append(np.clip((u * COARSE[i]).astype(int), 0, COARSE[i] - 1))
-    flat = np.ravel_multi_index(idx, COARSE)
-    return np.bincount(flat, weights=W, minlength=int(np.prod(COARSE)))
-
-
-def tv(p, q) -> float:
-    return 0.5 * float(np.abs(p - q).sum())
-
-
-def iid_floor(p, n, reps=200, seed=0) -> float:
-    """Mean TV of the empirical bin masses of n i.i.d. draws from p."""
-    rng = np.random.default_rng(seed)
-    return float(np.mean([tv(rng.multinomial(n, p) / n, p) for _ in range(reps)]))
-
-
 def mode_masses(poses, W, modes, sigma) -> np.ndarray:
     """Mass of each mode: particles assigned to the nearest centre (σ-scaled distance)."""
     d = poses[:, None, :] - np.asarray(modes)[None]
@@ -240,19 +213,14 @@ def test_mixture_proposal_density_matches_its_samples():
 def test_full_target_mh_leaves_the_tempered_target_invariant():
     """Chains started in the exact twin target stay there after many sweeps (jumps,
     independence proposals and delayed acceptance by factor all on)."""
-    from bctoolkit.estimators.tempering import MoveSettings, TemperedParticles, full_target_mh
+    from bctoolkit.estimators.tempering import MoveSettings, full_target_mh
 
     task = task_for(TWIN)
     b = task.bounds
     lik = GridBumps(GridBumps.Config(**bumps_cfg(TWIN)), task)
-    G = fine_grid(b)
-    lp = 2 * lik.log_likelihood(G)
-    p = coarse_probs(lp)
     rng = np.random.default_rng(2)
-    x = G[rng.choice(len(G), size=4000, p=np.exp(lp - logsumexp(lp)))]
-    x = x + rng.uniform(-0.5, 0.5, x.shape) * (b.hi - b.lo) / np.array([60, 60, 360])
-    tp = TemperedParticles(x, np.zeros(len(x)), b.log_density(x),
-                           np.column_stack([lik.log_likelihood(x)] * 2))
+    tp, p = chains_in_target(lik, b, rng)
+    x = tp.poses
     mv = MoveSettings(30, np.array([2e-5, 2e-5, 5e-4]), 0.5 * (b.hi - b.lo), np.array([np.pi]),
                       0.2, True, 2, 0.3, 0.5 * (b.lo + b.hi))
     full_target_mh(tp, [lik.log_likelihood] * 2, np.ones(2), b.log_density, mv, rng)

@@ -13,7 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SIGMA, GridBumps  # noqa: F401  (registers the _grid_bumps plugin)
+from conftest import (  # noqa: F401  (GridBumps registers the _grid_bumps plugin)
+    SIGMA,
+    GridBumps,
+    chains_in_target,
+    coarse_hist,
+    coarse_probs,
+    fine_grid,
+    iid_floor,
+    tv,
+)
 from scipy.special import logsumexp
 
 from bctoolkit.core.config import ScenarioConfig, build
@@ -27,7 +36,6 @@ from bctoolkit.estimators.tempering import (
     registration_centres,
 )
 
-COARSE, FINE = (10, 10, 36), (6, 6, 10)
 FRAME = DepthObservation(np.ones((4, 4)), CameraIntrinsics.from_fov(4, 4, 0.6), np.eye(4))
 C0 = np.array([0.55, 0.0, 0.0])
 
@@ -51,34 +59,6 @@ BRIDGE = {**REG, "registration_share_initial": 0.2}  # and a fifth of the first 
 
 def task() -> TaskModel:
     return TaskModel.from_config(ScenarioConfig(geometry={"kind": "rectangle_teeth"}))
-
-
-def fine_grid(b):
-    n = [c * f for c, f in zip(COARSE, FINE, strict=True)]
-    axes = [b.lo[i] + (np.arange(n[i]) + 0.5) * (b.hi[i] - b.lo[i]) / n[i] for i in range(3)]
-    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-
-
-def coarse_probs(log_p):
-    p = np.exp(log_p - log_p.max()).reshape(COARSE[0], FINE[0], COARSE[1], FINE[1], COARSE[2],
-                                            FINE[2]).sum(axis=(1, 3, 5)).ravel()
-    return p / p.sum()
-
-
-def coarse_hist(b, poses, W):
-    idx = [np.clip(((poses[:, i] - b.lo[i]) / (b.hi[i] - b.lo[i]) * COARSE[i]).astype(int), 0,
-                   COARSE[i] - 1) for i in range(3)]
-    return np.bincount(np.ravel_multi_index(idx, COARSE), weights=W,
-                       minlength=int(np.prod(COARSE)))
-
-
-def tv(p, q):
-    return 0.5 * float(np.abs(p - q).sum())
-
-
-def iid_floor(p, n, reps=200):
-    rng = np.random.default_rng(0)
-    return float(np.mean([tv(rng.multinomial(n, p) / n, p) for _ in range(reps)]))
 
 
 def masses(poses, W, modes):
@@ -211,19 +191,14 @@ def test_full_target_mh_with_a_registration_component_leaves_the_target_invarian
     """Chains started in the exact twin target (squared, 0.69 / 0.31) stay there after many
     sweeps with a registration component on the lighter mode only (no image): the
     independence ratio carries q's density, so the component does not pull mass."""
-    from bctoolkit.estimators.tempering import MoveSettings, TemperedParticles, full_target_mh
+    from bctoolkit.estimators.tempering import MoveSettings, full_target_mh
 
     t = task()
     b = t.bounds
     lik = GridBumps(GridBumps.Config(kind="_grid_bumps", **TWIN), t)
-    G = fine_grid(b)
-    lp = 2 * lik.log_likelihood(G)
-    p = coarse_probs(lp)
     rng = np.random.default_rng(2)
-    x = G[rng.choice(len(G), size=4000, p=np.exp(lp - logsumexp(lp)))]
-    x = x + rng.uniform(-0.5, 0.5, x.shape) * (b.hi - b.lo) / np.array([60, 60, 360])
-    tp = TemperedParticles(x, np.zeros(len(x)), b.log_density(x),
-                           np.column_stack([lik.log_likelihood(x)] * 2))
+    tp, p = chains_in_target(lik, b, rng)
+    x = tp.poses
     mv = MoveSettings(30, np.array([2e-5, 2e-5, 5e-4]), 0.5 * (b.hi - b.lo), np.array([np.pi]),
                       0.2, True, 2, 0.6, 0.5 * (b.lo + b.hi),
                       registration=np.array([TWIN["modes"][1]]), registration_share=0.5,
