@@ -86,7 +86,8 @@ from bctoolkit.likelihoods.insertion import InsertionOutcome
 
 __all__ = ["SMCEstimator", "PFEstimator", "SMCConfig", "PFConfig", "StepSettings",
            "WeightedParticles", "propose", "log_weights", "smoothed_log_prior",
-           "mh_rejuvenate_delayed", "mode_mean_pose", "DegenerateWeightsWarning"]
+           "mh_rejuvenate_delayed", "mode_mean_pose", "DegenerateWeightsWarning",
+           "on_distinct_rows"]
 
 log = logging.getLogger(__name__)
 
@@ -492,12 +493,32 @@ def _tempered_factor(scaled, obs, action, name: str, offset: bool):
     the offset nuisance sees x + Δ ("vision"); otherwise the factor sees x ("contact" when
     particles carry Δ, which it then ignores)."""
 
-    def factor(P, o=obs, a=action):
+    def log_lik(x, o=obs, a=action):
+        return _clean(scaled.log_likelihood(x, o, a), len(x), name)[0]
+
+    def factor(P):
         P = np.asarray(P)
-        x = apparent_poses(P) if offset else P[:, :3]
-        return _clean(scaled.log_likelihood(x, o, a), len(P), name)[0]
+        return on_distinct_rows(log_lik, apparent_poses(P) if offset else P[:, :3])
 
     return factor, "vision" if offset else "contact"
+
+
+def on_distinct_rows(fn, x) -> np.ndarray:
+    """fn (m, 3) -> (m,) evaluated once per distinct row of x (n, 3) (bytewise; first
+    occurrences in order) and spread back to the n rows: resampled copies and their common
+    proposals (yaw jumps of copies) share one evaluation. Every likelihood scores each pose
+    on its own, so the values are those of fn(x)."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if len(x) < 2:
+        return fn(x)
+    rows = x.view(np.dtype((np.void, x.itemsize * x.shape[1]))).ravel()
+    _, first, inv = np.unique(rows, return_index=True, return_inverse=True)
+    if len(first) == len(x):
+        return fn(x)
+    order = np.argsort(first)
+    pos = np.empty(len(first), dtype=np.intp)
+    pos[order] = np.arange(len(first))
+    return fn(x[first[order]])[pos[inv.reshape(-1)]]
 
 
 def _offset_stats(P) -> dict:

@@ -28,7 +28,11 @@ file) from the observation's camera (intrinsics, X_WC); o is the observed image 
   so memory stays bounded for any N. With ``fused: true`` and the batched renderer, ℓ is
   computed in the fragment shader and only per-hypothesis sums return to NumPy.
 - The renderer is built once and its camera set only when the observation's camera (intrinsics,
-  X_WC) changes; the per-observation arrays are cached for the last observation.
+  X_WC) changes. With the ``profile`` renderer (camera state in plain arrays) each of the
+  last ``CAMERAS`` cameras keeps its own camera-set copy of the renderer (the SDF shared), and
+  the per-observation arrays of the last ``CAMERAS`` observations are kept: the tempered
+  sampler's moves score every frame so far in turn, and switching between them then costs no
+  camera set-up (the same arrays, so the same scores). Other renderers are re-pointed.
 - **pixel_stride k > 1 (approximation, off by default).** Eq. 6 is evaluated on the pixel
   subgrid u = k u' + (k-1)//2 (v alike): the renderer samples exactly those pixel centres
   (intrinsics fx/k, (cx - (k-1)//2)/k), so each scored pixel is exact and the mean over the
@@ -57,8 +61,10 @@ file) from the observation's camera (intrinsics, X_WC); o is the observed image 
 
 from __future__ import annotations
 
+import copy
 import math
 import weakref
+from collections import OrderedDict
 from typing import Literal
 
 import numpy as np
@@ -77,8 +83,19 @@ from bctoolkit.sim.render.base import (
     stable_pixel_scores,
     table_depth,
 )
+from bctoolkit.sim.render.profile import ProfileRenderer
 
 __all__ = ["DepthLikelihood", "pixel_log_likelihood", "depth_log_likelihood"]
+
+CAMERAS = 8  # cameras (and observations) whose renderer set-up and arrays are kept
+
+
+def _remember(cache: OrderedDict, key, value, size: int = CAMERAS) -> None:
+    """Put ``value`` under ``key`` in a least-recently-used cache of at most ``size`` entries."""
+    cache[key] = value
+    cache.move_to_end(key)
+    while len(cache) > size:
+        cache.popitem(last=False)
 
 
 def _constants(b: float, p_out: float, c_out: float) -> tuple[float, float, float]:
@@ -147,8 +164,8 @@ class DepthLikelihood(Likelihood):
         self.task = task
         self.renderer = build("renderer", cfg.renderer, task)
         self._camera_key = None
-        self._obs_key = None
-        self._obs_cache = None
+        self._renderers: OrderedDict = OrderedDict()  # camera key -> camera-set renderer copy
+        self._prepared: OrderedDict = OrderedDict()  # (camera, obs) key -> per-obs arrays
         self._view_cache = None
         self._peg_key = None
         self._peg_full = None
@@ -174,18 +191,35 @@ class DepthLikelihood(Likelihood):
         """Point the renderer at the observation's camera (and ROI) when it changed."""
         K = obs.intrinsics
         key = (K, obs.X_WC.tobytes())
-        if key == self._camera_key:
-            return
+        if type(self.renderer) is ProfileRenderer:
+            self._point_profile(key, K, obs.X_WC)
+        elif key != self._camera_key:
+            self.renderer.set_camera(K, obs.X_WC, roi=self._roi(K, obs.X_WC))
+        self._camera_key = key
+
+    def _point_profile(self, key, K, X_WC) -> None:
+        """The kept copy of the profile renderer set to this camera, or a new one (shallow: the
+        SDF and the kernels shared, the camera arrays its own)."""
+        kept = self._renderers.get(key)
+        if kept is None or not self._camera_is(kept, K, X_WC):
+            kept = copy.copy(self.renderer) if self._renderers else self.renderer
+            kept.set_camera(K, X_WC, roi=self._roi(K, X_WC))
+        _remember(self._renderers, key, kept)
+        self.renderer = kept
+
+    @staticmethod
+    def _camera_is(renderer, K, X_WC) -> bool:
+        """Whether ``renderer`` is set to this camera (not re-pointed from outside)."""
+        return renderer.intrinsics == K and np.array_equal(renderer.X_WC, X_WC)
+
+    def _roi(self, K, X_WC) -> tuple[int, int, int, int]:
+        """The rendered window (u0, v0, u1, v1) of a camera."""
         if self.cfg.roi == "auto":
             bb = self.task.bounds
             m = np.array([self.cfg.roi_margin, self.cfg.roi_margin, 0.0])
             grown = PoseBounds(bb.lo - m, bb.hi + m)
-            roi = roi_for_bounds(self.task, K, obs.X_WC, margin_px=2, bounds=grown)
-        else:
-            roi = (0, 0, K.width, K.height)
-        self.renderer.set_camera(K, obs.X_WC, roi=roi)
-        self._camera_key = key
-        self._obs_key = None
+            return roi_for_bounds(self.task, K, X_WC, margin_px=2, bounds=grown)
+        return (0, 0, K.width, K.height)
 
     def peg_depth(self, intrinsics) -> np.ndarray | None:
         """(H, W) float32 depth [m] of the peg on the tool seen by the wrist camera (X_CT =
@@ -235,9 +269,12 @@ class DepthLikelihood(Likelihood):
     def _prepare(self, obs: DepthObservation):
         """Per-observation arrays: observed window, background scores, outside-ROI sum, peg
         depth in the window (None: no self-occlusion)."""
-        key = (id(obs), obs.depth.tobytes())
-        if key == self._obs_key:
-            return self._obs_cache
+        key = (self._camera_key, self.renderer.roi, id(obs), obs.depth.tobytes(),
+               obs.valid.tobytes())
+        hit = self._prepared.get(key)
+        if hit is not None and hit[0]() is obs:
+            self._prepared.move_to_end(key)
+            return hit[1]
         u0, v0, u1, v1 = self.renderer.roi
         o = np.where(obs.valid, obs.depth, 0.0).astype(np.float32)
         window = np.ascontiguousarray(o[v0:v1, u0:u1])
@@ -252,9 +289,9 @@ class DepthLikelihood(Likelihood):
                 peg_window = None
         bg_scores = self._pixel_scores(window, bg_window[None])[0]
         outside = self._outside_roi_sum(o, obs, peg_full)
-        self._obs_cache = (window, bg_scores, outside, peg_window)
-        self._obs_key = key
-        return self._obs_cache
+        prepared = (window, bg_scores, outside, peg_window)
+        _remember(self._prepared, key, (weakref.ref(obs), prepared))
+        return prepared
 
     # ------------------------------------------------------------------ Eq. 6-7
     def _window_sums(self, poses, window, bg_scores, peg) -> np.ndarray:

@@ -102,6 +102,35 @@ def _model(model_points) -> np.ndarray:
     return P
 
 
+def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the distinct rows of ``rows`` (n, k) (bytewise, first occurrences in order)
+    and, per row, its position among them: a batch's repeated poses (a resampled belief's
+    copies) are scored once, each pose on its own, so the values do not change."""
+    a = np.ascontiguousarray(rows, dtype=np.float64)
+    _, first, inv = np.unique(a.view(np.dtype((np.void, a.itemsize * a.shape[1]))).ravel(),
+                              return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    pos = np.empty(len(first), dtype=np.intp)
+    pos[order] = np.arange(len(first))
+    return first[order], pos[inv.reshape(-1)]
+
+
+_TREES: dict[bytes, object] = {}  # model points (bytes) -> their KD-tree, the last few kept
+
+
+def _tree(P: np.ndarray):
+    """scipy ``cKDTree`` of the model points P (M, 3), built once per point set."""
+    from scipy.spatial import cKDTree
+
+    key = P.tobytes()
+    tree = _TREES.get(key)
+    if tree is None:
+        if len(_TREES) >= 8:
+            _TREES.pop(next(iter(_TREES)))
+        tree = _TREES[key] = cKDTree(P)
+    return tree
+
+
 def _transform(X: np.ndarray, P: np.ndarray) -> np.ndarray:
     return np.einsum("nij,mj->nmi", X[:, :3, :3], P) + X[:, None, :3, 3]
 
@@ -110,15 +139,14 @@ def add(est, gt, model_points):
     """ADD [m]: mean over model points x of ‖(R x + t) − (R* x + t*)‖."""
     X, Xs, single = _pair(est, gt)
     P = _model(model_points)
-    d = np.linalg.norm(_transform(X, P) - _transform(Xs, P), axis=2)
-    return _out(d.mean(axis=1), single)
+    keep, inv = _distinct(np.concatenate([X.reshape(len(X), -1), Xs.reshape(len(Xs), -1)], 1))
+    d = np.linalg.norm(_transform(X[keep], P) - _transform(Xs[keep], P), axis=2)
+    return _out(d.mean(axis=1)[inv], single)
 
 
 def add_s(est, gt, model_points, order: Literal["paper", "bop"] = "paper", chunk: int = 256):
     """ADD-S [m] (paper's equation; ``order="bop"`` for the BOP toolkit's ``adi``, see the
     module docstring). KD-tree nearest neighbours, vectorised over the batch."""
-    from scipy.spatial import cKDTree
-
     X, Xs, single = _pair(est, gt)
     P = _model(model_points)
     if order == "paper":
@@ -127,13 +155,15 @@ def add_s(est, gt, model_points, order: Literal["paper", "bop"] = "paper", chunk
         rel = np.linalg.solve(X, Xs)
     else:
         raise ObservationError(f"order: expected 'paper' or 'bop', got {order!r}")
-    tree = cKDTree(P)
+    keep, inv = _distinct(rel.reshape(len(rel), -1))
+    rel = rel[keep]
+    tree = _tree(P)
     out = np.empty(len(rel))
     for s in range(0, len(rel), chunk):
         q = _transform(rel[s:s + chunk], P)
         d, _ = tree.query(q.reshape(-1, 3), k=1)
         out[s:s + chunk] = d.reshape(q.shape[:2]).mean(axis=1)
-    return _out(out, single)
+    return _out(out[inv], single)
 
 
 def pose_errors(est, gt, geometry=None, model_points=None) -> dict:
