@@ -242,3 +242,30 @@ def test_config_and_input_errors(task, obs, lik):
         lik.log_likelihood(TRUE, np.zeros((48, 48)))
     with pytest.raises(ObservationError, match="poses"):
         lik.log_likelihood(np.array([[np.nan, 0.0, 0.0]]), obs)
+
+
+def test_alternating_cameras_keep_their_set_up_and_scores(task, obs):
+    # the tempered sampler scores every frame in turn: each camera keeps its own set-up
+    # renderer, and the scores are bit-for-bit those of a likelihood that saw one frame only
+    P = task.bounds.sample(16, np.random.default_rng(8))
+    X = obs.X_WC.copy()
+    X[1, 3] += 0.008
+    moved = DepthObservation(obs.depth, obs.intrinsics, X)
+    fresh = {id(o): build("likelihood", {"kind": "depth"}, task).log_likelihood(P, o)
+             for o in (obs, moved)}
+    lik = build("likelihood", {"kind": "depth"}, task)
+    seen = {}
+    for o in (obs, moved, obs, moved, obs):
+        np.testing.assert_array_equal(lik.log_likelihood(P, o), fresh[id(o)])
+        seen.setdefault(id(o), set()).add(id(lik.renderer))
+    assert all(len(s) == 1 for s in seen.values())  # one renderer per camera, reused
+    assert seen[id(obs)] != seen[id(moved)]
+    # a renderer re-pointed from outside is set back to the observation's camera
+    lik.renderer.set_camera(obs.intrinsics, X)
+    np.testing.assert_array_equal(lik.log_likelihood(P, obs), fresh[id(obs)])
+    # another image from the same camera is prepared anew (not a stale cache hit)
+    other = observe(task, TRUE + [0.004, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        lik.log_likelihood(P, other),
+        build("likelihood", {"kind": "depth"}, task).log_likelihood(P, other))
+    assert not np.array_equal(lik.log_likelihood(P, other), fresh[id(obs)])

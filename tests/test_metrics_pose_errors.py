@@ -158,3 +158,22 @@ def test_pose_errors_dict_and_bad_input(geom):
         add_s([0, 0, 0], [0, 0, 0], np.zeros((0, 3)))
     with pytest.raises(ObservationError, match="NaN"):
         rotation_error([0, 0, np.nan], [0, 0, 0])
+
+
+def test_repeated_poses_scored_once_with_the_same_values(geom):
+    # a resampled belief's copies: ADD and ADD-S score each distinct pose once; the values
+    # are bit-for-bit those of the distinct poses alone and of one pose at a time
+    rng = np.random.default_rng(11)
+    P = geom.model_points(300, rng)
+    distinct = _random_poses(rng, 9)
+    idx = rng.integers(0, 9, 40)
+    est, gt = distinct[idx], _random_poses(rng, 1)[0]
+    for f in (add, add_s, lambda e, g, p: add_s(e, g, p, order="bop")):
+        dup, once = f(est, gt, P), f(distinct, gt, P)
+        np.testing.assert_array_equal(dup, once[idx])
+        np.testing.assert_array_equal(dup[:3], [f(e, gt, P) for e in est[:3]])
+    # pairs are distinct when the ground truths differ: the same estimate against two truths
+    gts = _random_poses(rng, 2)
+    two = add(np.stack([distinct[0], distinct[0]]), gts, P)
+    assert two[0] != two[1]
+    np.testing.assert_array_equal(two, [add(distinct[0], g, P) for g in gts])
