@@ -15,6 +15,13 @@ Records (bench/results/smc.json; unit s, medians after a warm-up):
   run alternately in the same process. Extra: likelihood evaluations of each, the
   registration's own time, stages per frame, the estimate's errors. ``--only
   vision_registration`` (bench/results/smc_vision_registration.json).
+- ``smc_vision_reuse`` {N, frames, cameras}: the tempered vision phase (the configs'
+  settings) on 3 frames from 3 camera poses (a few mm apart), with today's reuse (each camera
+  keeps its set-up profile renderer and observation arrays; each distinct pose scored once);
+  baseline ``no_reuse``: the path before, in the same process, alternately (the kept set-ups
+  dropped whenever the camera or the frame changes, every pose scored). Extra: depth poses
+  scored by each, ``identical`` (the two estimates bit for bit), the 1-minute load average.
+  ``--only vision_reuse`` (bench/results/smc_vision_reuse.json).
 - ``smc_contact_update`` {N}: one contact-phase SIR update with the joint likelihood
   (quasistatic contact model) from a belief around the pose, observation synthesised from the
   model at the pose. Baseline ``joint_likelihood``: evaluating the joint likelihood alone on N
@@ -49,6 +56,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 import numpy as np  # noqa: E402
 from _common import Bench, median_time  # noqa: E402
 
+import bctoolkit.estimators.smc as smc_module  # noqa: E402
 from bctoolkit.core.belief import ParticleBelief  # noqa: E402
 from bctoolkit.core.config import ScenarioConfig, build  # noqa: E402
 from bctoolkit.core.observations import DepthObservation  # noqa: E402
@@ -157,6 +165,67 @@ def bench_vision_tempered(b: Bench, task, depth, frames, quick: bool, reps: int)
                  stages=info["tempered"][1],
                  pos_err_m=float(np.linalg.norm(e[:2] - X_TRUE[:2])),
                  yaw_err_rad=float(abs(wrap_yaw(e[2] - X_TRUE[2]))))
+
+
+def moved_frames(task, depth, n: int = 3) -> list[DepthObservation]:
+    """n noisy frames of X_TRUE from camera poses 4 mm apart in x (profile renderer)."""
+    rng = np.random.default_rng(1)
+    out = []
+    for i in range(n):
+        X_WC = task.observe_X_WC().copy()
+        X_WC[0, 3] += 0.004 * (i - 1)
+        depth.renderer.set_camera(task.intrinsics, X_WC)
+        img = depth.renderer.render(X_TRUE[None])[0]
+        out.append(DepthObservation.from_raw(img + rng.normal(0, 1e-3, img.shape) * (img > 0),
+                                             task.intrinsics, X_WC))
+    return out
+
+
+def _no_reuse(depth):
+    """The depth likelihood as before the reuse: its kept renderer set-ups dropped when the
+    camera changes, its observation arrays when the frame changes (as one renderer and one
+    observation cache did)."""
+    inner, last = depth.log_likelihood, {"cam": None, "obs": None}
+
+    def log_likelihood(poses, obs, action=None):
+        cam = (obs.intrinsics, obs.X_WC.tobytes())
+        if cam != last["cam"]:
+            depth._renderers.clear()
+        if cam != last["cam"] or obs is not last["obs"]:
+            depth._prepared.clear()
+        last["cam"], last["obs"] = cam, obs
+        return inner(poses, obs, action)
+
+    return log_likelihood
+
+
+def bench_vision_reuse(b: Bench, task, quick: bool, reps: int) -> None:
+    """``smc_vision_reuse``: the tempered vision phase with the set-up reuse and distinct-pose
+    scoring vs without, 3 frames from 3 cameras, alternately in one process."""
+    depth = build("likelihood", {"kind": "depth"}, task)
+    frames = moved_frames(task, depth)
+    all_rows = smc_module.on_distinct_rows
+    for N in ((1000,) if quick else (500, 1000)):
+        cfg = {"kind": "smc", "num_particles": N, "beta_depth": BETA_DEPTH, **TEMPERED}
+        info = {}
+
+        def run(reuse, cfg=cfg, info=info):
+            if not reuse:
+                smc_module.on_distinct_rows = lambda fn, x: fn(np.ascontiguousarray(x, float))
+                depth.log_likelihood = _no_reuse(depth)
+            try:
+                _, evals, e = _vision_run(task, depth, frames, cfg, 7)
+            finally:
+                smc_module.on_distinct_rows = all_rows
+                depth.__dict__.pop("log_likelihood", None)
+            info[reuse] = (evals, e)
+
+        t_old, t_new = _interleaved(lambda: run(False), lambda: run(True), reps)
+        b.record("smc_vision_reuse", {"N": N, "frames": 3, "cameras": 3, **TEMPERED}, t_new,
+                 "s", baseline="no_reuse", baseline_value=t_old, likelihood_evals=info[True][0],
+                 no_reuse_likelihood_evals=info[False][0],
+                 identical=bool(np.array_equal(info[True][1], info[False][1])),
+                 load_avg_1min=os.getloadavg()[0])
 
 
 def bench_vision_registration(b: Bench, task, depth, frames, quick: bool, reps: int) -> None:
@@ -280,7 +349,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", choices=["vision_tempered", "vision_registration", "ig_select",
-                                       "ig_select_modes"],
+                                       "ig_select_modes", "vision_reuse"],
                     default=None,
                     help="run one record only")
     args = ap.parse_args()
@@ -296,6 +365,11 @@ def main():
         b = Bench("smc_ig_select_modes")
         bench_ig_select_modes(b, task, build("likelihood", {"kind": "joint"}, task), args.quick,
                               reps)
+        b.write()
+        return
+    if args.only == "vision_reuse":
+        b = Bench("smc_vision_reuse")
+        bench_vision_reuse(b, TaskModel.from_config(ScenarioConfig()), args.quick, reps)
         b.write()
         return
     task, depth, joint, frames = setup()
