@@ -107,3 +107,36 @@ def test_scalar_pixel_score_equals_array_form():
                     for a, b in zip(o, r)])
     np.testing.assert_allclose(got, ref, rtol=2e-6, atol=2e-6)
     assert np.all(got[:40] == c)
+
+
+def test_pocket_sdf_raster_is_computed_once_per_polygon_and_returns_equal_copies():
+    """The raster is cached per (polygon, grid): a second call returns an equal, independent
+    array without computing again; another resolution is computed anew."""
+    from shapely.geometry import Polygon
+
+    from bctoolkit.sim.render import profile
+
+    poly = Polygon([(-0.011, -0.007), (0.013, -0.007), (0.013, 0.009), (-0.011, 0.009)])
+    calls = []
+    real = profile._sdf_raster
+
+    def counted(*a):
+        calls.append(a[1:])
+        return real(*a)
+
+    profile._SDF_CACHE.clear()
+    try:
+        profile._sdf_raster = counted
+        a, oa, ha = profile.pocket_sdf_raster(poly, 5e-4, 2e-3)
+        a[0, 0] = 99.0  # the caller's copy: the cached raster must not change
+        b, ob, hb = profile.pocket_sdf_raster(poly, 5e-4, 2e-3)
+        c, _, _ = profile.pocket_sdf_raster(poly, 1e-3, 2e-3)
+    finally:
+        profile._sdf_raster = real
+        profile._SDF_CACHE.clear()
+    assert calls == [(5e-4, 2e-3), (1e-3, 2e-3)]
+    assert (oa, ha) == (ob, hb) and b[0, 0] != 99.0
+    ref, _, _ = real(poly, 5e-4, 2e-3)
+    assert np.array_equal(b, ref) and b.shape != c.shape
+    # the signed distance: the corner node lies 2 mm outside both edges -> 2√2 mm
+    assert b[0, 0] == pytest.approx(2e-3 * np.sqrt(2), rel=1e-9)

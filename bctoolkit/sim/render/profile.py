@@ -47,10 +47,23 @@ from bctoolkit.sim.render.base import DepthRendererBase, RendererConfig, stable_
 __all__ = ["ProfileRenderer", "pocket_sdf_raster"]
 
 
+_SDF_CACHE: dict = {}  # (polygon WKB, resolution, margin) -> raster; the model's few pockets
+
+
 def pocket_sdf_raster(polygon, resolution: float, margin: float):
     """(sdf (ny, nx) float64, origin (x0, y0), resolution): Euclidean signed distance [m] to
     ``polygon`` (negative inside) at the nodes x0 + i h, y0 + j h of a grid covering its
-    bounds grown by ``margin``."""
+    bounds grown by ``margin``; computed once per polygon and grid per process (a copy)."""
+    key = (polygon.wkb, float(resolution), float(margin))
+    if key not in _SDF_CACHE:
+        if len(_SDF_CACHE) >= 16:
+            _SDF_CACHE.pop(next(iter(_SDF_CACHE)))
+        _SDF_CACHE[key] = _sdf_raster(polygon, float(resolution), float(margin))
+    sdf, origin, h = _SDF_CACHE[key]
+    return sdf.copy(), origin, h
+
+
+def _sdf_raster(polygon, resolution: float, margin: float):
     import shapely
 
     x0, y0, x1, y1 = polygon.bounds
