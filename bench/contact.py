@@ -32,13 +32,17 @@ pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the t
 seed 7) and the table (pose seed 2026). Both the point-contact and the default hydroelastic
 world are run.
 
-Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``
+Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only] [--contacts
+hydroelastic] [--world JSON] [--name NAME]`` (``--world``: extra world config keys for the
+fidelity worlds, e.g. ``'{"probe_timing": "old"}'``; ``--name``: write
+bench/results/NAME.json instead of contact.json)
 (``--no-fidelity`` keeps the committed fidelity records, marked ``carried_over``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -145,7 +149,8 @@ class FidelityTally:
     localisation: list = field(default_factory=list)
 
 
-def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: str):
+def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: str,
+             world_set: dict | None = None):
     """Probes on the Drake iiwa world (``n_poses`` true hole poses per geometry, ``n_probes``
     per pose: every 5th aligned with the pocket, the others ±5 mm, ±0.3 rad off it); both
     models simulate each probe at the world's TRUE hole pose. The probe set (seed 123) is fixed
@@ -154,16 +159,18 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
     tally = FidelityTally()
     for kind in geometries:
         for k in range(n_poses):
-            _probe_world(tally, kind, k, n_probes, world_contact, rng)
+            _probe_world(tally, kind, k, n_probes, world_contact, rng, world_set or {})
     _record_evidence_fidelity(b, tally.evidence, world_contact)
     _record_world_truth_fidelity(b, tally, geometries, n_poses, n_probes, world_contact)
     _loc_record(b, tally.localisation, world_contact)
 
 
 def _probe_world(tally: FidelityTally, kind: str, k: int, n_probes: int, world_contact: str,
-                 rng) -> None:
-    """One world (geometry ``kind``, true pose ``k`` drawn from ``rng``) and its probes."""
-    world_cfg = {"kind": "drake_iiwa", "physics": {"contact": world_contact}}
+                 rng, world_set: dict) -> None:
+    """One world (geometry ``kind``, true pose ``k`` drawn from ``rng``; ``world_set``: extra
+    world config keys, e.g. the old probe timing) and its probes."""
+    physics = {"contact": world_contact, **world_set.get("physics", {})}
+    world_cfg = {**world_set, "kind": "drake_iiwa", "physics": physics}
     sc = ScenarioConfig(geometry={"kind": kind}, world=world_cfg)
     task = TaskModel.from_config(sc)
     x_true = task.bounds.sample(1, rng)[0]
@@ -313,8 +320,14 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-fidelity", action="store_true")
     ap.add_argument("--fidelity-only", action="store_true")
+    ap.add_argument("--contacts", default="point,hydroelastic",
+                    help="comma-separated world contact models for the fidelity records")
+    ap.add_argument("--world", default="{}",
+                    help="JSON of extra world config keys, e.g. '{\"probe_timing\": \"old\"}'")
+    ap.add_argument("--name", default="contact", help="results file bench/results/NAME.json")
     args = ap.parse_args()
-    b = Bench("contact")
+    world_set = json.loads(args.world)
+    b = Bench(args.name)
     t0 = time.perf_counter()
     if not args.fidelity_only:
         task = TaskModel.from_config(ScenarioConfig())  # rectangle_teeth, default probe settings
@@ -322,9 +335,9 @@ def main():
     if not args.no_fidelity:
         geoms, n_poses, n_probes = ((("rectangle_teeth",), 1, 5) if args.quick
                                     else (FIDELITY_GEOMETRIES, 4, 8))
-        for wc in ("point", "hydroelastic"):
+        for wc in args.contacts.split(","):
             try:
-                fidelity(b, geoms, n_poses, n_probes, wc)
+                fidelity(b, geoms, n_poses, n_probes, wc, world_set)
             except ImportError as e:
                 print(f"fidelity skipped: the world is not available ({e})")
     if args.no_fidelity:
@@ -336,8 +349,6 @@ def main():
 def carry_over(b: Bench) -> None:
     """Keep the committed file's records that this run did not produce (the fidelity ones
     under ``--no-fidelity``), marked ``carried_over: true``."""
-    import json
-
     from _common import RESULTS
 
     path = RESULTS / "contact.json"

@@ -38,13 +38,30 @@ from bctoolkit.core.pose import compose, relative  # noqa: E402
 from bctoolkit.core.task import TaskModel  # noqa: E402
 
 HOLE = np.array([0.553, -0.004, 0.4])
+PROFILE = "realistic"  # the default episode's world (configs/episode.yaml): approach included
+#: the world's probe and insertion timing before the faster defaults (docs/world-gap.md)
+OLD_SETTINGS = {"descent_free_speed": None, "descent_brake_distance": 0.0, "descent_hold": 0.3,
+                "as_built": {"approach": {"speed": 0.05, "final_speed": 0.01}},
+                "insert": {"free_speed": None}, "physics": {"time_step": 0.002}}
+OUTCOMES = ("top_face", "pocket", "off_block")
+TARGET_PROBE_S = 0.15
 
 
-def make(contact: str):
-    world = {"kind": "drake_iiwa", "physics": {"contact": contact}}
+def make(contact: str, settings: str = "new"):
+    world = {"kind": "drake_iiwa", "profile": PROFILE, "physics": {"contact": contact}}
+    if settings == "old":
+        world = _merged(OLD_SETTINGS, world)
     sc = validate(ScenarioConfig, {"hole_pose": HOLE.tolist(), "world": world})
     task = TaskModel.from_config(sc)
     return sc, task
+
+
+def _merged(a: dict, b: dict) -> dict:
+    """a updated by b, nested dicts merged."""
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def plant_only():
@@ -66,7 +83,8 @@ class LoadBench(Bench):
         return super().record(*args, **kwargs)
 
 
-def bench_world(b: Bench, contact: str, reps: int) -> None:
+def bench_build(b: Bench, contact: str, reps: int) -> None:
+    """``world_build_first`` and ``world_build`` (baseline ``plant_only``, same run)."""
     sc, task = make(contact)
     t_plant = median_time(plant_only, repeats=reps)
     holder = {}
@@ -82,43 +100,85 @@ def bench_world(b: Bench, contact: str, reps: int) -> None:
     b.record("world_build_first", {"contact": contact}, t_cold, "s", baseline="plant_only",
              baseline_value=t_plant)
     t_build = median_time(build_adapter, repeats=max(2, reps // 2), warmup=0)
-    b.record("world_build", {"contact": contact}, t_build, "s", baseline="plant_only",
-             baseline_value=t_plant)
-    ad = holder["ad"]
+    b.record("world_build", {"contact": contact, "profile": PROFILE}, t_build, "s",
+             baseline="plant_only", baseline_value=t_plant)
+    holder["ad"].close()
 
+
+def _actions(task) -> dict:
     def act(offset_O):
         tool = compose(HOLE, np.asarray(offset_O, float))
         return ProbeAction.from_array(relative(task.reference, tool))
 
-    actions = {"top_face": act([0.028, 0.0, 0.0]), "pocket": act([0.0, 0.0, 0.0]),
-               "off_block": act([0.09, 0.0, 0.0])}
-    times, sims = {}, {}
-    for name in ("off_block", "top_face", "pocket"):
-        last = {}
+    return {"top_face": act([0.028, 0.0, 0.0]), "pocket": act([0.0, 0.0, 0.0]),
+            "off_block": act([0.09, 0.0, 0.0])}
 
-        def run(a=actions[name], last=last):
-            last["obs"] = ad.probe(a)
 
-        times[name] = median_time(run, repeats=reps)
-        sims[name] = float(last["obs"].t[-1])
-    for name in ("top_face", "pocket", "off_block"):
-        b.record("world_probe", {"contact": contact, "outcome": name}, times[name], "s",
-                 baseline="off_block", baseline_value=times["off_block"], sim_s=sims[name],
-                 wall_per_sim_s=times[name] / max(sims[name], 1e-9))
-    for pose_name, pose in (("true", HOLE), ("5mm_off", HOLE + [0.005, 0, 0])):
-        res = {}
+def _timed_probe(ad, a) -> tuple[float, float, object]:
+    """(wall s, simulated s incl. the approach, observation) of one probe."""
+    t_sim = ad.world.root.get_time()
+    t0 = time.perf_counter()
+    obs = ad.probe(a)
+    return time.perf_counter() - t0, ad.world.root.get_time() - t_sim, obs
 
-        def ins(pose=pose, res=res):
-            res["r"] = ad.insert(pose)
 
-        t = median_time(ins, repeats=max(2, reps // 2))
-        b.record("world_insert", {"contact": contact, "pose": pose_name}, t, "s",
-                 baseline="world_probe_off_block", baseline_value=times["off_block"],
-                 success=bool(res["r"].success), sim_s=float(res["r"].duration),
-                 wall_per_sim_s=t / max(float(res["r"].duration), 1e-9))
-    t_depth = median_time(ad.observe_depth, repeats=reps)
+def bench_probes(b: Bench, contact: str, reps: int) -> None:
+    """``world_probe`` per outcome and settings (old, new: interleaved on two adapters of the
+    same scenario, each probe approached from the previous one's start) and
+    ``world_probe_mean``."""
+    ads, acts = {}, {}
+    for st in ("old", "new"):
+        sc, task = make(contact, st)
+        ads[st] = build("adapter", sc.world, sc, task, np.random.default_rng(0))
+        acts[st] = _actions(task)
+    wall = {(st, o): [] for st in ads for o in OUTCOMES}
+    last = {}
+    for rep in range(reps + 1):  # the first round is the warm-up
+        for st, ad in ads.items():
+            for o in OUTCOMES:
+                t, sim, obs = _timed_probe(ad, acts[st][o])
+                if rep:
+                    wall[st, o].append(t)
+                last[st, o] = (sim, obs, ad.last_approach)
+    med = {k: float(np.median(v)) for k, v in wall.items()}
+    for o in OUTCOMES:
+        for st in ads:
+            sim, obs, appr = last[st, o]
+            extra = {"sim_s": sim, "wall_per_sim_s": med[st, o] / sim, "samples": len(obs.t),
+                     "stop": obs.stop_reason.name, "z_stop_mm": float(obs.X_WT[-1, 2, 3] * 1e3),
+                     "approach_error_mm": (None if appr is None
+                                           else float(np.linalg.norm(appr["error"]) * 1e3))}
+            base = {} if st == "old" else {"baseline": "settings_old",
+                                           "baseline_value": med["old", o]}
+            b.record("world_probe", {"contact": contact, "profile": PROFILE, "outcome": o,
+                                     "settings": st}, med[st, o], "s", **base, **extra)
+    mean = {st: float(np.mean([med[st, o] for o in OUTCOMES])) for st in ads}
+    b.record("world_probe_mean", {"contact": contact, "profile": PROFILE, "settings": "new"},
+             mean["new"], "s", baseline="settings_old", baseline_value=mean["old"],
+             target=TARGET_PROBE_S, meets_target=bool(mean["new"] <= TARGET_PROBE_S))
+    bench_insert(b, contact, ads, max(2, reps // 2))
+    t_depth = median_time(ads["new"].observe_depth, repeats=reps)
     b.record("world_depth", {"contact": contact, "size": "64x64"}, t_depth, "s")
-    ad.close()
+    for ad in ads.values():
+        ad.close()
+
+
+def bench_insert(b: Bench, contact: str, ads: dict, reps: int) -> None:
+    """``world_insert`` per pose (true: success; 5 mm off: force stop) and settings."""
+    for pose_name, pose in (("true", HOLE), ("5mm_off", HOLE + [0.005, 0, 0])):
+        t, res = {}, {}
+        for st, ad in ads.items():
+            def ins(ad=ad, st=st):
+                res[st] = ad.insert(pose)
+
+            t[st] = median_time(ins, repeats=reps)
+        for st in ads:
+            base = {} if st == "old" else {"baseline": "settings_old", "baseline_value": t["old"]}
+            r = res[st]
+            b.record("world_insert", {"contact": contact, "profile": PROFILE, "pose": pose_name,
+                                      "settings": st}, t[st], "s", **base,
+                     success=bool(r.success), reason=r.reason, sim_s=float(r.duration),
+                     max_force=float(r.max_force), wall_per_sim_s=t[st] / float(r.duration))
 
 
 def main():
@@ -128,7 +188,8 @@ def main():
     reps = 2 if args.quick else 5
     b = LoadBench("world")
     for contact in (["hydroelastic"] if args.quick else ["hydroelastic", "point"]):
-        bench_world(b, contact, reps)
+        bench_build(b, contact, reps)
+        bench_probes(b, contact, reps)
     b.write()
 
 

@@ -262,3 +262,17 @@ def test_estimators_reach_their_noise_free_floor_on_the_ideal_world(kind):
     assert res.summary["world"]["profile"] == "ideal"
     assert res.summary["world"]["hand_eye"]["translation"] == [0.0, 0.0, 0.0]
     assert res.summary["add_s_m"] * 1e3 < IDEAL_FLOOR_MM[kind], res.summary["add_s_m"]
+
+
+def test_true_sensor_wrench_map_equals_the_frame_change():
+    """The precomputed (6, 6) map gives wrench_in_true_sensor_frame's answer."""
+    from bctoolkit.sim.as_built import true_sensor_wrench_map
+    from bctoolkit.sim.noise import rotation_from_rotvec
+
+    rng = np.random.default_rng(5)
+    X = np.eye(4)
+    X[:3, :3] = rotation_from_rotvec(rng.normal(0, 0.05, 3))
+    X[:3, 3] = rng.normal(0, 0.002, 3)
+    A = true_sensor_wrench_map(X)
+    for w in rng.normal(0, 5, (4, 6)):
+        np.testing.assert_allclose(A @ w, wrench_in_true_sensor_frame(w, X), atol=1e-12)

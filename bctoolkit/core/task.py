@@ -91,15 +91,35 @@ class TaskModel:
         """Planar tool pose X_WR ∘ a (3,) of a probe."""
         return action.tool_pose(self.reference)
 
-    def descent_schedule(self, travel: float) -> list[tuple[float, float, float]]:
+    def descent_schedule(self, travel: float, free_speed: float | None = None,
+                         brake_distance: float = 0.0, brake_after: float = 0.0
+                         ) -> list[tuple[float, float, float]]:
         """Speed profile of a guarded dip as pieces (d0, d1, v): descent d [m] below the start
         (tip at ``approach_height`` above the block top) from d0 to d1 at v [m/s], covering
         [0, travel]. ``contact_speed`` applies from ``contact_band`` above each nominal landing
         height the peg can reach (block top down to the rim chamfer, pocket floor, table) to
-        ``contact_band_below`` below it; ``speed`` elsewhere. The heights are nominal
-        (pose-independent)."""
-        if self.contact_speed is None or self.contact_speed == self.speed:
-            return [(0.0, float(travel), float(self.speed))]
+        ``contact_band_below`` below it; ``free_speed`` (default ``speed``) elsewhere, except the
+        last ``brake_distance`` before each slow band and the first ``brake_after`` after one,
+        at ``speed``. The heights are nominal (pose-independent)."""
+        v_free = float(self.speed if free_speed is None else free_speed)
+        if self.contact_speed is None:
+            return [(0.0, float(travel), v_free)]
+        if self.contact_speed == v_free == self.speed:
+            return [(0.0, float(travel), v_free)]
+        out, d = [], 0.0
+        for lo, hi in self._slow_bands(travel):
+            if lo > d:
+                out += _free_pieces(d, lo, v_free, float(self.speed), brake_distance,
+                                    brake_after if d > 0 else 0.0)
+            out.append((lo, hi, float(self.contact_speed)))
+            d = hi
+        if d < travel:
+            out += _free_pieces(d, float(travel), v_free, float(self.speed), 0.0,
+                                brake_after if d > 0 else 0.0)
+        return out
+
+    def _slow_bands(self, travel: float) -> list[tuple[float, float]]:
+        """The descent intervals [m] of :meth:`descent_schedule` at ``contact_speed``."""
         g, h = self.geometry, self.approach_height
         b, bb = self.contact_band, self.contact_band_below
         c = float(g.chamfer)
@@ -112,16 +132,22 @@ class TaskModel:
                     slow[-1] = (slow[-1][0], max(slow[-1][1], hi))
                 else:
                     slow.append((lo, hi))
-        out, d = [], 0.0
-        for lo, hi in slow:
-            if lo > d:
-                out.append((d, lo, float(self.speed)))
-            out.append((lo, hi, float(self.contact_speed)))
-            d = hi
-        if d < travel:
-            out.append((d, float(travel), float(self.speed)))
-        return out
+        return slow
 
     def probe_start_X_WT(self, action: ProbeAction) -> np.ndarray:
         """Tool pose (4, 4) at the start of the guarded dip."""
         return to_se3(self.probe_tool_pose(action), self.hole_z + self.approach_height)
+
+
+def _free_pieces(d0: float, d1: float, v_free: float, v_brake: float, before: float,
+                 after: float) -> list:
+    """A free piece [d0, d1] of the descent: ``v_free``, its first ``after`` and last ``before``
+    [m] at ``v_brake`` (the whole piece when they cover it)."""
+    if v_free == v_brake or (before <= 0 and after <= 0):
+        return [(d0, d1, v_free)]
+    a, b = min(d0 + max(after, 0.0), d1), max(d0, d1 - max(before, 0.0))
+    if a >= b:
+        return [(d0, d1, v_brake)]
+    pieces = [(d0, a, v_brake)] if a > d0 else []
+    pieces.append((a, b, v_free))
+    return pieces + ([(b, d1, v_brake)] if d1 > b else [])

@@ -56,6 +56,7 @@ from bctoolkit.sim.as_built import (
     scenario_stream,
     table_offset,
     true_intrinsics,
+    true_sensor_wrench_map,
     world_geometry,
 )
 from bctoolkit.sim.iiwa.config import ControllerConfig, HardwareConfig, InsertConfig, PhysicsConfig
@@ -96,6 +97,18 @@ class DrakeIiwaConfig(PluginConfig):
     hand_eye: HandEyeErrorConfig = Field(default_factory=HandEyeErrorConfig)
     settle_time: float = Field(0.02, ge=0, description="s at rest before the tare")
     overshoot: float = Field(0.002, ge=0, description="m the setpoint runs past max_displacement")
+    descent_free_speed: float | None = Field(
+        0.05, gt=0, le=0.5, description="m/s of the dip's setpoint outside the contact bands of "
+        "the task's descent schedule (the slow contact_speed bands are kept); null: the "
+        "scenario's probe.speed (the older world)")
+    descent_brake_distance: float = Field(
+        0.008, ge=0, description="m before each contact band run at the scenario's probe.speed "
+        "(not descent_free_speed), so the arm enters the band settled")
+    descent_brake_after: float = Field(
+        0.003, ge=0, description="m after each contact band run at the scenario's probe.speed "
+        "before descent_free_speed resumes")
+    descent_hold: float = Field(0.3, ge=0, description="s the setpoint holds at the end of the dip "
+                                "for the arm to settle (a stop ends it earlier)")
     depth_at_probe_end: bool = Field(False, description="take a depth image at each probe's stop")
     wall_clock_limit: float = Field(30.0, gt=0, description="s of wall time per simulated segment")
     record: str | None = Field(None, description="HDF5 file recording every observation/action")
@@ -191,11 +204,12 @@ class DrakeIiwaAdapter(RobotAdapter):
         self.geometry_world = world_geometry(task.geometry, d)
         self.X_WO = X_WO_as_built(self._x_true, self.geometry_world, d)
         self.K_true = true_intrinsics(task.intrinsics, d)
-        self.X_SSt = None
+        self.X_SSt = self._A_SSt = None
         if d.mount:
             self.X_SSt = np.eye(4)
             self.X_SSt[:3, :3] = rotation_from_rotvec(d.mount["rotvec"])
             self.X_SSt[:3, 3] = d.mount["translation"]
+            self._A_SSt = true_sensor_wrench_map(self.X_SSt)
         self.delta_q = d.delta_q
         self._kin_on = bool(d.kinematics)
 
@@ -267,11 +281,9 @@ class DrakeIiwaAdapter(RobotAdapter):
 
     def _sensed(self, w_S: np.ndarray) -> np.ndarray:
         """The true wrench (in the nominal S) as the sensor reads it: in its TRUE frame."""
-        if self.X_SSt is None:
+        if self._A_SSt is None:
             return w_S
-        from bctoolkit.sim.as_built import wrench_in_true_sensor_frame
-
-        return wrench_in_true_sensor_frame(w_S, self.X_SSt)
+        return self._A_SSt @ w_S
 
     def _recover(self, what: str, err: Exception, X0: np.ndarray) -> None:
         """After a failed segment: record the error, put the arm back at rest at X0."""
@@ -393,7 +405,7 @@ class DrakeIiwaAdapter(RobotAdapter):
                 rows_t.append(t - t0)
                 rows_w.append(f)
                 rows_X.append(X)
-                if np.linalg.norm(f[:3]) > thr:
+                if f[:3] @ f[:3] > thr * thr:
                     return StopReason.FORCE_THRESHOLD.value
                 if z0_obs - X[2, 3] >= dmax:
                     return StopReason.MAX_DISPLACEMENT.value
@@ -404,12 +416,13 @@ class DrakeIiwaAdapter(RobotAdapter):
             # each piece continues the previous one's setpoint and holds the settled orientation
             X_d = w.X_WT_ctrl().copy() if X_set is None else X_set.copy()
             p0 = X_d[:3, 3].copy()
-            pieces = task.descent_schedule(travel)
+            pieces = task.descent_schedule(travel, self.cfg.descent_free_speed,
+                                           self.cfg.descent_brake_distance,
+                                           self.cfg.descent_brake_after)
             for i, (d0, d1, v) in enumerate(pieces):
                 X_d[:3, 3] = p0 - [0.0, 0.0, d0]
-                last = i == len(pieces) - 1
-                log = w.run_segment(p0 - [0.0, 0.0, d1], v, (d1 - d0) / v + (0.3 if last else 0.0),
-                                    cb, X_WT_d0=X_d)
+                hold = self.cfg.descent_hold if i == len(pieces) - 1 else 0.0
+                log = w.run_segment(p0 - [0.0, 0.0, d1], v, (d1 - d0) / v + hold, cb, X_WT_d0=X_d)
                 if log.stop:
                     break
         except SimulationError as e:
@@ -460,9 +473,8 @@ class DrakeIiwaAdapter(RobotAdapter):
                 return "depth"
             return None
 
-        travel = ic.approach_height + target + ic.overshoot
         try:
-            log = w.run_segment(X0[:3, 3] - [0.0, 0.0, travel], ic.speed, ic.time_limit, cb)
+            log = self._insert_descent(X0, target, cb)
         except SimulationError as e:
             self._recover(f"insert({x.tolist()})", e, X0)
             raise
@@ -477,6 +489,25 @@ class DrakeIiwaAdapter(RobotAdapter):
         if self.recorder is not None:
             self.recorder.add_insert(x, res)
         return res
+
+    def _insert_descent(self, X0: np.ndarray, target: float, cb):
+        """The insertion's setpoint from X0 down ``approach_height + target + overshoot``: at
+        ``free_speed`` to ``free_band`` above the nominal block top, then at ``speed``, within
+        ``time_limit`` of simulated time in all. Returns the last segment's log."""
+        ic, w = self.cfg.insert, self.world
+        travel = ic.approach_height + target + ic.overshoot
+        p_end = X0[:3, 3] - [0.0, 0.0, travel]
+        d_free = ic.approach_height - ic.free_band
+        if ic.free_speed is None or ic.free_speed == ic.speed or d_free <= 0:
+            return w.run_segment(p_end, ic.speed, ic.time_limit, cb)
+        X_d = w.X_WT_ctrl()  # where the single-speed setpoint starts too
+        p_mid = X_d[:3, 3] + (p_end - X_d[:3, 3]) * (d_free / travel)
+        t_free = min(float(np.linalg.norm(p_mid - X_d[:3, 3])) / ic.free_speed, ic.time_limit)
+        log = w.run_segment(p_mid, ic.free_speed, t_free, cb, X_WT_d0=X_d)
+        if log.stop or t_free >= ic.time_limit:
+            return log
+        X_d[:3, 3] = p_mid
+        return w.run_segment(p_end, ic.speed, ic.time_limit - t_free, cb, X_WT_d0=X_d)
 
     def ground_truth(self) -> np.ndarray:
         """The TRUE planar hole pose (3,) (experiment runner only)."""

@@ -41,7 +41,8 @@ __all__ = ["PROFILES", "Profile", "PartToleranceConfig", "CameraErrorConfig", "M
            "KinematicErrorConfig", "LinkErrorConfig", "PegToleranceConfig", "ApproachConfig",
            "AsBuiltConfig", "approach_start", "AsBuilt", "scenario_stream", "draw_as_built",
            "deviation_on", "world_geometry", "table_offset", "X_WO_as_built", "true_intrinsics",
-           "distort_depth", "flying_pixels", "correlated_field", "wrench_in_true_sensor_frame"]
+           "distort_depth", "flying_pixels", "correlated_field", "wrench_in_true_sensor_frame",
+           "true_sensor_wrench_map"]
 
 PROFILES = ("ideal", "nominal", "realistic")
 Profile = Literal["ideal", "nominal", "realistic"]
@@ -387,3 +388,15 @@ def wrench_in_true_sensor_frame(w_S: np.ndarray, X_SSt: np.ndarray) -> np.ndarra
     R, p = X_SSt[:3, :3], X_SSt[:3, 3]
     f, tau = w_S[:3], w_S[3:]
     return np.concatenate([R.T @ f, R.T @ (tau - np.cross(p, f))])
+
+
+def true_sensor_wrench_map(X_SSt: np.ndarray) -> np.ndarray:
+    """The linear map (6, 6) of :func:`wrench_in_true_sensor_frame`: w' = A w, A = [[Rᵀ, 0],
+    [−Rᵀ [p]×, Rᵀ]] (one matrix product per F/T sample)."""
+    R, p = np.asarray(X_SSt[:3, :3], float), np.asarray(X_SSt[:3, 3], float)
+    p_x = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+    A = np.zeros((6, 6))
+    A[:3, :3] = R.T
+    A[3:, :3] = -R.T @ p_x
+    A[3:, 3:] = R.T
+    return A

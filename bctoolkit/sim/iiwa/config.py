@@ -32,7 +32,8 @@ class PhysicsConfig(StrictModel):
     contact by default').
     """
 
-    time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step")
+    time_step: float = Field(0.004, gt=0, le=0.01, description="s, discrete plant step (and the "
+                             "controller and F/T sample period); 0.002 in the older world")
     friction: float = Field(0.42, ge=0, description="Coulomb friction coefficient (world)")
     contact_stiffness: float = Field(3.0e5, gt=0,
                                      description="effective point-contact stiffness, N/m")
@@ -68,7 +69,8 @@ class InsertConfig(StrictModel):
     ``force_limit``, with the peg's bottom face inside the pocket profile grown by
     ``pocket_tolerance`` and the tip no more than ``pocket_tolerance`` below the pocket floor
     (a peg that reaches the depth beside the block is ``outside_pocket``, not a success); the
-    setpoint is driven ``overshoot`` below that depth."""
+    setpoint is driven ``overshoot`` below that depth, at ``speed`` (``free_speed`` above
+    ``free_band`` over the nominal block top)."""
 
     depth_fraction: float = Field(0.6, gt=0, le=1.0,
                                   description="fraction of the pocket depth the tip must reach")
@@ -78,6 +80,11 @@ class InsertConfig(StrictModel):
                     "compliance, tilt) and the tip below the pocket floor")
     overshoot: float = Field(0.005, ge=0, description="m")
     speed: float = Field(0.02, gt=0, description="m/s")
+    free_speed: float | None = Field(
+        0.05, gt=0, le=0.5, description="m/s of the setpoint from the start down to free_band "
+        "above the nominal block top (then speed); null: speed throughout (the older world)")
+    free_band: float = Field(0.003, ge=0, description="m above the nominal block top where the "
+                             "setpoint slows from free_speed to speed")
     force_limit: float = Field(25.0, gt=0, description="N")
     time_limit: float = Field(2.5, gt=0, description="s of simulated time")
     approach_height: float = Field(0.01, gt=0, description="m above the block top where it starts")

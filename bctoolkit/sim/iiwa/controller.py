@@ -64,6 +64,8 @@ class CartesianImpedanceController(LeafSystem):
         self.t0 = 0.0
         self.t_end = 0.0
         self._zero3 = np.zeros(3)
+        self._e = np.empty(6)
+        self._d_null = 2.0 * np.sqrt(self.k_null)
         self.D = None
         self.Minv_Lam = None
         self.state_port = self.DeclareVectorInputPort("state", BasicVector(self.nq + self.nv))
@@ -102,20 +104,19 @@ class CartesianImpedanceController(LeafSystem):
 
     def _calc(self, context, output):
         x = self.state_port.Eval(context)
-        q, v = x[:self.nq], x[self.nq:]
         pl, ctx = self.plant, self.ctx
         if not np.isfinite(x).all():  # diverged: the simulator's monitor raises
             output.SetFromVector(np.zeros(self.nv))
             return
+        q, v = x[:self.nq], x[self.nq:]
         if self.D is None:
             self._refresh_inertia(q)
-        pl.SetPositions(ctx, q)
-        pl.SetVelocities(ctx, v)
+        pl.SetPositionsAndVelocities(ctx, x)
         X = pl.CalcRelativeTransform(ctx, self.W, self.T)
-        J = pl.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.T, np.zeros(3),
+        J = pl.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self.T, self._zero3,
                                            self.W, self.W)
         p_d, v_d = self.desired(context.get_time())
-        e = np.empty(6)
+        e = self._e
         e[:3] = rotation_error(self.R_d, X.rotation().matrix())
         e[3:] = p_d - X.translation()
         V = J @ v
@@ -123,6 +124,6 @@ class CartesianImpedanceController(LeafSystem):
         tau = J.T @ (self.K * e - self.D * V)
         tau += pl.CalcBiasTerm(ctx) - pl.CalcGravityGeneralizedForces(ctx)
         # nullspace posture term, projected with N = I - Jᵀ J_barᵀ
-        tau_n = self.k_null * (self.q_nom - q) - 2.0 * np.sqrt(self.k_null) * v
+        tau_n = self.k_null * (self.q_nom - q) - self._d_null * v
         tau += tau_n - J.T @ (self.Minv_Lam.T @ tau_n)
         output.SetFromVector(tau)

@@ -204,6 +204,7 @@ class IiwaWorld:
         # no joint is ever removed from this plant, so a joint's index is its ordinal (the
         # reaction forces port's order)
         self.weld_index = int(weld.index())
+        self._reaction_port = plant.get_reaction_forces_output_port()
         self.simulator = Simulator(self.diagram)
         self.root = self.simulator.get_mutable_context()
         self.plant_ctx = plant.GetMyMutableContextFromRoot(self.root)
@@ -282,8 +283,7 @@ class IiwaWorld:
         profile's bounds) welded to the sensor at S (the weld whose reaction is the F/T
         reading), its collision pieces (compliant prisms of a convex partition) and visual.
         Returns (peg body, weld joint)."""
-        from pydrake.common import MemoryFile
-        from pydrake.geometry import Convex, InMemoryMesh, Mesh
+        from pydrake.geometry import Convex, Mesh
         from pydrake.math import RigidTransform
         from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 
@@ -307,8 +307,7 @@ class IiwaWorld:
         peg_props = self._contact_props(compliant=True)
         for k, poly in enumerate(convex_partition(g.peg_profile)):
             verts = peg_piece_vertices(poly, g.peg_profile, L, self.peg_edge_break)
-            shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj",
-                                                             f"peg{k}.obj")))
+            shape = Convex(np.ascontiguousarray(verts.T), f"peg{k}")  # Drake takes the hull
             plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}",
                                             peg_props)
         peg_obj = self._tmp / "peg.obj"
@@ -338,18 +337,16 @@ class IiwaWorld:
                                      [0.45, 0.4, 0.35, 1.0])
         X_WO = RigidTransform(self.X_WO)
         block_props = self._contact_props()
+        hole_obj = self._tmp / "hole.obj"  # the collision mesh (hydroelastic) and the visual
+        g.hole_obj(str(hole_obj))
         if self.physics.contact == "hydroelastic":
-            hole_col = self._tmp / "hole_collision.obj"
-            g.hole_obj(str(hole_col))
-            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_col)), "hole_block",
+            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_block",
                                             block_props)
         else:
             for k in range(len(g.convex_pieces())):
                 mesh = MemoryFile(g.convex_piece_obj(k), ".obj", f"hole{k}.obj")
                 plant.RegisterCollisionGeometry(world, X_WO, Convex(InMemoryMesh(mesh_file=mesh)),
                                                 f"hole_piece_{k}", block_props)
-        hole_obj = self._tmp / "hole.obj"
-        g.hole_obj(str(hole_obj))
         plant.RegisterVisualGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_visual",
                                      [0.55, 0.6, 0.7, 1.0])
 
@@ -489,7 +486,7 @@ class IiwaWorld:
 
     def true_wrench(self) -> np.ndarray:
         """Noise-free F/T wrench [f; τ] (6,) of the sensor on the peg, in S, about S."""
-        F = self.plant.get_reaction_forces_output_port().Eval(self.plant_ctx)[self.weld_index]
+        F = self._reaction_port.Eval(self.plant_ctx)[self.weld_index]
         return np.concatenate([F.translational(), F.rotational()])
 
     def contact_truth(self, min_force: float = 1e-6) -> dict:
@@ -622,11 +619,3 @@ def peg_piece_vertices(poly: np.ndarray, profile, length: float, edge_break: flo
     return np.vstack([np.c_[ring, np.zeros(len(ring))],
                       np.c_[poly, np.full(len(poly), edge_break)], top])
 
-
-def _hull_obj(verts: np.ndarray) -> str:
-    import trimesh
-
-    m = trimesh.convex.convex_hull(verts)
-    lines = [f"v {a:.9g} {b:.9g} {c:.9g}" for a, b, c in m.vertices]
-    lines += [f"f {i + 1} {j + 1} {k + 1}" for i, j, k in m.faces]
-    return "\n".join(lines) + "\n"
