@@ -158,3 +158,39 @@ def test_descent_schedule_slows_down_around_the_landing_heights():
         sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})})
     )
     assert off.descent_schedule(0.032) == [(0.0, 0.032, 0.02)]
+
+
+def test_descent_schedule_free_speed_keeps_the_slow_bands_and_the_brakes():
+    """A faster free-space speed changes only the free pieces: the slow bands stay, the last
+    ``brake_distance`` before a band and the first ``brake_after`` after one run at ``speed``."""
+    from bctoolkit.core.config import ScenarioConfig
+    from bctoolkit.core.task import TaskModel
+
+    sc = ScenarioConfig(
+        geometry={"kind": "rectangle", "chamfer": 0.001, "pocket_depth": 0.015},
+        probe={"approach_height": 0.01, "max_displacement": 0.03, "speed": 0.02,
+               "contact_speed": 0.005, "contact_band": 0.002, "contact_band_below": 0.002},
+    )
+    task = TaskModel.from_config(sc)
+    old = task.descent_schedule(0.032)
+    assert task.descent_schedule(0.032, None, 0.004, 0.003) == old  # free_speed = speed
+    pieces = task.descent_schedule(0.032, 0.05, 0.003, 0.004)
+    expect = [
+        (0.0, 0.005, 0.05), (0.005, 0.008, 0.02),  # brake before the top band
+        (0.008, 0.013, 0.005),
+        (0.013, 0.017, 0.02), (0.017, 0.020, 0.05), (0.020, 0.023, 0.02),  # after, fast, before
+        (0.023, 0.027, 0.005),
+        (0.027, 0.031, 0.02), (0.031, 0.032, 0.05),  # after the floor band, then fast
+    ]
+    np.testing.assert_allclose(np.array(pieces), np.array(expect), atol=1e-12)
+    # brakes longer than a free piece: the whole piece at speed
+    long = task.descent_schedule(0.032, 0.05, 0.01, 0.01)
+    assert [v for _, _, v in long] == [0.02, 0.005, 0.02, 0.005, 0.02]
+    np.testing.assert_allclose([p[:2] for p in long], [p[:2] for p in old], atol=1e-12)
+    # contiguous cover of [0, travel] in every case
+    for p in (pieces, long):
+        np.testing.assert_allclose([a for a, _, _ in p[1:]], [b for _, b, _ in p[:-1]])
+        assert p[0][0] == 0.0 and p[-1][1] == 0.032
+    off = TaskModel.from_config(
+        sc.model_copy(update={"probe": sc.probe.model_copy(update={"contact_speed": None})}))
+    assert off.descent_schedule(0.032, 0.05, 0.003, 0.003) == [(0.0, 0.032, 0.05)]

@@ -395,3 +395,47 @@ def test_guarded_probe_slows_down_near_the_top_face_and_stops_quasi_statically(w
     assert speed(0.0, 0.0003) < 1.2 * task.contact_speed  # the landing itself
     f_true = np.linalg.norm(ad.last_probe_truth["contact_forces_W"].sum(axis=0))
     assert task.force_threshold <= f_true + 0.5 and f_true < 3.0 * task.force_threshold
+
+
+def test_descent_runs_free_speed_below_the_top_band_and_the_old_timing_stays_reachable(world):
+    """Below the top face's slow band (and ``descent_brake_after``) the pocket dip runs at
+    ``descent_free_speed``; ``descent_free_speed: null`` with the 2 ms step and 0.3 s hold gives
+    the older world's uniform ``probe.speed``. Both stop by max displacement at the same
+    depth (within 0.3 mm: the arm's lag at the stop)."""
+    ad, task = world
+    old, _ = make_adapter(descent_free_speed=None, physics={"time_step": 0.002})
+    try:
+        a = action_at(task, [0.0, 0.0, 0.0])
+        new_obs, old_obs = ad.probe(a), old.probe(a)
+    finally:
+        old.close()
+
+    def speed(obs, lo, hi):
+        z = obs.X_WT[:, 2, 3] - task.hole_z
+        sel = (z > lo) & (z < hi)
+        return -np.polyfit(obs.t[sel], z[sel], 1)[0]
+
+    assert ad.cfg.descent_free_speed == 0.05 and ad.cfg.physics.time_step == 0.004
+    for obs in (new_obs, old_obs):
+        assert obs.stop_reason == StopReason.MAX_DISPLACEMENT
+    assert abs(speed(new_obs, -0.0095, -0.006) - 0.05) < 0.015  # free speed in the pocket
+    assert abs(speed(old_obs, -0.0095, -0.006) - task.speed) < 0.3 * task.speed
+    assert abs(speed(new_obs, 0.004, 0.007) - task.speed) < 0.3 * task.speed  # above the band
+    assert abs(new_obs.X_WT[-1, 2, 3] - old_obs.X_WT[-1, 2, 3]) < 3e-4
+    assert new_obs.t[-1] < old_obs.t[-1] - 0.15
+    assert np.allclose(np.diff(old_obs.t), 0.002) and np.allclose(np.diff(new_obs.t), 0.004)
+
+
+def test_insertion_free_speed_keeps_the_outcome(world):
+    """``insert.free_speed`` runs the setpoint faster down to ``free_band`` above the block top:
+    the same outcome, depth and forces as the single-speed insertion (null), in less time."""
+    ad, task = world
+    old, _ = make_adapter(insert={"free_speed": None})
+    try:
+        for pose in (np.asarray(HOLE), np.asarray(HOLE) + [0.005, 0.0, 0.0]):
+            r_new, r_old = ad.insert(pose), old.insert(pose)
+            assert r_new.reason == r_old.reason
+            assert abs(r_new.final_depth - r_old.final_depth) < 2e-4
+            assert r_new.duration < r_old.duration - 0.15
+    finally:
+        old.close()

@@ -528,11 +528,18 @@ class IiwaWorld:
         return np.array(img.data, dtype=np.float64)[:, :, 0]
 
     # ------------------------------------------------------------------ simulation
+    def _on_step_grid(self, t: float) -> float:
+        """t [s] rounded up to the plant's step grid (a segment then ends on a plant step, so
+        every sample is a new state); a t within 1e-6 steps of the grid is kept as it is."""
+        k = t / self.physics.time_step
+        return t if abs(k - round(k)) < 1e-6 else float(np.ceil(k) * self.physics.time_step)
+
     def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample,
                     X_WT_d0: np.ndarray | None = None) -> SegmentLog:
         """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
         orientation setpoint; default: the current tool pose, all in the controller's view) to
-        ``p_end`` at ``speed``; ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every
+        ``p_end`` at ``speed``, for ``duration`` rounded up to whole plant steps;
+        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every
         plant step and returns a stop string (ends the segment) or None. Raises
         :class:`SimulationError` on a NaN state or when the wall-clock guard is exceeded (the
         log so far is in the error's ``log`` attribute)."""
@@ -575,7 +582,7 @@ class IiwaWorld:
 
         self.simulator.set_monitor(monitor)
         try:
-            self.simulator.AdvanceTo(t_start + duration)
+            self.simulator.AdvanceTo(self._on_step_grid(t_start + duration))
         except RuntimeError as e:
             log.failure = f"Drake failed: {e}"
             self._resync = True
