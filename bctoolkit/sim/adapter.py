@@ -398,7 +398,7 @@ class DrakeIiwaAdapter(RobotAdapter):
             thr, dmax = task.force_threshold, task.max_displacement
 
             def cb(t, wr, q, p, log):
-                if rows_t and t - t0 <= rows_t[-1]:  # a segment's first call repeats the last one
+                if rows_t and t - t0 <= rows_t[-1] + 0.5 * self.dt:  # a segment repeats the last
                     return None
                 X = w.fk(self._encoders(q))
                 f = self.ft.measure(self._sensed(wr), self.dt)
