@@ -1,22 +1,28 @@
-"""Drake iiwa world: construction, guarded probe and insertion wall times.
+"""Drake iiwa world: construction, guarded probe and insertion wall times, old vs new timing.
 
 Records (bench/results/world.json, the format of ``bench/_common.py``), medians after a
-warm-up:
+warm-up, on the default episode's world (``realistic`` profile: the controller-run approach
+included):
 - ``world_build_first`` {contact} s: the first build in the process (VTK/EGL start-up);
-  ``world_build`` {contact} s: building the adapter (plant, scene graph, VTK renderer,
-  controller, simulator); baseline ``plant_only``: parsing the iiwa SDF into a finalized plant,
-  measured in the same run.
-- ``world_probe`` {contact (hydroelastic: the default world), outcome} s of wall time per
-  guarded probe (IK move, 20 ms settle + tare, the dip, retract), outcome top_face (force
-  stop) / pocket (max displacement); baseline ``off_block``: the same probe in free space (no
-  contact), same run. Extra: ``sim_s`` (the
-  simulated seconds of the dip) and ``wall_per_sim_s``.
-- ``world_insert`` {contact, pose} s per insertion (true pose: success; 5 mm off: force stop);
-  baseline ``world_probe`` off_block.
+  ``world_build`` {contact, profile} s: building the adapter (plant, scene graph, VTK
+  renderer, controller, simulator, the workspace IK checks); baseline ``plant_only``: parsing
+  the iiwa SDF into a finalized plant, measured in the same run.
+- ``world_probe`` {contact, profile, outcome, settings} s of wall time per guarded probe
+  (IK placement, approach, settle + tare, the dip, retract), outcome top_face (force stop) /
+  pocket / off_block (max displacement), settings ``new`` (the defaults) and ``old`` (the older
+  world's timing, ``OLD_SETTINGS``: 2 ms step, ``probe.speed`` throughout); the two run
+  interleaved on two adapters of the same scenario, each probe approached from the previous
+  one's start; ``new`` has baseline ``settings_old`` (same outcome, same run). Extra:
+  ``sim_s`` (simulated seconds incl. the approach), ``wall_per_sim_s``, ``samples``,
+  ``stop``, ``z_stop_mm`` and ``approach_error_mm`` (setpoint − tool at the descent start).
+- ``world_probe_mean`` {contact, profile, settings: new} s: the mean over the three outcomes;
+  baseline the old settings' mean; ``target`` 0.15 s and ``meets_target``.
+- ``world_insert`` {contact, profile, pose, settings} s per insertion (true pose: success;
+  5 mm off: force stop); ``new`` against ``old`` (same run).
 - ``world_depth`` s per depth observation (move + VTK render 64×64 + sensor model).
 
 Every record carries ``load_avg_1min`` (the 2-core machine is shared; wall times scale with
-it). Targets: probe < 0.5 s, build < 5 s. Run: ``python bench/world.py [--quick]``.
+it). Run: ``python bench/world.py [--quick]`` (about a minute).
 """
 
 from __future__ import annotations
@@ -168,7 +174,7 @@ def bench_insert(b: Bench, contact: str, ads: dict, reps: int) -> None:
     for pose_name, pose in (("true", HOLE), ("5mm_off", HOLE + [0.005, 0, 0])):
         t, res = {}, {}
         for st, ad in ads.items():
-            def ins(ad=ad, st=st):
+            def ins(ad=ad, st=st, res=res, pose=pose):
                 res[st] = ad.insert(pose)
 
             t[st] = median_time(ins, repeats=reps)

@@ -16,12 +16,15 @@ controller instead (``_approach_and_tare``), so the descent starts with its trac
 Guarded probe ``probe(a)`` (docs/architecture.md): the tool is moved (kinematically, at rest)
 to X_WR ∘ a with its tip ``task.approach_height`` above the nominal block top, the F/T sensor is
 tared after ``settle_time`` at rest, and the impedance setpoint descends along -z with the
-task's speed profile (``task.descent_schedule``: ``speed`` in free space, ``contact_speed``
-within ``contact_band`` of the nominal landing heights). The dip stops at the first F/T sample
+task's speed profile (``task.descent_schedule``: ``contact_speed`` within ``contact_band`` of the
+nominal landing heights, ``speed`` over ``descent_brake_distance`` before and
+``descent_brake_after`` after each such band, ``descent_free_speed`` in the rest of free space),
+then holds ``descent_hold``. The dip stops at the first F/T sample
 with |f| > ``task.force_threshold`` (``FORCE_THRESHOLD``) or when the observed tip has
 descended ``task.max_displacement`` (``MAX_DISPLACEMENT``; also when the setpoint has run
 ``max_displacement + overshoot`` and the arm has settled). The returned series runs from the
-start of the descent (t = 0) to the stop sample inclusive, one sample per plant step (2 ms);
+start of the descent (t = 0) to the stop sample inclusive, one sample per plant step
+(``physics.time_step``, 4 ms);
 the stop height is the last row of ``X_WT``. Then the arm retracts (kinematically) to the
 start pose.
 

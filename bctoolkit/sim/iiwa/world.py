@@ -283,7 +283,8 @@ class IiwaWorld:
         profile's bounds) welded to the sensor at S (the weld whose reaction is the F/T
         reading), its collision pieces (compliant prisms of a convex partition) and visual.
         Returns (peg body, weld joint)."""
-        from pydrake.geometry import Convex, Mesh
+        from pydrake.common import MemoryFile
+        from pydrake.geometry import Convex, InMemoryMesh, Mesh
         from pydrake.math import RigidTransform
         from pydrake.multibody.tree import SpatialInertia, UnitInertia, WeldJoint
 
@@ -307,7 +308,8 @@ class IiwaWorld:
         peg_props = self._contact_props(compliant=True)
         for k, poly in enumerate(convex_partition(g.peg_profile)):
             verts = peg_piece_vertices(poly, g.peg_profile, L, self.peg_edge_break)
-            shape = Convex(np.ascontiguousarray(verts.T), f"peg{k}")  # Drake takes the hull
+            shape = Convex(InMemoryMesh(mesh_file=MemoryFile(_hull_obj(verts), ".obj",
+                                                             f"peg{k}.obj")))
             plant.RegisterCollisionGeometry(peg, RigidTransform(), shape, f"peg_piece_{k}",
                                             peg_props)
         peg_obj = self._tmp / "peg.obj"
@@ -539,10 +541,9 @@ class IiwaWorld:
         """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
         orientation setpoint; default: the current tool pose, all in the controller's view) to
         ``p_end`` at ``speed``, for ``duration`` rounded up to whole plant steps;
-        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every
-        plant step and returns a stop string (ends the segment) or None. Raises
-        :class:`SimulationError` on a NaN state or when the wall-clock guard is exceeded (the
-        log so far is in the error's ``log`` attribute)."""
+        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
+        stop string (ends the segment) or None. Raises :class:`SimulationError` on a NaN state
+        or when the wall-clock guard is exceeded (the log so far: the error's ``log``)."""
         from pydrake.systems.framework import EventStatus
 
         log = SegmentLog()
@@ -626,3 +627,11 @@ def peg_piece_vertices(poly: np.ndarray, profile, length: float, edge_break: flo
     return np.vstack([np.c_[ring, np.zeros(len(ring))],
                       np.c_[poly, np.full(len(poly), edge_break)], top])
 
+
+def _hull_obj(verts: np.ndarray) -> str:
+    import trimesh
+
+    m = trimesh.convex.convex_hull(verts)
+    lines = [f"v {a:.9g} {b:.9g} {c:.9g}" for a, b, c in m.vertices]
+    lines += [f"f {i + 1} {j + 1} {k + 1}" for i, j, k in m.faces]
+    return "\n".join(lines) + "\n"
