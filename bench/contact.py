@@ -33,9 +33,10 @@ seed 7) and the table (pose seed 2026). Both the point-contact and the default h
 world are run.
 
 Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only] [--contacts
-hydroelastic] [--world JSON] [--name NAME]`` (``--world``: extra world config keys for the
-fidelity worlds, e.g. ``'{"probe_timing": "old"}'``; ``--name``: write
-bench/results/NAME.json instead of contact.json)
+hydroelastic] [--world JSON] [--name NAME] [--world-seed S]`` (``--world``: extra world
+config keys for the fidelity worlds, e.g. ``'{"descent_free_speed": null}'``; ``--name``: write
+bench/results/NAME.json instead of contact.json; ``--world-seed``: another noise replicate of
+the same probe set)
 (``--no-fidelity`` keeps the committed fidelity records, marked ``carried_over``).
 """
 
@@ -129,6 +130,8 @@ def _dist(x: np.ndarray) -> dict:
             "max": float(x.max() * 1e3)}
 
 
+#: the worlds' seeds (noise, draws) are WORLD_SEED + pose index (``--world-seed``)
+WORLD_SEED = 1000
 MAX_MISSES = 25  # failing probes listed per record (misses_total counts them all)
 FIDELITY_GEOMETRIES = ("rectangle", "ellipse", "rectangle_teeth", "ellipse_teeth", "arch")
 MODELS = ("quasistatic", "drake")
@@ -175,7 +178,7 @@ def _probe_world(tally: FidelityTally, kind: str, k: int, n_probes: int, world_c
     task = TaskModel.from_config(sc)
     x_true = task.bounds.sample(1, rng)[0]
     sc = ScenarioConfig(geometry={"kind": kind}, hole_pose=x_true.tolist(), world=world_cfg)
-    world = build("adapter", sc.world, sc, task, np.random.default_rng(1000 + k))
+    world = build("adapter", sc.world, sc, task, np.random.default_rng(WORLD_SEED + k))
     x = world.ground_truth()[None]
     models = {m: build("contact_model", {"kind": m}, task) for m in MODELS}
     a_true = relative(task.reference, x[0])
@@ -323,9 +326,12 @@ def main():
     ap.add_argument("--contacts", default="point,hydroelastic",
                     help="comma-separated world contact models for the fidelity records")
     ap.add_argument("--world", default="{}",
-                    help="JSON of extra world config keys, e.g. '{\"probe_timing\": \"old\"}'")
+                    help="JSON of extra world config keys, e.g. '{\"descent_free_speed\": null}'")
     ap.add_argument("--name", default="contact", help="results file bench/results/NAME.json")
+    ap.add_argument("--world-seed", type=int, default=WORLD_SEED,
+                    help="the worlds' seed base (the probe set stays): noise replicates")
     args = ap.parse_args()
+    globals()["WORLD_SEED"] = args.world_seed
     world_set = json.loads(args.world)
     b = Bench(args.name)
     t0 = time.perf_counter()

@@ -9,16 +9,16 @@ included):
   the iiwa SDF into a finalized plant, measured in the same run.
 - ``world_probe`` {contact, profile, outcome, settings} s of wall time per guarded probe
   (IK placement, approach, settle + tare, the dip, retract), outcome top_face (force stop) /
-  pocket / off_block (max displacement), settings ``new`` (the defaults) and ``old`` (the older
-  world's timing, ``OLD_SETTINGS``: 2 ms step, ``probe.speed`` throughout); the two run
-  interleaved on two adapters of the same scenario, each probe approached from the previous
-  one's start; ``new`` has baseline ``settings_old`` (same outcome, same run). Extra:
+  pocket / off_block (max displacement), settings (``SETTINGS``) ``old`` (the older world's
+  timing), ``new`` (the defaults) and ``new_4ms`` (the defaults on the opt-in 4 ms step), run
+  interleaved on one adapter each of the same scenario, each probe approached from the
+  previous one's start; ``new*`` have baseline ``settings_old`` (same outcome, same run). Extra:
   ``sim_s`` (simulated seconds incl. the approach), ``wall_per_sim_s``, ``samples``,
   ``stop``, ``z_stop_mm`` and ``approach_error_mm`` (setpoint − tool at the descent start).
-- ``world_probe_mean`` {contact, profile, settings: new} s: the mean over the three outcomes;
+- ``world_probe_mean`` {contact, profile, settings: new | new_4ms} s: the mean over the outcomes;
   baseline the old settings' mean; ``target`` 0.15 s and ``meets_target``.
 - ``world_insert`` {contact, profile, pose, settings} s per insertion (true pose: success;
-  5 mm off: force stop); ``new`` against ``old`` (same run).
+  5 mm off: force stop) per settings, against ``old`` (same run).
 - ``world_depth`` s per depth observation (move + VTK render 64×64 + sensor model).
 
 Every record carries ``load_avg_1min`` (the 2-core machine is shared; wall times scale with
@@ -46,17 +46,18 @@ from bctoolkit.core.task import TaskModel  # noqa: E402
 HOLE = np.array([0.553, -0.004, 0.4])
 PROFILE = "realistic"  # the default episode's world (configs/episode.yaml): approach included
 #: the world's probe and insertion timing before the faster defaults (docs/world-gap.md)
-OLD_SETTINGS = {"descent_free_speed": None, "descent_brake_distance": 0.0, "descent_hold": 0.3,
-                "as_built": {"approach": {"speed": 0.05, "final_speed": 0.01}},
-                "insert": {"free_speed": None}, "physics": {"time_step": 0.002}}
+#: settings: "old" the older world's timing (one dip speed outside the slow bands, one insertion
+#: speed), "new" the defaults, "new_4ms" the defaults on the 4 ms plant step (opt-in: see
+#: docs/world-gap.md, 'Probe and insertion timing')
+SETTINGS = {"old": {"descent_free_speed": None, "insert": {"free_speed": None}},
+            "new": {}, "new_4ms": {"physics": {"time_step": 0.004}}}
 OUTCOMES = ("top_face", "pocket", "off_block")
 TARGET_PROBE_S = 0.15
 
 
 def make(contact: str, settings: str = "new"):
     world = {"kind": "drake_iiwa", "profile": PROFILE, "physics": {"contact": contact}}
-    if settings == "old":
-        world = _merged(OLD_SETTINGS, world)
+    world = _merged(SETTINGS[settings], world)
     sc = validate(ScenarioConfig, {"hole_pose": HOLE.tolist(), "world": world})
     task = TaskModel.from_config(sc)
     return sc, task
@@ -129,11 +130,10 @@ def _timed_probe(ad, a) -> tuple[float, float, object]:
 
 
 def bench_probes(b: Bench, contact: str, reps: int) -> None:
-    """``world_probe`` per outcome and settings (old, new: interleaved on two adapters of the
-    same scenario, each probe approached from the previous one's start) and
-    ``world_probe_mean``."""
+    """``world_probe`` per outcome and settings (interleaved on one adapter each of the same
+    scenario, each probe approached from the previous one's start) and ``world_probe_mean``."""
     ads, acts = {}, {}
-    for st in ("old", "new"):
+    for st in SETTINGS:
         sc, task = make(contact, st)
         ads[st] = build("adapter", sc.world, sc, task, np.random.default_rng(0))
         acts[st] = _actions(task)
@@ -159,9 +159,10 @@ def bench_probes(b: Bench, contact: str, reps: int) -> None:
             b.record("world_probe", {"contact": contact, "profile": PROFILE, "outcome": o,
                                      "settings": st}, med[st, o], "s", **base, **extra)
     mean = {st: float(np.mean([med[st, o] for o in OUTCOMES])) for st in ads}
-    b.record("world_probe_mean", {"contact": contact, "profile": PROFILE, "settings": "new"},
-             mean["new"], "s", baseline="settings_old", baseline_value=mean["old"],
-             target=TARGET_PROBE_S, meets_target=bool(mean["new"] <= TARGET_PROBE_S))
+    for st in ("new", "new_4ms"):
+        b.record("world_probe_mean", {"contact": contact, "profile": PROFILE, "settings": st},
+                 mean[st], "s", baseline="settings_old", baseline_value=mean["old"],
+                 target=TARGET_PROBE_S, meets_target=bool(mean[st] <= TARGET_PROBE_S))
     bench_insert(b, contact, ads, max(2, reps // 2))
     t_depth = median_time(ads["new"].observe_depth, repeats=reps)
     b.record("world_depth", {"contact": contact, "size": "64x64"}, t_depth, "s")
@@ -179,7 +180,8 @@ def bench_insert(b: Bench, contact: str, ads: dict, reps: int) -> None:
 
             t[st] = median_time(ins, repeats=reps)
         for st in ads:
-            base = {} if st == "old" else {"baseline": "settings_old", "baseline_value": t["old"]}
+            base = {} if st == "old" else {"baseline": "settings_old",
+                                           "baseline_value": t["old"]}
             r = res[st]
             b.record("world_insert", {"contact": contact, "profile": PROFILE, "pose": pose_name,
                                       "settings": st}, t[st], "s", **base,

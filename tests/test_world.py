@@ -397,33 +397,38 @@ def test_guarded_probe_slows_down_near_the_top_face_and_stops_quasi_statically(w
     assert task.force_threshold <= f_true + 0.5 and f_true < 3.0 * task.force_threshold
 
 
-def test_descent_runs_free_speed_below_the_top_band_and_the_old_timing_stays_reachable(world):
-    """Below the top face's slow band (and ``descent_brake_after``) the pocket dip runs at
-    ``descent_free_speed``; ``descent_free_speed: null`` with the 2 ms step and 0.3 s hold gives
-    the older world's uniform ``probe.speed``. Both stop by max displacement at the same
+def test_descent_free_speed_below_the_top_band_and_the_old_timing_stays_reachable(world):
+    """``descent_free_speed`` (default 0.05 m/s) runs the pocket dip faster below the top face's
+    slow band and ``descent_brake_after``; null keeps ``probe.speed`` (the older world);
+    ``physics.time_step: 0.004`` gives 4 ms samples. All stop by max displacement at the same
     depth (within 0.3 mm: the arm's lag at the stop)."""
     ad, task = world
-    old, _ = make_adapter(descent_free_speed=None, physics={"time_step": 0.002})
+    old, _ = make_adapter(descent_free_speed=None)
+    coarse, _ = make_adapter(physics={"time_step": 0.004})
     try:
         a = action_at(task, [0.0, 0.0, 0.0])
-        new_obs, old_obs = ad.probe(a), old.probe(a)
+        obs = {"default": ad.probe(a), "old": old.probe(a), "coarse": coarse.probe(a)}
     finally:
         old.close()
+        coarse.close()
 
-    def speed(obs, lo, hi):
-        z = obs.X_WT[:, 2, 3] - task.hole_z
+    def speed(o, lo, hi):
+        z = o.X_WT[:, 2, 3] - task.hole_z
         sel = (z > lo) & (z < hi)
-        return -np.polyfit(obs.t[sel], z[sel], 1)[0]
+        return -np.polyfit(o.t[sel], z[sel], 1)[0]
 
-    assert ad.cfg.descent_free_speed == 0.05 and ad.cfg.physics.time_step == 0.004
-    for obs in (new_obs, old_obs):
-        assert obs.stop_reason == StopReason.MAX_DISPLACEMENT
-    assert abs(speed(new_obs, -0.0095, -0.006) - 0.05) < 0.015  # free speed in the pocket
-    assert abs(speed(old_obs, -0.0095, -0.006) - task.speed) < 0.3 * task.speed
-    assert abs(speed(new_obs, 0.004, 0.007) - task.speed) < 0.3 * task.speed  # above the band
-    assert abs(new_obs.X_WT[-1, 2, 3] - old_obs.X_WT[-1, 2, 3]) < 3e-4
-    assert new_obs.t[-1] < old_obs.t[-1] - 0.15
-    assert np.allclose(np.diff(old_obs.t), 0.002) and np.allclose(np.diff(new_obs.t), 0.004)
+    assert ad.cfg.descent_free_speed == 0.05 and ad.cfg.physics.time_step == 0.002
+    for o in obs.values():
+        assert o.stop_reason == StopReason.MAX_DISPLACEMENT
+        assert abs(o.X_WT[-1, 2, 3] - obs["old"].X_WT[-1, 2, 3]) < 3e-4
+        assert abs(speed(o, 0.004, 0.007) - task.speed) < 0.3 * task.speed  # above the band
+    for k in ("default", "coarse"):
+        assert abs(speed(obs[k], -0.0095, -0.006) - 0.05) < 0.015  # free speed in the pocket
+    assert abs(speed(obs["old"], -0.0095, -0.006) - task.speed) < 0.3 * task.speed
+    assert obs["default"].t[-1] < obs["old"].t[-1] - 0.15
+    assert np.allclose(np.diff(obs["default"].t), 0.002)  # one sample per step, none repeated
+    assert np.allclose(np.diff(obs["old"].t), 0.002)
+    assert np.allclose(np.diff(obs["coarse"].t), 0.004)
 
 
 def test_insertion_free_speed_keeps_the_outcome(world):

@@ -102,8 +102,8 @@ class DrakeIiwaConfig(PluginConfig):
     overshoot: float = Field(0.002, ge=0, description="m the setpoint runs past max_displacement")
     descent_free_speed: float | None = Field(
         0.05, gt=0, le=0.5, description="m/s of the dip's setpoint outside the contact bands of "
-        "the task's descent schedule (the slow contact_speed bands are kept); null: the "
-        "scenario's probe.speed (the older world)")
+        "the task's descent schedule and the brakes around them (the slow contact_speed bands "
+        "are kept); null: the scenario's probe.speed throughout")
     descent_brake_distance: float = Field(
         0.008, ge=0, description="m before each contact band run at the scenario's probe.speed "
         "(not descent_free_speed), so the arm enters the band settled")

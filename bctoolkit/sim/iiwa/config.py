@@ -32,8 +32,8 @@ class PhysicsConfig(StrictModel):
     contact by default').
     """
 
-    time_step: float = Field(0.004, gt=0, le=0.01, description="s, discrete plant step (and the "
-                             "controller and F/T sample period); 0.002 in the older world")
+    time_step: float = Field(0.002, gt=0, le=0.01, description="s, discrete plant step (and the "
+                             "controller and F/T sample period)")
     friction: float = Field(0.42, ge=0, description="Coulomb friction coefficient (world)")
     contact_stiffness: float = Field(3.0e5, gt=0,
                                      description="effective point-contact stiffness, N/m")
