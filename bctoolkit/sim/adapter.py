@@ -24,7 +24,7 @@ with |f| > ``task.force_threshold`` (``FORCE_THRESHOLD``) or when the observed t
 descended ``task.max_displacement`` (``MAX_DISPLACEMENT``; also when the setpoint has run
 ``max_displacement + overshoot`` and the arm has settled). The returned series runs from the
 start of the descent (t = 0) to the stop sample inclusive, one sample per plant step
-(``physics.time_step``, 4 ms);
+(``physics.time_step``, 2 ms);
 the stop height is the last row of ``X_WT``. Then the arm retracts (kinematically) to the
 start pose.
 
