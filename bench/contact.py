@@ -32,13 +32,18 @@ pocket, the others ±5 mm, ±0.3 rad off it), pose seed 123: disjoint from the t
 seed 7) and the table (pose seed 2026). Both the point-contact and the default hydroelastic
 world are run.
 
-Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only]``
+Run: ``python bench/contact.py [--quick] [--no-fidelity] [--fidelity-only] [--contacts
+hydroelastic] [--world JSON] [--name NAME] [--world-seed S]`` (``--world``: extra world
+config keys for the fidelity worlds, e.g. ``'{"descent_free_speed": null}'``; ``--name``: write
+bench/results/NAME.json instead of contact.json; ``--world-seed``: another noise replicate of
+the same probe set)
 (``--no-fidelity`` keeps the committed fidelity records, marked ``carried_over``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -125,6 +130,8 @@ def _dist(x: np.ndarray) -> dict:
             "max": float(x.max() * 1e3)}
 
 
+#: the worlds' seeds (noise, draws) are WORLD_SEED + pose index (``--world-seed``)
+WORLD_SEED = 1000
 MAX_MISSES = 25  # failing probes listed per record (misses_total counts them all)
 FIDELITY_GEOMETRIES = ("rectangle", "ellipse", "rectangle_teeth", "ellipse_teeth", "arch")
 MODELS = ("quasistatic", "drake")
@@ -145,7 +152,8 @@ class FidelityTally:
     localisation: list = field(default_factory=list)
 
 
-def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: str):
+def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: str,
+             world_set: dict | None = None):
     """Probes on the Drake iiwa world (``n_poses`` true hole poses per geometry, ``n_probes``
     per pose: every 5th aligned with the pocket, the others ±5 mm, ±0.3 rad off it); both
     models simulate each probe at the world's TRUE hole pose. The probe set (seed 123) is fixed
@@ -154,21 +162,23 @@ def fidelity(b: Bench, geometries, n_poses: int, n_probes: int, world_contact: s
     tally = FidelityTally()
     for kind in geometries:
         for k in range(n_poses):
-            _probe_world(tally, kind, k, n_probes, world_contact, rng)
+            _probe_world(tally, kind, k, n_probes, world_contact, rng, world_set or {})
     _record_evidence_fidelity(b, tally.evidence, world_contact)
     _record_world_truth_fidelity(b, tally, geometries, n_poses, n_probes, world_contact)
     _loc_record(b, tally.localisation, world_contact)
 
 
 def _probe_world(tally: FidelityTally, kind: str, k: int, n_probes: int, world_contact: str,
-                 rng) -> None:
-    """One world (geometry ``kind``, true pose ``k`` drawn from ``rng``) and its probes."""
-    world_cfg = {"kind": "drake_iiwa", "physics": {"contact": world_contact}}
+                 rng, world_set: dict) -> None:
+    """One world (geometry ``kind``, true pose ``k`` drawn from ``rng``; ``world_set``: extra
+    world config keys, e.g. the old probe timing) and its probes."""
+    physics = {"contact": world_contact, **world_set.get("physics", {})}
+    world_cfg = {**world_set, "kind": "drake_iiwa", "physics": physics}
     sc = ScenarioConfig(geometry={"kind": kind}, world=world_cfg)
     task = TaskModel.from_config(sc)
     x_true = task.bounds.sample(1, rng)[0]
     sc = ScenarioConfig(geometry={"kind": kind}, hole_pose=x_true.tolist(), world=world_cfg)
-    world = build("adapter", sc.world, sc, task, np.random.default_rng(1000 + k))
+    world = build("adapter", sc.world, sc, task, np.random.default_rng(WORLD_SEED + k))
     x = world.ground_truth()[None]
     models = {m: build("contact_model", {"kind": m}, task) for m in MODELS}
     a_true = relative(task.reference, x[0])
@@ -313,8 +323,17 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-fidelity", action="store_true")
     ap.add_argument("--fidelity-only", action="store_true")
+    ap.add_argument("--contacts", default="point,hydroelastic",
+                    help="comma-separated world contact models for the fidelity records")
+    ap.add_argument("--world", default="{}",
+                    help="JSON of extra world config keys, e.g. '{\"descent_free_speed\": null}'")
+    ap.add_argument("--name", default="contact", help="results file bench/results/NAME.json")
+    ap.add_argument("--world-seed", type=int, default=WORLD_SEED,
+                    help="the worlds' seed base (the probe set stays): noise replicates")
     args = ap.parse_args()
-    b = Bench("contact")
+    globals()["WORLD_SEED"] = args.world_seed
+    world_set = json.loads(args.world)
+    b = Bench(args.name)
     t0 = time.perf_counter()
     if not args.fidelity_only:
         task = TaskModel.from_config(ScenarioConfig())  # rectangle_teeth, default probe settings
@@ -322,9 +341,9 @@ def main():
     if not args.no_fidelity:
         geoms, n_poses, n_probes = ((("rectangle_teeth",), 1, 5) if args.quick
                                     else (FIDELITY_GEOMETRIES, 4, 8))
-        for wc in ("point", "hydroelastic"):
+        for wc in args.contacts.split(","):
             try:
-                fidelity(b, geoms, n_poses, n_probes, wc)
+                fidelity(b, geoms, n_poses, n_probes, wc, world_set)
             except ImportError as e:
                 print(f"fidelity skipped: the world is not available ({e})")
     if args.no_fidelity:
@@ -336,8 +355,6 @@ def main():
 def carry_over(b: Bench) -> None:
     """Keep the committed file's records that this run did not produce (the fidelity ones
     under ``--no-fidelity``), marked ``carried_over: true``."""
-    import json
-
     from _common import RESULTS
 
     path = RESULTS / "contact.json"

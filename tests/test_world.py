@@ -395,3 +395,52 @@ def test_guarded_probe_slows_down_near_the_top_face_and_stops_quasi_statically(w
     assert speed(0.0, 0.0003) < 1.2 * task.contact_speed  # the landing itself
     f_true = np.linalg.norm(ad.last_probe_truth["contact_forces_W"].sum(axis=0))
     assert task.force_threshold <= f_true + 0.5 and f_true < 3.0 * task.force_threshold
+
+
+def test_descent_free_speed_below_the_top_band_and_the_old_timing_stays_reachable(world):
+    """``descent_free_speed`` (default 0.05 m/s) runs the pocket dip faster below the top face's
+    slow band and ``descent_brake_after``; null keeps ``probe.speed`` (the older world);
+    ``physics.time_step: 0.004`` gives 4 ms samples. All stop by max displacement at the same
+    depth (within 0.3 mm: the arm's lag at the stop)."""
+    ad, task = world
+    old, _ = make_adapter(descent_free_speed=None)
+    coarse, _ = make_adapter(physics={"time_step": 0.004})
+    try:
+        a = action_at(task, [0.0, 0.0, 0.0])
+        obs = {"default": ad.probe(a), "old": old.probe(a), "coarse": coarse.probe(a)}
+    finally:
+        old.close()
+        coarse.close()
+
+    def speed(o, lo, hi):
+        z = o.X_WT[:, 2, 3] - task.hole_z
+        sel = (z > lo) & (z < hi)
+        return -np.polyfit(o.t[sel], z[sel], 1)[0]
+
+    assert ad.cfg.descent_free_speed == 0.05 and ad.cfg.physics.time_step == 0.002
+    for o in obs.values():
+        assert o.stop_reason == StopReason.MAX_DISPLACEMENT
+        assert abs(o.X_WT[-1, 2, 3] - obs["old"].X_WT[-1, 2, 3]) < 3e-4
+        assert abs(speed(o, 0.004, 0.007) - task.speed) < 0.3 * task.speed  # above the band
+    for k in ("default", "coarse"):
+        assert abs(speed(obs[k], -0.0095, -0.006) - 0.05) < 0.015  # free speed in the pocket
+    assert abs(speed(obs["old"], -0.0095, -0.006) - task.speed) < 0.3 * task.speed
+    assert obs["default"].t[-1] < obs["old"].t[-1] - 0.15
+    assert np.allclose(np.diff(obs["default"].t), 0.002)  # one sample per step, none repeated
+    assert np.allclose(np.diff(obs["old"].t), 0.002)
+    assert np.allclose(np.diff(obs["coarse"].t), 0.004)
+
+
+def test_insertion_free_speed_keeps_the_outcome(world):
+    """``insert.free_speed`` runs the setpoint faster down to ``free_band`` above the block top:
+    the same outcome, depth and forces as the single-speed insertion (null), in less time."""
+    ad, task = world
+    old, _ = make_adapter(insert={"free_speed": None})
+    try:
+        for pose in (np.asarray(HOLE), np.asarray(HOLE) + [0.005, 0.0, 0.0]):
+            r_new, r_old = ad.insert(pose), old.insert(pose)
+            assert r_new.reason == r_old.reason
+            assert abs(r_new.final_depth - r_old.final_depth) < 2e-4
+            assert r_new.duration < r_old.duration - 0.15
+    finally:
+        old.close()

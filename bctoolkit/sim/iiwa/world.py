@@ -204,6 +204,7 @@ class IiwaWorld:
         # no joint is ever removed from this plant, so a joint's index is its ordinal (the
         # reaction forces port's order)
         self.weld_index = int(weld.index())
+        self._reaction_port = plant.get_reaction_forces_output_port()
         self.simulator = Simulator(self.diagram)
         self.root = self.simulator.get_mutable_context()
         self.plant_ctx = plant.GetMyMutableContextFromRoot(self.root)
@@ -338,18 +339,16 @@ class IiwaWorld:
                                      [0.45, 0.4, 0.35, 1.0])
         X_WO = RigidTransform(self.X_WO)
         block_props = self._contact_props()
+        hole_obj = self._tmp / "hole.obj"  # the collision mesh (hydroelastic) and the visual
+        g.hole_obj(str(hole_obj))
         if self.physics.contact == "hydroelastic":
-            hole_col = self._tmp / "hole_collision.obj"
-            g.hole_obj(str(hole_col))
-            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_col)), "hole_block",
+            plant.RegisterCollisionGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_block",
                                             block_props)
         else:
             for k in range(len(g.convex_pieces())):
                 mesh = MemoryFile(g.convex_piece_obj(k), ".obj", f"hole{k}.obj")
                 plant.RegisterCollisionGeometry(world, X_WO, Convex(InMemoryMesh(mesh_file=mesh)),
                                                 f"hole_piece_{k}", block_props)
-        hole_obj = self._tmp / "hole.obj"
-        g.hole_obj(str(hole_obj))
         plant.RegisterVisualGeometry(world, X_WO, Mesh(str(hole_obj)), "hole_visual",
                                      [0.55, 0.6, 0.7, 1.0])
 
@@ -489,7 +488,7 @@ class IiwaWorld:
 
     def true_wrench(self) -> np.ndarray:
         """Noise-free F/T wrench [f; τ] (6,) of the sensor on the peg, in S, about S."""
-        F = self.plant.get_reaction_forces_output_port().Eval(self.plant_ctx)[self.weld_index]
+        F = self._reaction_port.Eval(self.plant_ctx)[self.weld_index]
         return np.concatenate([F.translational(), F.rotational()])
 
     def contact_truth(self, min_force: float = 1e-6) -> dict:
@@ -531,14 +530,20 @@ class IiwaWorld:
         return np.array(img.data, dtype=np.float64)[:, :, 0]
 
     # ------------------------------------------------------------------ simulation
+    def _on_step_grid(self, t: float) -> float:
+        """t [s] rounded up to the plant's step grid (a segment then ends on a plant step, so
+        every sample is a new state); a t within 1e-6 steps of the grid is kept as it is."""
+        k = t / self.physics.time_step
+        return t if abs(k - round(k)) < 1e-6 else float(np.ceil(k) * self.physics.time_step)
+
     def run_segment(self, p_end: np.ndarray, speed: float, duration: float, on_sample,
                     X_WT_d0: np.ndarray | None = None) -> SegmentLog:
         """Simulate: the setpoint moves from ``X_WT_d0`` (its origin; its rotation is the
         orientation setpoint; default: the current tool pose, all in the controller's view) to
-        ``p_end`` at ``speed``; ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every
-        plant step and returns a stop string (ends the segment) or None. Raises
-        :class:`SimulationError` on a NaN state or when the wall-clock guard is exceeded (the
-        log so far is in the error's ``log`` attribute)."""
+        ``p_end`` at ``speed``, for ``duration`` rounded up to whole plant steps;
+        ``on_sample(t, w_true, q, p_WT_true, log)`` runs after every plant step and returns a
+        stop string (ends the segment) or None. Raises :class:`SimulationError` on a NaN state
+        or when the wall-clock guard is exceeded (the log so far: the error's ``log``)."""
         from pydrake.systems.framework import EventStatus
 
         log = SegmentLog()
@@ -578,7 +583,7 @@ class IiwaWorld:
 
         self.simulator.set_monitor(monitor)
         try:
-            self.simulator.AdvanceTo(t_start + duration)
+            self.simulator.AdvanceTo(self._on_step_grid(t_start + duration))
         except RuntimeError as e:
             log.failure = f"Drake failed: {e}"
             self._resync = True
