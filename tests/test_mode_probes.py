@@ -214,3 +214,29 @@ def test_modes_source_on_a_policy_that_does_not_build_it_is_a_config_error():
     pol = build("policy", {"kind": "map", "candidates": {"source": "modes"}}, task)
     with pytest.raises(ConfigError, match="info_gain"):
         pol.candidates(_bimodal(np.random.default_rng(0)))
+
+
+def test_exclude_repeats_drops_the_probe_already_taken_and_only_it():
+    """With ``exclude_repeats`` the policy does not choose again the probe it already took
+    (IG still ranks it first on the same belief), the next choice is IG's best of the rest,
+    and a candidate set made only of repeats is kept whole; off, it repeats."""
+    task = _task("arch")
+    belief = _bimodal(np.random.default_rng(3), w_b=0.5)
+    grid = candidate_actions(belief, task)
+    on = build("policy", {"kind": "info_gain", "exclude_repeats": True}, task)
+    off = build("policy", {"kind": "info_gain"}, task)
+    ig = on.scores(belief, grid, np.random.default_rng(0))
+    order = np.argsort(-ig)
+    first = on.select(belief, grid, np.random.default_rng(0))
+    assert first == grid[order[0]]
+    second = on.select(belief, grid, np.random.default_rng(0))
+    assert second != first
+    rest = [a for a in grid if np.hypot(a.dx - first.dx, a.dy - first.dy) >= 1e-3
+            or abs(wrap_yaw(a.dtheta - first.dtheta)) >= 0.05]
+    assert second == rest[int(np.argmax(on.scores(belief, rest, np.random.default_rng(0))))]
+    assert on.fresh([first]) == [first]  # nothing else left: the repeat stays available
+    near = ProbeAction(first.dx + 5e-4, first.dy, first.dtheta)
+    far = ProbeAction(first.dx + 2e-3, first.dy, first.dtheta)
+    turned = ProbeAction(first.dx, first.dy, first.dtheta + 0.1)
+    assert on.fresh([near, far, turned]) == [far, turned]
+    assert [off.select(belief, grid, np.random.default_rng(0)) for _ in range(2)] == [first] * 2

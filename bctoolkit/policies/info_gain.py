@@ -38,7 +38,7 @@ from bctoolkit.core.belief import normalise_log_weights
 from bctoolkit.core.config import PluginSection, build
 from bctoolkit.core.errors import ConfigError, ObservationError
 from bctoolkit.core.interfaces import BatchedPairwiseLikelihood, HasJointLikelihood
-from bctoolkit.core.pose import to_se3
+from bctoolkit.core.pose import to_se3, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.likelihoods.depth import DepthLikelihood
 from bctoolkit.likelihoods.joint import JointLikelihood
@@ -136,6 +136,13 @@ class InfoGainPolicy(ProbePolicy):
             False, description="Alg. 1 line 6: also predict each hypothesis' end-of-probe "
             "depth image and add the joint likelihood's depth term to the predicted weights "
             "(K renders per candidate; meaningful with scenario.world.depth_at_probe_end)")
+        exclude_repeats: bool = Field(
+            False, description="drop candidates that repeat a probe this episode already "
+            "took (within repeat_radius and repeat_yaw) unless no other candidate is left")
+        repeat_radius: float = Field(0.001, gt=0, description="m, probe offset (dx, dy) "
+                                     "distance under which a candidate repeats a taken probe")
+        repeat_yaw: float = Field(0.05, gt=0, description="rad, yaw difference under which "
+                                  "a candidate repeats a taken probe")
 
     batched = True  # one batched pairwise call for all candidates where the likelihood offers it
 
@@ -144,6 +151,7 @@ class InfoGainPolicy(ProbePolicy):
         self._lik = likelihood
         self._renderer = None
         self.last_scores: np.ndarray | None = None
+        self.taken: list[np.ndarray] = []  # (dx, dy, dtheta) of the probes chosen so far
 
     def bind(self, estimator) -> None:
         """Use the estimator's joint likelihood (the same weight function as its updates);
@@ -242,7 +250,23 @@ class InfoGainPolicy(ProbePolicy):
         D = self.depth_pairwise(b.poses, candidates) if self.cfg.ig_depth else 0.0
         return information_gain(b.log_w, self.pairwise(b.poses, candidates, batched) + D)
 
+    def fresh(self, candidates) -> list:
+        """The candidates that repeat no probe taken so far (``exclude_repeats``; all of them
+        when every one repeats or the key is off)."""
+        if not (self.cfg.exclude_repeats and self.taken):
+            return list(candidates)
+        T = np.asarray(self.taken)
+        A = np.array([a.as_array() for a in candidates]).reshape(-1, 3)
+        near = np.hypot(A[:, None, 0] - T[None, :, 0], A[:, None, 1] - T[None, :, 1])
+        same = (near < self.cfg.repeat_radius) & (
+            np.abs(wrap_yaw(A[:, None, 2] - T[None, :, 2])) < self.cfg.repeat_yaw)
+        keep = [a for a, rep in zip(candidates, same.any(axis=1), strict=True) if not rep]
+        return keep or list(candidates)
+
     def select(self, belief, candidates, rng):
+        candidates = self.fresh(candidates)
         ig = self.scores(belief, candidates, rng)
         self.last_scores = ig
-        return candidates[int(np.argmax(ig))]
+        a = candidates[int(np.argmax(ig))]
+        self.taken.append(a.as_array())
+        return a
