@@ -1,4 +1,4 @@
-name: he2x
+name: he2x6
 base: ../../configs/episode.yaml   # as run: the configs/episode.yaml of the code commit in report.md
 episode:
   scenario:
@@ -46,26 +46,21 @@ seeds:
 - 701
 executor:
   kind: local
-  workers: 1
+  workers: 2
   start_method: spawn
   threads_per_worker: 1
   max_crashes: 1
 record: false
 figures: false
 particles_k: 64
+step_log: full
 keep_episode_dirs: true
 plugin_modules: []
 retry_failed: true
 episode_timeout_s: 1800.0
 protocol:
-  tuning:
-    pose_seed: 7
-    count: 5
-    seeds:
-    - 100
-    - 101
-    - 102
-    note: ''
+  tuning: null
+  tuning_manifests: []
 report:
   ours: BC-IG
   vision_baseline: BCv-SMC
@@ -80,6 +75,9 @@ report:
   reduction_target: 0.3
   probes_threshold_mm: 2.0
   belief_steps: null
+  confidence: 0.95
+  bootstrap_resamples: 9999
+  bootstrap_seed: 0
 resolved:
   table_poses:
   - - 0.543047
@@ -100,22 +98,7 @@ resolved:
   - - 0.559153
     - 0.005696
     - -2.752732
-  tuning_poses:
-  - - 0.553002
-    - 0.009533
-    - 1.732184
-  - - 0.543405
-    - -0.004796
-    - 2.347106
-  - - 0.538126
-    - 0.007709
-    - 1.866542
-  - - 0.54923
-    - -0.004727
-    - -1.392193
-  - - 0.544117
-    - -0.001318
-    - 0.028578
+  tuning_poses: []
   methods:
   - BC-IG
   - GTSAM
@@ -208,6 +191,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -243,6 +241,8 @@ resolved:
             pocket_tolerance: 0.0005
             overshoot: 0.005
             speed: 0.02
+            free_speed: 0.05
+            free_band: 0.003
             force_limit: 25.0
             time_limit: 2.5
             approach_height: 0.01
@@ -295,6 +295,10 @@ resolved:
             fixed: null
           settle_time: 0.02
           overshoot: 0.002
+          descent_free_speed: 0.05
+          descent_brake_distance: 0.008
+          descent_brake_after: 0.003
+          descent_hold: 0.3
           depth_at_probe_end: false
           wall_clock_limit: 30.0
           record: null
@@ -367,6 +371,34 @@ resolved:
         mh_delayed: true
         jump_group: near_symmetry
         near_symmetry_rtol: 0.25
+        registration_proposal: false
+        registration_share: 0.1
+        registration_share_initial: 0.0
+        registration_sigma:
+        - 0.002
+        - 0.002
+        - 0.05
+        registration:
+          method: planar_multistart
+          model_points: 20000
+          model_seed: 0
+          max_scene_points: 1500
+          min_scene_points: 30
+          table_margin: 0.002
+          crop_margin: 0.01
+          yaw_starts: 24
+          coarse_points: 300
+          coarse_iterations: 12
+          refine_top: 4
+          iterations: 30
+          max_correspondence: 0.008
+          min_correspondence: 0.002
+          huber: 0.001
+          table_align: true
+          table_window: 0.01
+          table_inlier: 0.0015
+          fpfh_voxel: 0.003
+          ransac_iterations: 100000
       policy:
         kind: info_gain
         candidates:
@@ -399,6 +431,7 @@ resolved:
         top_k: 64
         likelihood:
           kind: joint
+        ig_depth: false
       vision:
         frames: 3
       budget:
@@ -500,6 +533,21 @@ resolved:
             kinematics:
               enabled: null
               sigma_joint_offset: 0.001
+            links:
+              enabled: null
+              sigma_translation: 0.0002
+            peg:
+              enabled: null
+              length_tol: 0.0003
+              edge_break:
+              - 0.0001
+              - 0.0003
+            approach:
+              enabled: null
+              distance: 0.01
+              speed: 0.05
+              final_distance: 0.002
+              final_speed: 0.01
           physics:
             time_step: 0.002
             friction: 0.42
@@ -535,6 +583,8 @@ resolved:
             pocket_tolerance: 0.0005
             overshoot: 0.005
             speed: 0.02
+            free_speed: 0.05
+            free_band: 0.003
             force_limit: 25.0
             time_limit: 2.5
             approach_height: 0.01
@@ -587,6 +637,10 @@ resolved:
             fixed: null
           settle_time: 0.02
           overshoot: 0.002
+          descent_free_speed: 0.05
+          descent_brake_distance: 0.008
+          descent_brake_after: 0.003
+          descent_hold: 0.3
           depth_at_probe_end: false
           wall_clock_limit: 30.0
           record: null
@@ -670,3 +724,4 @@ resolved:
         recovery: belief
         spiral_pitch: null
       name: GTSAM
+  tuning_manifests: []
