@@ -113,3 +113,13 @@ def test_rodrigues_known_answers():
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
     assert np.isclose(np.linalg.det(R), 1.0)
     assert np.isclose(np.trace(R), 1 + 2 * np.cos(1.1))  # the rotation angle
+
+
+def test_distinct_rows_first_occurrences_in_order_and_the_inverse():
+    from bctoolkit.core.pose import distinct_rows
+
+    x = np.array([[1.0, 2, 3], [0, 0, 0], [1, 2, 3], [0, 0, -0.0], [0, 0, 0]])
+    first, inv = distinct_rows(x)
+    # bytewise: -0.0 differs from 0.0
+    assert first.tolist() == [0, 1, 3] and inv.tolist() == [0, 1, 0, 2, 1]
+    assert np.array_equal(x[first][inv], x)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "distinct_rows",
     "rodrigues",
     "wrap_yaw",
     "yaw_distance",
@@ -160,3 +161,15 @@ def rotation_geodesic(R_a, R_b) -> np.ndarray:
     R_b = np.asarray(R_b, dtype=np.float64)
     tr = np.einsum("...ij,...ij->...", R_a, R_b)  # tr(R_a R_bᵀ)
     return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+
+
+def distinct_rows(rows) -> tuple[np.ndarray, np.ndarray]:
+    """(first, inv): indices of the distinct rows of ``rows`` (n, k) (bytewise, first
+    occurrences in order) and, per row, its position among them, so rows[first][inv] == rows."""
+    a = np.ascontiguousarray(rows, dtype=np.float64).reshape(len(rows), -1)
+    _, first, inv = np.unique(a.view(np.dtype((np.void, a.itemsize * a.shape[1]))).ravel(),
+                              return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    pos = np.empty(len(first), dtype=np.intp)
+    pos[order] = np.arange(len(first))
+    return first[order], pos[inv.reshape(-1)]

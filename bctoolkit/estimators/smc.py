@@ -64,7 +64,7 @@ from bctoolkit.core.config import PluginConfig, PluginSection, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
 from bctoolkit.core.interfaces import Estimator
 from bctoolkit.core.observations import ContactObservation, DepthObservation
-from bctoolkit.core.pose import weighted_mean_pose, wrap_yaw
+from bctoolkit.core.pose import distinct_rows, weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
 from bctoolkit.estimators.calibration import OffsetPrior, apparent_poses
@@ -511,14 +511,10 @@ def on_distinct_rows(fn, x) -> np.ndarray:
     x = np.ascontiguousarray(x, dtype=np.float64)
     if len(x) < 2:
         return fn(x)
-    rows = x.view(np.dtype((np.void, x.itemsize * x.shape[1]))).ravel()
-    _, first, inv = np.unique(rows, return_index=True, return_inverse=True)
+    first, inv = distinct_rows(x)
     if len(first) == len(x):
         return fn(x)
-    order = np.argsort(first)
-    pos = np.empty(len(first), dtype=np.intp)
-    pos[order] = np.arange(len(first))
-    return fn(x[first[order]])[pos[inv.reshape(-1)]]
+    return fn(x[first])[inv]
 
 
 def _offset_stats(P) -> dict:

@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 
 from bctoolkit.core.errors import ObservationError
-from bctoolkit.core.pose import rotation_geodesic, rotz, to_se3
+from bctoolkit.core.pose import distinct_rows, rotation_geodesic, rotz, to_se3
 
 __all__ = ["as_transforms", "translation_error", "rotation_error", "symmetric_rotation_error",
            "add", "add_s", "pose_errors"]
@@ -102,19 +102,6 @@ def _model(model_points) -> np.ndarray:
     return P
 
 
-def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the distinct rows of ``rows`` (n, k) (bytewise, first occurrences in order)
-    and, per row, its position among them: a batch's repeated poses (a resampled belief's
-    copies) are scored once, each pose on its own, so the values do not change."""
-    a = np.ascontiguousarray(rows, dtype=np.float64)
-    _, first, inv = np.unique(a.view(np.dtype((np.void, a.itemsize * a.shape[1]))).ravel(),
-                              return_index=True, return_inverse=True)
-    order = np.argsort(first)
-    pos = np.empty(len(first), dtype=np.intp)
-    pos[order] = np.arange(len(first))
-    return first[order], pos[inv.reshape(-1)]
-
-
 _TREES: dict[bytes, object] = {}  # model points (bytes) -> their KD-tree, the last few kept
 
 
@@ -139,7 +126,7 @@ def add(est, gt, model_points):
     """ADD [m]: mean over model points x of ‖(R x + t) − (R* x + t*)‖."""
     X, Xs, single = _pair(est, gt)
     P = _model(model_points)
-    keep, inv = _distinct(np.concatenate([X.reshape(len(X), -1), Xs.reshape(len(Xs), -1)], 1))
+    keep, inv = distinct_rows(np.concatenate([X.reshape(len(X), -1), Xs.reshape(len(Xs), -1)], 1))
     d = np.linalg.norm(_transform(X[keep], P) - _transform(Xs[keep], P), axis=2)
     return _out(d.mean(axis=1)[inv], single)
 
@@ -155,7 +142,7 @@ def add_s(est, gt, model_points, order: Literal["paper", "bop"] = "paper", chunk
         rel = np.linalg.solve(X, Xs)
     else:
         raise ObservationError(f"order: expected 'paper' or 'bop', got {order!r}")
-    keep, inv = _distinct(rel.reshape(len(rel), -1))
+    keep, inv = distinct_rows(rel.reshape(len(rel), -1))
     rel = rel[keep]
     tree = _tree(P)
     out = np.empty(len(rel))
