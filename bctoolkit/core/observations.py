@@ -458,6 +458,24 @@ class ContactPrediction:
                    np.concatenate([p.valid for p in preds]),
                    np.concatenate(X) if keep_X else None)
 
+    def raised(self, h, z0: float, max_displacement: float) -> ContactPrediction:
+        """The prediction with the part raised by h [m] (scalar or (N,)): for the hypotheses in
+        contact, stop height and contact points up by h, and tool heights max(z0 − d_i, stop)
+        on the descent grid d_i = i·max_displacement/(K − 1) from the dip's start z0 [m]."""
+        n = len(self)
+        h = np.broadcast_to(np.asarray(h, dtype=np.float64), (n,))
+        s = np.where(self.in_contact & self.valid, h, 0.0)
+        pts = self.points_W.copy()
+        pts[..., 2] += np.where(self.mask, s[:, None], 0.0)
+        stop_z = self.stop_z + s
+        X = None
+        if self.X_WT_traj is not None:
+            X = self.X_WT_traj.copy()
+            grid = np.linspace(0.0, max_displacement, X.shape[1])
+            z = np.maximum(z0 - grid[None, :], stop_z[:, None])
+            X[..., 2, 3] = np.where((s != 0.0)[:, None], z, X[..., 2, 3])
+        return ContactPrediction(self.in_contact, stop_z, pts, self.mask, self.valid, X)
+
     def take(self, idx) -> ContactPrediction:
         """Sub-batch by index array."""
         idx = np.asarray(idx)

@@ -231,6 +231,12 @@ class SMCConfig(_BaseConfig):
                                               "hand-eye at 2× nominal')")
     hand_eye_sigma_rotation: float = Field(0.01, ge=0, description="vision_offset: hand-eye "
                                            "calibration std per axis [rad]")
+    height_offset: bool = Field(
+        False, description="tempered, with vision_offset: carry the part's apparent height "
+        "offset h in the robot's frame (arm accuracy, table, part and peg tolerances) as a "
+        "nuisance of the probes, h ~ N(0, height_sigma²), one per episode; probes are scored "
+        f"with the part raised by h ({_SEE}, 'Calibration: the height offset as a nuisance')")
+    height_sigma: float = Field(0.002, gt=0, description="height_offset: prior std of h [m]")
     tempered_min_step: list[float] = Field(
         default_factory=lambda: [2e-5, 2e-5, 5e-4], description="tempered: smallest random-walk "
         "std (m, m, rad); the step is the population's within-mode spread times an adapted "
@@ -278,6 +284,10 @@ class SMCConfig(_BaseConfig):
 
     @model_validator(mode="after")
     def _move_mixture(self):
+        if self.height_offset and not (self.sampler == "tempered" and self.vision_offset):
+            raise ValueError("height_offset: the height nuisance rides on the tempered "
+                             "sampler's (x, Δ) particles; set sampler: tempered and "
+                             "vision_offset: true, or height_offset: false")
         if self.sampler == "tempered" and self.mh_jump_prob + self.independent_prob > 1:
             raise ValueError(f"independent_prob: mh_jump_prob ({self.mh_jump_prob}) + "
                              f"independent_prob ({self.independent_prob}) must not exceed 1 "
@@ -377,8 +387,8 @@ class _Scaled:
     def __init__(self, lik, beta: float):
         self.lik, self.beta = lik, float(beta)
 
-    def log_likelihood(self, poses, obs, action=None):
-        out = self.lik.log_likelihood(poses, obs, action)
+    def log_likelihood(self, poses, obs, action=None, **kw):
+        out = self.lik.log_likelihood(poses, obs, action, **kw)
         return out if self.beta == 1.0 else self.beta * np.asarray(out, dtype=np.float64)
 
 
@@ -475,30 +485,47 @@ def smoothed_log_prior(bounds: PoseBounds, belief: tuple[np.ndarray, np.ndarray]
     return log_b_hat
 
 
-def _with_offset(log_prior, sample, off: OffsetPrior):
-    """The augmented prior over (x, Δ) (n, 6): p(x) · N(Δ; 0, Σ_Δ), and its sampler."""
+def _with_offset(log_prior, sample, off: OffsetPrior, height_sigma: float | None = None):
+    """The augmented prior over (x, Δ) (n, 6): p(x) · N(Δ; 0, Σ_Δ), or with ``height_sigma``
+    over (x, Δ, h) (n, 7): times N(h; 0, σ_h²); and its sampler."""
 
     def log_prior6(P):
         P = np.asarray(P)
-        return log_prior(P[:, :3]) + off.log_density(P[:, 3:6])
+        lp = log_prior(P[:, :3]) + off.log_density(P[:, 3:6])
+        if height_sigma is not None:
+            z = P[:, 6] / height_sigma
+            lp = lp - 0.5 * z * z - np.log(height_sigma * np.sqrt(2 * np.pi))
+        return lp
 
     def sample6(n, rng):
-        return np.column_stack([sample(n, rng), off.sample(n, rng)])
+        cols = [sample(n, rng), off.sample(n, rng)]
+        if height_sigma is not None:
+            cols.append(rng.standard_normal(int(n)) * height_sigma)
+        return np.column_stack(cols)
 
     return log_prior6, sample6
 
 
-def _tempered_factor(scaled, obs, action, name: str, offset: bool):
+def _tempered_factor(scaled, obs, action, name: str, offset: bool, height: bool = False):
     """One observation's factor for the tempered sampler and its kind: a vision frame under
     the offset nuisance sees x + Δ ("vision"); otherwise the factor sees x ("contact" when
-    particles carry Δ, which it then ignores)."""
+    particles carry Δ, which it then ignores), and with ``height`` the probe is scored with the
+    part raised by the particle's h (column 6)."""
 
     def log_lik(x, o=obs, a=action):
         return _clean(scaled.log_likelihood(x, o, a), len(x), name)[0]
 
+    def log_lik_h(xh, o=obs, a=action):
+        return _clean(scaled.log_likelihood(xh[:, :3], o, a, height=xh[:, 3]), len(xh),
+                      name)[0]
+
     def factor(P):
         P = np.asarray(P)
-        return on_distinct_rows(log_lik, apparent_poses(P) if offset else P[:, :3])
+        if offset:
+            return on_distinct_rows(log_lik, apparent_poses(P))
+        if height:
+            return on_distinct_rows(log_lik_h, P[:, [0, 1, 2, 6]])
+        return on_distinct_rows(log_lik, P[:, :3])
 
     return factor, "vision" if offset else "contact"
 
@@ -518,11 +545,16 @@ def on_distinct_rows(fn, x) -> np.ndarray:
 
 
 def _offset_stats(P) -> dict:
-    """Mean and std of the population's hand-eye offset Δ (m, m, rad), if it carries one."""
+    """Mean and std of the population's hand-eye offset Δ (m, m, rad) and height offset h
+    (m), if it carries them."""
     if P.shape[1] <= 3:
         return {}
-    return {"vision_offset_mean": np.mean(P[:, 3:], axis=0).tolist(),
-            "vision_offset_std": np.std(P[:, 3:], axis=0).tolist()}
+    out = {"vision_offset_mean": np.mean(P[:, 3:6], axis=0).tolist(),
+           "vision_offset_std": np.std(P[:, 3:6], axis=0).tolist()}
+    if P.shape[1] > 6:
+        out.update(height_offset_mean=float(np.mean(P[:, 6])),
+                   height_offset_std=float(np.std(P[:, 6])))
+    return out
 
 
 @contextmanager
@@ -703,7 +735,7 @@ class SMCEstimator(Estimator):
             P = np.asarray(P)
             return _clean(lik.log_likelihood(P[:, :3], o), len(P), "insertion_likelihood")[0]
 
-        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng, "contact")
+        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng, "pose")
         st = self._tempered
         self._belief = ParticleBelief(st.tp.poses[:, :3].copy(), np.zeros(n), st.log_target())
         self.k += 1
@@ -901,6 +933,18 @@ class SMCEstimator(Estimator):
         return OffsetPrior.from_hand_eye(X_WC, p_WO, cfg.hand_eye_sigma_rotation,
                                          cfg.hand_eye_sigma_translation)
 
+    def _height_sigma(self) -> float | None:
+        """σ_h [m] of the height offset's prior, or None without ``height_offset``."""
+        return self.cfg.height_sigma if self.cfg.height_offset else None
+
+    def _offset_max_step(self, off: OffsetPrior | None) -> np.ndarray | None:
+        """Largest random-walk std of the nuisances: 4 prior stds of Δ (and of h)."""
+        if off is None:
+            return None
+        if self._height_sigma() is None:
+            return 4 * off.std
+        return np.r_[4 * off.std, 4 * self._height_sigma()]
+
     def _tempered_state(self, obs=None) -> StaticTargetSMC:
         """The sampler's state, created at the first update: prior p_0 (or the kernel-smoothed
         belief given to ``set_belief``), times the offset prior with ``vision_offset``; one
@@ -915,7 +959,7 @@ class SMCEstimator(Estimator):
         self._offset = off = self._offset_prior(obs)
         log_prior_x = log_prior
         if off is not None:
-            log_prior, sample = _with_offset(log_prior, sample, off)
+            log_prior, sample = _with_offset(log_prior, sample, off, self._height_sigma())
         jumps = self._yaw_jumps()
         order = max(1, int(round(2 * np.pi / np.min(np.mod(jumps, 2 * np.pi))))) if len(
             jumps) else 1
@@ -924,7 +968,7 @@ class SMCEstimator(Estimator):
                                         cfg.mh_jump_prob, cfg.mh_delayed, order,
                                         cfg.independent_prob, 0.5 * (b.lo + b.hi),
                                         intermediate_sweeps=cfg.tempered_sweeps_intermediate,
-                                        offset_max_step=None if off is None else 4 * off.std)
+                                        offset_max_step=self._offset_max_step(off))
                        for ph, sw in (("vision", cfg.tempered_sweeps),
                                       ("contact", cfg.tempered_sweeps_contact))}
         st = StaticTargetSMC(log_prior, sample, cfg.ess_target, cfg.tempered_max_stages)
@@ -984,7 +1028,8 @@ class SMCEstimator(Estimator):
         if self._tempered is None:
             self._tempered = self._tempered_state(obs)
         factor, kind = _tempered_factor(_Scaled(lik, beta), obs, action, name,
-                                        self._offset is not None and phase == "vision")
+                                        self._offset is not None and phase == "vision",
+                                        phase == "contact" and cfg.height_offset)
         mv = self._moves[phase]
         evals0, acc0 = mv.stats["evals"], len(mv.stats["acceptance"])
         n_reg = None

@@ -123,7 +123,8 @@ class MoveSettings:
     center: np.ndarray = field(default_factory=lambda: np.zeros(3))  # bounds centre
     scale: float = 2.38 / np.sqrt(3.0)
     intermediate_sweeps: int | None = None  # sweeps at stages λ < 1 (None: ``sweeps``)
-    offset_max_step: np.ndarray | None = None  # (3,) largest random-walk std of the offset Δ
+    offset_max_step: np.ndarray | None = None  # (3,) or (4,): largest random-walk std of Δ
+    # (and of the height offset h when particles carry it)
     registration: np.ndarray | None = None  # (M, 3) registration poses r_m (symmetry images in)
     registration_share: float = 0.0  # ε: share of the independence proposal drawn near r_m
     registration_sigma: np.ndarray | None = None  # (3,) std of the components N(r_m, Σ_r)
@@ -260,20 +261,23 @@ def _propose(x, step, rng, jumps, jump_prob):
     return xp, jump
 
 
-# MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x, "full" both
-RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE = 0, 1, 2, 3, 4, 5
-_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,),
-           "reference": (OFFSET,)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
+# MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x and the height offset
+# h, "pose" x alone, "full" everything
+RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE, HEIGHT = 0, 1, 2, 3, 4, 5, 6
+_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE, HEIGHT), "contact": (OFFSET,),
+           "pose": (OFFSET, HEIGHT),
+           "reference": (OFFSET, HEIGHT)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
 
 
 def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
-    """Proposals for augmented particles (x, Δ) (n, 6): x's random walk or yaw jump with Δ
-    fixed, and a third each of the random walks replaced by a ridge move (x + ε, Δ − ε: the
-    vision argument x + Δ unchanged) or a random walk of Δ alone; all symmetric."""
-    x, d = P[:, :3], P[:, 3:]
+    """Proposals for augmented particles (x, Δ) (n, 6) or (x, Δ, h) (n, 7): x's random walk or
+    yaw jump with Δ (and h) fixed, and a third (a quarter with h) each of the random walks
+    replaced by a ridge move (x + ε, Δ − ε: the vision argument x + Δ unchanged), a random walk
+    of Δ alone, or one of h alone; all symmetric."""
+    x, d, h = P[:, :3], P[:, 3:6], P[:, 6:]
     xp, jump = _propose(x, step, rng, mv.jumps, mv.jump_prob)
     move = np.where(jump, JUMP, RW)
-    kind = rng.integers(3, size=len(P))
+    kind = rng.integers(3 + h.shape[1], size=len(P))
     e = xp - x
     e[:, 2] = wrap_yaw(e[:, 2])
     dp = d.copy()
@@ -281,9 +285,16 @@ def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
     dp[ridge] = d[ridge] - e[ridge]
     off = (move == RW) & (kind == 2)
     xp[off] = x[off]
-    dp[off] = d[off] + rng.standard_normal((int(off.sum()), 3)) * offset_step
+    dp[off] = d[off] + rng.standard_normal((int(off.sum()), 3)) * offset_step[:3]
     move[ridge], move[off] = RIDGE, OFFSET
-    return np.column_stack([xp, dp]), move
+    if not h.shape[1]:
+        return np.column_stack([xp, dp]), move
+    hp = h.copy()
+    hgt = (move == RW) & (kind == 3)
+    xp[hgt] = x[hgt]
+    hp[hgt, 0] = h[hgt, 0] + rng.standard_normal(int(hgt.sum())) * offset_step[3]
+    move[hgt] = HEIGHT
+    return np.column_stack([xp, dp, hp]), move
 
 
 def _independence(tp, xp, move, mixture, mv: MoveSettings, rng,
@@ -300,7 +311,7 @@ def _independence(tp, xp, move, mixture, mv: MoveSettings, rng,
         if couple:
             e = xp[ind, :3] - tp.poses[ind, :3]
             e[:, 2] = wrap_yaw(e[:, 2])
-            xp[ind, 3:] -= e
+            xp[ind, 3:6] -= e
         both = mixture.log_density(np.concatenate([tp.poses[ind, :3], xp[ind, :3]]))
         log_q[ind] = both[: ind.sum()] - both[ind.sum():]
         move[ind] = INDEP_RIDGE if couple else INDEP
@@ -322,7 +333,7 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
         xp, move = _propose_with_offset(tp.poses, step, offset_step, rng, mv)
     log_q = np.zeros(n)  # log q(x) - log q(x') of the independence proposals, 0 otherwise
     if mixture is not None:  # with Δ, probes' proposals keep the vision argument x + Δ
-        couple = tp.poses.shape[1] > 3 and kinds[-1] == "contact"
+        couple = tp.poses.shape[1] > 3 and kinds[-1] in ("contact", "pose")
         log_q = _independence(tp, xp, move, mixture, mv, rng, couple)
     lp_new = _nan_to_neginf(log_prior_fn(xp))
     with np.errstate(invalid="ignore"):
@@ -350,7 +361,7 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
     if not mv.delayed and len(idx):
         idx = idx[np.log(rng.uniform(size=len(idx))) < delta[idx]]
     tp.poses[idx], tp.log_prior[idx], tp.terms[idx] = xp[idx], lp_new[idx], new_terms[idx]
-    rw = np.isin(move, (RW, RIDGE, OFFSET))
+    rw = np.isin(move, (RW, RIDGE, OFFSET, HEIGHT))
     return len(idx) / n, float(np.sum(rw[idx])) / max(int(rw.sum()), 1)
 
 
@@ -362,9 +373,10 @@ def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveS
     rates = []
     x = tp.poses[:, :3]
     base = np.clip(within_mode_scale(x, mv.order), mv.min_step, mv.max_step)
-    base_d = None
-    if tp.poses.shape[1] > 3:
-        base_d = np.clip(np.std(tp.poses[:, 3:], axis=0), mv.min_step, mv.offset_max_step)
+    base_d = lo_d = None
+    if tp.poses.shape[1] > 3:  # Δ (and h: its least step that of x)
+        lo_d = mv.min_step if tp.poses.shape[1] == 6 else np.r_[mv.min_step, mv.min_step[0]]
+        base_d = np.clip(np.std(tp.poses[:, 3:], axis=0), lo_d, mv.offset_max_step)
     mixture = None
     if mv.independent_prob > 0:
         mixture = MixtureProposal.fit(x, -mv.max_step + mv.center, mv.max_step + mv.center,
@@ -374,7 +386,7 @@ def full_target_mh(tp: TemperedParticles, factors, lams, log_prior_fn, mv: MoveS
                                           mv.registration_share)
     for _ in range(mv.sweeps if sweeps is None else sweeps):
         step = np.clip(mv.scale * base, mv.min_step, mv.max_step)
-        step_d = None if base_d is None else np.clip(mv.scale * base_d, mv.min_step,
+        step_d = None if base_d is None else np.clip(mv.scale * base_d, lo_d,
                                                      mv.offset_max_step)
         acc, acc_rw = _mh_sweep(tp, factors, lams, log_prior_fn, step, mv, rng, mixture,
                                 kinds, step_d)

@@ -282,13 +282,22 @@ class JointLikelihood(Likelihood):
             mixed = np.logaddexp(np.log1p(-p) + ll, np.log(p) + self.cfg.c_out)
         return np.where(np.isneginf(ll), -np.inf, mixed)
 
+    def _raised(self, pred: ContactPrediction, h) -> ContactPrediction:
+        """``pred`` with the part raised by the height offset h [m] (None: as it is)."""
+        if h is None:
+            return pred
+        task = self.task
+        return pred.raised(h, task.hole_z + task.approach_height, task.max_displacement)
+
     def _probe_log_likelihood(self, poses, action, pred: ContactPrediction,
-                              ev: ContactEvidence) -> np.ndarray:
-        """w_c L_contact + w_t L_traj (N,) with the slip-in and probe outlier mixtures."""
+                              ev: ContactEvidence, h=None) -> np.ndarray:
+        """w_c L_contact + w_t L_traj (N,) with the slip-in and probe outlier mixtures, the part
+        raised by h [m] per hypothesis (None: at its nominal height)."""
         slip = self._slip(poses, action, pred)
         if slip is None:
-            return self.score(pred, ev, poses)
+            return self.score(self._raised(pred, h), ev, poses)
         log_p, log_q, alt = slip
+        pred, alt = self._raised(pred, h), self._raised(alt, h)
         ll_rigid = self._weighted_sum(_valid_base(pred), self._terms(pred, ev, poses))
         self.last_terms = {"rigid": ll_rigid, "slip_log_p": log_p}
         ll_slip = self._weighted_sum(_valid_base(alt), self._terms(alt, ev, poses))
@@ -296,13 +305,17 @@ class JointLikelihood(Likelihood):
         return self._robust(np.where(pred.valid, ll, -np.inf))
 
     # ------------------------------------------------------------------ Eq. 12
-    def log_likelihood(self, poses, obs, action: ProbeAction | None = None) -> np.ndarray:
-        """(N, 3) poses -> (N,) Eq. 12 for one probe (finite or -inf)."""
+    def log_likelihood(self, poses, obs, action: ProbeAction | None = None,
+                       height=None) -> np.ndarray:
+        """(N, 3) poses -> (N,) Eq. 12 for one probe (finite or -inf); ``height`` (N,): the
+        part's apparent height offset h [m] in the robot's frame per hypothesis (None: 0)."""
         poses = as_poses(poses)
         action = probe_action(obs, action)
         ev = self.evidence.get(obs)
         pred = self.model.simulate(poses, action)
-        ll = self._probe_log_likelihood(poses, action, pred, ev)
+        if height is not None:
+            height = np.asarray(height, dtype=np.float64).reshape(len(poses))
+        ll = self._probe_log_likelihood(poses, action, pred, ev, height)
         depth_obs = obs.depth if isinstance(obs, ContactObservation) else None
         if self.cfg.use_depth and self.cfg.w_depth > 0 and depth_obs is not None:
             ld = np.asarray(self.depth.log_likelihood(poses, depth_obs), dtype=np.float64)
