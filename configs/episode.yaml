@@ -20,6 +20,7 @@ scenario:
 estimator:
   kind: smc
   num_particles: 2000
+  height_offset: true           # the part's apparent height in the robot's frame as a nuisance
 policy:
   kind: info_gain
   candidates: {source: modes}   # the local grid plus mode-discriminating probes; local: the grid

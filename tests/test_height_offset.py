@@ -119,12 +119,13 @@ def test_smc_recovers_the_height_offset(tasks, seed):
 
 
 def test_height_offset_needs_the_offset_particles():
-    """height_offset without the tempered (x, Δ) particles is refused, naming the fields."""
+    """height_offset on the tempered sampler without the (x, Δ) particles is refused, naming
+    the fields."""
     from pydantic import ValidationError
 
     from bctoolkit.estimators.smc import SMCConfig
 
-    for bad in ({"vision_offset": False}, {"sampler": "sir"}):
-        with pytest.raises(ValidationError, match="height_offset.*vision_offset"):
-            SMCConfig(height_offset=True, **bad)
+    with pytest.raises(ValidationError, match="height_offset.*vision_offset"):
+        SMCConfig(height_offset=True, vision_offset=False)
+    assert SMCConfig(height_offset=True, sampler="sir").height_offset  # sir: unused
     assert SMCConfig().height_offset is False

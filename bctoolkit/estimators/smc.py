@@ -232,7 +232,8 @@ class SMCConfig(_BaseConfig):
     hand_eye_sigma_rotation: float = Field(0.01, ge=0, description="vision_offset: hand-eye "
                                            "calibration std per axis [rad]")
     height_offset: bool = Field(
-        False, description="tempered, with vision_offset: carry the part's apparent height "
+        False, description="tempered (with vision_offset; sir: unused): carry the part's "
+        "apparent height "
         "offset h in the robot's frame (arm accuracy, table, part and peg tolerances) as a "
         "nuisance of the probes, h ~ N(0, height_sigma²), one per episode; probes are scored "
         f"with the part raised by h ({_SEE}, 'Calibration: the height offset as a nuisance')")
@@ -284,10 +285,10 @@ class SMCConfig(_BaseConfig):
 
     @model_validator(mode="after")
     def _move_mixture(self):
-        if self.height_offset and not (self.sampler == "tempered" and self.vision_offset):
+        if self.height_offset and self.sampler == "tempered" and not self.vision_offset:
             raise ValueError("height_offset: the height nuisance rides on the tempered "
-                             "sampler's (x, Δ) particles; set sampler: tempered and "
-                             "vision_offset: true, or height_offset: false")
+                             "sampler's (x, Δ) particles; set vision_offset: true, or "
+                             "height_offset: false")
         if self.sampler == "tempered" and self.mh_jump_prob + self.independent_prob > 1:
             raise ValueError(f"independent_prob: mh_jump_prob ({self.mh_jump_prob}) + "
                              f"independent_prob ({self.independent_prob}) must not exceed 1 "

@@ -18,6 +18,7 @@ estimator:
   mh_sweeps_contact: 0            # no MH in the contact phase
   contact_target: recursive       # one SIR step per probe (eq. 19)
   sampler: sir
+  height_offset: false            # eq. 12: the part's height is known (no height nuisance)
   point_estimate: mean            # insertion at the weighted particle mean
   resampling: systematic
   resample_when: always
