@@ -736,7 +736,7 @@ class SMCEstimator(Estimator):
             P = np.asarray(P)
             return _clean(lik.log_likelihood(P[:, :3], o), len(P), "insertion_likelihood")[0]
 
-        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng, "pose")
+        rec = self._tempered.add(factor, n, self._moves["contact"], self._rng, "contact")
         st = self._tempered
         self._belief = ParticleBelief(st.tp.poses[:, :3].copy(), np.zeros(n), st.log_target())
         self.k += 1

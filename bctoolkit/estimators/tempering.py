@@ -261,23 +261,23 @@ def _propose(x, step, rng, jumps, jump_prob):
     return xp, jump
 
 
-# MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x and the height offset
-# h, "pose" x alone, "full" everything
-RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE, HEIGHT = 0, 1, 2, 3, 4, 5, 6
-_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE, HEIGHT), "contact": (OFFSET,),
-           "pose": (OFFSET, HEIGHT),
-           "reference": (OFFSET, HEIGHT)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
+# MH move types; a factor of kind "vision" sees x + Δ, "contact" sees x (and the height offset
+# h, which moves with x's random walks only), "full" both
+RW, JUMP, INDEP, RIDGE, OFFSET, INDEP_RIDGE = 0, 1, 2, 3, 4, 5
+_LEAVES = {"full": (), "vision": (RIDGE, INDEP_RIDGE), "contact": (OFFSET,),
+           "reference": (OFFSET,)}  # moves each kind ignores ("reference": q_0 / p_0 on x)
 
 
 def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
     """Proposals for augmented particles (x, Δ) (n, 6) or (x, Δ, h) (n, 7): x's random walk or
-    yaw jump with Δ (and h) fixed, and a third (a quarter with h) each of the random walks
-    replaced by a ridge move (x + ε, Δ − ε: the vision argument x + Δ unchanged), a random walk
-    of Δ alone, or one of h alone; all symmetric."""
+    yaw jump with Δ fixed, and a third each of the random walks replaced by a ridge move
+    (x + ε, Δ − ε: the vision argument x + Δ unchanged) or a random walk of Δ alone; h takes a
+    random-walk step with x's random walks and ridge moves (which re-score the probes anyway),
+    never with Δ's; all symmetric."""
     x, d, h = P[:, :3], P[:, 3:6], P[:, 6:]
     xp, jump = _propose(x, step, rng, mv.jumps, mv.jump_prob)
     move = np.where(jump, JUMP, RW)
-    kind = rng.integers(3 + h.shape[1], size=len(P))
+    kind = rng.integers(3, size=len(P))
     e = xp - x
     e[:, 2] = wrap_yaw(e[:, 2])
     dp = d.copy()
@@ -290,10 +290,8 @@ def _propose_with_offset(P, step, offset_step, rng, mv: MoveSettings):
     if not h.shape[1]:
         return np.column_stack([xp, dp]), move
     hp = h.copy()
-    hgt = (move == RW) & (kind == 3)
-    xp[hgt] = x[hgt]
-    hp[hgt, 0] = h[hgt, 0] + rng.standard_normal(int(hgt.sum())) * offset_step[3]
-    move[hgt] = HEIGHT
+    with_x = (move == RW) | (move == RIDGE)
+    hp[with_x, 0] = h[with_x, 0] + rng.standard_normal(int(with_x.sum())) * offset_step[3]
     return np.column_stack([xp, dp, hp]), move
 
 
@@ -333,7 +331,7 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
         xp, move = _propose_with_offset(tp.poses, step, offset_step, rng, mv)
     log_q = np.zeros(n)  # log q(x) - log q(x') of the independence proposals, 0 otherwise
     if mixture is not None:  # with Δ, probes' proposals keep the vision argument x + Δ
-        couple = tp.poses.shape[1] > 3 and kinds[-1] in ("contact", "pose")
+        couple = tp.poses.shape[1] > 3 and kinds[-1] == "contact"
         log_q = _independence(tp, xp, move, mixture, mv, rng, couple)
     lp_new = _nan_to_neginf(log_prior_fn(xp))
     with np.errstate(invalid="ignore"):
@@ -361,7 +359,7 @@ def _mh_sweep(tp: TemperedParticles, factors, lams, log_prior_fn, step, mv: Move
     if not mv.delayed and len(idx):
         idx = idx[np.log(rng.uniform(size=len(idx))) < delta[idx]]
     tp.poses[idx], tp.log_prior[idx], tp.terms[idx] = xp[idx], lp_new[idx], new_terms[idx]
-    rw = np.isin(move, (RW, RIDGE, OFFSET, HEIGHT))
+    rw = np.isin(move, (RW, RIDGE, OFFSET))
     return len(idx) / n, float(np.sum(rw[idx])) / max(int(rw.sum()), 1)
 
 
