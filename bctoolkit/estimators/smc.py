@@ -68,6 +68,7 @@ from bctoolkit.core.pose import distinct_rows, weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
 from bctoolkit.estimators import resampling
 from bctoolkit.estimators.calibration import OffsetPrior, apparent_poses
+from bctoolkit.estimators.contact_proposal import contact_centres, contact_point, representatives
 from bctoolkit.estimators.proposal import (
     ExploreExploitProposal,
     ProposalDraw,
@@ -238,6 +239,19 @@ class SMCConfig(_BaseConfig):
         "nuisance of the probes, h ~ N(0, height_sigma²), one per episode; probes are scored "
         f"with the part raised by h ({_SEE}, 'Calibration: the height offset as a nuisance')")
     height_sigma: float = Field(0.002, gt=0, description="height_offset: prior std of h [m]")
+    contact_proposal: bool = Field(
+        False, description="tempered: after each probe in contact, move the population's most "
+        "frequent poses so that the contact model's predicted contact point lands on the "
+        "localised one (one Gauss-Newton step, estimators/contact_proposal.py) and mix "
+        "Gaussians there into the contact phase's independence proposal, its density in the MH "
+        f"ratio (the target is unchanged; {_SEE}, 'Proposals: contact-driven centres')")
+    contact_proposal_seeds: int = Field(16, ge=1, description="contact_proposal: "
+                                        "representative poses per probe")
+    contact_proposal_share: float = Field(0.1, gt=0, lt=1, description="contact_proposal: "
+                                          "share ε of the independence proposal drawn there")
+    contact_proposal_sigma: list[float] = Field(
+        default_factory=lambda: [1e-3, 1e-3, 0.02], description="contact_proposal: std of each "
+        "component (m, m, rad)")
     tempered_min_step: list[float] = Field(
         default_factory=lambda: [2e-5, 2e-5, 5e-4], description="tempered: smallest random-walk "
         "std (m, m, rad); the step is the population's within-mode spread times an adapted "
@@ -279,7 +293,8 @@ class SMCConfig(_BaseConfig):
         default_factory=RegistrationConfig, description="registration_proposal: the planar "
         "registration's settings (as the planar_icp baseline's)")
 
-    _m = field_validator("mh_step", "tempered_min_step", "registration_sigma")(
+    _m = field_validator("mh_step", "tempered_min_step", "registration_sigma",
+                         "contact_proposal_sigma")(
         classmethod(lambda cls, v, info: _sigma3(v, info.field_name)))
     _j = field_validator("mh_yaw_jumps")(classmethod(lambda cls, v: _check_jumps(v)))
 
@@ -1011,6 +1026,29 @@ class SMCEstimator(Estimator):
                                                          cfg.registration_share_initial)
         return len(centres)
 
+    def _add_contact_centres(self, obs, action) -> int:
+        """The contact-driven centres of this probe (estimators/contact_proposal.py) as the
+        contact phase's independence-proposal components (replacing the previous probe's);
+        returns their number (0: none, the components of before stay)."""
+        cfg, st = self.cfg, self._tempered
+        lik = self.joint_likelihood
+        if not (hasattr(lik, "evidence") and hasattr(lik, "model")):
+            raise ConfigError("estimator.contact_proposal: the joint likelihood plugin "
+                              f"{type(lik).__name__} has no contact evidence/model to snap to; "
+                              "use kind: joint or set contact_proposal: false")
+        if st.tp is None:
+            return 0
+        q = contact_point(lik.evidence.get(obs))
+        if q is None:
+            return 0
+        x = representatives(st.tp.poses, cfg.contact_proposal_seeds)
+        centres = contact_centres(lik.model, obs.action if action is None else action, q, x)
+        if len(centres):
+            mv = self._moves["contact"]
+            mv.registration, mv.registration_share = centres, cfg.contact_proposal_share
+            mv.registration_sigma = np.asarray(cfg.contact_proposal_sigma, dtype=np.float64)
+        return len(centres)
+
     def _tempered_update(self, obs, action) -> dict:
         """One update of the tempered sampler: the observation's β·L joins the full target
         p_0 Π L_i^β, brought in by adaptive tempering with full-target MH moves."""
@@ -1037,6 +1075,10 @@ class SMCEstimator(Estimator):
         if phase == "vision" and cfg.registration_proposal:
             with _timed(reg_t := {}, "registration"):
                 n_reg = self._add_registration(obs)
+        n_con = None
+        if phase == "contact" and cfg.contact_proposal:
+            with _timed(con_t := {}, "contact_proposal"):
+                n_con = self._add_contact_centres(obs, action)
         rec = self._tempered.add(factor, n, mv, self._rng, kind)
         if rec["degenerate"]:
             _degenerate(f"SMC {phase} update k={self.k + 1}: all {n} weights are zero or NaN "
@@ -1059,6 +1101,9 @@ class SMCEstimator(Estimator):
         if n_reg is not None:
             diag["registration_components"] = n_reg
             diag["timings"].update(reg_t)
+        if n_con is not None:
+            diag["contact_components"] = n_con
+            diag["timings"].update(con_t)
         self.history.append(diag)
         return diag
 
