@@ -11,8 +11,7 @@ from conftest import make_camera_task
 from bctoolkit.core.actions import ProbeAction
 from bctoolkit.core.config import build
 from bctoolkit.core.observations import ContactEvidence
-from bctoolkit.estimators.contact_proposal import (contact_centres, contact_point,
-                                                   representatives)
+from bctoolkit.estimators.contact_proposal import contact_centres, contact_point, representatives
 from bctoolkit.likelihoods.contact_evidence import synthetic_observation
 
 X_TRUE = np.array([0.5505, -0.002, 0.3])
@@ -40,7 +39,8 @@ def test_contact_point_is_the_score_weighted_mean():
     ev = ContactEvidence(np.array([[0.0, 0.0, 0.04], [0.003, 0.0, 0.04]]), np.array([1.0, 3.0]),
                          True, 0.04, np.tile(np.eye(4), (2, 1, 1)))
     np.testing.assert_allclose(contact_point(ev), [0.00225, 0.0, 0.04])
-    none = ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, 0.03, np.tile(np.eye(4), (2, 1, 1)))
+    none = ContactEvidence(np.zeros((0, 3)), np.zeros(0), False, 0.03,
+                           np.tile(np.eye(4), (2, 1, 1)))
     assert contact_point(none) is None
 
 
