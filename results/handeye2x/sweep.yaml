@@ -1,5 +1,5 @@
-name: he2x6
-base: ../../configs/episode.yaml   # as run: the configs/episode.yaml of the code commit in report.md
+name: he2x7j
+base: ../../configs/episode.yaml   # as run: the configs/episode.yaml of the code commits in report.md
 episode:
   scenario:
     world:
@@ -362,6 +362,8 @@ resolved:
         vision_offset: true
         hand_eye_sigma_translation: 0.003
         hand_eye_sigma_rotation: 0.01
+        height_offset: true
+        height_sigma: 0.002
         tempered_min_step:
         - 2.0e-05
         - 2.0e-05
@@ -432,6 +434,9 @@ resolved:
         likelihood:
           kind: joint
         ig_depth: false
+        exclude_repeats: false
+        repeat_radius: 0.001
+        repeat_yaw: 0.05
       vision:
         frames: 3
       budget:

@@ -1,5 +1,5 @@
-name: tune6
-base: ../../configs/episode.yaml   # as run: the configs/episode.yaml of the code commit in report.md
+name: tune7h2
+base: ../../configs/episode.yaml   # as run: the configs/episode.yaml of the code commits in report.md
 episode:
   scenario:
     world:
@@ -19,6 +19,7 @@ variants:
       kind: smc
       num_particles: 1000
       mh_sweeps: 5
+      height_offset: true
     policy:
       kind: info_gain
   GTSAM:
@@ -378,6 +379,8 @@ resolved:
         vision_offset: true
         hand_eye_sigma_translation: 0.003
         hand_eye_sigma_rotation: 0.01
+        height_offset: true
+        height_sigma: 0.002
         tempered_min_step:
         - 2.0e-05
         - 2.0e-05
@@ -448,6 +451,9 @@ resolved:
         likelihood:
           kind: joint
         ig_depth: false
+        exclude_repeats: false
+        repeat_radius: 0.001
+        repeat_yaw: 0.05
       vision:
         frames: 3
       budget:
@@ -462,7 +468,7 @@ resolved:
         max_attempts: 3
         recovery: belief
         spiral_pitch: null
-      name: BC-IG
+      name: BC-IG (height, joint step)
     GTSAM:
       seed: 100
       scenario:
