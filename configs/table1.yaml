@@ -13,18 +13,20 @@ name: table1
 base: episode.yaml
 episode:
   scenario: {world: {kind: drake_iiwa, profile: realistic}}
+  # the particle budget of the tuning and validation sweeps (configs/tuning.yaml)
+  estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}
   vision: {frames: 3}
   budget: {probes: 12}   # cap; stop.rule (episode.yaml) decides
 variants:
   # vision + contact
-  BC-IG:    {estimator: {kind: smc}, policy: {kind: info_gain}}
-  BC-IG (paper): {preset: presets/paper.yaml, policy: {kind: info_gain}}   # the paper as written
-  BC-MAP:   {estimator: {kind: smc}, policy: {kind: map}}
-  BC-TS:    {estimator: {kind: smc}, policy: {kind: thompson}}
+  BC-IG:    {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}
+  BC-IG (paper): {preset: presets/paper.yaml, estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: info_gain}}   # the paper as written
+  BC-MAP:   {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: map}}
+  BC-TS:    {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, policy: {kind: thompson}}
   Man-UKF:  {estimator: {kind: manifold_ukf}, policy: {kind: map}}
   GTSAM:    {estimator: {kind: gtsam}, policy: {kind: map}}
   # vision only (the vision phase, then insertion at the vision estimate)
-  BCv-SMC:  {estimator: {kind: smc}, vision_only: true}
+  BCv-SMC:  {estimator: {kind: smc, num_particles: 1000, mh_sweeps: 5}, vision_only: true}
   BCv-PF:   {estimator: {kind: pf}, vision_only: true}
   RANSAC+ICP: {estimator: {kind: ransac_icp}, vision_only: true}   # the paper's ICP baseline
   Planar ICP: {estimator: {kind: planar_icp}, vision_only: true}   # multi-start planar ICP
