@@ -129,3 +129,24 @@ def test_height_offset_needs_the_offset_particles():
         SMCConfig(height_offset=True, vision_offset=False)
     assert SMCConfig(height_offset=True, sampler="sir").height_offset  # sir: unused
     assert SMCConfig().height_offset is False
+
+
+def test_a_likelihood_without_height_is_refused(tasks):
+    """A joint likelihood plugin whose log_likelihood takes no ``height`` gets a ConfigError
+    naming estimator.height_offset at the first probe, not a TypeError."""
+    from bctoolkit.core.errors import ConfigError
+    from bctoolkit.estimators.smc import SMCEstimator
+
+    task, up = tasks
+    L = build("likelihood", {"kind": "joint", "use_depth": False}, task)
+
+    class NoHeight:
+        def log_likelihood(self, poses, obs, action=None):
+            return L.log_likelihood(poses, obs, action)
+
+    cfg = build("estimator", {"kind": "smc", "num_particles": 50, "height_offset": True},
+                task).cfg
+    est = SMCEstimator(cfg, task, joint_likelihood=NoHeight())
+    est.reset(task.bounds, np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="height_offset"):
+        est.update(probe_stream(up, np.random.default_rng(1), 1)[0])

@@ -546,6 +546,18 @@ def _tempered_factor(scaled, obs, action, name: str, offset: bool, height: bool 
     return factor, "vision" if offset else "contact"
 
 
+def _require_height_support(lik) -> None:
+    """ConfigError unless the joint likelihood plugin takes the height offset (``height=``)."""
+    import inspect
+
+    params = inspect.signature(lik.log_likelihood).parameters
+    if "height" not in params and not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        raise ConfigError(f"estimator.height_offset: the joint likelihood plugin "
+                          f"{type(lik).__name__} takes no height offset (log_likelihood(poses, "
+                          "obs, action, height=h)); add it to the plugin or set "
+                          "estimator.height_offset: false")
+
+
 def on_distinct_rows(fn, x) -> np.ndarray:
     """fn (m, 3) -> (m,) evaluated once per distinct row of x (n, 3) (bytewise; first
     occurrences in order) and spread back to the n rows: resampled copies and their common
@@ -1066,9 +1078,11 @@ class SMCEstimator(Estimator):
                                    f"ContactObservation, got {type(obs).__name__}")
         if self._tempered is None:
             self._tempered = self._tempered_state(obs)
+        height = phase == "contact" and cfg.height_offset
+        if height:
+            _require_height_support(lik)
         factor, kind = _tempered_factor(_Scaled(lik, beta), obs, action, name,
-                                        self._offset is not None and phase == "vision",
-                                        phase == "contact" and cfg.height_offset)
+                                        self._offset is not None and phase == "vision", height)
         mv = self._moves[phase]
         evals0, acc0 = mv.stats["evals"], len(mv.stats["acceptance"])
         n_reg = None
