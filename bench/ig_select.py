@@ -11,6 +11,9 @@ Records (bench/results/smc_ig_select_speed.json; unit s, medians of alternating 
 - ``ig_select_depth`` {K, candidates: modes, ig_depth: true}: this tree's choice with Alg. 1
   line 6 (the end-of-probe depth images, ``policy.ig_depth``); baseline: ``ig_depth: false``,
   alternately (the cost of the depth term).
+- ``--depth-only`` writes bench/results/smc_ig_select_depth.json instead: ``ig_select_depth``
+  {K, candidates: modes, ig_depth: true} of this tree against the baseline tree's same choice,
+  alternately (a speed change of the depth term itself), with ``same_action``.
 Each record has ``target_s`` (0.15 s on a 2-core machine, K = 64 without the depth term).
 
 Run: ``git archive COMMIT bctoolkit | tar -x -C DIR`` (the tree before the change), then
@@ -104,6 +107,19 @@ def alternate(f: Worker, g: Worker, repeats: int):
     return float(np.median(tf)), float(np.median(tg)), bool(same)
 
 
+def depth_only(new_tree: Path, args, sha: str) -> None:
+    """The ``ig_select_depth`` record of this tree against the baseline tree, same run."""
+    b = Bench("smc_ig_select_depth")
+    new, old = (Worker(new_tree, "modes_depth", args.K),
+                Worker(args.baseline_tree, "modes_depth", args.K))
+    t_new, t_old, same = alternate(new, old, args.repeats)
+    new.close(), old.close()
+    b.record("ig_select_depth", {"K": args.K, "candidates": "modes", "ig_depth": True}, t_new,
+             "s", baseline=args.baseline_label or args.baseline_tree.name, baseline_value=t_old,
+             target_s=None, same_action=same, tree=sha, load_avg_1min=os.getloadavg()[0])
+    b.write()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--baseline-tree", type=Path, help="code tree of the older implementation")
@@ -111,6 +127,8 @@ def main():
                     help="what the baseline tree is (default: its directory name)")
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--K", type=int, default=64)
+    ap.add_argument("--depth-only", action="store_true",
+                    help="only ig_depth: true, this tree against the baseline tree")
     ap.add_argument("--worker", choices=sorted(CASES), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
@@ -120,6 +138,8 @@ def main():
     new_tree, K = HERE.parent.parent, args.K
     sha = subprocess.run(["git", "-C", str(new_tree), "rev-parse", "--short", "HEAD"],
                          capture_output=True, text=True).stdout.strip()
+    if args.depth_only:
+        return depth_only(new_tree, args, sha)
     b = Bench("smc_ig_select_speed")
     for case, name in (("modes", "ig_select_modes"), ("local", "ig_select")):
         new, old = Worker(new_tree, case, K), Worker(args.baseline_tree, case, K)

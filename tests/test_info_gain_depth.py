@@ -122,3 +122,36 @@ def test_ig_depth_needs_the_joint_likelihood():
     pol = _policy(task, {"kind": "contact"})
     with pytest.raises(ConfigError, match="policy.ig_depth"):
         pol.scores(_two_hypotheses(task), [ProbeAction(0.0, 0.0, 0.0)])
+
+
+def _consts():
+    A, c = np.log((1 - P_OUT) / (2 * B)), np.log(P_OUT) + C_OUT
+    return np.array([A - c, -1.0 / B, c], np.float32)
+
+
+def test_interpolated_pairwise_kernel_is_the_direct_one_per_pixel():
+    from bctoolkit.sim.render.profile_kernels import (
+        pairwise_score_kernel,
+        pairwise_score_kernel_direct,
+    )
+    # one pixel pair per column: |o - r| from 0 to 0.3 m (past saturation) and missing depths
+    d = np.r_[np.linspace(0.0, 0.05, 4001), np.geomspace(0.05, 0.3, 50)].astype(np.float32)
+    o = np.full_like(d, 0.1)
+    V = np.stack([o, o + d]).astype(np.float32)
+    V[1, :3] = 0.0
+    V[0, 3] = -1.0
+    for p in range(V.shape[1]):
+        a, b = np.zeros((2, 2)), np.zeros((2, 2))
+        pairwise_score_kernel(V[:, p:p + 1].copy(), _consts(), a)
+        pairwise_score_kernel_direct(V[:, p:p + 1].copy(), _consts(), b)
+        assert abs(a[0, 1] - b[0, 1]) <= 1e-6, (p, d[p], a[0, 1], b[0, 1])
+        assert a[0, 1] == a[1, 0]
+    # rendered images of a belief: every pair's sum within 1e-6 nats per pixel
+    task = make_camera_task(w=32, h=32)
+    o_d = _images(task, _poses(task, 12, 3), ProbeAction(0.0, 0.0, 0.0))
+    R = o_d.reshape(12, -1).astype(np.float32)
+    a, b = np.zeros((12, 12)), np.zeros((12, 12))
+    pairwise_score_kernel(R, _consts(), a)
+    pairwise_score_kernel_direct(R, _consts(), b)
+    assert np.abs(a - b).max() <= 1e-6 * R.shape[1]
+    assert np.array_equal(a, a.T) and not np.array_equal(a, b)

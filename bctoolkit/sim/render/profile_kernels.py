@@ -27,7 +27,8 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = ["BACKGROUND", "TOP", "FLOOR", "DEPTH", "pair_class", "pose_terms", "render_kernel",
-           "score_kernel", "score_kernel_serial", "stable_pixel_score", "pairwise_score_kernel"]
+           "score_kernel", "score_kernel_serial", "stable_pixel_score", "pairwise_score_kernel",
+           "pairwise_score_kernel_direct", "score_table"]
 
 BACKGROUND, TOP, FLOOR, DEPTH = 0, 1, 2, 3  # pair classes; DEPTH: the depth is computed
 
@@ -320,10 +321,11 @@ def score_kernel_serial(poses, ref, cam, sdf, geo, clip, s_const, obs, occ, cons
 
 
 @njit(cache=True, error_model="numpy")
-def pairwise_score_kernel(V, consts, out):
+def pairwise_score_kernel_direct(V, consts, out):
     """out[i, j] = Σ_p :func:`stable_pixel_score` (V[i, p] observed, V[j, p] rendered) for
     images V (K, P) float32, ``consts`` (A - c, -1/b, c) float32; float64 sums (K, K). The
-    score is symmetric in (o, r), so is out: the upper triangle is computed and mirrored."""
+    score is symmetric in (o, r), so is out: the upper triangle is computed and mirrored.
+    The reference of :func:`pairwise_score_kernel` (one score evaluation per pixel pair)."""
     K, P = V.shape
     Amc, nib, c = consts[0], consts[1], consts[2]
     for i in range(K):
@@ -331,5 +333,45 @@ def pairwise_score_kernel(V, consts, out):
             acc = 0.0
             for p in range(P):
                 acc += stable_pixel_score(V[i, p], V[j, p], Amc, nib, c)
+            out[i, j] = acc
+            out[j, i] = acc
+
+
+@njit(cache=True, error_model="numpy")
+def score_table(consts, steps_per_b):
+    """s(d) - c of :func:`stable_pixel_score` on the grid d = k h, h = b / ``steps_per_b`` [m],
+    up to where s(d) = c in float32 (float32 (n + 1,), last entry repeated), and h."""
+    Amc, nib = consts[0], consts[1]
+    h = np.float32(-1.0 / nib / steps_per_b)
+    n = int((Amc + np.float32(40.0)) * steps_per_b) + 2
+    T = np.empty(n + 1, dtype=np.float32)
+    for k in range(n):
+        t = np.float32(k) * h * nib + Amc
+        T[k] = max(t, np.float32(0.0)) + np.log1p(np.exp(-abs(t)))
+    T[n] = T[n - 1]
+    return T, h
+
+
+@njit(cache=True, error_model="numpy")
+def pairwise_score_kernel(V, consts, out, steps_per_b=512):
+    """:func:`pairwise_score_kernel_direct` with the pixel score interpolated linearly in
+    |o - r| on :func:`score_table`'s grid: no exp/log per pixel pair, ≤ 1e-6 nats per pixel
+    from the direct score (whose own float32 rounding is ~3e-7; tested)."""
+    K, P = V.shape
+    c = consts[2]
+    T, h = score_table(consts, steps_per_b)
+    inv_h = np.float32(1.0) / h
+    dmax = np.float32(T.shape[0] - 2) * h
+    for i in range(K):
+        for j in range(i, K):
+            acc = 0.0
+            for p in range(P):
+                o, r = V[i, p], V[j, p]
+                if o > 0 and r > 0:
+                    x = min(abs(o - r), dmax) * inv_h
+                    k = int(x)
+                    acc += T[k] + (x - np.float32(k)) * (T[k + 1] - T[k]) + c
+                else:
+                    acc += c
             out[i, j] = acc
             out[j, i] = acc
