@@ -134,6 +134,16 @@ def test_disjoint_table_passes_and_names_the_manifest(tmp_path):
     assert head["holdout"]["passed"] is True and head["holdout"]["min_pos_mm"] > 0
 
 
+def test_a_manifest_named_twice_is_read_once(tmp_path):
+    tune, table = _run_pair(tmp_path, 2026, [0])
+    # the sweep config names the directory, --holdout its manifest.json
+    md = write_report(table, figures=False, holdout=[tune / MANIFEST_FILE]).read_text()
+    line = next(x for x in md.splitlines() if x.startswith("- **Hold-out: passed.**"))
+    assert line.count("manifest.json") == 1, line
+    head = json.loads((table / "headline.json").read_text())
+    assert head["holdout"]["tuning_sweeps"] == ["tune"]
+
+
 def test_overlapping_table_fails_the_report_and_the_cli(tmp_path):
     tune = tmp_path / "tune"
     run_sweep(validate(SweepConfig, _sweep("tune", 12, [50])), tune, progress=False)

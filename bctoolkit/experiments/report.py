@@ -957,9 +957,12 @@ def tuning_manifest_paths(data: dict, extra: list | tuple = ()) -> list[Path]:
     listed = ((sw.get("resolved") or {}).get("tuning_manifests")
               or ((sw.get("protocol") or {}).get("tuning_manifests")) or [])
     out: list[Path] = []
+    seen: set[Path] = set()
     for p in [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else data["dir"] / x
                                    for x in listed)]:
-        if p not in out:
+        key = p.resolve() / ho.MANIFEST_FILE if p.is_dir() else p.resolve()
+        if key not in seen:  # the same file named twice (a directory and its manifest)
+            seen.add(key)
             out.append(p)
     return out
 
