@@ -197,14 +197,18 @@ def ablate(config: Annotated[Path, typer.Argument(help="Sweep YAML (e.g. configs
 
 @app.command("report")
 def report(directory: Annotated[Path, typer.Argument(
-        help="Sweep directory holding results.jsonl.")],
+        help="Sweep directory holding results.jsonl (or its archive results.jsonl.xz).")],
            holdout: Annotated[list[Path] | None, typer.Option(
                "--holdout", help="A tuning sweep's manifest.json (or its directory) for the "
-                                 "hold-out check; repeatable. Exit 3 if the check fails.")] = None):
+                                 "hold-out check; repeatable. Exit 3 if the check fails.")] = None,
+           archive: Annotated[bool, typer.Option(
+               "--archive", help="Also write DIR/results.jsonl.xz: the sweep's records, one per "
+                                 "episode, compressed; `report` reads it when results.jsonl is "
+                                 "absent (what a committed results directory keeps).")] = False):
     """Write report.md, table1.csv, headline.json and figures from a sweep's results."""
     from bctoolkit.experiments import report as rep
 
-    _guard(rep.cli_report, directory, holdout or [])
+    _guard(rep.cli_report, directory, holdout or [], archive)
 
 
 def _bench_dir() -> Path | None:

@@ -223,3 +223,34 @@ def test_no_tuning_declaration_when_the_sweep_declares_none(tmp_path):
     (tmp_path / "sweep.yaml").write_text(yaml.safe_dump(sweep))
     text = write_report(tmp_path).read_text()
     assert "2 poses from pose seed 7, inference seeds [100]" in text
+
+
+def test_the_archive_alone_gives_the_same_report(tmp_path):
+    import lzma
+
+    from typer.testing import CliRunner
+
+    from bctoolkit.cli import app
+
+    full, packed = tmp_path / "full", tmp_path / "packed"
+    full.mkdir()
+    write_fixture(full)
+    with ResultsStore(full) as st:  # an error record with its traceback
+        st.append({"key": "rect-FP-0", "status": "error", "method": "FP", "geometry": "rect",
+                   "pose_index": 0, "seed": 0, "error": "NotAvailableError: again",
+                   "traceback": "Traceback ...\n" * 500})
+    r = CliRunner().invoke(app, ["report", str(full), "--archive"])
+    assert r.exit_code == 0, r.output
+    lines = lzma.open(full / "results.jsonl.xz", "rt").read().splitlines()
+    recs = [json.loads(x) for x in lines]
+    assert len(recs) == len({x["key"] for x in recs}) == len(GEOMS) * len(ADD_S) * 3 + 1
+    fp = next(x for x in recs if x["key"] == "rect-FP-0")
+    assert fp["error"] == "NotAvailableError: again" and "traceback" not in fp
+    packed.mkdir()
+    for f in ("results.jsonl.xz", "sweep.yaml"):
+        (packed / f).write_bytes((full / f).read_bytes())
+    write_report(packed, figures=False)
+    for f in ("table1.csv", "episodes.csv"):
+        assert (packed / f).read_text() == (full / f).read_text()
+    assert json.loads((packed / "headline.json").read_text()) == json.loads(
+        (full / "headline.json").read_text())

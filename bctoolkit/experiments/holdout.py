@@ -23,7 +23,12 @@ import yaml
 
 from bctoolkit.core.config import build
 from bctoolkit.core.errors import BctoolkitError, ConfigError
-from bctoolkit.experiments.store import RESULTS_FILE, config_key, read_records, to_jsonable
+from bctoolkit.experiments.store import (
+    config_key,
+    read_records,
+    results_path,
+    to_jsonable,
+)
 
 __all__ = ["MANIFEST_FILE", "POSE_TOL_MM", "YAW_TOL_DEG", "HoldoutError", "code_commit",
            "scenario_hash", "symmetry_order", "sweep_manifest", "manifest_from_records",
@@ -129,8 +134,9 @@ def _from_results(d: Path) -> dict:
     except (OSError, ValueError, yaml.YAMLError):
         sweep = {}
     poses = (sweep.get("resolved") or {}).get("table_poses") or []
-    return manifest_from_records(sweep.get("name", d.name), read_records(d / RESULTS_FILE),
-                                 poses, f"{d} (no {MANIFEST_FILE}: built from {RESULTS_FILE})")
+    src = results_path(d)
+    return manifest_from_records(sweep.get("name", d.name), read_records(src),
+                                 poses, f"{d} (no {MANIFEST_FILE}: built from {src.name})")
 
 
 def read_manifest(path: str | Path) -> dict:
@@ -138,7 +144,7 @@ def read_manifest(path: str | Path) -> dict:
     were written: from its ``results.jsonl``); :class:`HoldoutError` naming the path and the
     fix if it is missing or not a manifest."""
     p = Path(path)
-    if p.is_dir() and not (p / MANIFEST_FILE).is_file() and (p / RESULTS_FILE).is_file():
+    if p.is_dir() and not (p / MANIFEST_FILE).is_file() and results_path(p).is_file():
         return _from_results(p)
     if p.is_dir() or p.suffix != ".json":  # a sweep directory (present or not)
         p = p / MANIFEST_FILE

@@ -37,7 +37,14 @@ from bctoolkit.core.config import plugin_class
 from bctoolkit.core.errors import BctoolkitError, ConfigError
 from bctoolkit.experiments import holdout as ho
 from bctoolkit.experiments import stats
-from bctoolkit.experiments.store import RESULTS_FILE, latest_by_key, read_records, to_jsonable
+from bctoolkit.experiments.store import (
+    ARCHIVE_FILE,
+    latest_by_key,
+    read_records,
+    results_path,
+    to_jsonable,
+    write_archive,
+)
 from bctoolkit.experiments.summary import probes_to
 
 __all__ = ["TABLE1_COLUMNS", "load", "table1", "headline", "write_report", "cli_report",
@@ -70,9 +77,10 @@ def load(directory: str | Path, complete_only: bool = True) -> dict:
     sweep's ``jobs.json``: only this sweep's records, and (``complete_only``) only scenarios
     that every method has finished."""
     d = Path(directory)
-    path = d / RESULTS_FILE
+    path = results_path(d)
     if not path.is_file():
-        raise ConfigError(f"{path} does not exist: run `bctoolkit ablate CONFIG --out {d}` first")
+        raise ConfigError(f"{path} does not exist (nor its archive {ARCHIVE_FILE}): run "
+                          f"`bctoolkit ablate CONFIG --out {d}` first")
     recs = list(latest_by_key(read_records(path)).values())
     sweep = _read_side_file(d / "sweep.yaml", yaml.safe_load, dict) or {}
     rep = dict(DEFAULT_REPORT)
@@ -1026,11 +1034,21 @@ def exit_if_holdout_failed(directory) -> None:
         raise typer.Exit(HOLDOUT_EXIT_CODE)
 
 
-def cli_report(directory, holdout: list | tuple = ()) -> Path:
-    """``bctoolkit report DIR [--holdout PATH ...]``; exits 3 if the hold-out check fails."""
+def archive(directory) -> Path:
+    """Write DIR/results.jsonl.xz: the sweep's records (this sweep's jobs, one per key,
+    without error tracebacks), from which the report can be written again."""
+    data = load(directory, complete_only=False)
+    return write_archive(data["ok"] + data["failed"], Path(directory) / ARCHIVE_FILE)
+
+
+def cli_report(directory, holdout: list | tuple = (), archive_too: bool = False) -> Path:
+    """``bctoolkit report DIR [--holdout PATH ...] [--archive]``; exits 3 if the hold-out
+    check fails."""
     import typer
 
     path = write_report_warning_lines(directory, holdout)
     typer.echo(f"report: {path} (with table1.csv, headline.json and figures in {Path(directory)})")
+    if archive_too:
+        typer.echo(f"archive: {archive(directory)}")
     exit_if_holdout_failed(directory)
     return path

@@ -13,8 +13,10 @@ never interleave.
 from __future__ import annotations
 
 import fcntl
+import gzip
 import hashlib
 import json
+import lzma
 import math
 import os
 import socket
@@ -30,9 +32,11 @@ import numpy as np
 from bctoolkit.core.errors import WorkspaceError
 
 __all__ = ["config_key", "canonical_json", "to_jsonable", "ResultsStore", "read_records",
-           "latest_by_key", "ResultsWarning", "SweepLock", "SweepLockedError"]
+           "latest_by_key", "ResultsWarning", "SweepLock", "SweepLockedError", "write_archive",
+           "results_path"]
 
 RESULTS_FILE = "results.jsonl"
+ARCHIVE_FILE = "results.jsonl.xz"  # a finished sweep's records, compressed (what results/ keeps)
 LOCK_FILE = ".sweep.lock"
 
 
@@ -88,7 +92,8 @@ def read_records(path: str | Path) -> list[dict]:
     if not p.is_file():
         return []
     out, bad = [], []
-    with p.open("rb") as f:
+    opener = {".xz": lzma.open, ".gz": gzip.open}.get(p.suffix, open)
+    with opener(p, "rb") as f:
         for n, raw in enumerate(f, 1):
             if not raw.endswith(b"\n"):
                 break  # torn tail from a kill during the write
@@ -118,6 +123,27 @@ def _parse_line(line: bytes) -> dict | None:
     if isinstance(rec, dict) and isinstance(rec.get("key"), str):
         return rec
     return None
+
+
+def results_path(directory: str | Path) -> Path:
+    """A sweep directory's results file: ``results.jsonl``, else its archive
+    ``results.jsonl.xz`` (:func:`write_archive`), else the ``results.jsonl`` that is missing."""
+    d = Path(directory)
+    return next((d / f for f in (RESULTS_FILE, ARCHIVE_FILE) if (d / f).is_file()),
+                d / RESULTS_FILE)
+
+
+def write_archive(records: Iterable[dict], path: str | Path) -> Path:
+    """``records`` (one per key, as :func:`latest_by_key` keeps them; an error record's
+    traceback cut, its message kept) as an xz-compressed results file at ``path``."""
+    p = Path(path)
+    tmp = p.with_name(p.name + ".tmp")
+    with lzma.open(tmp, "wt", encoding="utf-8", preset=9) as f:
+        for rec in latest_by_key(records).values():
+            rec = {k: v for k, v in rec.items() if k != "traceback"}
+            f.write(canonical_json(rec) + "\n")
+    os.replace(tmp, p)
+    return p
 
 
 def latest_by_key(records: Iterable[dict]) -> dict[str, dict]:
