@@ -118,6 +118,7 @@ class ReportConfig(StrictModel):
     parametric: str = "Man-UKF"
     others: list[str] = Field(default_factory=lambda: ["GTSAM", "ICP"])
     map_variant: str = "BC-MAP"
+    ts_variant: str = Field("BC-TS", description="the Thompson-sampling variant (Fig. 6 claims)")
     paper_variant: str = Field(
         "BC-IG (paper)", description="the variant run with the paper preset: the report lists "
         "every method's resolved-config differences from it")

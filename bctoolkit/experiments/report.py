@@ -35,8 +35,8 @@ from pydantic import ValidationError
 
 from bctoolkit.core.config import plugin_class
 from bctoolkit.core.errors import BctoolkitError, ConfigError
+from bctoolkit.experiments import claims, stats
 from bctoolkit.experiments import holdout as ho
-from bctoolkit.experiments import stats
 from bctoolkit.experiments.store import (
     ARCHIVE_FILE,
     latest_by_key,
@@ -62,7 +62,8 @@ METRICS = {"add_s": ("add_s_m", 1e3), "pos": ("pos_err_m", 1e3),
 MEAN_COLUMNS = {"add_s": "add_s_mm_mean", "pos": "pos_mm_mean", "ori": "ori_deg_mean",
                 "ori_sym": "ori_sym_deg_mean"}
 DEFAULT_REPORT = {"ours": "BC-IG", "vision_baseline": "BCv-SMC", "parametric": "Man-UKF",
-                  "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "example_geometry": None,
+                  "others": ["GTSAM", "ICP"], "map_variant": "BC-MAP", "ts_variant": "BC-TS",
+                  "example_geometry": None,
                   "insert_target": 0.9, "reduction_target": 0.3, "belief_steps": None,
                   "probes_threshold_mm": 2.0, "paper_variant": "BC-IG (paper)",
                   "confidence": stats.CONFIDENCE, "bootstrap_resamples": stats.N_RESAMPLES,
@@ -388,7 +389,7 @@ def _markdown(data, rows, head, figs) -> str:
                 what_ran_markdown(data), _md_table1_paper_layout(data, rows),
                 _md_table2(data, rows),
                 _md_headline(rep, head), _md_paired(rep, head), _md_targets(rep, head),
-                _md_probes_to(data, rep),
+                claims.claims_markdown(head.get("claims") or []), _md_probes_to(data, rep),
                 _md_modes(data), _md_wall_time(data), _md_failures(data), _md_figures(figs)]
     return "\n".join(line for section in sections for line in section)
 
@@ -946,6 +947,7 @@ def write_report(directory: str | Path, figures: bool = True, complete_only: boo
     _write_episodes_csv(d / "episodes.csv", data["ok"])
     head = headline(rows, data["report"], data)
     head["holdout"] = check
+    head["claims"] = to_jsonable(claims.paper_claims(data, head))
     (d / "headline.json").write_text(json.dumps(to_jsonable(head), indent=1))
     figs = []
     if figures:
