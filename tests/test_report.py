@@ -254,3 +254,15 @@ def test_the_archive_alone_gives_the_same_report(tmp_path):
         assert (packed / f).read_text() == (full / f).read_text()
     assert json.loads((packed / "headline.json").read_text()) == json.loads(
         (full / "headline.json").read_text())
+
+
+def test_a_damaged_archive_is_a_typed_error_naming_the_fix(tmp_path):
+    from bctoolkit.core.errors import BctoolkitError
+    from bctoolkit.experiments.report import archive
+
+    write_fixture(tmp_path)
+    p = archive(tmp_path)
+    p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])  # cut short
+    (tmp_path / "results.jsonl").unlink()
+    with pytest.raises(BctoolkitError, match=r"not a readable \.xz archive.*--archive"):
+        write_report(tmp_path, figures=False)

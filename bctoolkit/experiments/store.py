@@ -91,8 +91,22 @@ def read_records(path: str | Path) -> list[dict]:
     p = Path(path)
     if not p.is_file():
         return []
-    out, bad = [], []
     opener = {".xz": lzma.open, ".gz": gzip.open}.get(p.suffix, open)
+    try:
+        out, bad = _read_lines(opener, p)
+    except (lzma.LZMAError, gzip.BadGzipFile, EOFError) as e:
+        raise WorkspaceError(f"{p}: not a readable {p.suffix} archive ({e}); write it again "
+                             f"from results.jsonl with `bctoolkit report DIR --archive`") from e
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (", ..." if len(bad) > 10 else "")
+        warnings.warn(f"{p}: skipped {len(bad)} unreadable line(s) (line {shown}): not a "
+                      f"UTF-8 JSON record with a 'key'", ResultsWarning, stacklevel=2)
+    return out
+
+
+def _read_lines(opener, p: Path) -> tuple[list[dict], list[int]]:
+    """The records of a results file and the numbers of its unreadable lines."""
+    out, bad = [], []
     with opener(p, "rb") as f:
         for n, raw in enumerate(f, 1):
             if not raw.endswith(b"\n"):
@@ -105,11 +119,7 @@ def read_records(path: str | Path) -> list[dict]:
                 bad.append(n)
             else:
                 out.append(rec)
-    if bad:
-        shown = ", ".join(map(str, bad[:10])) + (", ..." if len(bad) > 10 else "")
-        warnings.warn(f"{p}: skipped {len(bad)} unreadable line(s) (line {shown}): not a "
-                      f"UTF-8 JSON record with a 'key'", ResultsWarning, stacklevel=2)
-    return out
+    return out, bad
 
 
 def _parse_line(line: bytes) -> dict | None:
