@@ -134,3 +134,12 @@ def test_fig6_bars_carry_interval_error_bars(figures):
         k = round(h / 100 * 8)
         lo, hi = stats.wilson_interval(k, 8)
         assert (s[0][1], s[1][1]) == pytest.approx((100 * lo, 100 * hi))
+
+
+def test_twelve_methods_get_twelve_colours():
+    from matplotlib.colors import to_rgba
+
+    from bctoolkit.experiments.plots import method_color
+
+    colours = {to_rgba(method_color(i)) for i in range(12)}
+    assert len(colours) == 12

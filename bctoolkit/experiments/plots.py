@@ -349,6 +349,16 @@ def _fig5_ig_vs_map(plt, data: dict, ex: dict, parts) -> list[tuple[str, str]]:
              f"Fig. 5-style {ex['method']} vs {other['method']} on one scenario")]
 
 
+def method_color(i: int):
+    """The colour of the i-th method: matplotlib's C0-C9, then tab20's light shades of the
+    same hues (C10 would repeat C0)."""
+    if i < 10:
+        return f"C{i}"
+    import matplotlib
+
+    return matplotlib.colormaps["tab20"]((2 * (i - 10) + 1) % 20)
+
+
 def _mean_curves(axes_col, data: dict, geometry: str) -> None:
     """Mean error curves of every method on one geometry (one column of axes), each with its
     95 % bootstrap band over episodes (:func:`stats.curve_ci`)."""
@@ -366,8 +376,8 @@ def _mean_curves(axes_col, data: dict, geometry: str) -> None:
                 curves[j, : len(y)] = y
             mu, lo, hi = stats.curve_ci(curves, stats.stat_rng(seed, "curve", m, geometry, key))
             x = np.arange(n_steps)
-            ax.plot(x, mu, "-", color=f"C{mi}", label=m)
-            ax.fill_between(x, lo, hi, color=f"C{mi}", alpha=0.15, linewidth=0)
+            ax.plot(x, mu, "-", color=method_color(mi), label=m)
+            ax.fill_between(x, lo, hi, color=method_color(mi), alpha=0.15, linewidth=0)
 
 
 def _fig_convergence_mean(plt, data: dict) -> list[tuple[str, str]]:
@@ -422,7 +432,7 @@ def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
             err[1].append(hi - mu)
             never.append(len(v) - len(reached))
         bars = ax.bar(x + off[mi], vals, wd, yerr=np.asarray(err), capsize=2, label=m,
-                      color=f"C{data['methods'].index(m)}", error_kw={"lw": 0.8})
+                      color=method_color(data["methods"].index(m)), error_kw={"lw": 0.8})
         for b, ne in zip(bars, never, strict=True):
             if ne:
                 ax.annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center",
@@ -457,7 +467,7 @@ def _insertion_bars(ax, data: dict, rows: list[dict], methods: list) -> None:
             err[0].append(p - 100 * ci[0])
             err[1].append(100 * ci[1] - p)
         ax.bar(x + off[mi], rate, wd, yerr=np.asarray(err), capsize=2, label=m,
-               color=f"C{data['methods'].index(m)}", error_kw={"lw": 0.8})
+               color=method_color(data["methods"].index(m)), error_kw={"lw": 0.8})
     ax.set_ylim(0, 105)
     ax.set_ylabel("insertion success (%)")
     ax.set_xticks(x, geoms)
