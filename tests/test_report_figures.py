@@ -143,3 +143,24 @@ def test_twelve_methods_get_twelve_colours():
 
     colours = {to_rgba(method_color(i)) for i in range(12)}
     assert len(colours) == 12
+
+
+def test_mean_curves_carry_a_stopped_episode_forward():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from bctoolkit.experiments.plots import _mean_curves
+
+    def rec(vals):
+        return {"method": "A", "geometry": "g", "steps": [
+            {"index": i, "add_s_m": v * 1e-3, "pos_err_m": v * 1e-3, "rot_err_sym_rad": 0.0}
+            for i, v in enumerate(vals)]}
+
+    fig, axes = plt.subplots(3, 1)
+    data = {"report": {}, "methods": ["A"], "ok": [rec([4.0, 2.0]), rec([4.0, 3.0, 1.0, 0.0])]}
+    _mean_curves(axes, data, "g")
+    y = axes[0].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(y, [4.0, 2.5, 1.5, 1.0])  # the short episode stays at 2 mm
+    plt.close(fig)

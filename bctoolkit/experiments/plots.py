@@ -361,7 +361,8 @@ def method_color(i: int):
 
 def _mean_curves(axes_col, data: dict, geometry: str) -> None:
     """Mean error curves of every method on one geometry (one column of axes), each with its
-    95 % bootstrap band over episodes (:func:`stats.curve_ci`)."""
+    95 % bootstrap band over episodes (:func:`stats.curve_ci`); an episode that stopped
+    before the last index counts with its last estimate."""
     seed = int(data["report"].get("bootstrap_seed", 0))
     for mi, m in enumerate(data["methods"]):
         rs = [r for r in data["ok"]
@@ -374,6 +375,8 @@ def _mean_curves(axes_col, data: dict, geometry: str) -> None:
             for j, r in enumerate(rs):
                 _, y = _curve(r["steps"], key, scale)
                 curves[j, : len(y)] = y
+                if len(y):  # an episode that stopped keeps its last estimate
+                    curves[j, len(y):] = y[-1]
             mu, lo, hi = stats.curve_ci(curves, stats.stat_rng(seed, "curve", m, geometry, key))
             x = np.arange(n_steps)
             ax.plot(x, mu, "-", color=method_color(mi), label=m)
@@ -395,14 +398,16 @@ def _fig_convergence_mean(plt, data: dict) -> list[tuple[str, str]]:
                 axes[ri, gi].set_ylabel(ylabel)
         axes[-1, gi].set_xlabel("measurement index")
     legend_outside(axes[0, -1])
-    fig.suptitle("mean over poses × seeds, band: 95 % bootstrap interval of the mean",
+    fig.suptitle("mean over poses × seeds (an episode that stopped probing keeps its last "
+                 "estimate), band: 95 % bootstrap interval of the mean",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(data["dir"] / "convergence_mean.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
     return [("convergence_mean.png",
-             "Mean convergence over measurement index per geometry and method (band: 95 % "
-             "bootstrap interval of the mean over episodes)")]
+             "Mean convergence over measurement index per geometry and method (an episode that "
+             "stopped keeps its last estimate; band: 95 % bootstrap interval of the mean over "
+             "episodes)")]
 
 
 def _bar_offsets(n_methods: int) -> tuple[float, np.ndarray]:
