@@ -441,7 +441,7 @@ def _probes_bars(ax, data: dict, thr: float, methods: list) -> None:
         for b, ne in zip(bars, never, strict=True):
             if ne:
                 ax.annotate(f"{ne}✗", (b.get_x() + b.get_width() / 2, 0), ha="center",
-                            va="bottom", fontsize=7)
+                            va="bottom", fontsize=6, rotation=90)  # narrow bars: upright
     top = max([r["summary"].get("num_probes", 0) for r in data["ok"]] or [1])
     ax.set_ylim(0, max(1, top) + 0.5)
     ax.set_ylabel(f"probes to ADD-S ≤ {thr:g} mm")
