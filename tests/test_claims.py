@@ -57,13 +57,16 @@ def test_claims_get_their_built_in_verdicts(tmp_path):
     every = _one(claims, "BC-IG outperforms Man-UKF")
     assert every["verdict"] == "contradicted"
     assert every["per_geometry"] == {g: "other" for g in GEOMS}
-    fewer = _one(claims, "BC-IG reaches ADD")
-    assert fewer["verdict"] == "supported" and fewer["better_on"] == list(GEOMS)
+    for name in ("ADD", "ADD-S"):  # the caption's metric and the text's
+        fewer = _one(claims, f"BC-IG reaches {name} ≤")
+        assert fewer["verdict"] == "supported" and fewer["better_on"] == list(GEOMS)
     more = _one(claims, "BC-IG inserts more often")  # all insert: no difference
     assert more["verdict"] == "not supported" and more["better_on"] == []
     ab = _one(claims, "BC-IG improves insertion success")
     assert ab["verdict"] == "supported" and ab["value"] == 1.0
     assert _one(claims, "BC-IG resolves orientation")["verdict"] == "supported"
+    ori = _one(claims, "BC-IG reduces orientation error over BCv-SMC averaged")
+    assert ori["verdict"] == "supported" and ori["ori_sym"]["value"] > 0.9
     # per geometry as well
     assert claims["BC-IG reduces ADD-S over BCv-SMC on rectangle_teeth by 37.5%"]["verdict"] \
         == "supported"
@@ -74,7 +77,7 @@ def test_claims_get_their_built_in_verdicts(tmp_path):
 def test_claims_without_the_methods_are_not_evaluated(tmp_path):
     claims = _sweep(tmp_path, {m: METHODS[m] for m in ("BC-IG", "Man-UKF")})
     assert _one(claims, "BC-IG reduces ADD-S over BCv-SMC averaged")["verdict"] == "not evaluated"
-    fewer = _one(claims, "BC-IG reaches ADD")
+    fewer = _one(claims, "BC-IG reaches ADD ≤")
     assert fewer["verdict"] == "not evaluated" and "BC-MAP" in fewer["why"]
     assert _one(claims, "BC-IG improves insertion success")["verdict"] == "not evaluated"
     assert _one(claims, "BC-IG outperforms Man-UKF")["verdict"] == "contradicted"

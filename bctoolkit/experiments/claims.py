@@ -64,6 +64,11 @@ def _reduction_claim(head: dict, rep: dict, over: str, g, metric: str, paper: fl
         out["magnitude"] = ("the paper's figure is in the interval" if ci[0] <= paper <= ci[1]
                             else "larger than the paper's" if ci[0] > paper
                             else "smaller than the paper's")
+    if metric == "ori":  # the symmetry-aware error beside the geodesic one the paper defines
+        sym = (entry.get("per_geometry") or {}).get(g, {}) if g else entry
+        sym_ci = ((entry.get("per_geometry_ci") or {}).get(g, {}) if g
+                  else entry.get("ci") or {}).get("ori_sym")
+        out["ori_sym"] = {"value": sym.get("ori_sym"), "ci": sym_ci}
     return out
 
 
@@ -143,11 +148,13 @@ def paper_claims(data: dict, head: dict) -> list[dict]:
     out = [_reduction_claim(head, rep, *c) for c in PAPER_REDUCTIONS]
     out.append(_every_geometry_claim(head, rep))
     geoms = list(data["geometries"])
-    out.append(_policy_claim(
-        scen, rep, geoms, "probes_to_add_2mm", True,
-        f"{rep['ours']} reaches ADD ≤ 2 mm with fewer probes than {rep['map_variant']} and "
-        f"{rep['ts_variant']} in several geometries (scenarios where both reached it)",
-        "Fig. 6, top"))
+    for key, name, source in (("probes_to_add_2mm", "ADD", "Fig. 6 caption"),
+                              ("probes_to_add_s_2mm", "ADD-S", "Sec. VI on Fig. 6")):
+        out.append(_policy_claim(
+            scen, rep, geoms, key, True,
+            f"{rep['ours']} reaches {name} ≤ 2 mm with fewer probes than {rep['map_variant']} "
+            f"and {rep['ts_variant']} in several geometries (scenarios where both reached it)",
+            source))
     out.append(_policy_claim(
         scen, rep, geoms, "inserted", False,
         f"{rep['ours']} inserts more often than {rep['map_variant']} and {rep['ts_variant']} in "
@@ -171,6 +178,11 @@ def _value_text(c: dict) -> str:
 
 
 def _detail(c: dict) -> str:
+    sym = c.get("ori_sym")
+    if sym is not None:
+        v, ci = sym["value"], sym["ci"]
+        txt = "–" if v is None else f"{v:.1%}" + (f" [{ci[0]:.1%}, {ci[1]:.1%}]" if ci else "")
+        return "; ".join(x for x in (c.get("magnitude"), f"symmetry-aware: {txt}") if x)
     if "magnitude" in c:
         return c["magnitude"]
     if "per_geometry" in c and "better_on" not in c:
