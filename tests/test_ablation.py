@@ -88,6 +88,10 @@ def test_store_repairs_torn_tail(tmp_path):
     assert st.finished_keys() == {"a", "d"}
     assert st.finished_keys(include_failed=True) == {"a", "b", "d"}
     assert st.path.read_bytes().endswith(b"\n")
+    with st:  # a method that refuses here: not retried unless asked
+        st.append({"key": "e", "status": "error", "error": "NotAvailableError: needs CUDA"})
+    assert st.finished_keys(include_unavailable=True) == {"a", "d", "e"}
+    assert st.finished_keys() == {"a", "d"}
 
 
 def test_local_sweep_with_failures_then_resume_repeats_nothing(tmp_path):
@@ -334,3 +338,19 @@ def test_hung_episode_is_failed_by_the_timeout(tmp_path):
     assert counts["ok"] == 1 and counts["failed"] == 1
     slow = next(r for r in read_records(tmp_path / "results.jsonl") if r["method"] == "SLOW")
     assert "EpisodeTimeout" in slow["error"] and "episode_timeout_s" in slow["error"]
+
+
+def test_a_method_unavailable_here_is_not_retried_unless_asked(tmp_path):
+    sw = sweep_dict(geometries=["fake_square"], seeds=[0])
+    sw["variants"] = {"FAKE-V": sw["variants"]["FAKE-V"],
+                      "FP": {"estimator": {"kind": "foundationpose"}, "vision_only": True}}
+    counts = run_sweep(validate(SweepConfig, sw), tmp_path, progress=False, executor=_inline())
+    assert counts == {"total": 4, "skipped": 0, "ok": 2, "failed": 2}
+    fp = [r for r in read_records(tmp_path / "results.jsonl") if r["method"] == "FP"]
+    assert all(r["error"].startswith("NotAvailableError") for r in fp)
+    # default: the refusals stand, nothing runs again
+    counts = run_sweep(validate(SweepConfig, sw), tmp_path, progress=False, executor=_inline())
+    assert counts["skipped"] == 4 and counts["failed"] == 0
+    again = validate(SweepConfig, {**sw, "retry_unavailable": True})
+    counts = run_sweep(again, tmp_path, progress=False, executor=_inline())
+    assert counts == {"total": 4, "skipped": 2, "ok": 0, "failed": 2}

@@ -20,7 +20,8 @@ Each episode's resolved config is hashed (:func:`store.config_key`); finished ep
 appended durably to ``results.jsonl`` and skipped when the same command runs again, so an
 interrupted sweep resumes where it stopped. A failing episode is recorded with its error and
 traceback and does not stop the sweep (it is retried on the next run unless
-``retry_failed: false``).
+``retry_failed: false``; a method's "not available here" refusals only with
+``retry_unavailable: true``).
 """
 
 from __future__ import annotations
@@ -158,6 +159,10 @@ class SweepConfig(StrictModel):
         default_factory=list,
         description="modules or .py files to import in every worker (user plugins)")
     retry_failed: bool = True
+    retry_unavailable: bool = Field(
+        False, description="also retry the episodes of a method that refused as not available "
+        "here (NotAvailableError: a missing GPU, package or weights); false: its 'not run' "
+        "records stand until you install what it names and set this true")
     episode_timeout_s: float | None = Field(
         1800.0, gt=0,
         description="wall-clock limit per episode (a hung episode is failed); null: none")
@@ -582,7 +587,8 @@ def _run_locked(sweep: SweepConfig, out: Path, base_dir, executor, progress, on_
     jobs = expand(sweep, base_dir, out)
     _write_sweep_files(out, sweep, base_dir, jobs)
     store = ResultsStore(out)
-    todo = _scenario_major(sweep, jobs, store.finished_keys(include_failed=not sweep.retry_failed))
+    todo = _scenario_major(sweep, jobs, store.finished_keys(
+        include_failed=not sweep.retry_failed, include_unavailable=not sweep.retry_unavailable))
     ex = executor if executor is not None else build("executor", sweep.executor)
     tracker = _Progress(sweep.name, len(jobs), len(jobs) - len(todo), progress)
     results = ex.map_unordered(run_job, todo)

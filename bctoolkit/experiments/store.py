@@ -38,6 +38,7 @@ __all__ = ["config_key", "canonical_json", "to_jsonable", "ResultsStore", "read_
 RESULTS_FILE = "results.jsonl"
 ARCHIVE_FILE = "results.jsonl.xz"  # a finished sweep's records, compressed (what results/ keeps)
 LOCK_FILE = ".sweep.lock"
+UNAVAILABLE = "NotAvailableError"  # a method that refuses here (missing GPU, package, weights)
 
 
 class ResultsWarning(UserWarning):
@@ -182,9 +183,13 @@ class ResultsStore:
     def latest(self) -> dict[str, dict]:
         return latest_by_key(self.records())
 
-    def finished_keys(self, include_failed: bool = False) -> set[str]:
-        """Keys with a successful record (and failed ones too when ``include_failed``)."""
-        return {k for k, r in self.latest().items() if include_failed or r.get("status") == "ok"}
+    def finished_keys(self, include_failed: bool = False,
+                      include_unavailable: bool = False) -> set[str]:
+        """Keys with a successful record (and failed ones too when ``include_failed``; only the
+        refusals of a method that is not available here when ``include_unavailable``)."""
+        return {k for k, r in self.latest().items()
+                if r.get("status") == "ok" or include_failed
+                or (include_unavailable and str(r.get("error", "")).startswith(UNAVAILABLE))}
 
     # ------------------------------------------------------------------ writing
     def open(self) -> ResultsStore:
