@@ -38,12 +38,9 @@ def _side(ci, better_is_positive: bool) -> str:
     without one (the sweep lacks a method, or has fewer than 2 pairs)."""
     if ci is None:
         return "not evaluated"
-    lo, hi = ci
-    if (lo > 0) if better_is_positive else (hi < 0):
-        return "supported"
-    if (hi < 0) if better_is_positive else (lo > 0):
-        return "contradicted"
-    return "not supported"
+    side = stats.verdict(ci)  # "a": below zero, "b": above zero
+    good, bad = ("b", "a") if better_is_positive else ("a", "b")
+    return {good: "supported", bad: "contradicted"}.get(side, "not supported")
 
 
 def _reduction_claim(head: dict, rep: dict, over: str, g, metric: str, paper: float) -> dict:
