@@ -43,6 +43,14 @@ def _side(ci, better_is_positive: bool) -> str:
     return {good: "supported", bad: "contradicted"}.get(side, "not supported")
 
 
+def _magnitude(ci, paper: float) -> str:
+    """Where the paper's figure lies against the interval of a supported effect."""
+    lo, hi = ci
+    if lo <= paper <= hi:
+        return "the paper's figure is in the interval"
+    return "larger than the paper's" if lo > paper else "smaller than the paper's"
+
+
 def _reduction_claim(head: dict, rep: dict, over: str, g, metric: str, paper: float) -> dict:
     """One 'BC-IG reduces <metric> over <other> [on g] by <paper>' claim."""
     other = rep["vision_baseline"] if over == "vision" else rep["parametric"]
@@ -58,9 +66,7 @@ def _reduction_claim(head: dict, rep: dict, over: str, g, metric: str, paper: fl
     out = {"claim": text, "source": "Sec. VI, Table I", "paper": paper, "value": value, "ci": ci,
            "verdict": verdict}
     if verdict == "supported":
-        out["magnitude"] = ("the paper's figure is in the interval" if ci[0] <= paper <= ci[1]
-                            else "larger than the paper's" if ci[0] > paper
-                            else "smaller than the paper's")
+        out["magnitude"] = _magnitude(ci, paper)
     if metric == "ori":  # the symmetry-aware error beside the geodesic one the paper defines
         sym = (entry.get("per_geometry") or {}).get(g, {}) if g else entry
         sym_ci = ((entry.get("per_geometry_ci") or {}).get(g, {}) if g
@@ -129,10 +135,7 @@ def _abstract_claim(scen: dict, rep: dict) -> dict:
     out = {"claim": text, "source": "abstract (simulation part)", "paper": 0.30,
            "value": d["mean"], "ci": d["ci"], "verdict": _side(d["ci"], True)}
     if out["verdict"] == "supported":
-        lo, hi = d["ci"]
-        out["magnitude"] = ("the paper's figure is in the interval" if lo <= 0.30 <= hi
-                            else "larger than the paper's" if lo > 0.30
-                            else "smaller than the paper's")
+        out["magnitude"] = _magnitude(d["ci"], 0.30)
     return out
 
 
