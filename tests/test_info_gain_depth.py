@@ -155,3 +155,8 @@ def test_interpolated_pairwise_kernel_is_the_direct_one_per_pixel():
     pairwise_score_kernel_direct(R, _consts(), b)
     assert np.abs(a - b).max() <= 1e-6 * R.shape[1]
     assert np.array_equal(a, a.T) and not np.array_equal(a, b)
+    # infinite depths (no NaN, no index out of the table): the outlier score c
+    Vi = np.array([[np.inf, np.inf, 0.1], [np.inf, 0.2, np.inf]], np.float32)
+    out = np.zeros((2, 2))
+    pairwise_score_kernel(Vi, _consts(), out)
+    assert np.isfinite(out).all() and out[0, 1] == pytest.approx(3 * _consts()[2], abs=1e-5)

@@ -368,7 +368,10 @@ def pairwise_score_kernel(V, consts, out, steps_per_b=512):
             for p in range(P):
                 o, r = V[i, p], V[j, p]
                 if o > 0 and r > 0:
-                    x = min(abs(o - r), dmax) * inv_h
+                    d = abs(o - r)
+                    if not d < dmax:  # saturated, or inf - inf: the outlier score
+                        d = dmax
+                    x = d * inv_h
                     k = int(x)
                     acc += T[k] + (x - np.float32(k)) * (T[k + 1] - T[k]) + c
                 else:
