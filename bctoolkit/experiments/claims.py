@@ -7,13 +7,14 @@ Verdicts: ``supported`` (the interval lies on the claimed side of no effect), ``
 sweep lacks a method or the pairs for an interval). A supported reduction also says whether the
 paper's figure lies in the interval.
 Reductions are the report's (``1 - mean_g(mean ours) / mean_g(mean other)``, paired bootstrap
-over scenarios, :func:`report._reduction_intervals`); orientation is the geodesic error the
+over scenarios, the report's ``_reduction_intervals``); orientation is the geodesic error the
 paper defines (not symmetry-aware). Paired differences are per scenario (geometry, pose, seed).
 """
 
 from __future__ import annotations
 
 from bctoolkit.experiments import stats
+from bctoolkit.experiments.pairing import by_scenario, paired_values
 
 __all__ = ["PAPER_REDUCTIONS", "paper_claims", "claims_markdown"]
 
@@ -94,8 +95,6 @@ def _every_geometry_claim(head: dict, rep: dict) -> dict:
 
 def _paired(scen: dict, rep: dict, a: str, b: str, key: str, scale: float, g, label: str):
     """The paired difference a - b of ``key`` (× ``scale``) on ``g`` (None: all)."""
-    from bctoolkit.experiments.report import paired_values
-
     x, y, _ = paired_values(scen, a, b, key, scale, g)
     rng = stats.stat_rng(rep["bootstrap_seed"], "claim", label, a, b, g)
     return stats.paired_difference(x, y, rng, rep["confidence"], rep["bootstrap_resamples"])
@@ -141,8 +140,6 @@ def _abstract_claim(scen: dict, rep: dict) -> dict:
 
 def paper_claims(data: dict, head: dict) -> list[dict]:
     """Every simulation claim of the paper with the sweep's verdict (module docstring)."""
-    from bctoolkit.experiments.report import by_scenario
-
     rep = data["report"]
     scen = by_scenario(data)
     out = [_reduction_claim(head, rep, *c) for c in PAPER_REDUCTIONS]
