@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
@@ -142,6 +143,35 @@ def test_a_manifest_named_twice_is_read_once(tmp_path):
     assert line.count("manifest.json") == 1, line
     head = json.loads((table / "headline.json").read_text())
     assert head["holdout"]["tuning_sweeps"] == ["tune"]
+
+
+def test_one_manifest_at_two_paths_counts_once(tmp_path):
+    """A copy of the tuning manifest elsewhere (a worktree's and the committed one) is the same
+    tuning set: its scenarios are counted once and its sweep listed once."""
+    tune, table = _run_pair(tmp_path, 2026, [0])
+    copy = tmp_path / "copy" / MANIFEST_FILE
+    copy.parent.mkdir()
+    shutil.copy(tune / MANIFEST_FILE, copy)
+    n = len(json.loads(copy.read_text())["scenarios"])
+    write_report(table, figures=False, holdout=[copy])
+    head = json.loads((table / "headline.json").read_text())
+    assert head["holdout"]["n_tuning"] == n and head["holdout"]["tuning_sweeps"] == ["tune"]
+    assert head["holdout"]["manifests"] == [str(copy)]  # the one named on the command line
+
+
+def test_a_relative_manifest_in_sweep_yaml_reads_against_the_directory(tmp_path):
+    """sweep.yaml's recorded tuning manifest may be relative to the sweep directory (how a
+    committed results directory points at the committed tuning manifest); jobs.json absent,
+    the job count comes from sweep.yaml."""
+    tune, table = _run_pair(tmp_path, 2026, [0])
+    sw = yaml.safe_load((table / "sweep.yaml").read_text())
+    sw["resolved"]["tuning_manifests"] = ["../tune/manifest.json"]
+    (table / "sweep.yaml").write_text(yaml.safe_dump(sw))
+    n_jobs = len(json.loads((table / "jobs.json").read_text()))
+    (table / "jobs.json").unlink()
+    md = write_report(table, figures=False).read_text()
+    assert f"tuned only on the scenarios of `{tmp_path / 'tune' / MANIFEST_FILE}`" in md
+    assert f"(of {n_jobs} in the sweep)" in md
 
 
 def test_overlapping_table_fails_the_report_and_the_cli(tmp_path):

@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections import defaultdict
 from pathlib import Path
 
@@ -105,7 +106,10 @@ def load(directory: str | Path, complete_only: bool = True) -> dict:
     return {"dir": d, "ok": [r for r in recs if r.get("status") == "ok"],
             "failed": [r for r in recs if r.get("status") != "ok"], "sweep": sweep,
             "report": rep, "methods": methods, "geometries": geoms, "n_other": n_other,
-            "n_incomplete": n_incomplete, "n_jobs": len(jobs) if jobs is not None else None}
+            "n_incomplete": n_incomplete,
+            # a committed directory keeps sweep.yaml but not jobs.json: its recorded job count
+            "n_jobs": len(jobs) if jobs is not None else
+            (sweep.get("resolved") or {}).get("num_jobs")}
 
 
 def _read_side_file(path: Path, parse, kind: type):
@@ -946,8 +950,8 @@ def tuning_manifest_paths(data: dict, extra: list | tuple = ()) -> list[Path]:
               or ((sw.get("protocol") or {}).get("tuning_manifests")) or [])
     out: list[Path] = []
     seen: set[Path] = set()
-    for p in [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else data["dir"] / x
-                                   for x in listed)]:
+    for p in [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else
+                                   Path(os.path.normpath(data["dir"] / x)) for x in listed)]:
         key = p.resolve() / ho.MANIFEST_FILE if p.is_dir() else p.resolve()
         if key not in seen:  # the same file named twice (a directory and its manifest)
             seen.add(key)
@@ -973,7 +977,15 @@ def holdout_result(data: dict, extra: list | tuple = ()) -> dict | None:
     paths = tuning_manifest_paths(data, extra)
     if not paths:
         return None
-    tuning = [ho.read_manifest(p) for p in paths]
+    tuning, seen = [], set()
+    for p in paths:  # one manifest at two paths (a worktree's copy and the committed one) counts once
+        m = ho.read_manifest(p)
+        ident = (m.get("sweep"), tuple(sorted(
+            str(s.get("hash") or (s.get("geometry"), s["X_WO"], s["seed"]))
+            for s in m["scenarios"])))
+        if ident not in seen:
+            seen.add(ident)
+            tuning.append(m)
     return ho.holdout_check(table_manifest(data), tuning)
 
 
