@@ -978,7 +978,7 @@ def holdout_result(data: dict, extra: list | tuple = ()) -> dict | None:
     if not paths:
         return None
     tuning, seen = [], set()
-    for p in paths:  # one manifest at two paths (a worktree's copy and the committed one) counts once
+    for p in paths:  # one manifest at two paths (a copy and the original) counts once
         m = ho.read_manifest(p)
         ident = (m.get("sweep"), tuple(sorted(
             str(s.get("hash") or (s.get("geometry"), s["X_WO"], s["seed"]))
