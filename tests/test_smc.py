@@ -568,6 +568,30 @@ def test_mode_mean_picks_the_heavier_yaw_mode():
     assert np.allclose(m1, ParticleBelief(a, np.zeros(600)).mean(), atol=1e-6)
 
 
+def test_heaviest_mode_estimate_follows_mass_not_the_density_peak():
+    """A broad yaw mode with 60 % of the mass and a sharp one 180° away with 40 %: mode_mean
+    follows the sharp mode's density peak, heaviest_mode the broad mode's mass; with one mode
+    the two agree."""
+    rng = np.random.default_rng(7)
+    heavy = np.c_[rng.normal(0.002, 1.5e-3, (600, 2)), rng.normal(0.1, 0.15, 600)]
+    sharp = np.c_[rng.normal(0.0, 1e-4, (400, 2)), wrap_yaw(rng.normal(0.1 + np.pi, 0.005, 400))]
+    P, W = np.r_[sharp, heavy], np.full(1000, 1e-3)
+    est = {pe: make(SMCEstimator, point_estimate=pe) for pe in ("mode_mean", "heaviest_mode")}
+    for e in est.values():
+        e.set_belief(ParticleBelief(P, np.log(W)))
+    assert abs(wrap_yaw(est["mode_mean"].estimate()[2] - (0.1 + np.pi))) < 0.05  # the peak
+    h = est["heaviest_mode"].estimate()
+    assert abs(wrap_yaw(h[2] - 0.1)) < 0.1 and abs(h[0] - 0.002) < 1e-3  # the mass
+    # on a C2 part the two modes are one hypothesis: both estimates are then the same pose
+    from bctoolkit.estimators.smc import heaviest_mode_particles
+
+    Pk, Wk = heaviest_mode_particles(P, W / W.sum(), 2)
+    assert len(Pk) == 1000 and Wk.sum() == pytest.approx(1.0)
+    for e in est.values():
+        e.set_belief(ParticleBelief(heavy, np.zeros(600)))
+    assert np.allclose(est["heaviest_mode"].estimate(), est["mode_mean"].estimate(), atol=1e-12)
+
+
 def test_proposal_log_density_without_belief_is_the_uniform():
     # b_0 case: sample() draws from U whatever α is; log_density must agree
     prop = ExploreExploitProposal(BOUNDS, [2e-3, 2e-3, 0.4], alpha=0.3)

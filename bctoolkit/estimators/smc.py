@@ -63,6 +63,7 @@ from bctoolkit.core.belief import ParticleBelief, normalise_log_weights
 from bctoolkit.core.config import PluginConfig, PluginSection, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
 from bctoolkit.core.interfaces import Estimator
+from bctoolkit.core.modes import yaw_modes
 from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import distinct_rows, weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
@@ -136,11 +137,14 @@ class _BaseConfig(PluginConfig):
                                  description="resample when ESS/N < this (resample_when=ess)")
     weight_correction: bool = Field(True, description="log p - log π correction of eq. 16/19; "
                                     "False: the paper's uncorrected variant")
-    point_estimate: Literal["mean", "map", "mode_mean"] = Field(
+    point_estimate: Literal["mean", "map", "mode_mean", "heaviest_mode"] = Field(
         "mode_mean", description="mean: weighted mean (circular in θ); map: particle of highest "
         "log posterior density (L + log p of the last step); mode_mean: weighted mean of the "
         "particles within mode_radius of the particle of highest kernel density "
-        f"(mode_bandwidth), see mode_mean_pose ({_SEE}, 'SMC: point_estimate = mode_mean')")
+        f"(mode_bandwidth), see mode_mean_pose ({_SEE}, 'SMC: point_estimate = mode_mean'); "
+        "heaviest_mode: mode_mean within the yaw mode of most mass (modulo the part's "
+        f"symmetry; {_SEE}, 'Probing: at the probe cap the point estimate can sit in a lighter "
+        "mode')")
     mode_bandwidth: list[float] = Field(
         default_factory=lambda: [1e-3, 1e-3, 0.05],
         description="mode_mean: σ of the density kernel (m, m, rad)")
@@ -633,6 +637,16 @@ def mode_mean_pose(poses, W, bandwidth, radius, max_candidates: int = 128) -> np
     return weighted_mean_pose(P[near], np.asarray(W)[near])
 
 
+def heaviest_mode_particles(poses, W, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """The particles (k, 3) and normalised weights (k,) of the yaw mode of most mass, yaw
+    modulo C_order (:func:`bctoolkit.core.modes.yaw_modes`)."""
+    P = np.asarray(poses, dtype=np.float64)
+    ms = yaw_modes(P, W, order)
+    sel = ms.labels == 0
+    Ws = np.asarray(W, dtype=np.float64)[sel]
+    return P[sel], Ws / Ws.sum()
+
+
 # ----------------------------------------------------------------------------- estimator
 @register("estimator", "smc")
 class SMCEstimator(Estimator):
@@ -706,13 +720,20 @@ class SMCEstimator(Estimator):
         b = self.belief()
         if self.cfg.point_estimate == "map":
             return b.map()
-        if self.cfg.point_estimate == "mode_mean":
+        if self.cfg.point_estimate in ("mode_mean", "heaviest_mode"):
             # normalised through logsumexp, not b.weights (max-shifted): the two differ in the
             # last bits, and this estimate is kept bit-identical to the recorded sweeps
             W = np.exp(b.log_w - logsumexp(b.log_w))
-            return mode_mean_pose(b.poses, W / W.sum(), self.cfg.mode_bandwidth,
-                                  self.cfg.mode_radius)
+            W, P = W / W.sum(), b.poses
+            if self.cfg.point_estimate == "heaviest_mode":
+                P, W = heaviest_mode_particles(P, W, self._symmetry_order())
+            return mode_mean_pose(P, W, self.cfg.mode_bandwidth, self.cfg.mode_radius)
         return b.mean()
+
+    def _symmetry_order(self) -> int:
+        """C_n order of the pocket (``task.geometry.symmetry``: n angles); 1 without a task."""
+        geom = getattr(self.task, "geometry", None)
+        return max(1, len(np.atleast_1d(getattr(geom, "symmetry", [0.0]))))
 
     def update(self, obs, action: ProbeAction | None = None) -> dict:
         self._require_reset()
