@@ -18,7 +18,15 @@ import numpy as np
 
 from bctoolkit.core.pose import wrap_yaw
 
-__all__ = ["YawMode", "ModeSet", "reduced_yaw", "yaw_modes", "true_mode", "mode_stats"]
+__all__ = ["YawMode", "ModeSet", "reduced_yaw", "yaw_modes", "true_mode", "mode_stats",
+           "symmetry_order"]
+
+
+def symmetry_order(task) -> int:
+    """C_n order of the pocket from ``task.geometry.symmetry`` (n angles in [0, 2π)); 1 for a
+    task without a geometry."""
+    geom = getattr(task, "geometry", None)
+    return max(1, len(np.atleast_1d(getattr(geom, "symmetry", [0.0]))))
 
 
 def reduced_yaw(theta, order: int = 1) -> np.ndarray:

@@ -63,7 +63,7 @@ from bctoolkit.core.belief import ParticleBelief, normalise_log_weights
 from bctoolkit.core.config import PluginConfig, PluginSection, build
 from bctoolkit.core.errors import BctoolkitError, ConfigError, ObservationError
 from bctoolkit.core.interfaces import Estimator
-from bctoolkit.core.modes import yaw_modes
+from bctoolkit.core.modes import symmetry_order, yaw_modes
 from bctoolkit.core.observations import ContactObservation, DepthObservation
 from bctoolkit.core.pose import distinct_rows, weighted_mean_pose, wrap_yaw
 from bctoolkit.core.registry import register
@@ -726,14 +726,9 @@ class SMCEstimator(Estimator):
             W = np.exp(b.log_w - logsumexp(b.log_w))
             W, P = W / W.sum(), b.poses
             if self.cfg.point_estimate == "heaviest_mode":
-                P, W = heaviest_mode_particles(P, W, self._symmetry_order())
+                P, W = heaviest_mode_particles(P, W, symmetry_order(self.task))
             return mode_mean_pose(P, W, self.cfg.mode_bandwidth, self.cfg.mode_radius)
         return b.mean()
-
-    def _symmetry_order(self) -> int:
-        """C_n order of the pocket (``task.geometry.symmetry``: n angles); 1 without a task."""
-        geom = getattr(self.task, "geometry", None)
-        return max(1, len(np.atleast_1d(getattr(geom, "symmetry", [0.0]))))
 
     def update(self, obs, action: ProbeAction | None = None) -> dict:
         self._require_reset()

@@ -18,6 +18,7 @@ from bctoolkit.core.belief import ParticleBelief
 from bctoolkit.core.config import PluginConfig, StrictModel
 from bctoolkit.core.errors import ConfigError
 from bctoolkit.core.interfaces import Policy
+from bctoolkit.core.modes import symmetry_order
 from bctoolkit.core.pose import compose, relative
 from bctoolkit.estimators.proposal import compress_particles
 
@@ -140,11 +141,6 @@ def candidate_actions(belief, task, cfg: CandidateConfig | None = None,
         raise ConfigError("policy.candidates: the candidate set is empty; "
                           "give dxy and dtheta at least one value")
     return [ProbeAction.from_array(a) for a in acts]
-
-
-def symmetry_order(task) -> int:
-    """C_n order of the pocket from ``task.geometry.symmetry`` (n angles in [0, 2π))."""
-    return max(1, len(np.atleast_1d(task.geometry.symmetry)))
 
 
 def is_concentrated(belief, task, cfg: StopConfig | None = None) -> tuple[bool, dict]:
