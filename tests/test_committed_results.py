@@ -3,6 +3,7 @@ report rebuilt from results.jsonl.xz alone reproduces table1.csv and episodes.cs
 hold-out check passes against the committed tuning manifest."""
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 from pathlib import Path
@@ -47,8 +48,6 @@ def _readme_table1() -> dict[str, list[str]]:
 
 def test_readme_headline_table_is_results_table1():
     """Every cell of the README's full-protocol table is results/table1/table1.csv's."""
-    import csv
-
     csv_rows = list(csv.DictReader((TABLE / "table1.csv").open()))
     geoms = list(dict.fromkeys(r["geometry"] for r in csv_rows))
     cell = {(r["geometry"], r["method"]): r for r in csv_rows}

@@ -944,19 +944,12 @@ def write_report(directory: str | Path, figures: bool = True, complete_only: boo
 def tuning_manifest_paths(data: dict, extra: list | tuple = ()) -> list[Path]:
     """The tuning manifests to check against: ``extra`` (``--holdout``), then the sweep's
     ``protocol.tuning_manifests`` (as resolved at sweep time; relative ones against the sweep
-    directory), without repeats."""
+    directory; :func:`holdout_result` counts a manifest named twice once)."""
     sw = data["sweep"]
     listed = ((sw.get("resolved") or {}).get("tuning_manifests")
               or ((sw.get("protocol") or {}).get("tuning_manifests")) or [])
-    out: list[Path] = []
-    seen: set[Path] = set()
-    for p in [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else
-                                   Path(os.path.normpath(data["dir"] / x)) for x in listed)]:
-        key = p.resolve() / ho.MANIFEST_FILE if p.is_dir() else p.resolve()
-        if key not in seen:  # the same file named twice (a directory and its manifest)
-            seen.add(key)
-            out.append(p)
-    return out
+    return [*map(Path, extra), *(Path(x) if Path(x).is_absolute() else
+                                 Path(os.path.normpath(data["dir"] / x)) for x in listed)]
 
 
 def table_manifest(data: dict) -> dict:
@@ -978,7 +971,7 @@ def holdout_result(data: dict, extra: list | tuple = ()) -> dict | None:
     if not paths:
         return None
     tuning, seen = [], set()
-    for p in paths:  # one manifest at two paths (a copy and the original) counts once
+    for p in paths:  # a manifest named twice, or copied, counts once (the first naming)
         m = ho.read_manifest(p)
         ident = (m.get("sweep"), tuple(sorted(
             str(s.get("hash") or (s.get("geometry"), s["X_WO"], s["seed"]))
